@@ -28,7 +28,7 @@
   <link name="link1">
     <!-- uniform rod along +x: izz about the com around the joint axis (y) is m l^2/12 -->
     <inertial>
-      <origin xyz="0.5 0.0 0.0" rpy="0 0 0"/>
+      <origin xyz="0.5 0 0" rpy="0 0 0"/>
       <mass value="1.0"/>
       <inertia ixx="0.0001" ixy="0" ixz="0" iyy="0.08333333333333333" iyz="0" izz="0.08333333333333333"/>
     </inertial>
@@ -56,7 +56,7 @@
   <link name="link2">
     <!-- uniform rod along +x: izz about the com around the joint axis (y) is m l^2/12 -->
     <inertial>
-      <origin xyz="0.5 0.0 0.0" rpy="0 0 0"/>
+      <origin xyz="0.5 0 0" rpy="0 0 0"/>
       <mass value="1.0"/>
       <inertia ixx="0.0001" ixy="0" ixz="0" iyy="0.08333333333333333" iyz="0" izz="0.08333333333333333"/>
     </inertial>

@@ -29,9 +29,9 @@
   <link name="link1">
     <!-- uniform rod along +x: izz about the com around the joint axis (y) is m l^2/12 -->
     <inertial>
-      <origin xyz="0.55 0.0 0.0" rpy="0 0 0"/>
+      <origin xyz="0.55 0 0" rpy="0 0 0"/>
       <mass value="1.3"/>
-      <inertia ixx="0.0001" ixy="0" ixz="0" iyy="0.10833333333333334" iyz="0" izz="0.10833333333333334"/>
+      <inertia ixx="0.0001" ixy="0" ixz="0" iyy="0.1083333333333333" iyz="0" izz="0.1083333333333333"/>
     </inertial>
     <visual>
       <origin xyz="0.5 0 0" rpy="0 1.5707963267948966 0"/>
@@ -57,9 +57,9 @@
   <link name="link2">
     <!-- uniform rod along +x: izz about the com around the joint axis (y) is m l^2/12 -->
     <inertial>
-      <origin xyz="0.6 0.0 0.0" rpy="0 0 0"/>
+      <origin xyz="0.6 0 0" rpy="0 0 0"/>
       <mass value="1.4"/>
-      <inertia ixx="0.0001" ixy="0" ixz="0" iyy="0.11666666666666665" iyz="0" izz="0.11666666666666665"/>
+      <inertia ixx="0.0001" ixy="0" ixz="0" iyy="0.1166666666666667" iyz="0" izz="0.1166666666666667"/>
     </inertial>
     <visual>
       <origin xyz="0.5 0 0" rpy="0 1.5707963267948966 0"/>
@@ -90,9 +90,9 @@
   <!-- unmodelled tip payload: solid sphere, I = 2/5 m r^2 -->
   <link name="payload">
     <inertial>
-      <origin xyz="0.0 0.0 0.0" rpy="0 0 0"/>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.5"/>
-      <inertia ixx="0.0005000000000000001" ixy="0" ixz="0" iyy="0.0005000000000000001" iyz="0" izz="0.0005000000000000001"/>
+      <inertia ixx="0.0005" ixy="0" ixz="0" iyy="0.0005" iyz="0" izz="0.0005"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>

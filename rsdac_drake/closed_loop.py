@@ -1,0 +1,202 @@
+"""Build one closed-loop diagram, simulate it, and return its logs as arrays.
+
+The diagram (true plant, continuous time by default):
+
+    DesiredTrajectorySource ──desired_state, desired_acceleration──┐
+                                                                   ▼
+    true plant ──state──► controller (RDAC, IDC, any system with Drake's
+        ▲                  controller port names) ──generalized_force──┐
+        │                                                              ▼
+        └── applied_generalized_force ◄── Adder ◄── -T_u ◄── UnstructuredUncertainty
+
+The plant's ``actuation`` input is held at zero: every torque arrives as a
+generalized force, so a controller's output has the meaning of Drake's
+InverseDynamicsController ``generalized_force``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time as _time
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.analysis import (ApplySimulatorConfig, Simulator,
+                                      SimulatorConfig)
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Adder, ConstantVectorSource, \
+    LogVectorOutput
+
+from .baselines import make_idc
+from .controller import RobustAdaptiveController
+from .params import RdacParams
+from .robots import add_plant
+from .trajectories import DesiredTrajectorySource
+from .uncertainty import UnstructuredUncertainty
+
+CONTROLLERS = ("rdac", "rdac_nominal", "idc")
+"""Controller kinds :func:`make_controller` builds."""
+
+_DIAGNOSTICS = ("sliding_variable", "nominal_torque", "robust_torque",
+                "bound_estimates", "adaptive_state")
+
+
+def default_simulator_config() -> SimulatorConfig:
+    """Error-controlled RK3 at accuracy 1e-5, max step 10 ms."""
+    return SimulatorConfig(integration_scheme="runge_kutta3", accuracy=1e-5,
+                           max_step_size=0.01)
+
+
+def make_controller(kind: str, nominal_plant: MultibodyPlant,
+                    params: RdacParams, q_ref=None, feedforward=None):
+    """A controller system by name: ``rdac`` (eqs. 2, 7-9), ``rdac_nominal``
+    (T^n only, robust term off) or ``idc`` (Drake's
+    InverseDynamicsController on the nominal plant, poles matched to
+    ``params`` at ``q_ref``, see :mod:`rsdac_drake.baselines`)."""
+    if kind == "rdac":
+        return RobustAdaptiveController(nominal_plant, params,
+                                        feedforward=feedforward)
+    if kind == "rdac_nominal":
+        return RobustAdaptiveController(nominal_plant, params,
+                                        feedforward=feedforward,
+                                        use_robust_term=False)
+    if kind == "idc":
+        if q_ref is None:
+            q_ref = np.zeros(nominal_plant.num_positions())
+        return make_idc(nominal_plant, params, q_ref)
+    raise ValueError(f"unknown controller {kind!r}; valid names: "
+                     f"{', '.join(CONTROLLERS)}")
+
+
+@dataclasses.dataclass
+class ClosedLoopLog:
+    """Logs of one run, sampled every ``log_period`` (K samples, n joints).
+
+    ``tau`` is the controller's generalized force T, ``tau_u`` the
+    unstructured uncertainty T_u; ``diagnostics`` holds RDAC's diagnostic
+    outputs by port name (empty for other controllers).
+    """
+
+    name: str
+    t: np.ndarray          # (K,)
+    q: np.ndarray          # (K, n)
+    v: np.ndarray          # (K, n)
+    q_d: np.ndarray        # (K, n)
+    v_d: np.ndarray        # (K, n)
+    tau: np.ndarray        # (K, n)
+    tau_u: np.ndarray      # (K, n)
+    diagnostics: dict
+    wall_time: float
+    num_steps: int
+
+    @property
+    def e(self) -> np.ndarray:
+        """e = q - q_d, (K, n)."""
+        return self.q - self.q_d
+
+    @property
+    def e_dot(self) -> np.ndarray:
+        """ė = q̇ - q̇_d, (K, n)."""
+        return self.v - self.v_d
+
+
+def simulate_closed_loop(true_url: str, controller, trajectory, *,
+                         duration: float, uncertainty=None,
+                         initial_error=None, time_step: float = 0.0,
+                         simulator_config: SimulatorConfig | None = None,
+                         log_period: float = 2e-3,
+                         name: str = "") -> ClosedLoopLog:
+    """Simulates ``controller`` on the true plant at ``true_url``.
+
+    Args:
+        true_url: the simulated robot's model (e.g.
+            ``ROBOTS["two_link"].true_url``).
+        controller: a system with input ports ``estimated_state``,
+            ``desired_state``, ``desired_acceleration`` and an output port
+            ``generalized_force`` (RDAC, Drake's IDC, ...). A system belongs
+            to one diagram: build a new one per run.
+        trajectory: the desired trajectory (``eval(t) -> (q_d, q̇_d, q̈_d)``).
+        duration: simulated seconds.
+        uncertainty: an :class:`UnstructuredUncertainty` (T_u) or None.
+        initial_error: e(0) = q(0) - q_d(0); ė(0) = 0. Default zero.
+        time_step: 0 for a continuous plant, > 0 for a discrete one.
+        simulator_config: integrator settings; default
+            :func:`default_simulator_config`.
+        log_period: sampling period of the logs (s).
+    """
+    if not (np.isfinite(duration) and duration > 0.0):
+        raise ValueError(f"duration must be finite and > 0; got {duration!r}")
+    if not (np.isfinite(log_period) and log_period > 0.0):
+        raise ValueError(f"log_period must be finite and > 0; got "
+                         f"{log_period!r}")
+    builder = DiagramBuilder()
+    plant, _ = add_plant(builder, true_url, time_step)
+    n = plant.num_velocities()
+    if trajectory.num_joints != n:
+        raise ValueError(f"the trajectory has {trajectory.num_joints} joints,"
+                         f" the plant at {true_url} has {n}")
+    builder.AddSystem(controller)
+    source = builder.AddSystem(DesiredTrajectorySource(trajectory))
+    if uncertainty is None:
+        uncertainty = UnstructuredUncertainty(n)
+    builder.AddSystem(uncertainty)
+    adder = builder.AddSystem(Adder(2, n))
+    zero = builder.AddSystem(ConstantVectorSource(np.zeros(
+        plant.num_actuated_dofs())))
+
+    state = plant.get_state_output_port()
+    builder.Connect(state, controller.GetInputPort("estimated_state"))
+    builder.Connect(source.GetOutputPort("desired_state"),
+                    controller.GetInputPort("desired_state"))
+    builder.Connect(source.GetOutputPort("desired_acceleration"),
+                    controller.GetInputPort("desired_acceleration"))
+    builder.Connect(state, uncertainty.GetInputPort("state"))
+    torque = controller.GetOutputPort("generalized_force")
+    builder.Connect(torque, adder.get_input_port(0))
+    builder.Connect(uncertainty.GetOutputPort("generalized_force"),
+                    adder.get_input_port(1))
+    builder.Connect(adder.get_output_port(),
+                    plant.get_applied_generalized_force_input_port())
+    builder.Connect(zero.get_output_port(), plant.get_actuation_input_port())
+
+    loggers = {
+        "state": LogVectorOutput(state, builder, log_period),
+        "desired": LogVectorOutput(source.GetOutputPort("desired_state"),
+                                   builder, log_period),
+        "tau": LogVectorOutput(torque, builder, log_period),
+        "tau_u": LogVectorOutput(uncertainty.GetOutputPort("uncertainty"),
+                                 builder, log_period),
+    }
+    for port_name in _DIAGNOSTICS:
+        if controller.HasOutputPort(port_name):
+            loggers[port_name] = LogVectorOutput(
+                controller.GetOutputPort(port_name), builder, log_period)
+    diagram = builder.Build()
+
+    simulator = Simulator(diagram)
+    ApplySimulatorConfig(simulator_config or default_simulator_config(),
+                         simulator)
+    context = simulator.get_mutable_context()
+    q_d0, v_d0, _ = trajectory.eval(0.0)
+    q0 = q_d0 + (np.zeros(n) if initial_error is None
+                 else np.asarray(initial_error, dtype=float))
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    plant.SetPositions(plant_context, q0)
+    plant.SetVelocities(plant_context, v_d0)
+    simulator.Initialize()
+    start = _time.perf_counter()
+    simulator.AdvanceTo(duration)
+    wall_time = _time.perf_counter() - start
+
+    def data(key):
+        return loggers[key].FindLog(context).data().T.copy()
+
+    t = loggers["state"].FindLog(context).sample_times().copy()
+    x, x_d = data("state"), data("desired")
+    return ClosedLoopLog(
+        name=name or type(controller).__name__, t=t,
+        q=x[:, :n], v=x[:, n:], q_d=x_d[:, :n], v_d=x_d[:, n:],
+        tau=data("tau"), tau_u=data("tau_u"),
+        diagnostics={k: data(k) for k in _DIAGNOSTICS if k in loggers},
+        wall_time=wall_time,
+        num_steps=simulator.get_num_steps_taken())

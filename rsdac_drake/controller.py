@@ -1,0 +1,341 @@
+"""The robust decentralized adaptive controller (RDAC) as a Drake LeafSystem."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+
+from .dynamics import ManipulatorDynamics
+from .feedforward import NominalFeedforwardTable
+from .law import adaptation_rate, regressor, robust_term, tracking_signals
+from .params import RdacParams
+
+
+def check_nominal_plant(plant, who: str) -> None:
+    """Raises ValueError unless ``plant`` is a finalized, fully actuated float
+    MultibodyPlant with nq == nv, saying why ``who`` needs that."""
+    if not isinstance(plant, MultibodyPlant):
+        raise ValueError(
+            f"{who}: nominal_plant must be a MultibodyPlant (float); got "
+            f"{type(plant).__name__}")
+    if not plant.is_finalized():
+        raise ValueError(
+            f"{who}: nominal_plant is not finalized; call "
+            "nominal_plant.Finalize() before building the controller (its "
+            "M₀, C₀, G₀ need the finished model)")
+    nq, nv = plant.num_positions(), plant.num_velocities()
+    if nq != nv:
+        raise ValueError(
+            f"{who}: nominal_plant has nq = {nq} != nv = {nv}; the control "
+            "law subtracts q_d from q and adds μ e to velocities, which needs "
+            "joint coordinates with nq == nv (weld any floating base to the "
+            "world)")
+    na = plant.num_actuated_dofs()
+    if na != nv:
+        raise ValueError(
+            f"{who}: nominal_plant is not fully actuated ({na} actuated "
+            f"dofs, {nv} velocities); the law commands a torque on every "
+            "joint, so every joint needs one actuator")
+    B = np.asarray(plant.MakeActuationMatrix(), dtype=float)
+    if B.shape != (nv, nv) or np.linalg.matrix_rank(B) != nv:
+        raise ValueError(
+            f"{who}: nominal_plant's actuation matrix (shape {B.shape}) is "
+            "not square and invertible; the controller needs one actuator "
+            "per joint to map generalized forces to actuation")
+
+
+class _Solution:
+    """Everything the law computes at one context (the cache entry value)."""
+
+    def __init__(self, plant: MultibodyPlant | None, n: int, m: int):
+        # The nominal plant's own context, one per controller context.
+        self.dynamics = (ManipulatorDynamics(plant) if plant is not None
+                         else None)
+        self.generalized_force = np.zeros(n)
+        self.actuation = np.zeros(n)
+        self.e_s = np.zeros(n)
+        self.T_n = np.zeros(n)
+        self.T_r = np.zeros(n)
+        self.phi_hat = np.zeros(2)
+        self.state_rate = np.zeros(m)
+
+    def __deepcopy__(self, memo):
+        # Context.Clone() deep-copies cache values: share the plant, clone
+        # its context, copy the arrays.
+        other = object.__new__(_Solution)
+        for key, value in self.__dict__.items():
+            if key == "dynamics":
+                other.dynamics = (None if value is None else
+                                  ManipulatorDynamics(value.plant,
+                                                      value.context.Clone()))
+            else:
+                setattr(other, key, copy.deepcopy(value, memo))
+        return other
+
+
+class RobustAdaptiveController(LeafSystem):
+    r"""Robust decentralized adaptive controller (RDAC), eqs. (2), (7)-(9).
+
+    @system
+    name: RobustAdaptiveController
+    input_ports:
+    - estimated_state       (q, q̇; 2n)
+    - desired_state         (q_d, q̇_d; 2n)
+    - desired_acceleration  (q̈_d; n)
+    output_ports:
+    - generalized_force     (T; n, generalized-velocity order)
+    - actuation             (B⁻¹ T; n, actuator order)
+    - sliding_variable      (e_s; n)
+    - nominal_torque        (T^n; n)
+    - robust_torque         (T^r; n)
+    - bound_estimates       ([φ̂_r, φ̂_u]; 2)
+    - adaptive_state        ([â, b̂]; 3 + p + 1)
+    @endsystem
+
+    With e = q - q_d, ė = q̇ - q̇_d, x_e = (e, ė),
+    ė_r = q̇_d - μ e, ë_r = q̈_d - μ ė and e_s = ė + μ e, the torque is
+
+        T   = T^n + T^r                                                  (2)
+        T^n = M₀(q_d) ë_r + C₀(q_d, q̇_d) ė_r + G₀(q_d) - k_a e_s
+        T^r = -φ̂_r² e_s / (‖e_s‖ φ̂_r + ξ) - φ̂_u² e_s / (‖e_s‖ φ̂_u + ξ)    (9)
+        φ̂_r = R_r â,  φ̂_u = R_u b̂,
+        R_r = [1, ‖x_e‖, ‖x_e‖²],  R_u = [1, ‖x_e‖, ..., ‖x_e‖^p],
+        ξ(t) = α exp(-β t),
+
+    and the continuous state [â, b̂] follows the σ-modified laws
+
+        dâ/dt = Γ_r (R_rᵀ ‖e_s‖ - ω_r â)                                  (7)
+        db̂/dt = Γ_u (R_uᵀ ‖e_s‖ - ω_u b̂)                                  (8)
+
+    M₀, C₀, G₀ come from ``nominal_plant`` and are evaluated on the desired
+    trajectory (q_d, q̇_d), never on the measured state. C₀ is the
+    Christoffel-symbol Coriolis matrix (Property 2), so C₀(q_d, q̇_d) ė_r is
+    unique; it is computed by polarization of the plant's bias term. A robust
+    term whose denominator is exactly 0 contributes 0. ``generalized_force``
+    has the meaning of the output of that name of Drake's
+    InverseDynamicsController: connect it to the true plant's
+    ``applied_generalized_force`` input, or connect ``actuation`` to its
+    ``actuation`` input.
+
+    Args:
+        nominal_plant: a finalized, fully actuated float MultibodyPlant with
+            nq == nv == number of actuators: the model the controller
+            believes in (M₀, C₀, G₀). It is not owned; keep it alive. The
+            controller keeps one context for it per controller context (in a
+            cache entry), so one controller serves many simulator contexts.
+        params: the design parameters (:class:`RdacParams`).
+        feedforward: optional :class:`NominalFeedforwardTable` along the
+            desired trajectory (paper feature ii). When given, M₀, C₀, G₀ are
+            read from it at the context time instead of being computed online.
+        use_robust_term: if False, T^r ≡ 0 (the "nominal only" baseline);
+            [â, b̂] still follow (7), (8) as a diagnostic.
+
+    Raises:
+        ValueError: bad ``params`` or an unsuitable ``nominal_plant`` (the
+            message says which rule and why).
+        RuntimeError (during simulation): a non-finite value on an input port
+            or in the adaptive state (the message names it). A NaN never
+            becomes a torque.
+    """
+
+    def __init__(self, nominal_plant: MultibodyPlant, params: RdacParams, *,
+                 feedforward: NominalFeedforwardTable | None = None,
+                 use_robust_term: bool = True):
+        super().__init__()
+        who = "RobustAdaptiveController"
+        if not isinstance(params, RdacParams):
+            raise ValueError(f"{who}: params must be an RdacParams; got "
+                             f"{type(params).__name__}")
+        params.validate()
+        check_nominal_plant(nominal_plant, who)
+        n = nominal_plant.num_velocities()
+        if feedforward is not None:
+            if not isinstance(feedforward, NominalFeedforwardTable):
+                raise ValueError(
+                    f"{who}: feedforward must be a NominalFeedforwardTable; "
+                    f"got {type(feedforward).__name__}")
+            if feedforward.num_joints != n:
+                raise ValueError(
+                    f"{who}: the feedforward table has "
+                    f"{feedforward.num_joints} joints, the plant {n}")
+        self._plant = nominal_plant
+        self._params = params
+        self._table = feedforward
+        self._use_robust_term = bool(use_robust_term)
+        self._n = n
+        self._p = int(params.p)
+        self._mu = params.per_joint("mu", n)
+        self._k_a = params.per_joint("k_a", n)
+        self._gamma_r = params.gamma_r()
+        self._gamma_u = params.gamma_u()
+        self._omega_r = float(params.omega_r)
+        self._omega_u = float(params.omega_u)
+        self._B_inv = np.linalg.inv(
+            np.asarray(nominal_plant.MakeActuationMatrix(), dtype=float))
+        m = 3 + self._p + 1
+        self._num_states = m
+
+        self.DeclareContinuousState(BasicVector(
+            np.concatenate([params.a_hat_initial, params.b_hat_initial])))
+
+        self._estimated_state = self.DeclareVectorInputPort(
+            "estimated_state", BasicVector(2 * n))
+        self._desired_state = self.DeclareVectorInputPort(
+            "desired_state", BasicVector(2 * n))
+        self._desired_acceleration = self.DeclareVectorInputPort(
+            "desired_acceleration", BasicVector(n))
+
+        plant_for_cache = None if feedforward is not None else nominal_plant
+        self._solution = self.DeclareCacheEntry(
+            description="RDAC solution (torques, e_s, φ̂, state rate)",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(
+                    _Solution(plant_for_cache, n, m)),
+                calc=self._calc_solution),
+            prerequisites_of_calc={self.all_input_ports_ticket(),
+                                   self.xc_ticket(), self.time_ticket()})
+        solution_ticket = {self._solution.ticket()}
+
+        def declare(name, size, field):
+            def calc(context, output):
+                output.SetFromVector(
+                    getattr(self._solution.Eval(context), field))
+            return self.DeclareVectorOutputPort(
+                name, BasicVector(size), calc,
+                prerequisites_of_calc=solution_ticket)
+
+        self._generalized_force = declare("generalized_force", n,
+                                          "generalized_force")
+        self._actuation = declare("actuation", n, "actuation")
+        declare("sliding_variable", n, "e_s")
+        declare("nominal_torque", n, "T_n")
+        declare("robust_torque", n, "T_r")
+        declare("bound_estimates", 2, "phi_hat")
+        self.DeclareVectorOutputPort(
+            "adaptive_state", BasicVector(m), self._calc_adaptive_state,
+            prerequisites_of_calc={self.xc_ticket()})
+
+    # ---- Drake-style accessors -------------------------------------------
+    def get_input_port_estimated_state(self):
+        return self._estimated_state
+
+    def get_input_port_desired_state(self):
+        return self._desired_state
+
+    def get_input_port_desired_acceleration(self):
+        return self._desired_acceleration
+
+    def get_output_port_generalized_force(self):
+        return self._generalized_force
+
+    def get_output_port_actuation(self):
+        return self._actuation
+
+    @property
+    def params(self) -> RdacParams:
+        return self._params
+
+    @property
+    def num_joints(self) -> int:
+        return self._n
+
+    def get_adaptive_state(self, context):
+        """(â, b̂) in ``context`` (this system's context)."""
+        x = context.get_continuous_state_vector().CopyToVector()
+        return x[:3].copy(), x[3:].copy()
+
+    def set_adaptive_state(self, context, a_hat, b_hat) -> None:
+        """Sets (â, b̂) in ``context``, after checking sizes and values (a
+        wrong-size state would abort the process inside Drake)."""
+        a_hat = np.asarray(a_hat, dtype=float).reshape(-1)
+        b_hat = np.asarray(b_hat, dtype=float).reshape(-1)
+        if a_hat.size != 3 or b_hat.size != self._p + 1:
+            raise ValueError(
+                f"RobustAdaptiveController.set_adaptive_state: â needs 3 "
+                f"values and b̂ needs p + 1 = {self._p + 1}; got "
+                f"{a_hat.size} and {b_hat.size}")
+        x = np.concatenate([a_hat, b_hat])
+        if not np.all(np.isfinite(x)) or np.any(x < 0.0):
+            raise ValueError(
+                "RobustAdaptiveController.set_adaptive_state: â and b̂ must "
+                f"be finite and >= 0; got â = {a_hat}, b̂ = {b_hat}")
+        context.get_mutable_continuous_state_vector().SetFromVector(x)
+
+    # ---- computation ------------------------------------------------------
+    def _eval_finite(self, port, context) -> np.ndarray:
+        value = port.Eval(context)
+        if not np.all(np.isfinite(value)):
+            raise RuntimeError(
+                f"RobustAdaptiveController: input port '{port.get_name()}' "
+                f"has a non-finite value {value}; check the system that "
+                "drives it (no torque is computed from NaN or inf)")
+        return value
+
+    def _calc_solution(self, context, abstract_value):
+        sol = abstract_value.get_mutable_value()
+        n = self._n
+        x = self._eval_finite(self._estimated_state, context)
+        x_d = self._eval_finite(self._desired_state, context)
+        a_d = self._eval_finite(self._desired_acceleration, context)
+        state = context.get_continuous_state_vector().CopyToVector()
+        if not np.all(np.isfinite(state)):
+            raise RuntimeError(
+                "RobustAdaptiveController: the adaptive state [â, b̂] is not "
+                f"finite ({state}); the integration diverged")
+        a_hat, b_hat = state[:3], state[3:]
+        q, v = x[:n], x[n:]
+        q_d, v_d = x_d[:n], x_d[n:]
+        t = context.get_time()
+
+        s = tracking_signals(q, v, q_d, v_d, a_d, self._mu)
+        if self._table is not None:
+            M0, C0, G0 = self._table.eval(t)
+            T_model = M0 @ s.e_r_ddot + C0 @ s.e_r_dot + G0
+        else:
+            dyn = sol.dynamics
+            T_model = (dyn.mass_matrix(q_d) @ s.e_r_ddot
+                       + dyn.coriolis_product(q_d, v_d, s.e_r_dot)
+                       + dyn.gravity(q_d))
+        T_n = T_model - self._k_a * s.e_s
+
+        e_s_norm = float(np.sqrt(s.e_s @ s.e_s))
+        R_r = regressor(s.x_e_norm, 2)
+        R_u = regressor(s.x_e_norm, self._p)
+        phi_r = float(R_r @ a_hat)
+        phi_u = float(R_u @ b_hat)
+        if self._use_robust_term:
+            xi = self._params.xi(t)
+            T_r = (robust_term(phi_r, s.e_s, e_s_norm, xi)
+                   + robust_term(phi_u, s.e_s, e_s_norm, xi))
+        else:
+            T_r = np.zeros(n)
+        T = T_n + T_r
+        if not np.all(np.isfinite(T)):
+            raise RuntimeError(
+                f"RobustAdaptiveController: the torque is not finite at t = "
+                f"{t} (T^n = {T_n}, T^r = {T_r}); the state or the gains "
+                "overflowed")
+
+        sol.generalized_force = T
+        sol.actuation = self._B_inv @ T
+        sol.e_s = s.e_s
+        sol.T_n = T_n
+        sol.T_r = T_r
+        sol.phi_hat = np.array([phi_r, phi_u])
+        sol.state_rate = np.concatenate([
+            adaptation_rate(self._gamma_r, R_r, e_s_norm, self._omega_r,
+                            a_hat),
+            adaptation_rate(self._gamma_u, R_u, e_s_norm, self._omega_u,
+                            b_hat)])
+
+    def _calc_adaptive_state(self, context, output):
+        output.SetFromVector(
+            context.get_continuous_state_vector().CopyToVector())
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        derivatives.get_mutable_vector().SetFromVector(
+            self._solution.Eval(context).state_rate)

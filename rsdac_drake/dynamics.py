@@ -1,0 +1,126 @@
+"""M(q), the Christoffel Coriolis matrix C(q, v), C(q, y) z and G(q) of a
+MultibodyPlant, in the paper's form (eq. 1):
+
+    M(q) q̈ + C(q, q̇) q̇ + G(q) = T
+
+Drake gives M (``CalcMassMatrix``), the bias C(q, v) v (``CalcBiasTerm``) and
+the gravity generalized force τ_g (``CalcGravityGeneralizedForces``), which
+sits on the other side of the equation: G(q) = -τ_g(q).
+
+Drake has no Coriolis *matrix*. For fixed q the bias c(v) = C(q, v) v is a
+quadratic form in v, and the Christoffel-symbol C of Property 2 is the one
+whose bilinear form B(y, z) = C(q, y) z is symmetric (Property 3). So
+
+- polarization:  C(q, y) z = ¼ [c(y + z) - c(y - z)]          (2 bias calls)
+- autodiff:      C(q, v) = ½ ∂c/∂v                            (AutoDiffXd plant)
+
+The two methods are independent and the tests check one against the other.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.autodiffutils import InitializeAutoDiff, ExtractGradient
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import Context
+
+
+class ManipulatorDynamics:
+    """The manipulator-equation terms of a finalized float MultibodyPlant.
+
+    Args:
+        plant: a finalized ``MultibodyPlant`` (float) with nq == nv.
+        context: the plant context to evaluate in. If omitted, this object
+            creates and owns a scratch context (so it is not thread-safe;
+            pass a context per thread or per system context instead).
+
+    Each method sets the positions (and velocities) it needs in the context
+    and leaves them there.
+    """
+
+    def __init__(self, plant: MultibodyPlant, context: Context | None = None):
+        if not plant.is_finalized():
+            raise ValueError(
+                "ManipulatorDynamics needs a finalized MultibodyPlant; call "
+                "plant.Finalize() first")
+        if plant.num_positions() != plant.num_velocities():
+            raise ValueError(
+                f"ManipulatorDynamics needs nq == nv (got nq = "
+                f"{plant.num_positions()}, nv = {plant.num_velocities()}): "
+                "the manipulator equation M(q) q̈ + C q̇ + G = T is written in "
+                "joint coordinates; weld a floating base to the world")
+        self._plant = plant
+        self._n = plant.num_velocities()
+        self._context = context if context is not None else (
+            plant.CreateDefaultContext())
+        self._ad_plant = None
+        self._ad_context = None
+
+    @property
+    def plant(self) -> MultibodyPlant:
+        return self._plant
+
+    @property
+    def context(self) -> Context:
+        return self._context
+
+    @property
+    def num_joints(self) -> int:
+        return self._n
+
+    # ---- the paper's terms ------------------------------------------------
+    def mass_matrix(self, q) -> np.ndarray:
+        """M(q), n x n (includes the reflected rotor inertia of the drives)."""
+        self._plant.SetPositions(self._context, q)
+        return self._plant.CalcMassMatrix(self._context)
+
+    def gravity(self, q) -> np.ndarray:
+        """G(q) of eq. (1): minus Drake's gravity generalized force."""
+        self._plant.SetPositions(self._context, q)
+        return -self._plant.CalcGravityGeneralizedForces(self._context)
+
+    def bias(self, q, v) -> np.ndarray:
+        """C(q, v) v: Coriolis, centripetal and gyroscopic terms."""
+        self._plant.SetPositions(self._context, q)
+        return self._bias_at_current_q(v)
+
+    def coriolis_product(self, q, y, z) -> np.ndarray:
+        """C(q, y) z = C(q, z) y (Property 3), by polarization of the bias."""
+        self._plant.SetPositions(self._context, q)
+        y = np.asarray(y, dtype=float)
+        z = np.asarray(z, dtype=float)
+        return 0.25 * (self._bias_at_current_q(y + z)
+                       - self._bias_at_current_q(y - z))
+
+    def coriolis_matrix(self, q, v) -> np.ndarray:
+        """The Christoffel-symbol Coriolis matrix C(q, v), by polarization:
+        column j is C(q, v) e_j = C(q, e_j) v."""
+        self._plant.SetPositions(self._context, q)
+        v = np.asarray(v, dtype=float)
+        C = np.empty((self._n, self._n))
+        for j in range(self._n):
+            e_j = np.zeros(self._n)
+            e_j[j] = 1.0
+            C[:, j] = 0.25 * (self._bias_at_current_q(v + e_j)
+                              - self._bias_at_current_q(v - e_j))
+        return C
+
+    def coriolis_matrix_autodiff(self, q, v) -> np.ndarray:
+        """C(q, v) = ½ ∂(C(q, v) v)/∂v, by automatic differentiation of
+        CalcBiasTerm on an AutoDiffXd copy of the plant (a second method,
+        independent of the polarization in :meth:`coriolis_matrix`)."""
+        if self._ad_plant is None:
+            self._ad_plant = self._plant.ToAutoDiffXd()
+            self._ad_context = self._ad_plant.CreateDefaultContext()
+        q = np.asarray(q, dtype=float)
+        self._ad_plant.SetPositions(self._ad_context,
+                                    InitializeAutoDiff(q, 0).reshape(-1))
+        self._ad_plant.SetVelocities(self._ad_context,
+                                     InitializeAutoDiff(v).reshape(-1))
+        c = self._ad_plant.CalcBiasTerm(self._ad_context)
+        return 0.5 * ExtractGradient(c)
+
+    # ---- internals --------------------------------------------------------
+    def _bias_at_current_q(self, v) -> np.ndarray:
+        self._plant.SetVelocities(self._context, v)
+        return self._plant.CalcBiasTerm(self._context)

@@ -1,0 +1,122 @@
+"""The nominal terms tabulated off-line along a known desired trajectory.
+
+Feature (ii) of the paper: because T^n evaluates M₀, C₀ and G₀ on the desired
+trajectory (q_d, q̇_d), never on the measured state, they can be computed
+before the run:
+
+    M₀(q_d(t_k)),  C₀(q_d(t_k), q̇_d(t_k)),  G₀(q_d(t_k))   at knots t_k.
+
+:class:`NominalFeedforwardTable` holds them; a
+:class:`~rsdac_drake.controller.RobustAdaptiveController` built with
+``feedforward=table`` reads them (linearly interpolated in time between
+knots, exact at the knots) instead of calling the nominal plant online.
+The table must cover every time the controller is evaluated at, and it must
+be built from the same desired trajectory that drives the controller's
+``desired_state`` input.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+
+from .dynamics import ManipulatorDynamics
+
+
+class NominalFeedforwardTable:
+    """M₀, C₀, G₀ at the knots ``times`` of a desired trajectory.
+
+    Build it with :meth:`from_samples` or :meth:`from_trajectory`.
+
+    Attributes (K knots, n joints):
+        times: (K,) strictly increasing.
+        q_d, v_d: (K, n) the desired positions and velocities at the knots.
+        M0: (K, n, n) nominal inertia M₀(q_d).
+        C0: (K, n, n) nominal Christoffel Coriolis matrix C₀(q_d, q̇_d).
+        G0: (K, n) nominal gravity G₀(q_d).
+    """
+
+    def __init__(self, times, q_d, v_d, M0, C0, G0):
+        self.times = np.asarray(times, dtype=float)
+        self.q_d = np.asarray(q_d, dtype=float)
+        self.v_d = np.asarray(v_d, dtype=float)
+        self.M0 = np.asarray(M0, dtype=float)
+        self.C0 = np.asarray(C0, dtype=float)
+        self.G0 = np.asarray(G0, dtype=float)
+        K = self.times.size
+        if K < 2 or self.times.ndim != 1:
+            raise ValueError("NominalFeedforwardTable needs at least 2 knots "
+                             f"in a flat array of times; got {self.times.shape}")
+        if not np.all(np.diff(self.times) > 0.0):
+            raise ValueError("NominalFeedforwardTable: times must be strictly "
+                             "increasing")
+        n = self.G0.shape[-1] if self.G0.ndim == 2 else -1
+        expected = {"q_d": (K, n), "v_d": (K, n), "M0": (K, n, n),
+                    "C0": (K, n, n), "G0": (K, n)}
+        for name, shape in expected.items():
+            if getattr(self, name).shape != shape:
+                raise ValueError(
+                    f"NominalFeedforwardTable: {name} has shape "
+                    f"{getattr(self, name).shape}, expected {shape}")
+        for name in expected:
+            if not np.all(np.isfinite(getattr(self, name))):
+                raise ValueError(
+                    f"NominalFeedforwardTable: {name} has non-finite values")
+        self.num_joints = n
+
+    @classmethod
+    def from_samples(cls, nominal_plant: MultibodyPlant, times, q_d, v_d):
+        """Evaluates the nominal model at the given desired samples.
+
+        Args:
+            nominal_plant: the controller's nominal plant.
+            times: (K,) knot times.
+            q_d, v_d: (K, n) desired positions and velocities at the knots.
+        """
+        dynamics = ManipulatorDynamics(nominal_plant)
+        q_d = np.atleast_2d(np.asarray(q_d, dtype=float))
+        v_d = np.atleast_2d(np.asarray(v_d, dtype=float))
+        n = dynamics.num_joints
+        if q_d.shape != v_d.shape or q_d.shape[1] != n:
+            raise ValueError(
+                f"NominalFeedforwardTable.from_samples: q_d and v_d must both "
+                f"have shape (K, {n}); got {q_d.shape} and {v_d.shape}")
+        M0 = np.array([dynamics.mass_matrix(q) for q in q_d])
+        C0 = np.array([dynamics.coriolis_matrix(q, v)
+                       for q, v in zip(q_d, v_d)])
+        G0 = np.array([dynamics.gravity(q) for q in q_d])
+        return cls(times, q_d, v_d, M0, C0, G0)
+
+    @classmethod
+    def from_trajectory(cls, nominal_plant: MultibodyPlant, trajectory,
+                        times):
+        """Tabulates along ``trajectory`` (anything with ``eval(t) -> (q_d,
+        q̇_d, q̈_d)``, e.g. :class:`~rsdac_drake.trajectories.
+        SinusoidalTrajectory`) at ``times``."""
+        times = np.asarray(times, dtype=float)
+        samples = [trajectory.eval(t) for t in times]
+        q_d = np.array([s[0] for s in samples])
+        v_d = np.array([s[1] for s in samples])
+        return cls.from_samples(nominal_plant, times, q_d, v_d)
+
+    def eval(self, t: float):
+        """(M₀, C₀, G₀) at time t: exact at a knot, linear between knots.
+
+        Raises RuntimeError if t is outside [times[0], times[-1]].
+        """
+        times = self.times
+        if not (times[0] <= t <= times[-1]):
+            raise RuntimeError(
+                f"NominalFeedforwardTable: time t = {t} is outside the "
+                f"table's span [{times[0]}, {times[-1]}]; build the table "
+                "over the whole run")
+        k = int(np.searchsorted(times, t, side="right")) - 1
+        k = min(k, times.size - 2)
+        w = (t - times[k]) / (times[k + 1] - times[k])
+        if w == 0.0:
+            return self.M0[k], self.C0[k], self.G0[k]
+        if w == 1.0:
+            return self.M0[k + 1], self.C0[k + 1], self.G0[k + 1]
+        return ((1.0 - w) * self.M0[k] + w * self.M0[k + 1],
+                (1.0 - w) * self.C0[k] + w * self.C0[k + 1],
+                (1.0 - w) * self.G0[k] + w * self.G0[k + 1])

@@ -86,12 +86,12 @@ class RdacParams:
 
     mu: Gain = 10.0
     k_a: Gain = 20.0
-    lambda_r: Gain = 10.0
-    lambda_u: Gain = 10.0
-    omega_r: float = 0.05
-    omega_u: float = 0.05
+    lambda_r: Gain = 100.0
+    lambda_u: Gain = 100.0
+    omega_r: float = 0.005
+    omega_u: float = 0.005
     p: int = 2
-    xi_alpha: float = 0.05
+    xi_alpha: float = 0.1
     xi_beta: float = 0.0
     a_hat0: Sequence[float] = (0.0, 0.0, 0.0)
     b_hat0: Sequence[float] | None = None

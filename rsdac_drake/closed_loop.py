@@ -72,7 +72,8 @@ def make_controller(kind: str, nominal_plant: MultibodyPlant,
 class ClosedLoopLog:
     """Logs of one run, sampled every ``log_period`` (K samples, n joints).
 
-    ``tau`` is the controller's generalized force T, ``tau_u`` the
+    ``q_d``, ``v_d``, ``a_d`` are the desired trajectory as the controller
+    saw it. ``tau`` is the controller's generalized force T, ``tau_u`` the
     unstructured uncertainty T_u; ``diagnostics`` holds RDAC's diagnostic
     outputs by port name (empty for other controllers).
     """
@@ -83,6 +84,7 @@ class ClosedLoopLog:
     v: np.ndarray          # (K, n)
     q_d: np.ndarray        # (K, n)
     v_d: np.ndarray        # (K, n)
+    a_d: np.ndarray        # (K, n)
     tau: np.ndarray        # (K, n)
     tau_u: np.ndarray      # (K, n)
     diagnostics: dict
@@ -163,6 +165,8 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         "state": LogVectorOutput(state, builder, log_period),
         "desired": LogVectorOutput(source.GetOutputPort("desired_state"),
                                    builder, log_period),
+        "a_d": LogVectorOutput(source.GetOutputPort("desired_acceleration"),
+                               builder, log_period),
         "tau": LogVectorOutput(torque, builder, log_period),
         "tau_u": LogVectorOutput(uncertainty.GetOutputPort("uncertainty"),
                                  builder, log_period),
@@ -196,6 +200,7 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
     return ClosedLoopLog(
         name=name or type(controller).__name__, t=t,
         q=x[:, :n], v=x[:, n:], q_d=x_d[:, :n], v_d=x_d[:, n:],
+        a_d=data("a_d"),
         tau=data("tau"), tau_u=data("tau_u"),
         diagnostics={k: data(k) for k in _DIAGNOSTICS if k in loggers},
         wall_time=wall_time,

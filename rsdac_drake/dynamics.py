@@ -113,8 +113,12 @@ class ManipulatorDynamics:
             self._ad_plant = self._plant.ToAutoDiffXd()
             self._ad_context = self._ad_plant.CreateDefaultContext()
         q = np.asarray(q, dtype=float)
-        self._ad_plant.SetPositions(self._ad_context,
-                                    InitializeAutoDiff(q, 0).reshape(-1))
+        # Same parameters as this object's context (masses may be changed).
+        self._ad_context.SetTimeStateAndParametersFrom(self._context)
+        # q is constant: zero derivatives with respect to the n velocities.
+        self._ad_plant.SetPositions(
+            self._ad_context,
+            InitializeAutoDiff(q, np.zeros((self._n, self._n))).reshape(-1))
         self._ad_plant.SetVelocities(self._ad_context,
                                      InitializeAutoDiff(v).reshape(-1))
         c = self._ad_plant.CalcBiasTerm(self._ad_context)

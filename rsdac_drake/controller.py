@@ -61,6 +61,7 @@ class _Solution:
         self.T_n = np.zeros(n)
         self.T_r = np.zeros(n)
         self.phi_hat = np.zeros(2)
+        self.R_e_s = (np.zeros(3), np.zeros(m - 3))
         self.state_rate = np.zeros(m)
 
     def __deepcopy__(self, memo):
@@ -133,6 +134,24 @@ class RobustAdaptiveController(LeafSystem):
             read from it at the context time instead of being computed online.
         use_robust_term: if False, T^r ≡ 0 (the "nominal only" baseline);
             [â, b̂] still follow (7), (8) as a diagnostic.
+        sample_period: None (default) for the continuous-time law above.
+            A period h > 0 makes the controller sampled, as a robot's torque
+            loop runs: at each t_k = k h it reads its inputs, computes T_k
+            and holds it (zero-order hold) until t_{k+1}; [â, b̂] becomes
+            discrete state, updated by the exact solution of (7), (8) over
+            one period with the sample's R ‖e_s‖ held:
+            ĝ_{k+1} = e^{-λωh} ĝ_k + (1 - e^{-λωh}) R_kᵀ ‖e_s,k‖ / ω.
+            All outputs are then held sample values (no direct feedthrough).
+        computation_delay: with ``sample_period``, apply the torque computed
+            at sample k only from sample k + 1 on (one-sample delay, as a
+            real control loop has). ``generalized_force`` and ``actuation``
+            are delayed; the diagnostic outputs show sample k's values.
+
+    State: continuous [â (3), b̂ (p + 1)] by default. Sampled: discrete group
+    0 = [â, b̂]; group 1 = the held sample [T, T^n, T^r, e_s, φ̂_r, φ̂_u]
+    (4n + 2); with ``computation_delay``, group 2 = the applied torque (n).
+    An initialization event fills the held values with the sample at the
+    initial state (and, with a delay, the applied torque too).
 
     Raises:
         ValueError: bad ``params`` or an unsuitable ``nominal_plant`` (the
@@ -144,7 +163,9 @@ class RobustAdaptiveController(LeafSystem):
 
     def __init__(self, nominal_plant: MultibodyPlant, params: RdacParams, *,
                  feedforward: NominalFeedforwardTable | None = None,
-                 use_robust_term: bool = True):
+                 use_robust_term: bool = True,
+                 sample_period: float | None = None,
+                 computation_delay: bool = False):
         super().__init__()
         who = "RobustAdaptiveController"
         if not isinstance(params, RdacParams):
@@ -162,6 +183,20 @@ class RobustAdaptiveController(LeafSystem):
                 raise ValueError(
                     f"{who}: the feedforward table has "
                     f"{feedforward.num_joints} joints, the plant {n}")
+        if sample_period is not None:
+            h = sample_period
+            if (isinstance(h, bool) or not isinstance(h, (int, float))
+                    or not np.isfinite(h) or h <= 0.0):
+                raise ValueError(
+                    f"{who}: sample_period must be a finite number > 0 "
+                    f"(seconds) or None for the continuous law; got {h!r}")
+            sample_period = float(h)
+        elif computation_delay:
+            raise ValueError(
+                f"{who}: computation_delay=True needs a sample_period (a "
+                "one-sample delay is defined for the sampled controller)")
+        self._sample_period = sample_period
+        self._computation_delay = bool(computation_delay)
         self._plant = nominal_plant
         self._params = params
         self._table = feedforward
@@ -179,8 +214,27 @@ class RobustAdaptiveController(LeafSystem):
         m = 3 + self._p + 1
         self._num_states = m
 
-        self.DeclareContinuousState(BasicVector(
-            np.concatenate([params.a_hat_initial, params.b_hat_initial])))
+        initial_state = np.concatenate([params.a_hat_initial,
+                                        params.b_hat_initial])
+        if sample_period is None:
+            self.DeclareContinuousState(BasicVector(initial_state))
+            state_ticket = self.xc_ticket()
+        else:
+            self.DeclareDiscreteState(BasicVector(initial_state))
+            self.DeclareDiscreteState(BasicVector(np.zeros(4 * n + 2)))
+            if self._computation_delay:
+                self.DeclareDiscreteState(BasicVector(np.zeros(n)))
+            self.DeclarePeriodicDiscreteUpdateEvent(
+                sample_period, 0.0, self._sample)
+            self.DeclareInitializationDiscreteUpdateEvent(
+                self._initialize_held)
+            state_ticket = self.xd_ticket()
+        # The leakage factors e^{-λωh} of the exact discretization.
+        if sample_period is not None:
+            self._decay_r = np.exp(-self._gamma_r * self._omega_r
+                                   * sample_period)
+            self._decay_u = np.exp(-self._gamma_u * self._omega_u
+                                   * sample_period)
 
         self._estimated_state = self.DeclareVectorInputPort(
             "estimated_state", BasicVector(2 * n))
@@ -197,16 +251,38 @@ class RobustAdaptiveController(LeafSystem):
                     _Solution(plant_for_cache, n, m)),
                 calc=self._calc_solution),
             prerequisites_of_calc={self.all_input_ports_ticket(),
-                                   self.xc_ticket(), self.time_ticket()})
-        solution_ticket = {self._solution.ticket()}
+                                   state_ticket, self.time_ticket()})
 
-        def declare(name, size, field):
-            def calc(context, output):
-                output.SetFromVector(
-                    getattr(self._solution.Eval(context), field))
-            return self.DeclareVectorOutputPort(
-                name, BasicVector(size), calc,
-                prerequisites_of_calc=solution_ticket)
+        if sample_period is None:
+            def declare(name, size, field):
+                def calc(context, output):
+                    output.SetFromVector(
+                        getattr(self._solution.Eval(context), field))
+                return self.DeclareVectorOutputPort(
+                    name, BasicVector(size), calc,
+                    prerequisites_of_calc={self._solution.ticket()})
+        else:
+            held = {"generalized_force": (1, slice(0, n)),
+                    "actuation": (1, slice(0, n)),
+                    "T_n": (1, slice(n, 2 * n)),
+                    "T_r": (1, slice(2 * n, 3 * n)),
+                    "e_s": (1, slice(3 * n, 4 * n)),
+                    "phi_hat": (1, slice(4 * n, 4 * n + 2))}
+            if self._computation_delay:
+                held["generalized_force"] = held["actuation"] = (
+                    2, slice(0, n))
+
+            def declare(name, size, field):
+                group, rows = held[field]
+                B_inv = self._B_inv if field == "actuation" else None
+
+                def calc(context, output):
+                    value = context.get_discrete_state(group).value()[rows]
+                    output.SetFromVector(
+                        value if B_inv is None else B_inv @ value)
+                return self.DeclareVectorOutputPort(
+                    name, BasicVector(size), calc,
+                    prerequisites_of_calc={self.xd_ticket()})
 
         self._generalized_force = declare("generalized_force", n,
                                           "generalized_force")
@@ -217,7 +293,7 @@ class RobustAdaptiveController(LeafSystem):
         declare("bound_estimates", 2, "phi_hat")
         self.DeclareVectorOutputPort(
             "adaptive_state", BasicVector(m), self._calc_adaptive_state,
-            prerequisites_of_calc={self.xc_ticket()})
+            prerequisites_of_calc={state_ticket})
 
     # ---- Drake-style accessors -------------------------------------------
     def get_input_port_estimated_state(self):
@@ -243,9 +319,19 @@ class RobustAdaptiveController(LeafSystem):
     def num_joints(self) -> int:
         return self._n
 
+    @property
+    def sample_period(self) -> float | None:
+        """The sampling period h, or None for the continuous law."""
+        return self._sample_period
+
+    def _adaptive_state(self, context) -> np.ndarray:
+        if self._sample_period is None:
+            return context.get_continuous_state_vector().CopyToVector()
+        return context.get_discrete_state(0).CopyToVector()
+
     def get_adaptive_state(self, context):
         """(â, b̂) in ``context`` (this system's context)."""
-        x = context.get_continuous_state_vector().CopyToVector()
+        x = self._adaptive_state(context)
         return x[:3].copy(), x[3:].copy()
 
     def set_adaptive_state(self, context, a_hat, b_hat) -> None:
@@ -263,7 +349,10 @@ class RobustAdaptiveController(LeafSystem):
             raise ValueError(
                 "RobustAdaptiveController.set_adaptive_state: â and b̂ must "
                 f"be finite and >= 0; got â = {a_hat}, b̂ = {b_hat}")
-        context.get_mutable_continuous_state_vector().SetFromVector(x)
+        if self._sample_period is None:
+            context.get_mutable_continuous_state_vector().SetFromVector(x)
+        else:
+            context.get_mutable_discrete_state(0).SetFromVector(x)
 
     # ---- computation ------------------------------------------------------
     def _eval_finite(self, port, context) -> np.ndarray:
@@ -281,7 +370,7 @@ class RobustAdaptiveController(LeafSystem):
         x = self._eval_finite(self._estimated_state, context)
         x_d = self._eval_finite(self._desired_state, context)
         a_d = self._eval_finite(self._desired_acceleration, context)
-        state = context.get_continuous_state_vector().CopyToVector()
+        state = self._adaptive_state(context)
         if not np.all(np.isfinite(state)):
             raise RuntimeError(
                 "RobustAdaptiveController: the adaptive state [â, b̂] is not "
@@ -326,6 +415,7 @@ class RobustAdaptiveController(LeafSystem):
         sol.T_n = T_n
         sol.T_r = T_r
         sol.phi_hat = np.array([phi_r, phi_u])
+        sol.R_e_s = (R_r * e_s_norm, R_u * e_s_norm)
         sol.state_rate = np.concatenate([
             adaptation_rate(self._gamma_r, R_r, e_s_norm, self._omega_r,
                             a_hat),
@@ -333,9 +423,39 @@ class RobustAdaptiveController(LeafSystem):
                             b_hat)])
 
     def _calc_adaptive_state(self, context, output):
-        output.SetFromVector(
-            context.get_continuous_state_vector().CopyToVector())
+        output.SetFromVector(self._adaptive_state(context))
 
     def DoCalcTimeDerivatives(self, context, derivatives):
-        derivatives.get_mutable_vector().SetFromVector(
-            self._solution.Eval(context).state_rate)
+        if self._sample_period is None:
+            derivatives.get_mutable_vector().SetFromVector(
+                self._solution.Eval(context).state_rate)
+
+    def _held_values(self, sol) -> np.ndarray:
+        return np.concatenate([sol.generalized_force, sol.T_n, sol.T_r,
+                               sol.e_s, sol.phi_hat])
+
+    def _initialize_held(self, context, discrete_state):
+        """At initialization, hold T(0) (and apply it, with a delay) so the
+        robot never sees a zero torque the loop did not compute."""
+        sol = self._solution.Eval(context)
+        discrete_state.get_mutable_vector(1).SetFromVector(
+            self._held_values(sol))
+        if self._computation_delay:
+            discrete_state.get_mutable_vector(2).SetFromVector(
+                sol.generalized_force)
+
+    def _sample(self, context, discrete_state):
+        """One sample: compute T_k, hold it, advance [â, b̂] by one period."""
+        sol = self._solution.Eval(context)
+        a_hat, b_hat = self.get_adaptive_state(context)
+        R_r_e_s, R_u_e_s = sol.R_e_s
+        discrete_state.get_mutable_vector(0).SetFromVector(np.concatenate([
+            self._decay_r * a_hat
+            + (1.0 - self._decay_r) * R_r_e_s / self._omega_r,
+            self._decay_u * b_hat
+            + (1.0 - self._decay_u) * R_u_e_s / self._omega_u]))
+        if self._computation_delay:
+            discrete_state.get_mutable_vector(2).SetFromVector(
+                context.get_discrete_state(1).value()[:self._n])
+        discrete_state.get_mutable_vector(1).SetFromVector(
+            self._held_values(sol))

@@ -92,6 +92,7 @@ class ClosedLoopLog:
     diagnostics: dict
     wall_time: float
     num_steps: int
+    num_derivative_evaluations: int = 0
 
     @property
     def e(self) -> np.ndarray:
@@ -206,4 +207,6 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         tau=data("tau"), tau_u=data("tau_u"),
         diagnostics={k: data(k) for k in _DIAGNOSTICS if k in loggers},
         wall_time=wall_time,
-        num_steps=simulator.get_num_steps_taken())
+        num_steps=simulator.get_num_steps_taken(),
+        num_derivative_evaluations=(
+            simulator.get_integrator().get_num_derivative_evaluations()))

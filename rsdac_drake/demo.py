@@ -55,6 +55,28 @@ def two_link_setup() -> DemoSetup:
         settle_time=2.0)
 
 
+def iiwa_setup() -> DemoSetup:
+    """The seven-joint arm: iiwa 14 nominal model against the heavier true
+    arm with a 2 kg tip payload (docs/models.md), sinusoids on every joint,
+    friction and a disturbance torque. Gains: see :func:`iiwa_params`."""
+    n = 7
+    return DemoSetup(
+        robot=get_robot("iiwa14"),
+        trajectory=SinusoidalTrajectory(
+            q0=[0.0, 0.5, 0.0, -1.0, 0.0, 0.6, 0.0],
+            amplitude=[0.5, 0.3, 0.4, 0.4, 0.5, 0.4, 0.5],
+            frequency=[0.2, 0.25, 0.3, 0.2, 0.35, 0.3, 0.4]),
+        initial_error=np.full(n, 0.02),
+        settle_time=2.0, viscous=1.0, coulomb=2.0,
+        disturbance_amplitude=(2.0,) * n, disturbance_frequency=(0.5,) * n)
+
+
+def iiwa_params() -> RdacParams:
+    """Boundary-layer gains for the iiwa set-up (k_a = 50 N m s/rad: the
+    reflected rotor inertia, about 1.2 to 8.6 kg m², dominates M)."""
+    return RdacParams(k_a=50.0)
+
+
 def run_demo(duration: float = 10.0, params: RdacParams | None = None,
              controllers=DEMO_CONTROLLERS, setup: DemoSetup | None = None
              ) -> dict[str, ClosedLoopLog]:

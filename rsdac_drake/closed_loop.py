@@ -42,8 +42,12 @@ _DIAGNOSTICS = ("sliding_variable", "nominal_torque", "robust_torque",
 
 
 def default_simulator_config() -> SimulatorConfig:
-    """Error-controlled RK3 at accuracy 1e-5, max step 10 ms."""
-    return SimulatorConfig(integration_scheme="runge_kutta3", accuracy=1e-5,
+    """Error-controlled RK3 at accuracy 1e-4, max step 10 ms.
+
+    docs/performance.md shows the tracking metrics of the demo set-ups are
+    the same to 4 significant digits at accuracy 1e-5, at about half the
+    cost."""
+    return SimulatorConfig(integration_scheme="runge_kutta3", accuracy=1e-4,
                            max_step_size=0.01)
 
 

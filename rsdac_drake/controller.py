@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -11,7 +12,8 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from .dynamics import ManipulatorDynamics
 from .feedforward import NominalFeedforwardTable
-from .law import adaptation_rate, regressor, robust_term, tracking_signals
+from .law import (adaptation_rate, regressor_powers, robust_term,
+                  tracking_signals)
 from .params import RdacParams
 
 
@@ -61,7 +63,7 @@ class _Solution:
         self.T_n = np.zeros(n)
         self.T_r = np.zeros(n)
         self.phi_hat = np.zeros(2)
-        self.R_e_s = (np.zeros(3), np.zeros(m - 3))
+        self.R_e_s = np.zeros(m)
         self.state_rate = np.zeros(m)
 
     def __deepcopy__(self, memo):
@@ -209,9 +211,17 @@ class RobustAdaptiveController(LeafSystem):
         self._gamma_u = params.gamma_u()
         self._omega_r = float(params.omega_r)
         self._omega_u = float(params.omega_u)
-        self._B_inv = np.linalg.inv(
-            np.asarray(nominal_plant.MakeActuationMatrix(), dtype=float))
         m = 3 + self._p + 1
+        # Γ and ω of eqs. (7), (8) over the whole state [â, b̂].
+        self._gamma = np.concatenate([self._gamma_r, self._gamma_u])
+        self._omega = np.concatenate([np.full(3, self._omega_r),
+                                      np.full(self._p + 1, self._omega_u)])
+        self._powers = np.concatenate([np.arange(3.0),
+                                       np.arange(self._p + 1.0)])
+        B = np.asarray(nominal_plant.MakeActuationMatrix(), dtype=float)
+        # B⁻¹ maps T to actuation; None when B = I (the usual case).
+        self._B_inv = (None if np.array_equal(B, np.eye(n))
+                       else np.linalg.inv(B))
         self._num_states = m
 
         initial_state = np.concatenate([params.a_hat_initial,
@@ -231,10 +241,7 @@ class RobustAdaptiveController(LeafSystem):
             state_ticket = self.xd_ticket()
         # The leakage factors e^{-λωh} of the exact discretization.
         if sample_period is not None:
-            self._decay_r = np.exp(-self._gamma_r * self._omega_r
-                                   * sample_period)
-            self._decay_u = np.exp(-self._gamma_u * self._omega_u
-                                   * sample_period)
+            self._decay = np.exp(-self._gamma * self._omega * sample_period)
 
         self._estimated_state = self.DeclareVectorInputPort(
             "estimated_state", BasicVector(2 * n))
@@ -275,6 +282,7 @@ class RobustAdaptiveController(LeafSystem):
             def declare(name, size, field):
                 group, rows = held[field]
                 B_inv = self._B_inv if field == "actuation" else None
+                # (None also when B = I: then actuation is T itself.)
 
                 def calc(context, output):
                     value = context.get_discrete_state(group).value()[rows]
@@ -355,26 +363,31 @@ class RobustAdaptiveController(LeafSystem):
             context.get_mutable_discrete_state(0).SetFromVector(x)
 
     # ---- computation ------------------------------------------------------
-    def _eval_finite(self, port, context) -> np.ndarray:
-        value = port.Eval(context)
-        if not np.all(np.isfinite(value)):
-            raise RuntimeError(
-                f"RobustAdaptiveController: input port '{port.get_name()}' "
-                f"has a non-finite value {value}; check the system that "
-                "drives it (no torque is computed from NaN or inf)")
-        return value
+    def _check_finite(self, context, values) -> None:
+        """Raises RuntimeError naming the first non-finite input or state."""
+        names = [port.get_name() for port in (
+            self._estimated_state, self._desired_state,
+            self._desired_acceleration)]
+        for name, value in zip(names + ["adaptive state [â, b̂]"], values):
+            if not np.all(np.isfinite(value)):
+                what = (f"input port '{name}'" if name in names else
+                        "the adaptive state [â, b̂] (the integration "
+                        "diverged?)")
+                raise RuntimeError(
+                    f"RobustAdaptiveController: {what} has a non-finite "
+                    f"value {value}; check the system that drives it (no "
+                    "torque is computed from NaN or inf)")
 
     def _calc_solution(self, context, abstract_value):
         sol = abstract_value.get_mutable_value()
         n = self._n
-        x = self._eval_finite(self._estimated_state, context)
-        x_d = self._eval_finite(self._desired_state, context)
-        a_d = self._eval_finite(self._desired_acceleration, context)
+        x = self._estimated_state.Eval(context)
+        x_d = self._desired_state.Eval(context)
+        a_d = self._desired_acceleration.Eval(context)
         state = self._adaptive_state(context)
-        if not np.all(np.isfinite(state)):
-            raise RuntimeError(
-                "RobustAdaptiveController: the adaptive state [â, b̂] is not "
-                f"finite ({state}); the integration diverged")
+        # One cheap test on the hot path; the slow one only names the culprit.
+        if not math.isfinite(x.sum() + x_d.sum() + a_d.sum() + state.sum()):
+            self._check_finite(context, (x, x_d, a_d, state))
         a_hat, b_hat = state[:3], state[3:]
         q, v = x[:n], x[n:]
         q_d, v_d = x_d[:n], x_d[n:]
@@ -385,17 +398,16 @@ class RobustAdaptiveController(LeafSystem):
             M0, C0, G0 = self._table.eval(t)
             T_model = M0 @ s.e_r_ddot + C0 @ s.e_r_dot + G0
         else:
-            dyn = sol.dynamics
-            T_model = (dyn.mass_matrix(q_d) @ s.e_r_ddot
-                       + dyn.coriolis_product(q_d, v_d, s.e_r_dot)
-                       + dyn.gravity(q_d))
+            # M₀(q_d) ë_r + C₀(q_d, q̇_d) ė_r + G₀(q_d), in one pass.
+            T_model = sol.dynamics.manipulator_torque(q_d, v_d, s.e_r_dot,
+                                                      s.e_r_ddot)
         T_n = T_model - self._k_a * s.e_s
 
-        e_s_norm = float(np.sqrt(s.e_s @ s.e_s))
-        R_r = regressor(s.x_e_norm, 2)
-        R_u = regressor(s.x_e_norm, self._p)
-        phi_r = float(R_r @ a_hat)
-        phi_u = float(R_u @ b_hat)
+        e_s_norm = math.sqrt(s.e_s @ s.e_s)
+        # [R_r, R_u] = ‖x_e‖^[0, 1, 2, 0, 1, ..., p], in one call.
+        R = regressor_powers(s.x_e_norm, self._powers)
+        phi_r = float(R[:3] @ a_hat)
+        phi_u = float(R[3:] @ b_hat)
         if self._use_robust_term:
             xi = self._params.xi(t)
             T_r = (robust_term(phi_r, s.e_s, e_s_norm, xi)
@@ -403,24 +415,22 @@ class RobustAdaptiveController(LeafSystem):
         else:
             T_r = np.zeros(n)
         T = T_n + T_r
-        if not np.all(np.isfinite(T)):
+        if not math.isfinite(T.sum()):
             raise RuntimeError(
                 f"RobustAdaptiveController: the torque is not finite at t = "
                 f"{t} (T^n = {T_n}, T^r = {T_r}); the state or the gains "
                 "overflowed")
 
         sol.generalized_force = T
-        sol.actuation = self._B_inv @ T
+        sol.actuation = T if self._B_inv is None else self._B_inv @ T
         sol.e_s = s.e_s
         sol.T_n = T_n
         sol.T_r = T_r
         sol.phi_hat = np.array([phi_r, phi_u])
-        sol.R_e_s = (R_r * e_s_norm, R_u * e_s_norm)
-        sol.state_rate = np.concatenate([
-            adaptation_rate(self._gamma_r, R_r, e_s_norm, self._omega_r,
-                            a_hat),
-            adaptation_rate(self._gamma_u, R_u, e_s_norm, self._omega_u,
-                            b_hat)])
+        sol.R_e_s = R * e_s_norm
+        # Eqs. (7), (8) side by side: Γ (Rᵀ ‖e_s‖ − ω ĝ) for ĝ = [â, b̂].
+        sol.state_rate = adaptation_rate(self._gamma, R, e_s_norm,
+                                         self._omega, state)
 
     def _calc_adaptive_state(self, context, output):
         output.SetFromVector(self._adaptive_state(context))
@@ -448,12 +458,10 @@ class RobustAdaptiveController(LeafSystem):
         """One sample: compute T_k, hold it, advance [â, b̂] by one period."""
         sol = self._solution.Eval(context)
         a_hat, b_hat = self.get_adaptive_state(context)
-        R_r_e_s, R_u_e_s = sol.R_e_s
-        discrete_state.get_mutable_vector(0).SetFromVector(np.concatenate([
-            self._decay_r * a_hat
-            + (1.0 - self._decay_r) * R_r_e_s / self._omega_r,
-            self._decay_u * b_hat
-            + (1.0 - self._decay_u) * R_u_e_s / self._omega_u]))
+        state = np.concatenate([a_hat, b_hat])
+        discrete_state.get_mutable_vector(0).SetFromVector(
+            self._decay * state
+            + (1.0 - self._decay) * sol.R_e_s / self._omega)
         if self._computation_delay:
             discrete_state.get_mutable_vector(2).SetFromVector(
                 context.get_discrete_state(1).value()[:self._n])

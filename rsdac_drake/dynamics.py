@@ -15,6 +15,16 @@ whose bilinear form B(y, z) = C(q, y) z is symmetric (Property 3). So
 - autodiff:      C(q, v) = ½ ∂c/∂v                            (AutoDiffXd plant)
 
 The two methods are independent and the tests check one against the other.
+
+The controller needs M(q) a + C(q, v) y + G(q) at one q (T^n with q = q_d,
+v = q̇_d, y = ė_r, a = ë_r). :meth:`ManipulatorDynamics.manipulator_torque`
+gets it from two inverse-dynamics calls, ID(q, w, a) = M(q) a + c(q, w)
+(``CalcInverseDynamics`` with no applied forces: no gravity, no damping):
+
+    M a + C(q, v) y = ¼ [ID(q, v + y, 2a) − ID(q, v − y, −2a)]
+
+(the polarization above, with the acceleration terms adding up to 4 M a).
+That is O(n) work and no mass matrix.
 """
 
 from __future__ import annotations
@@ -22,6 +32,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.autodiffutils import InitializeAutoDiff, ExtractGradient
 from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import MultibodyForces
 from pydrake.systems.framework import Context
 
 
@@ -55,6 +66,7 @@ class ManipulatorDynamics:
             plant.CreateDefaultContext())
         self._ad_plant = None
         self._ad_context = None
+        self._no_forces = MultibodyForces(plant)
 
     @property
     def plant(self) -> MultibodyPlant:
@@ -123,6 +135,18 @@ class ManipulatorDynamics:
                                      InitializeAutoDiff(v).reshape(-1))
         c = self._ad_plant.CalcBiasTerm(self._ad_context)
         return 0.5 * ExtractGradient(c)
+
+    def manipulator_torque(self, q, v, y, a) -> np.ndarray:
+        """M(q) a + C(q, v) y + G(q), from two inverse-dynamics calls (see
+        the module docstring)."""
+        plant, context = self._plant, self._context
+        plant.SetPositions(context, q)
+        plant.SetVelocities(context, v + y)
+        plus = plant.CalcInverseDynamics(context, 2.0 * a, self._no_forces)
+        plant.SetVelocities(context, v - y)
+        minus = plant.CalcInverseDynamics(context, -2.0 * a, self._no_forces)
+        return (0.25 * (plus - minus)
+                - plant.CalcGravityGeneralizedForces(context))
 
     # ---- internals --------------------------------------------------------
     def _bias_at_current_q(self, v) -> np.ndarray:

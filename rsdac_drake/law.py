@@ -51,6 +51,12 @@ def regressor(x_e_norm: float, degree: int) -> np.ndarray:
     return x_e_norm ** np.arange(degree + 1, dtype=float)
 
 
+def regressor_powers(x_e_norm: float, powers: np.ndarray) -> np.ndarray:
+    """‖x_e‖ ** powers: several regressors at once, e.g. [R_r, R_u] with
+    powers = [0, 1, 2, 0, 1, ..., p]."""
+    return np.power(x_e_norm, powers)
+
+
 def robust_term(phi_hat: float, e_s: np.ndarray, e_s_norm: float,
                 xi: float) -> np.ndarray:
     """One term of eq. (9): -φ̂² e_s / (‖e_s‖ φ̂ + ξ).
@@ -65,6 +71,7 @@ def robust_term(phi_hat: float, e_s: np.ndarray, e_s_norm: float,
 
 
 def adaptation_rate(gamma_diag: np.ndarray, R: np.ndarray, e_s_norm: float,
-                    omega: float, g_hat: np.ndarray) -> np.ndarray:
-    """Eqs. (7), (8): Γ (Rᵀ ‖e_s‖ - ω ĝ), with Γ = diag(gamma_diag)."""
+                    omega, g_hat: np.ndarray) -> np.ndarray:
+    """Eqs. (7), (8): Γ (Rᵀ ‖e_s‖ - ω ĝ), with Γ = diag(gamma_diag) and ω a
+    scalar or one leakage per component."""
     return gamma_diag * (R * e_s_norm - omega * g_hat)

@@ -11,7 +11,8 @@ second derivative exists.
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 
 class SinusoidalTrajectory:
@@ -98,21 +99,28 @@ class DesiredTrajectorySource(LeafSystem):
         self._trajectory = trajectory
         n = trajectory.num_joints
         self._n = n
-        self.DeclareVectorOutputPort(
-            "desired_state", BasicVector(2 * n), self._calc_state,
+        # One trajectory evaluation per time serves both outputs.
+        self._sample = self.DeclareCacheEntry(
+            description="(q_d, q̇_d, q̈_d) at the context time",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(np.zeros(3 * n)),
+                calc=self._calc_sample),
             prerequisites_of_calc={self.time_ticket()})
         self.DeclareVectorOutputPort(
-            "desired_acceleration", BasicVector(n), self._calc_acceleration,
-            prerequisites_of_calc={self.time_ticket()})
+            "desired_state", BasicVector(2 * n),
+            lambda context, output: output.SetFromVector(
+                self._sample.Eval(context)[:2 * n]),
+            prerequisites_of_calc={self._sample.ticket()})
+        self.DeclareVectorOutputPort(
+            "desired_acceleration", BasicVector(n),
+            lambda context, output: output.SetFromVector(
+                self._sample.Eval(context)[2 * n:]),
+            prerequisites_of_calc={self._sample.ticket()})
 
     @property
     def trajectory(self):
         return self._trajectory
 
-    def _calc_state(self, context, output):
-        q, v, _ = self._trajectory.eval(context.get_time())
-        output.SetFromVector(np.concatenate([q, v]))
-
-    def _calc_acceleration(self, context, output):
-        _, _, a = self._trajectory.eval(context.get_time())
-        output.SetFromVector(a)
+    def _calc_sample(self, context, value):
+        q, v, a = self._trajectory.eval(context.get_time())
+        value.set_value(np.concatenate([q, v, a]))

@@ -3,6 +3,7 @@ not "it ran"."""
 
 import numpy as np
 import pytest
+from pydrake.systems.analysis import SimulatorConfig
 
 from rsdac_drake import (NominalFeedforwardTable, RdacParams,
                          RobustAdaptiveController, load_plant,
@@ -114,7 +115,11 @@ def test_feedforward_table_run_matches_online_run(setup, params):
         runs.append(simulate_closed_loop(
             setup.robot.true_url, controller, setup.trajectory,
             duration=duration, uncertainty=setup.make_uncertainty(),
-            initial_error=setup.initial_error))
+            initial_error=setup.initial_error,
+            # Tight, so the comparison sees the table, not the integrator.
+            simulator_config=SimulatorConfig(
+                integration_scheme="runge_kutta3", accuracy=1e-7,
+                max_step_size=0.01)))
     online, tabulated = runs
     # Between knots the table interpolates linearly (0.5 ms spacing): the
     # trajectories agree to well inside the tracking error itself.

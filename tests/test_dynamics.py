@@ -144,6 +144,12 @@ class TestSpongTwoLink:
         np.testing.assert_allclose(two_link.bias(q, v), spong_C(q, v) @ v,
                                    **SPONG_TOL)
 
+    def test_manipulator_torque(self, two_link, g, seed):
+        q, v, y, a = _random_state(np.random.default_rng(seed), 2, np.pi)
+        np.testing.assert_allclose(
+            two_link.manipulator_torque(q, v, y, a),
+            spong_M(q) @ a + spong_C(q, v) @ y + spong_G(q, g), **SPONG_TOL)
+
 
 def test_spong_reference_is_itself_consistent():
     """Guards the hand-written reference: its Ṁ - 2C is skew (Property 2)."""
@@ -229,6 +235,18 @@ class TestProperties:
                                    atol=1e-10 * scale)
         np.testing.assert_allclose(d.coriolis_matrix_autodiff(q, v) @ v, b,
                                    rtol=0, atol=1e-10 * scale)
+
+    def test_manipulator_torque_matches_the_separate_terms(self, dynamics,
+                                                           key, seed):
+        # Inverse-dynamics polarization against M a + C(q, v) y + G, each
+        # term computed by its own Drake call (the true models' damping
+        # must not enter: it is not part of M, C, G).
+        d = dynamics[key]
+        q, v, y, a = _state(key, seed)
+        expected = (d.mass_matrix(q) @ a + d.coriolis_product(q, v, y)
+                    + d.gravity(q))
+        np.testing.assert_allclose(d.manipulator_torque(q, v, y, a),
+                                   expected, rtol=1e-10, atol=1e-9)
 
     def test_bias_is_quadratic_in_v(self, dynamics, key, seed):
         """No velocity-linear terms (e.g. joint damping) leak into C q̇."""

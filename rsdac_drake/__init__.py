@@ -13,6 +13,9 @@ from .robots import ROBOTS, add_models_package, add_plant, get_robot, \
 from .baselines import make_idc, matched_idc_gains
 from .closed_loop import CONTROLLERS, ClosedLoopLog, make_controller, \
     simulate_closed_loop
+from .certificate import GuaranteePrediction, RunCertificate, certify_run, \
+    fit_uncertainty_bounds, inertia_bounds, joint_damping, \
+    lyapunov_envelope, predict_guarantee
 
 __all__ = [
     "RdacParams", "ManipulatorDynamics", "NominalFeedforwardTable",
@@ -21,5 +24,7 @@ __all__ = [
     "UnstructuredUncertainty", "ROBOTS", "add_models_package", "add_plant",
     "get_robot", "load_plant", "models_path", "make_idc",
     "matched_idc_gains", "CONTROLLERS", "ClosedLoopLog", "make_controller",
-    "simulate_closed_loop",
+    "simulate_closed_loop", "GuaranteePrediction", "RunCertificate",
+    "certify_run", "fit_uncertainty_bounds", "inertia_bounds",
+    "joint_damping", "lyapunov_envelope", "predict_guarantee",
 ]

@@ -46,3 +46,55 @@ def plot_comparison(logs, path, title: str = "") -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_certificate(cert, path) -> Path:
+    """Writes a PNG of a :class:`~rsdac_drake.certificate.RunCertificate`:
+    V(t) under its Theorem 1 envelope (log scale, with the ultimate level
+    V_r), ‖e_s‖ and ‖e‖ under theirs (Theorem 1 and Lemma 1), and the actual
+    uncertainty ‖ΔR_r + T_u‖ under the fitted bound R_r a + R_u b. Returns
+    the path."""
+    fig, axes = plt.subplots(4, 1, figsize=(9, 10.5), sharex=True,
+                             constrained_layout=True)
+    t = cert.t
+    tiny = 1e-12
+
+    def log_panel(ax, value, envelope, ball, value_label, envelope_label,
+                  ball_label, ylabel):
+        ax.semilogy(t, np.maximum(value, tiny), color="C0", label=value_label)
+        ax.semilogy(t, np.maximum(envelope, tiny), color="C3",
+                    label=envelope_label)
+        ax.axhline(ball, color="C2", linestyle="--", linewidth=1.0,
+                   label=ball_label)
+        ax.set_ylabel(ylabel)
+        ax.legend(loc="best", fontsize="small", ncol=3, framealpha=0.8)
+        ax.grid(True, which="both", alpha=0.3)
+
+    log_panel(axes[0], cert.V, cert.V_envelope, cert.V_r, "V (run)",
+              "envelope (Theorem 1)", f"V_r = {cert.V_r:.3g}", "V")
+    log_panel(axes[1], cert.e_s_norm, cert.e_s_envelope, cert.e_s_ball,
+              "‖e_s‖ (run)", "sqrt(2 V_env / Q_min)",
+              f"ball {cert.e_s_ball:.3g}", "‖e_s‖ (rad/s)")
+    log_panel(axes[2], cert.e_norm, cert.e_envelope, cert.e_ball,
+              "‖e‖ (run)", "envelope (Lemma 1)", f"ball {cert.e_ball:.3g}",
+              "‖e‖ (rad)")
+    ax = axes[3]
+    ax.plot(t, cert.uncertainty_norm, color="C0", linewidth=0.8,
+            label="‖ΔR_r + T_u‖ (actual)")
+    ax.plot(t, cert.bound, color="C3", label="R_r a + R_u b (fitted bound)")
+    ax.set_ylabel("torque (N m)")
+    ax.set_ylim(bottom=0.0)
+    ax.legend(loc="best", fontsize="small", ncol=2, framealpha=0.8)
+    ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("t (s)")
+    verdict = "holds" if cert.holds else "VIOLATED"
+    ball = ("never" if cert.time_to_ball is None
+            else f"{cert.time_to_ball:.2f} s")
+    fig.suptitle(f"Theorem 1 {verdict}: max V/V_env = {cert.max_ratio:.3g}, "
+                 f"γ₀ = {cert.gamma0:.3g} 1/s, γ = {cert.gamma:.3g}, "
+                 f"in V ≤ V_r from {ball}")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -80,8 +80,10 @@ class ClosedLoopLog:
 
     ``q_d``, ``v_d``, ``a_d`` are the desired trajectory as the controller
     saw it. ``tau`` is the controller's generalized force T, ``tau_u`` the
-    unstructured uncertainty T_u; ``diagnostics`` holds RDAC's diagnostic
-    outputs by port name (empty for other controllers).
+    output of the T_u block (the true plant's joint damping D q̇, also part
+    of the paper's T_u, is not included: see ``certificate.joint_damping``);
+    ``diagnostics`` holds RDAC's diagnostic outputs by port name (empty for
+    other controllers).
     """
 
     name: str

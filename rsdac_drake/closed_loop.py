@@ -18,21 +18,24 @@ from __future__ import annotations
 
 import dataclasses
 import time as _time
+from typing import Callable
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.analysis import (ApplySimulatorConfig, Simulator,
                                       SimulatorConfig)
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.geometry import MeshcatVisualizer
+from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import Adder, ConstantVectorSource, \
     LogVectorOutput
 
 from .baselines import make_idc
 from .controller import RobustAdaptiveController
 from .params import RdacParams
-from .robots import add_plant
+from .robots import Mismatch, add_plant
 from .trajectories import DesiredTrajectorySource
-from .uncertainty import UnstructuredUncertainty
+from .uncertainty import SensorNoise, TorqueLimiter, UnstructuredUncertainty
 
 CONTROLLERS = ("rdac", "rdac_nominal", "idc")
 """Controller kinds :func:`make_controller` builds."""
@@ -99,6 +102,8 @@ class ClosedLoopLog:
     wall_time: float
     num_steps: int
     num_derivative_evaluations: int = 0
+    diverged: bool = False
+    divergence_reason: str = ""
 
     @property
     def e(self) -> np.ndarray:
@@ -116,7 +121,14 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
                          initial_error=None, time_step: float = 0.0,
                          simulator_config: SimulatorConfig | None = None,
                          log_period: float = 2e-3,
-                         name: str = "") -> ClosedLoopLog:
+                         name: str = "",
+                         mismatch: Mismatch | None = None,
+                         sensor_noise: SensorNoise | None = None,
+                         torque_limits=None,
+                         error_cap: float | None = None,
+                         progress: Callable[[float], None] | None = None,
+                         meshcat=None,
+                         record_meshcat: bool = False) -> ClosedLoopLog:
     """Simulates ``controller`` on the true plant at ``true_url``.
 
     Args:
@@ -134,14 +146,34 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         simulator_config: integrator settings; default
             :func:`default_simulator_config`.
         log_period: sampling period of the logs (s).
+        mismatch: a :class:`~rsdac_drake.robots.Mismatch` applied to the
+            model at ``true_url`` (e.g. a nominal URDF plus a recipe).
+        sensor_noise: a :class:`~rsdac_drake.uncertainty.SensorNoise` between
+            the plant's state and the controller's ``estimated_state``.
+        torque_limits: per-joint effort limits (N m); the commanded torque
+            is clipped to them before it reaches the plant. ``tau`` logs the
+            commanded torque, ``diagnostics["saturated"]`` where it clipped.
+        error_cap: stop the run, marked diverged, once ‖e‖ exceeds this (rad)
+            or the state is not finite. A controller that raises on a
+            non-finite input also ends the run as diverged. The logs up to
+            that point are returned.
+        progress: called with the simulated time after every step.
+        meshcat: a ``pydrake.geometry.Meshcat`` to draw the true robot in.
+        record_meshcat: with ``meshcat``, record the run and publish the
+            recording at the end (``meshcat.StaticHtml()`` then saves a
+            self-contained replay).
     """
     if not (np.isfinite(duration) and duration > 0.0):
         raise ValueError(f"duration must be finite and > 0; got {duration!r}")
     if not (np.isfinite(log_period) and log_period > 0.0):
         raise ValueError(f"log_period must be finite and > 0; got "
                          f"{log_period!r}")
+    if error_cap is not None and not (np.isfinite(error_cap)
+                                      and error_cap > 0.0):
+        raise ValueError(f"error_cap must be finite and > 0, or None; got "
+                         f"{error_cap!r}")
     builder = DiagramBuilder()
-    plant, _ = add_plant(builder, true_url, time_step)
+    plant, scene_graph = add_plant(builder, true_url, time_step, mismatch)
     n = plant.num_velocities()
     if trajectory.num_joints != n:
         raise ValueError(f"the trajectory has {trajectory.num_joints} joints,"
@@ -156,19 +188,33 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         plant.num_actuated_dofs())))
 
     state = plant.get_state_output_port()
-    builder.Connect(state, controller.GetInputPort("estimated_state"))
+    measured = state
+    if sensor_noise is not None:
+        builder.AddSystem(sensor_noise)
+        builder.Connect(state, sensor_noise.GetInputPort("state"))
+        measured = sensor_noise.GetOutputPort("noisy_state")
+    builder.Connect(measured, controller.GetInputPort("estimated_state"))
     builder.Connect(source.GetOutputPort("desired_state"),
                     controller.GetInputPort("desired_state"))
     builder.Connect(source.GetOutputPort("desired_acceleration"),
                     controller.GetInputPort("desired_acceleration"))
     builder.Connect(state, uncertainty.GetInputPort("state"))
     torque = controller.GetOutputPort("generalized_force")
-    builder.Connect(torque, adder.get_input_port(0))
+    applied = torque
+    limiter = None
+    if torque_limits is not None:
+        limiter = builder.AddSystem(TorqueLimiter(torque_limits))
+        builder.Connect(torque, limiter.GetInputPort("generalized_force"))
+        applied = limiter.GetOutputPort("generalized_force")
+    builder.Connect(applied, adder.get_input_port(0))
     builder.Connect(uncertainty.GetOutputPort("generalized_force"),
                     adder.get_input_port(1))
     builder.Connect(adder.get_output_port(),
                     plant.get_applied_generalized_force_input_port())
     builder.Connect(zero.get_output_port(), plant.get_actuation_input_port())
+    visualizer = (None if meshcat is None else
+                  MeshcatVisualizer.AddToBuilder(builder, scene_graph,
+                                                 meshcat))
 
     loggers = {
         "state": LogVectorOutput(state, builder, log_period),
@@ -180,26 +226,70 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         "tau_u": LogVectorOutput(uncertainty.GetOutputPort("uncertainty"),
                                  builder, log_period),
     }
-    for port_name in _DIAGNOSTICS:
-        if controller.HasOutputPort(port_name):
-            loggers[port_name] = LogVectorOutput(
-                controller.GetOutputPort(port_name), builder, log_period)
+    diagnostics = [port_name for port_name in _DIAGNOSTICS
+                   if controller.HasOutputPort(port_name)]
+    for port_name in diagnostics:
+        loggers[port_name] = LogVectorOutput(
+            controller.GetOutputPort(port_name), builder, log_period)
+    if limiter is not None:
+        loggers["saturated"] = LogVectorOutput(
+            limiter.GetOutputPort("saturated"), builder, log_period)
+        diagnostics.append("saturated")
     diagram = builder.Build()
 
     simulator = Simulator(diagram)
     ApplySimulatorConfig(simulator_config or default_simulator_config(),
                          simulator)
     context = simulator.get_mutable_context()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    if mismatch is not None:
+        # The robot is the last model instance add_plant added.
+        mismatch.apply(plant, plant_context,
+                       ModelInstanceIndex(plant.num_model_instances() - 1))
     q_d0, v_d0, _ = trajectory.eval(0.0)
     q0 = q_d0 + (np.zeros(n) if initial_error is None
                  else np.asarray(initial_error, dtype=float))
-    plant_context = plant.GetMyMutableContextFromRoot(context)
     plant.SetPositions(plant_context, q0)
     plant.SetVelocities(plant_context, v_d0)
-    simulator.Initialize()
+
+    status = {"diverged": False, "reason": ""}
+    if error_cap is not None or progress is not None:
+        def monitor(root_context):
+            t = root_context.get_time()
+            if progress is not None:
+                progress(t)
+            if error_cap is not None:
+                x = plant.GetOutputPort("state").Eval(
+                    plant.GetMyContextFromRoot(root_context))
+                q_d, _, _ = trajectory.eval(t)
+                e_norm = float(np.linalg.norm(x[:n] - q_d))
+                if not (np.all(np.isfinite(x)) and e_norm <= error_cap):
+                    status["diverged"] = True
+                    status["reason"] = (
+                        f"‖e‖ = {e_norm:.3g} rad exceeded the cap "
+                        f"{error_cap:g} at t = {t:.4g} s"
+                        if np.isfinite(e_norm) else
+                        f"non-finite state at t = {t:.4g} s")
+                    return EventStatus.ReachedTermination(
+                        diagram, status["reason"])
+            return EventStatus.DidNothing()
+        simulator.set_monitor(monitor)
+
+    if visualizer is not None and record_meshcat:
+        visualizer.StartRecording()
     start = _time.perf_counter()
-    simulator.AdvanceTo(duration)
+    try:
+        simulator.Initialize()
+        simulator.AdvanceTo(duration)
+    except RuntimeError as error:
+        if error_cap is None:
+            raise
+        status["diverged"] = True
+        status["reason"] = f"simulation stopped: {error}"
     wall_time = _time.perf_counter() - start
+    if visualizer is not None and record_meshcat:
+        visualizer.StopRecording()
+        visualizer.PublishRecording()
 
     def data(key):
         return loggers[key].FindLog(context).data().T.copy()
@@ -211,8 +301,9 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         q=x[:, :n], v=x[:, n:], q_d=x_d[:, :n], v_d=x_d[:, n:],
         a_d=data("a_d"),
         tau=data("tau"), tau_u=data("tau_u"),
-        diagnostics={k: data(k) for k in _DIAGNOSTICS if k in loggers},
+        diagnostics={k: data(k) for k in diagnostics},
         wall_time=wall_time,
         num_steps=simulator.get_num_steps_taken(),
         num_derivative_evaluations=(
-            simulator.get_integrator().get_num_derivative_evaluations()))
+            simulator.get_integrator().get_num_derivative_evaluations()),
+        diverged=status["diverged"], divergence_reason=status["reason"])

@@ -1,17 +1,38 @@
-"""Tracking metrics of a run, on uniformly sampled logs.
+"""Tracking metrics of a run, on sampled logs.
 
 Definitions (t_s is the settling time, K samples t_k, ‖·‖ the Euclidean norm
-over joints):
+over joints); docs/metrics.md has one line per metric with its unit:
 
 - ``rms_error``: sqrt(mean_k ‖e(t_k)‖²) over t_k ≥ t_s (rad)
 - ``max_error``: max_k ‖e(t_k)‖ over t_k ≥ t_s (rad)
 - ``peak_torque``: max over all samples and joints of |T_i| (N m)
 - ``torque_energy``: ∫ ‖T‖² dt over the whole run, trapezoidal (N² m² s)
+- ``settling_time``: the first t_k from which ‖e‖ ≤ r up to the end (s)
+- ``torque_total_variation``: Σ_k Σ_i |T_i(t_{k+1}) - T_i(t_k)| (N m), and
+  its rate per second of the run (N m/s): chattering
+- ``saturation_fraction``: the fraction of the run's time during which some
+  |T_i| ≥ T̄_i (trapezoidal time weights)
+- ``peak_torque_ratio``: max_i max_k |T_i| / T̄_i
+- ``diverged``: a NaN or inf anywhere, or max_k ‖e‖ > a cap
+
+:func:`all_metrics` computes all of them; :func:`tracking_metrics` the first
+four for a :class:`~rsdac_drake.closed_loop.ClosedLoopLog`.
+
+Arrays are (K, n) (one row per sample) or (K,) for one joint; ``t`` is (K,)
+and increasing.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+DEFAULT_ERROR_CAP = 10.0
+"""‖e‖ (rad) above which :func:`diverged` calls a run diverged: more than
+1.5 turns away from the desired trajectory, far beyond a poor tracking error
+(in the README's demo table the worst controller stays within 0.3 rad
+after settling)."""
 
 
 def _trapezoid(y: np.ndarray, t: np.ndarray) -> float:
@@ -52,4 +73,200 @@ def tracking_metrics(log, settle_time: float) -> dict:
         "max_error": max_error(log.t, log.e, settle_time),
         "peak_torque": peak_torque(log.tau),
         "torque_energy": torque_energy(log.t, log.tau),
+    }
+
+
+# ---------------------------------------------------------------------------
+# Input checks
+# ---------------------------------------------------------------------------
+def _times(t, who: str) -> np.ndarray:
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.size == 0:
+        raise ValueError(f"{who}: t must be a non-empty flat array of sample "
+                         f"times; got shape {t.shape}")
+    if t.size > 1 and np.any(np.diff(t) < 0.0):
+        raise ValueError(f"{who}: t must be non-decreasing")
+    return t
+
+
+def _samples(name: str, x, who: str, num_samples: int | None = None
+             ) -> np.ndarray:
+    """x as (K, n): a flat (K,) array is one joint."""
+    x = np.asarray(x, dtype=float)
+    if x.ndim == 1:
+        x = x.reshape(-1, 1)
+    if x.ndim != 2 or x.shape[0] == 0:
+        raise ValueError(f"{who}: {name} must be (K, n) or (K,) with K >= 1 "
+                         f"samples; got shape {x.shape}")
+    if num_samples is not None and x.shape[0] != num_samples:
+        raise ValueError(f"{who}: {name} has {x.shape[0]} samples, t has "
+                         f"{num_samples}")
+    return x
+
+
+def _limits(limits, n: int, who: str) -> np.ndarray:
+    array = np.asarray(limits, dtype=float)
+    if array.ndim > 1 or (array.ndim == 1 and array.size != n):
+        raise ValueError(f"{who}: limits must be a number or {n} values (one "
+                         f"per joint); got {limits!r}")
+    if np.any(np.isnan(array)) or np.any(array <= 0.0):
+        raise ValueError(f"{who}: limits must be > 0 (+inf for no limit); "
+                         f"got {limits!r}")
+    return np.broadcast_to(array, (n,))
+
+
+def _norms(e) -> np.ndarray:
+    return np.linalg.norm(e, axis=1)
+
+
+# ---------------------------------------------------------------------------
+# Error metrics
+# ---------------------------------------------------------------------------
+def settling_time(t, e, radius: float) -> float | None:
+    """The first sample time t_k from which ‖e‖ ≤ radius at every sample up
+    to the end: t_0 if the error is always inside (0 for a log that starts
+    at 0), None if the last sample is outside. A NaN counts as outside.
+
+    Sample-based: the true entry into the ball lies in (t_{k-1}, t_k], so the
+    answer is at most one sample period late.
+    """
+    who = "settling_time"
+    t = _times(t, who)
+    e = _samples("e", e, who, t.size)
+    if not (math.isfinite(radius) and radius >= 0.0):
+        raise ValueError(f"{who}: radius must be finite and >= 0; got "
+                         f"{radius!r}")
+    outside = ~(_norms(e) <= radius)
+    if outside[-1]:
+        return None
+    last_outside = np.flatnonzero(outside)
+    k = int(last_outside[-1]) + 1 if last_outside.size else 0
+    return float(t[k])
+
+
+def final_error(e) -> float:
+    """‖e‖ at the last sample."""
+    e = _samples("e", e, "final_error")
+    return float(np.linalg.norm(e[-1]))
+
+
+def diverged(e, *arrays, cap: float = DEFAULT_ERROR_CAP) -> bool:
+    """True if ``e`` or any of ``arrays`` (torques, states, ...) holds a NaN
+    or inf, or if max_k ‖e(t_k)‖ > cap."""
+    if not (cap > 0.0):
+        raise ValueError(f"diverged: cap must be > 0; got {cap!r}")
+    e = _samples("e", e, "diverged")
+    for x in (e,) + arrays:
+        if not np.all(np.isfinite(np.asarray(x, dtype=float))):
+            return True
+    return bool(np.max(_norms(e)) > cap)
+
+
+# ---------------------------------------------------------------------------
+# Torque metrics
+# ---------------------------------------------------------------------------
+def torque_total_variation(tau) -> float:
+    """Σ_k Σ_i |T_i(t_{k+1}) - T_i(t_k)| (N m): how much the torque moves,
+    up and down; a chattering torque has a large one. Depends on the
+    sampling: it sees only the changes between samples."""
+    tau = _samples("tau", tau, "torque_total_variation")
+    return float(np.sum(np.abs(np.diff(tau, axis=0))))
+
+
+def torque_total_variation_rate(t, tau) -> float:
+    """:func:`torque_total_variation` divided by the duration t_K - t_0
+    (N m/s), to compare runs of different lengths."""
+    who = "torque_total_variation_rate"
+    t = _times(t, who)
+    tau = _samples("tau", tau, who, t.size)
+    duration = float(t[-1] - t[0])
+    if not duration > 0.0:
+        raise ValueError(f"{who}: the run must last > 0 s; got t from "
+                         f"{t[0]} to {t[-1]}")
+    return torque_total_variation(tau) / duration
+
+
+def saturation_fraction(t, tau, limits) -> float:
+    """The fraction of the run's time during which some joint is at or over
+    its limit, |T_i| ≥ T̄_i (so a torque clipped to exactly T̄_i counts).
+
+    Time-weighted by the trapezoidal rule: the indicator s_k (1 if any joint
+    is saturated at sample k) is integrated as ∫ s dt / (t_K - t_0), which
+    on a uniform log is (s_0/2 + s_1 + ... + s_{K-2} + s_{K-1}/2) / (K - 1).
+    A single sample gives s_0.
+    """
+    who = "saturation_fraction"
+    t = _times(t, who)
+    tau = _samples("tau", tau, who, t.size)
+    limit = _limits(limits, tau.shape[1], who)
+    s = np.any(np.abs(tau) >= limit, axis=1).astype(float)
+    duration = float(t[-1] - t[0])
+    if duration == 0.0:
+        return float(s.mean())
+    return _trapezoid(s, t) / duration
+
+
+def peak_torque_ratio(tau, limits) -> float:
+    """max over joints i and samples k of |T_i(t_k)| / T̄_i: 1 means a joint
+    reached its limit, above 1 that the controller asked for more."""
+    tau = _samples("tau", tau, "peak_torque_ratio")
+    limit = _limits(limits, tau.shape[1], "peak_torque_ratio")
+    return float(np.max(np.abs(tau) / limit))
+
+
+# ---------------------------------------------------------------------------
+# Everything at once
+# ---------------------------------------------------------------------------
+METRIC_KEYS = (
+    "rms_error", "max_error", "rms_error_whole_run", "max_error_whole_run",
+    "final_error", "settling_time", "peak_torque", "torque_energy",
+    "torque_total_variation", "torque_total_variation_rate",
+    "saturation_fraction", "peak_torque_ratio", "diverged")
+"""The keys of :func:`all_metrics`, in order (docs/metrics.md)."""
+
+
+def all_metrics(t, e, tau, settle_time: float, ball_radius: float,
+                effort_limits=None, error_cap: float = DEFAULT_ERROR_CAP
+                ) -> dict:
+    """Every metric of this module for one run (keys :data:`METRIC_KEYS`,
+    defined in docs/metrics.md).
+
+    Args:
+        t: (K,) sample times (s).
+        e: (K, n) tracking error e = q - q_d (rad).
+        tau: (K, n) torque T (N m).
+        settle_time: t_s, where ``rms_error`` and ``max_error`` start (s).
+        ball_radius: r of ``settling_time`` (rad).
+        effort_limits: T̄ per joint (or one number); None leaves
+            ``saturation_fraction`` and ``peak_torque_ratio`` None.
+        error_cap: the ‖e‖ above which the run counts as ``diverged``.
+
+    A diverged run still gets every key; its error and torque metrics may be
+    NaN or inf.
+    """
+    who = "all_metrics"
+    t = _times(t, who)
+    e = _samples("e", e, who, t.size)
+    tau = _samples("tau", tau, who, t.size)
+    duration = float(t[-1] - t[0])
+    saturated = ratio = None
+    if effort_limits is not None:
+        saturated = saturation_fraction(t, tau, effort_limits)
+        ratio = peak_torque_ratio(tau, effort_limits)
+    return {
+        "rms_error": rms_error(t, e, settle_time),
+        "max_error": max_error(t, e, settle_time),
+        "rms_error_whole_run": rms_error(t, e, float(t[0])),
+        "max_error_whole_run": max_error(t, e, float(t[0])),
+        "final_error": final_error(e),
+        "settling_time": settling_time(t, e, ball_radius),
+        "peak_torque": peak_torque(tau),
+        "torque_energy": torque_energy(t, tau),
+        "torque_total_variation": torque_total_variation(tau),
+        "torque_total_variation_rate": (
+            torque_total_variation_rate(t, tau) if duration > 0.0
+            else float("nan")),
+        "saturation_fraction": saturated,
+        "peak_torque_ratio": ratio,
+        "diverged": diverged(e, tau, cap=error_cap),
     }

@@ -5,14 +5,22 @@ A trajectory here is any object with ``eval(t) -> (q_d, q̇_d, q̈_d)`` and a
 ``num_joints`` attribute. :class:`SinusoidalTrajectory` is a sum of sinusoids
 (C^∞, as Assumption 4 asks); :class:`DrakeTrajectory` adapts any
 ``pydrake.trajectories.Trajectory`` (e.g. a ``PiecewisePolynomial``) whose
-second derivative exists.
+second derivative exists. :class:`MinimumJerkTrajectory` moves rest to rest
+through waypoints with quintic minimum-jerk segments;
+:class:`TabulatedTrajectory` interpolates a table of samples (e.g. a CSV
+file, :meth:`TabulatedTrajectory.from_csv`) with a C² cubic spline.
 """
 
 from __future__ import annotations
 
+import csv
+import os
+from pathlib import Path
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.trajectories import PiecewisePolynomial
 
 
 class SinusoidalTrajectory:
@@ -81,6 +89,287 @@ class DrakeTrajectory:
         return (traj.value(t).reshape(-1),
                 traj.EvalDerivative(t, 1).reshape(-1),
                 traj.EvalDerivative(t, 2).reshape(-1))
+
+
+class MinimumJerkTrajectory:
+    """Rest-to-rest minimum-jerk motion through waypoints.
+
+    Waypoint j is reached at time t_j = start_time + Σ_{i<j} T_i with zero
+    velocity and acceleration. On segment j, with s = (t - t_j) / T_j and
+    Δ = q_{j+1} - q_j,
+
+        q_d = q_j + Δ (10 s³ - 15 s⁴ + 6 s⁵)
+        q̇_d = Δ (30 s² - 60 s³ + 30 s⁴) / T_j
+        q̈_d = Δ (60 s - 180 s² + 120 s³) / T_j²
+
+    (the quintic that minimizes ∫ ‖d³q/dt³‖² dt between rest states). Before
+    ``start_time`` the first waypoint is held, after the last segment the
+    last one: q_d is C² everywhere (the jerk jumps at the waypoints).
+
+    Args:
+        waypoints: (K + 1, n) positions, K ≥ 1 segments (a 2-D array even
+            for one joint: [[0.0], [1.0]]).
+        durations: the K segment durations T_j > 0 (s), or one number for
+            every segment.
+        start_time: t_0 (s), default 0.
+    """
+
+    def __init__(self, waypoints, durations, start_time: float = 0.0):
+        who = "MinimumJerkTrajectory"
+        try:
+            points = np.asarray(waypoints, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"{who}: waypoints must be numbers, shape "
+                             "(num_waypoints, n)") from None
+        if points.ndim != 2 or points.shape[0] < 2 or points.shape[1] < 1:
+            raise ValueError(
+                f"{who}: waypoints must have shape (num_waypoints, n) with "
+                f"at least 2 waypoints and 1 joint (for one joint write "
+                f"[[q0], [q1], ...]); got shape {points.shape}")
+        if not np.all(np.isfinite(points)):
+            raise ValueError(f"{who}: waypoints must be finite")
+        K = points.shape[0] - 1
+        try:
+            T = np.asarray(durations, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"{who}: durations must be numbers; got "
+                             f"{durations!r}") from None
+        if T.ndim > 1 or (T.ndim == 1 and T.size != K):
+            raise ValueError(
+                f"{who}: durations must be one number or {K} numbers (one "
+                f"per segment between {K + 1} waypoints); got {durations!r}")
+        T = np.broadcast_to(T, (K,)).astype(float)
+        if not np.all(np.isfinite(T)) or np.any(T <= 0.0):
+            raise ValueError(f"{who}: durations must be finite and > 0 "
+                             f"(seconds); got {durations!r}")
+        try:
+            start = float(start_time)
+        except (TypeError, ValueError):
+            start = float("nan")
+        if not np.isfinite(start):
+            raise ValueError(f"{who}: start_time must be a finite number; "
+                             f"got {start_time!r}")
+        self.waypoints = points
+        self.durations = T
+        self.breaks = start + np.concatenate([[0.0], np.cumsum(T)])
+        self.num_joints = points.shape[1]
+
+    @property
+    def start_time(self) -> float:
+        return float(self.breaks[0])
+
+    @property
+    def end_time(self) -> float:
+        """When the last waypoint is reached (and held from then on)."""
+        return float(self.breaks[-1])
+
+    def eval(self, t: float):
+        """(q_d, q̇_d, q̈_d) at time t."""
+        n = self.num_joints
+        if t <= self.breaks[0]:
+            return self.waypoints[0].copy(), np.zeros(n), np.zeros(n)
+        if t >= self.breaks[-1]:
+            return self.waypoints[-1].copy(), np.zeros(n), np.zeros(n)
+        j = int(np.searchsorted(self.breaks, t, side="right")) - 1
+        T = self.durations[j]
+        s = (t - self.breaks[j]) / T
+        delta = self.waypoints[j + 1] - self.waypoints[j]
+        s2 = s * s
+        q = self.waypoints[j] + delta * (s2 * s * (10.0 + s * (-15.0
+                                                               + 6.0 * s)))
+        v = delta * (s2 * (30.0 + s * (-60.0 + 30.0 * s)) / T)
+        a = delta * (s * (60.0 + s * (-180.0 + 120.0 * s)) / (T * T))
+        return q, v, a
+
+
+def _csv_error(path, line_no: int, message: str) -> ValueError:
+    return ValueError(f"TabulatedTrajectory.from_csv: {str(path)!r} line "
+                      f"{line_no}: {message}")
+
+
+class TabulatedTrajectory:
+    """q_d(t) interpolated from a table of samples by a C² cubic spline.
+
+    The spline is Drake's
+    ``PiecewisePolynomial.CubicWithContinuousSecondDerivatives``: through
+    every sample, with continuous q̇_d and q̈_d, and derivatives that are the
+    polynomial's own (exact, no differencing). End conditions: by default
+    "not-a-knot" (the third derivative is continuous at the second and the
+    last-but-one sample); give both ``start_velocity`` and ``end_velocity``
+    for a clamped spline with those end slopes (0 for a table that starts
+    and ends at rest). Outside [t_0, t_K] the trajectory holds the first or
+    last sample with zero velocity and acceleration; that is a velocity jump
+    unless the spline ends at rest.
+
+    Args:
+        times: (K,) strictly increasing sample times (s), K ≥ 3.
+        positions: (K, n) samples of q_d (a flat (K,) array is one joint).
+        start_velocity, end_velocity: None (not-a-knot) or q̇_d at t_0 and
+            t_K (a number or n values), both or neither.
+        source: where the table came from, for error messages.
+    """
+
+    def __init__(self, times, positions, *, start_velocity=None,
+                 end_velocity=None, source: str = ""):
+        who = "TabulatedTrajectory" + (f" ({source})" if source else "")
+        try:
+            t = np.asarray(times, dtype=float)
+            q = np.asarray(positions, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"{who}: times and positions must be "
+                             "numbers") from None
+        if t.ndim != 1:
+            raise ValueError(f"{who}: times must be a flat sequence; got "
+                             f"shape {t.shape}")
+        if q.ndim == 1:
+            q = q.reshape(-1, 1)
+        if q.ndim != 2 or q.shape[0] != t.size or q.shape[1] < 1:
+            raise ValueError(
+                f"{who}: positions must have shape (len(times), n) = "
+                f"({t.size}, n); got {q.shape}")
+        if t.size < 3:
+            raise ValueError(f"{who}: needs at least 3 samples for a C² "
+                             f"cubic spline; got {t.size}")
+        for name, values in (("times", t.reshape(-1, 1)), ("positions", q)):
+            bad = np.argwhere(~np.isfinite(values))
+            if bad.size:
+                row = int(bad[0][0])
+                raise ValueError(f"{who}: {name} has a non-finite value at "
+                                 f"sample {row} (row {values[row]})")
+        steps = np.diff(t)
+        if np.any(steps <= 0.0):
+            k = int(np.argmax(steps <= 0.0))
+            raise ValueError(
+                f"{who}: times must be strictly increasing; sample {k + 1} "
+                f"(t = {t[k + 1]!r}) does not come after sample {k} "
+                f"(t = {t[k]!r})")
+        n = q.shape[1]
+        if (start_velocity is None) != (end_velocity is None):
+            raise ValueError(f"{who}: give both start_velocity and "
+                             "end_velocity (clamped spline) or neither "
+                             "(not-a-knot)")
+        self.times = t.copy()
+        self.positions = q.copy()
+        self.num_joints = n
+        samples = np.asfortranarray(q.T)
+        if start_velocity is None:
+            self.spline = (PiecewisePolynomial
+                           .CubicWithContinuousSecondDerivatives(
+                               t.tolist(), samples, False))
+        else:
+            ends = []
+            for name, value in (("start_velocity", start_velocity),
+                                ("end_velocity", end_velocity)):
+                try:
+                    v = np.asarray(value, dtype=float)
+                except (TypeError, ValueError):
+                    v = np.array(float("nan"))
+                if v.ndim > 1 or (v.ndim == 1 and v.size != n) or not np.all(
+                        np.isfinite(v)):
+                    raise ValueError(f"{who}: {name} must be a finite number "
+                                     f"or {n} finite values; got {value!r}")
+                ends.append(np.asfortranarray(
+                    np.broadcast_to(v, (n,)).reshape(n, 1).astype(float)))
+            self.spline = (PiecewisePolynomial
+                           .CubicWithContinuousSecondDerivatives(
+                               t.tolist(), samples, ends[0], ends[1]))
+
+    @property
+    def start_time(self) -> float:
+        return float(self.times[0])
+
+    @property
+    def end_time(self) -> float:
+        return float(self.times[-1])
+
+    def eval(self, t: float):
+        """(q_d, q̇_d, q̈_d) at time t."""
+        n = self.num_joints
+        if t < self.times[0]:
+            return self.positions[0].copy(), np.zeros(n), np.zeros(n)
+        if t > self.times[-1]:
+            return self.positions[-1].copy(), np.zeros(n), np.zeros(n)
+        spline = self.spline
+        return (spline.value(t).reshape(-1),
+                spline.EvalDerivative(t, 1).reshape(-1),
+                spline.EvalDerivative(t, 2).reshape(-1))
+
+    # ---- CSV --------------------------------------------------------------
+    @classmethod
+    def from_csv(cls, path, **kwargs) -> "TabulatedTrajectory":
+        """Reads a comma-separated table: one row per sample, columns
+        t, q1, ..., qn (t in s; q in rad, or m for a prismatic joint).
+
+        The first row may be the header ``t,q1,...,qn`` (exactly those
+        names in that order; spaces and case are ignored); a first row of
+        numbers is data. Blank lines and lines starting with ``#`` are
+        skipped. ``kwargs`` go to the constructor (``start_velocity``,
+        ``end_velocity``).
+
+        Raises:
+            FileNotFoundError: no file at ``path`` (named).
+            ValueError: a bad header, a row with the wrong number of columns
+                or a non-number (with its line number), NaN or inf, fewer
+                than 3 rows, or times that do not strictly increase.
+        """
+        path = Path(os.fspath(path))
+        if not path.is_file():
+            raise FileNotFoundError(
+                f"TabulatedTrajectory.from_csv: no file at {str(path)!r}")
+        rows: list[list[float]] = []
+        width = None
+        with path.open(newline="") as f:
+            for line_no, row in enumerate(csv.reader(f), start=1):
+                fields = [field.strip() for field in row]
+                if all(field == "" for field in fields) or (
+                        fields[0].startswith("#")):
+                    continue
+                try:
+                    values = [float(field) for field in fields]
+                except ValueError:
+                    values = None
+                if values is None and width is None:
+                    # The first non-blank row is a header.
+                    width = max(len(fields), 2)
+                    expected = ["t"] + [f"q{i}" for i in range(1, width)]
+                    if [field.lower() for field in fields] != expected:
+                        raise _csv_error(
+                            path, line_no,
+                            f"the header must be {','.join(expected)} (time, "
+                            f"then one column per joint); got "
+                            f"{','.join(row)!r}")
+                    continue
+                if width is None:
+                    width = len(fields)
+                    if width < 2:
+                        raise _csv_error(
+                            path, line_no, "needs at least 2 columns (t, q1);"
+                            f" got {width}")
+                if len(fields) != width:
+                    raise _csv_error(
+                        path, line_no, f"has {len(fields)} columns, expected "
+                        f"{width} (t and {width - 1} joint(s))")
+                if values is None:
+                    raise _csv_error(path, line_no,
+                                     f"not a number in {','.join(row)!r}")
+                if not np.all(np.isfinite(values)):
+                    raise _csv_error(path, line_no,
+                                     f"NaN or inf in {','.join(row)!r}")
+                rows.append(values)
+        if not rows:
+            raise ValueError(f"TabulatedTrajectory.from_csv: {str(path)!r} "
+                             "has no data rows")
+        table = np.array(rows)
+        return cls(table[:, 0], table[:, 1:], source=str(path), **kwargs)
+
+    def to_csv(self, path) -> None:
+        """Writes the samples as a CSV with the header ``t,q1,...,qn``, at
+        full double precision (:meth:`from_csv` reads them back exactly)."""
+        header = ",".join(["t"] + [f"q{i + 1}"
+                                   for i in range(self.num_joints)])
+        np.savetxt(os.fspath(path),
+                   np.column_stack([self.times, self.positions]),
+                   delimiter=",", header=header, comments="", fmt="%.17g")
 
 
 class DesiredTrajectorySource(LeafSystem):

@@ -9,10 +9,28 @@ the robot *loses*. :class:`UnstructuredUncertainty` computes
 and an external disturbance torque d(t)) and outputs the generalized force
 the plant receives, -T_u, on ``generalized_force``; add it to the
 controller's torque at the plant's ``applied_generalized_force`` input.
+
+Disturbances d(t) are plain callables ``d(t) -> torque`` (a number or one
+value per joint), each a pure function of t: :class:`SinusoidalDisturbance`,
+:class:`StepDisturbance`, :class:`RandomDisturbance` (seeded, piecewise
+constant) and :class:`SumOfDisturbances`.
+
+The other imperfections of a real robot are diagram blocks:
+:class:`SensorNoise` (seeded, piecewise-constant noise on the measured state,
+between the plant's ``state`` and the controller's ``estimated_state``) and
+:class:`TorqueLimiter` (each torque clipped to its effort limit, between the
+controller and the plant; :func:`effort_limits_of` reads a plant's limits).
+
+Random signals are pure functions of time: the hold interval k = ⌊t / h⌋
+(:func:`sample_index`) and the seed alone pick the value, through numpy's
+``default_rng([seed, stream, k])``, so the same t gives the same value in any
+order and any context, and the continuous integrator sees a deterministic
+signal.
 """
 
 from __future__ import annotations
 
+import numbers
 from typing import Callable
 
 import numpy as np
@@ -98,3 +116,323 @@ class UnstructuredUncertainty(LeafSystem):
     def torque(self, context) -> np.ndarray:
         x = self._state.Eval(context)
         return self.T_u(context.get_time(), x[self._n:])
+
+
+# ---------------------------------------------------------------------------
+# More disturbances d(t): plain callables t -> torque, pure functions of t
+# ---------------------------------------------------------------------------
+def _finite_array(who: str, name: str, value, *, nonnegative: bool = False,
+                  size: int | None = None) -> np.ndarray:
+    """``value`` as a float scalar or flat array, checked."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{who}: {name} must be a number or a sequence of "
+                         f"numbers; got {value!r}") from None
+    if array.ndim > 1:
+        raise ValueError(f"{who}: {name} must be a number or a flat "
+                         f"sequence; got {value!r}")
+    if size is not None and array.ndim == 1 and array.size != size:
+        raise ValueError(f"{who}: {name} must be a number or have {size} "
+                         f"values (one per joint); got {value!r}")
+    if array.ndim == 1 and array.size == 0:
+        raise ValueError(f"{who}: {name} must not be empty")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{who}: {name} must be finite; got {value!r}")
+    if nonnegative and np.any(array < 0.0):
+        raise ValueError(f"{who}: {name} must be >= 0; got {value!r}")
+    return array
+
+
+def _positive_number(who: str, name: str, value) -> float:
+    if (isinstance(value, bool) or not isinstance(value, numbers.Real)
+            or not np.isfinite(value) or value <= 0.0):
+        raise ValueError(f"{who}: {name} must be a finite number > 0; got "
+                         f"{value!r}")
+    return float(value)
+
+
+def _count(who: str, name: str, value, minimum: int) -> int:
+    if (isinstance(value, bool) or not isinstance(value, numbers.Integral)
+            or value < minimum):
+        raise ValueError(f"{who}: {name} must be an integer >= {minimum}; "
+                         f"got {value!r}")
+    return int(value)
+
+
+def sample_index(t: float, period: float) -> int:
+    """The index k of the hold interval [k h, (k + 1) h) holding time t, for
+    h = ``period``. A time within 1e-9 h below k h counts as k, so that
+    t = k h computed in floating point (0.3 / 0.1 = 2.999...) lands in
+    interval k."""
+    return int(np.floor(t / period + 1e-9))
+
+
+# Stream tags keep the random streams of different blocks apart when they
+# are given the same seed (numpy's SeedSequence of [seed, stream, k]).
+_STREAM_DISTURBANCE = 1
+_STREAM_SENSOR_NOISE = 2
+
+
+def _standard_normal(seed: int, stream: int, k: int, size: int
+                     ) -> np.ndarray:
+    """size N(0, 1) values that depend on (seed, stream, k) only."""
+    return np.random.default_rng([seed, stream, k]).standard_normal(size)
+
+
+class StepDisturbance:
+    """d(t) = torque for t ≥ time, 0 before (a load picked up at ``time``).
+
+    Args:
+        time: the step time t₀ (s), finite.
+        torque: the torque after the step (N m), a number (every joint) or
+            one value per joint.
+    """
+
+    def __init__(self, time: float, torque):
+        who = "StepDisturbance"
+        if (isinstance(time, bool) or not isinstance(time, numbers.Real)
+                or not np.isfinite(time)):
+            raise ValueError(f"{who}: time must be a finite number "
+                             f"(seconds); got {time!r}")
+        self.time = float(time)
+        self.torque = _finite_array(who, "torque", torque)
+
+    def __call__(self, t: float) -> np.ndarray:
+        if t >= self.time:
+            return self.torque.copy()
+        return np.zeros_like(self.torque)
+
+
+class RandomDisturbance:
+    """A seeded, piecewise-constant random torque: on [k h, (k + 1) h),
+    d(t) = std ⊙ w_k with w_k ~ N(0, I_n) drawn from the seed and k alone.
+
+    So d is a pure function of t (the same t always gives the same value, in
+    any order, in any context), zero-mean, with per-joint standard deviation
+    ``std``; values of different intervals are independent. d(t) = 0 for
+    t < 0. Jumps at every k h: an error-controlled integrator refines its
+    step at each one, so keep h well above the step size you want.
+
+    Args:
+        std: standard deviation σ ≥ 0 (N m), a number or one per joint.
+        seed: integer ≥ 0.
+        period: the hold period h > 0 (s).
+        num_joints: n ≥ 1.
+    """
+
+    def __init__(self, std, seed: int, period: float, num_joints: int):
+        who = "RandomDisturbance"
+        self.num_joints = _count(who, "num_joints", num_joints, 1)
+        self.std = np.broadcast_to(
+            _finite_array(who, "std", std, nonnegative=True,
+                          size=self.num_joints),
+            (self.num_joints,)).astype(float)
+        self.seed = _count(who, "seed", seed, 0)
+        self.period = _positive_number(who, "period", period)
+        self._last = (None, None)  # memo of the last interval (pure)
+
+    def value_at_index(self, k: int) -> np.ndarray:
+        """d on the k-th hold interval."""
+        last_k, value = self._last
+        if last_k != k:
+            value = self.std * _standard_normal(
+                self.seed, _STREAM_DISTURBANCE, k, self.num_joints)
+            self._last = (k, value)
+        return value.copy()
+
+    def __call__(self, t: float) -> np.ndarray:
+        if t < 0.0:
+            return np.zeros(self.num_joints)
+        return self.value_at_index(sample_index(t, self.period))
+
+
+class SumOfDisturbances:
+    """d(t) = Σ_j d_j(t) of callables d_j(t) -> torque (numpy broadcasting:
+    a scalar-valued one adds to every joint)."""
+
+    def __init__(self, *disturbances):
+        if not disturbances:
+            raise ValueError("SumOfDisturbances needs at least one "
+                             "disturbance")
+        for i, d in enumerate(disturbances):
+            if not callable(d):
+                raise ValueError(
+                    f"SumOfDisturbances: argument {i} must be a callable "
+                    f"d(t) -> torque; got {type(d).__name__}")
+        self.disturbances = tuple(disturbances)
+
+    def __call__(self, t: float) -> np.ndarray:
+        total = np.asarray(self.disturbances[0](t), dtype=float)
+        for d in self.disturbances[1:]:
+            total = total + np.asarray(d(t), dtype=float)
+        return total
+
+
+# ---------------------------------------------------------------------------
+# Sensor noise and actuator limits: diagram blocks
+# ---------------------------------------------------------------------------
+class SensorNoise(LeafSystem):
+    """Adds seeded, piecewise-constant noise to a measured state.
+
+    @system
+    name: SensorNoise
+    input_ports:
+    - state        (q, q̇; 2n)
+    output_ports:
+    - noisy_state  (q + n_q, q̇ + n_v; 2n)
+    - noise        ((n_q, n_v); 2n)
+    @endsystem
+
+    On [k h, (k + 1) h) the noise is (σ_q ⊙ w_q,k, σ_v ⊙ w_v,k) with
+    (w_q,k, w_v,k) ~ N(0, I_2n) drawn from (seed, k) alone: a pure function
+    of the context time, so the continuous integrator sees a deterministic,
+    piecewise-constant signal and a run is reproducible. The noise is 0 for
+    t < 0. Put it between the plant's ``state`` output and the controller's
+    ``estimated_state`` input. Every k h is a jump: choose h no smaller than
+    the sensor's real sample period (e.g. 1 ms).
+
+    Args:
+        num_joints: n ≥ 1.
+        position_std: σ_q ≥ 0 (rad), a number or one per joint.
+        velocity_std: σ_v ≥ 0 (rad/s), a number or one per joint.
+        period: the hold period h > 0 (s).
+        seed: integer ≥ 0 (independent of a :class:`RandomDisturbance` with
+            the same seed).
+
+    Raises:
+        ValueError: a bad argument (named).
+    """
+
+    def __init__(self, num_joints: int, position_std=0.0, velocity_std=0.0,
+                 period: float = 1e-3, seed: int = 0):
+        super().__init__()
+        who = "SensorNoise"
+        n = _count(who, "num_joints", num_joints, 1)
+        self._n = n
+        self.position_std = np.broadcast_to(
+            _finite_array(who, "position_std", position_std,
+                          nonnegative=True, size=n), (n,)).astype(float)
+        self.velocity_std = np.broadcast_to(
+            _finite_array(who, "velocity_std", velocity_std,
+                          nonnegative=True, size=n), (n,)).astype(float)
+        self.period = _positive_number(who, "period", period)
+        self.seed = _count(who, "seed", seed, 0)
+        self._std = np.concatenate([self.position_std, self.velocity_std])
+        self._state = self.DeclareVectorInputPort("state", BasicVector(2 * n))
+        self.DeclareVectorOutputPort(
+            "noisy_state", BasicVector(2 * n),
+            lambda context, output: output.SetFromVector(
+                self._state.Eval(context) + self.noise(context.get_time())),
+            prerequisites_of_calc={self.time_ticket(),
+                                   self._state.ticket()})
+        self.DeclareVectorOutputPort(
+            "noise", BasicVector(2 * n),
+            lambda context, output: output.SetFromVector(
+                self.noise(context.get_time())),
+            prerequisites_of_calc={self.time_ticket()})
+
+    @property
+    def num_joints(self) -> int:
+        return self._n
+
+    def noise(self, t: float) -> np.ndarray:
+        """(n_q, n_v) at time t (2n values)."""
+        if t < 0.0:
+            return np.zeros(2 * self._n)
+        k = sample_index(t, self.period)
+        return self._std * _standard_normal(self.seed, _STREAM_SENSOR_NOISE,
+                                            k, 2 * self._n)
+
+
+def effort_limits_of(plant) -> np.ndarray:
+    """The per-joint effort limits of ``plant``'s actuators, in
+    generalized-velocity order (N m for revolute joints; a URDF's
+    ``<limit effort=...>``). A velocity with no actuator gets +inf.
+
+    Drake's actuation matrix B has one 1 per actuator (gear ratios only add
+    reflected inertia), so a limit on an actuator's u is the same limit on
+    the generalized force of its joint.
+    """
+    if not plant.is_finalized():
+        raise ValueError("effort_limits_of: the plant is not finalized; call "
+                         "plant.Finalize() first")
+    limits = np.full(plant.num_velocities(), np.inf)
+    for index in plant.GetJointActuatorIndices():
+        actuator = plant.get_joint_actuator(index)
+        limits[actuator.joint().velocity_start()] = actuator.effort_limit()
+    return limits
+
+
+class TorqueLimiter(LeafSystem):
+    """Clips each joint torque to its effort limit, as a drive does.
+
+    @system
+    name: TorqueLimiter
+    input_ports:
+    - generalized_force  (T; n)
+    output_ports:
+    - generalized_force  (clip(T_i, -T̄_i, T̄_i); n)
+    - saturated          (1.0 where |T_i| > T̄_i, else 0.0; n)
+    @endsystem
+
+    Put it between a controller's ``generalized_force`` and the plant. The
+    input and the output share the name ``generalized_force`` (Drake keeps
+    input and output names apart). :func:`effort_limits_of` reads the limits
+    T̄ of a plant.
+
+    Args:
+        effort_limits: T̄_i > 0 (N m; +inf for an unlimited joint), one per
+            joint; its length is n.
+
+    Raises:
+        ValueError: an empty, non-positive or NaN limit (named).
+        RuntimeError (during simulation): a NaN torque on the input.
+    """
+
+    def __init__(self, effort_limits):
+        super().__init__()
+        who = "TorqueLimiter"
+        try:
+            limits = np.asarray(effort_limits, dtype=float)
+        except (TypeError, ValueError):
+            limits = None
+        if limits is None or limits.ndim != 1 or limits.size == 0:
+            raise ValueError(
+                f"{who}: effort_limits must be a flat, non-empty sequence "
+                f"with one limit per joint; got {effort_limits!r}")
+        if np.any(np.isnan(limits)) or np.any(limits <= 0.0):
+            raise ValueError(
+                f"{who}: effort_limits must be > 0 (+inf for no limit), one "
+                f"per joint; got {effort_limits!r}")
+        n = limits.size
+        self._n = n
+        self._limits = limits
+        self._input = self.DeclareVectorInputPort("generalized_force",
+                                                  BasicVector(n))
+        self.DeclareVectorOutputPort(
+            "generalized_force", BasicVector(n),
+            lambda context, output: output.SetFromVector(
+                np.clip(self._torque(context), -limits, limits)),
+            prerequisites_of_calc={self._input.ticket()})
+        self.DeclareVectorOutputPort(
+            "saturated", BasicVector(n),
+            lambda context, output: output.SetFromVector(
+                (np.abs(self._torque(context)) > limits).astype(float)),
+            prerequisites_of_calc={self._input.ticket()})
+
+    @property
+    def effort_limits(self) -> np.ndarray:
+        return self._limits.copy()
+
+    @property
+    def num_joints(self) -> int:
+        return self._n
+
+    def _torque(self, context) -> np.ndarray:
+        tau = self._input.Eval(context)
+        if np.any(np.isnan(tau)):
+            raise RuntimeError(
+                f"TorqueLimiter: input port 'generalized_force' has a NaN "
+                f"value {tau}; check the controller that drives it")
+        return tau

@@ -568,8 +568,8 @@ def _read_log(log, n: int, p: int):
 
 def certify_run(log, true_plant: MultibodyPlant,
                 nominal_plant: MultibodyPlant, params: RdacParams, *,
-                bounds=None, rtol: float = 1e-6, atol: float = 1e-12
-                ) -> RunCertificate:
+                bounds=None, rtol: float = 1e-6, atol: float = 1e-12,
+                true_context=None) -> RunCertificate:
     """Checks Theorem 1 (V under its envelope) and Lemma 1 along a run.
 
     Args:
@@ -583,6 +583,10 @@ def certify_run(log, true_plant: MultibodyPlant,
         bounds: optional (a, b) to certify with instead of the fitted
             smallest gains (e.g. a-priori bounds); ``bound_ratio`` then says
             whether they cover the run.
+        true_context: a context of ``true_plant`` whose parameters (masses,
+            inertias) differ from its defaults, e.g. after
+            :meth:`~rsdac_drake.robots.Mismatch.apply`; default: the
+            plant's default parameters.
         rtol, atol: the verdict's tolerance, V ≤ V_env (1 + rtol) + atol, for
             the integrator's error in the logged states (the simulator's
             default accuracy is 1e-5 on a loose envelope; 1e-6 relative is
@@ -629,7 +633,7 @@ def certify_run(log, true_plant: MultibodyPlant,
     K = t.size
     mu = params.per_joint("mu", n)
     D = joint_damping(true_plant)
-    true_dyn = ManipulatorDynamics(true_plant)
+    true_dyn = ManipulatorDynamics(true_plant, true_context)
     nom_dyn = ManipulatorDynamics(nominal_plant)
 
     delta_R_r = np.empty((K, n))

@@ -7,7 +7,6 @@ they load as ``package://rsdac_drake/...`` once :func:`add_models_package`
 has registered it with a parser.
 """
 
-from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
@@ -173,6 +172,22 @@ def load_plant(url: str, time_step: float = 0.0) -> MultibodyPlant:
     parser.AddModels(url=url)
     plant.Finalize()
     return plant
+
+
+def load_true_plant(url: str, mismatch: Mismatch | None = None):
+    """A finalized standalone plant of ``url`` with ``mismatch`` added, and a
+    context holding the mismatch's masses: (plant, context)."""
+    plant = MultibodyPlant(0.0)
+    parser = Parser(plant)
+    add_models_package(parser)
+    (model_instance,) = parser.AddModels(url=url)
+    if mismatch is not None:
+        mismatch.add_to(plant, model_instance)
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    if mismatch is not None:
+        mismatch.apply(plant, context, model_instance)
+    return plant, context
 
 
 def add_plant(builder, url: str, time_step: float = 0.0,

@@ -1,0 +1,7 @@
+"""``python -m rsdac_drake``: the rsdac-drake command line."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())

@@ -1,0 +1,210 @@
+"""The command line: ``rsdac-drake list | run | compare`` (also
+``python -m rsdac_drake``).
+
+    rsdac-drake list
+    rsdac-drake run SCENARIO [--controller NAME ...] [--out DIR] [--force]
+                             [--duration S] [--meshcat] [--html FILE]
+    rsdac-drake compare SCENARIO [--out DIR] [--force] [--duration S]
+
+SCENARIO is a shipped scenario's name (``rsdac-drake list``) or the path of
+a YAML file (docs/scenarios.md). ``run`` runs one controller or all of them;
+``compare`` runs all of them side by side. Both write a results folder
+(:mod:`rsdac_drake.results`) and print the summary table.
+"""
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .certificate import certify_run
+from .metrics import all_metrics
+from .plots import (plot_adaptive_gains, plot_bound_estimates,
+                    plot_certificate, plot_error_norms, plot_torques,
+                    plot_tracking)
+from .results import (certificate_summary, check_output_folder,
+                      markdown_table, write_results)
+from .robots import load_plant, load_true_plant
+from .scenarios import (ScenarioError, list_scenarios, load_scenario,
+                        run_scenario)
+from .uncertainty import effort_limits_of
+
+
+class ProgressBar:
+    """A one-line progress bar on stderr, redrawn at most 10 times a
+    second; silent when stderr is not a terminal unless ``always``."""
+
+    def __init__(self, stream=sys.stderr, always: bool = False):
+        self._stream = stream
+        self._enabled = always or stream.isatty()
+        self._last = 0.0
+        self._label = None
+
+    def __call__(self, label: str, t: float, duration: float) -> None:
+        if not self._enabled:
+            return
+        now = time.monotonic()
+        if label == self._label and now - self._last < 0.1 and t < duration:
+            return
+        self._label, self._last = label, now
+        fraction = min(max(t / duration, 0.0), 1.0)
+        filled = int(30 * fraction)
+        self._stream.write(f"\r{label:>16} [{'#' * filled}{'.' * (30 - filled)}"
+                           f"] {t:7.2f} / {duration:g} s")
+        if fraction >= 1.0:
+            self._stream.write("\n")
+        self._stream.flush()
+
+
+def _certify(scenario, logs, true_plant, true_context, nominal):
+    """Theorem 1 certificates of the continuous RDAC runs (the theorem is
+    for the continuous law)."""
+    certificates = {}
+    for config in scenario.controllers:
+        log = logs.get(config.label)
+        if (log is None or config.kind != "rdac" or config.sample_period
+                or log.diverged or len(log.t) < 3):
+            continue
+        params = (config.gains or scenario.gains).to_params()
+        certificates[config.label] = certify_run(
+            log, true_plant, nominal, params, true_context=true_context)
+    return certificates
+
+
+def collect_metrics(name, scenario, logs, certificates, limits) -> dict:
+    """The metrics.json content."""
+    import pydrake
+    controllers = {}
+    for label, log in logs.items():
+        settle = min(scenario.settle_time, float(log.t[-1]))
+        entry = {
+            "metrics": all_metrics(log.t, log.e, log.tau, settle,
+                                   scenario.ball_radius, limits,
+                                   scenario.error_cap),
+            "diverged": bool(log.diverged),
+            "divergence_reason": log.divergence_reason,
+            "wall_time": log.wall_time,
+            "num_steps": log.num_steps,
+            "simulated_time": float(log.t[-1]),
+        }
+        entry["metrics"]["diverged"] = bool(
+            entry["metrics"]["diverged"] or log.diverged)
+        entry["diverged"] = entry["metrics"]["diverged"]
+        if label in certificates:
+            entry["certificate"] = certificate_summary(certificates[label])
+        controllers[label] = entry
+    return {
+        "scenario": name,
+        "description": scenario.description,
+        "duration": scenario.duration,
+        "settle_time": scenario.settle_time,
+        "ball_radius": scenario.ball_radius,
+        "seed": scenario.seed,
+        "drake": getattr(pydrake, "__version__", None) or _drake_version(),
+        "controllers": controllers,
+    }
+
+
+def _drake_version():
+    try:
+        from importlib.metadata import version
+        return version("drake")
+    except Exception:  # pragma: no cover - metadata missing
+        return None
+
+
+def _figures(logs, certificates, limits):
+    def write(folder: Path):
+        runs = list(logs.values())
+        plot_tracking(runs, folder / "tracking.png")
+        plot_error_norms(runs, folder / "error_norm.png",
+                         {k: c.e_ball for k, c in certificates.items()})
+        plot_torques(runs, folder / "torques.png", limits)
+        plot_adaptive_gains(runs, folder / "adaptive_gains.png")
+        plot_bound_estimates(runs, certificates,
+                             folder / "bound_estimates.png")
+        for label, cert in certificates.items():
+            plot_certificate(cert, folder / f"certificate_{label}.png")
+    return write
+
+
+def _run(args, compare: bool) -> int:
+    scenario = load_scenario(args.scenario)
+    name = Path(args.scenario).stem
+    if args.duration is not None:
+        if not (np.isfinite(args.duration) and args.duration > 0):
+            raise ScenarioError(f"--duration must be > 0; got "
+                                f"{args.duration}")
+        scenario.duration = args.duration
+    out = Path(args.out) if args.out else Path("results") / name
+    check_output_folder(out, args.force)
+    controllers = None if compare else (args.controller or None)
+    meshcat = None
+    if not compare and (args.meshcat or args.html):
+        from pydrake.geometry import StartMeshcat
+        meshcat = StartMeshcat()
+    logs = run_scenario(scenario, controllers, progress=ProgressBar(),
+                        meshcat=meshcat, record_meshcat=bool(
+                            not compare and args.html))
+    if not compare and args.html:
+        Path(args.html).write_text(meshcat.StaticHtml(), encoding="utf-8")
+        print(f"wrote the Meshcat replay {args.html}")
+    nominal = load_plant(scenario.robot.nominal_model)
+    true_url = scenario.robot.true_model or scenario.robot.nominal_model
+    true_plant, true_context = load_true_plant(true_url,
+                                               scenario.robot.mismatch)
+    limits = effort_limits_of(true_plant)
+    certificates = _certify(scenario, logs, true_plant, true_context,
+                            nominal)
+    metrics = collect_metrics(name, scenario, logs, certificates, limits)
+    write_results(out, scenario, logs, metrics,
+                  _figures(logs, certificates, limits), force=args.force)
+    print(markdown_table(metrics))
+    for label, entry in metrics["controllers"].items():
+        if entry["diverged"]:
+            print(f"{label} diverged: {entry['divergence_reason']}")
+    print(f"\nwrote {out}/")
+    return 0
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="rsdac-drake",
+        description="Robust decentralized adaptive control (RDAC) "
+        "experiments in Drake.")
+    verbs = parser.add_subparsers(dest="verb", required=True)
+    verbs.add_parser("list", help="list the shipped scenarios")
+    for verb, text in (("run", "run one controller (or all) of a scenario"),
+                       ("compare", "run all controllers side by side")):
+        sub = verbs.add_parser(verb, help=text)
+        sub.add_argument("scenario", help="a shipped scenario's name or a "
+                         "YAML file")
+        sub.add_argument("--out", help="results folder (default "
+                         "results/SCENARIO)")
+        sub.add_argument("--force", action="store_true",
+                         help="replace an existing results folder")
+        sub.add_argument("--duration", type=float,
+                         help="override the scenario's duration (s)")
+        if verb == "run":
+            sub.add_argument("--controller", action="append",
+                             help="run only this controller (repeatable)")
+            sub.add_argument("--meshcat", action="store_true",
+                             help="show the run live in Meshcat")
+            sub.add_argument("--html", help="save a self-contained Meshcat "
+                             "replay to this HTML file")
+    args = parser.parse_args(argv)
+    try:
+        if args.verb == "list":
+            for scenario_name, description in list_scenarios():
+                print(f"{scenario_name:32} {description}")
+            return 0
+        return _run(args, compare=args.verb == "compare")
+    except (ScenarioError, FileExistsError, FileNotFoundError) as error:
+        print(f"rsdac-drake: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,536 @@
+"""Experiments described in YAML files, loaded into dataclasses with Drake's
+``yaml_load_typed`` and turned into closed loops.
+
+A scenario names the robot (true and nominal models, or a nominal model
+plus a :class:`~rsdac_drake.robots.Mismatch` recipe), the desired
+trajectory, the unstructured uncertainty T_u, the controllers and their
+gains, the duration, the integrator and the seed. docs/scenarios.md lists
+every key; the shipped library lives in ``models/scenarios/`` (installed as
+``rsdac_drake/models/scenarios``).
+
+Loading is strict: an unknown key, a wrong type or a missing file raises
+:class:`ScenarioError` (a ValueError) that names the key or the path and
+lists what is valid, before anything runs.
+"""
+
+
+import dataclasses
+import typing
+from pathlib import Path
+from typing import List, Optional, Union
+
+import numpy as np
+import yaml
+from pydrake.common.yaml import yaml_load_typed
+from pydrake.systems.analysis import SimulatorConfig
+
+from .baselines import (PdGravityController, SlidingModeController,
+                        make_idc, matched_pd_gains)
+from .closed_loop import (ClosedLoopLog, default_simulator_config,
+                          simulate_closed_loop)
+from .controller import RobustAdaptiveController
+from .feedforward import NominalFeedforwardTable
+from .params import RdacParams
+from .robots import Mismatch, load_plant, models_path
+from .sampling import sample_and_hold
+from .trajectories import (MinimumJerkTrajectory, SinusoidalTrajectory,
+                           TabulatedTrajectory)
+from .uncertainty import (RandomDisturbance, SensorNoise,
+                          SinusoidalDisturbance, StepDisturbance,
+                          SumOfDisturbances, UnstructuredUncertainty,
+                          effort_limits_of)
+
+
+class ScenarioError(ValueError):
+    """A scenario file that cannot be used; the message says why."""
+
+
+# ---- the schema -------------------------------------------------------------
+@dataclasses.dataclass
+class RobotConfig:
+    """``nominal_model``: the controller's model. ``true_model``: the
+    simulated model (default: the nominal one). ``mismatch``: a recipe
+    applied to the true model (e.g. nominal + heavier links + payload).
+    (YAML reads a bare key ``true`` as a boolean, hence the ``_model``.)"""
+
+    nominal_model: str = (
+        "package://rsdac_drake/two_link/two_link_nominal.urdf")
+    true_model: str = ""
+    mismatch: Optional[Mismatch] = None
+    time_step: float = 0.0
+
+
+@dataclasses.dataclass
+class Sinusoids:
+    """q_d = q0 + amplitude ⊙ sin(2π frequency t + phase), per joint."""
+
+    q0: List[float] = dataclasses.field(default_factory=list)
+    amplitude: List[float] = dataclasses.field(default_factory=list)
+    frequency: List[float] = dataclasses.field(default_factory=list)
+    phase: List[float] = dataclasses.field(default_factory=list)
+
+
+@dataclasses.dataclass
+class MinimumJerk:
+    """Rest-to-rest minimum-jerk segments through ``waypoints`` (one list of
+    n positions each), segment k lasting ``durations[k]`` s."""
+
+    waypoints: List[List[float]] = dataclasses.field(default_factory=list)
+    durations: List[float] = dataclasses.field(default_factory=list)
+
+
+@dataclasses.dataclass
+class CsvTable:
+    """A table t, q1..qn (``path`` relative to the scenario file), joined by
+    a C² cubic spline."""
+
+    path: str = ""
+
+
+@dataclasses.dataclass
+class Friction:
+    """Viscous F_v and smooth Coulomb F_c tanh(q̇ / v_c) friction; one value
+    for every joint, or one per joint."""
+
+    viscous: List[float] = dataclasses.field(default_factory=lambda: [0.0])
+    coulomb: List[float] = dataclasses.field(default_factory=lambda: [0.0])
+    coulomb_velocity: float = 0.05
+
+
+@dataclasses.dataclass
+class StepTorque:
+    """A disturbance torque that switches on at ``time``."""
+
+    time: float = 0.0
+    torque: List[float] = dataclasses.field(default_factory=list)
+
+
+@dataclasses.dataclass
+class SinusoidalTorque:
+    """offset + amplitude ⊙ sin(2π frequency t + phase)."""
+
+    amplitude: List[float] = dataclasses.field(default_factory=list)
+    frequency: List[float] = dataclasses.field(default_factory=list)
+    phase: List[float] = dataclasses.field(default_factory=lambda: [0.0])
+    offset: List[float] = dataclasses.field(default_factory=lambda: [0.0])
+
+
+@dataclasses.dataclass
+class RandomTorque:
+    """Piecewise-constant zero-mean normal torque, a new value every
+    ``period`` s (seeded by the scenario's ``seed``)."""
+
+    std: List[float] = dataclasses.field(default_factory=list)
+    period: float = 0.05
+
+
+@dataclasses.dataclass
+class Noise:
+    """Sensor noise on the controller's ``estimated_state``."""
+
+    position_std: float = 0.0
+    velocity_std: float = 0.0
+    period: float = 1e-3
+
+
+@dataclasses.dataclass
+class UncertaintyConfig:
+    """T_u and the other imperfections of the true robot."""
+
+    friction: Friction = dataclasses.field(default_factory=Friction)
+    steps: List[StepTorque] = dataclasses.field(default_factory=list)
+    sinusoids: List[SinusoidalTorque] = dataclasses.field(
+        default_factory=list)
+    random: Optional[RandomTorque] = None
+    sensor_noise: Optional[Noise] = None
+    torque_limits: bool = False
+
+
+@dataclasses.dataclass
+class Gains:
+    """The scalar :class:`~rsdac_drake.params.RdacParams` (per-joint gains
+    are available from Python). ``b_hat0`` empty means zeros."""
+
+    mu: float = 10.0
+    k_a: float = 20.0
+    lambda_r: float = 100.0
+    lambda_u: float = 100.0
+    omega_r: float = 0.005
+    omega_u: float = 0.005
+    p: int = 2
+    xi_alpha: float = 0.1
+    xi_beta: float = 0.0
+    a_hat0: List[float] = dataclasses.field(
+        default_factory=lambda: [0.0, 0.0, 0.0])
+    b_hat0: List[float] = dataclasses.field(default_factory=list)
+
+    def to_params(self) -> RdacParams:
+        fields = dataclasses.asdict(self)
+        fields["b_hat0"] = fields["b_hat0"] or None
+        return RdacParams(**fields)
+
+
+CONTROLLER_KINDS = ("rdac", "rdac_nominal", "idc", "pd_gravity",
+                    "sliding_mode")
+"""``rdac``: eqs. (2), (7)-(9); ``rdac_nominal``: T^n only; ``idc``: Drake's
+InverseDynamicsController on the nominal plant; ``pd_gravity``: PD plus
+nominal gravity; ``sliding_mode``: T^n plus a discontinuous term with a fixed
+bound. Baseline gains give the same nominal poles as RDAC's PD part."""
+
+
+@dataclasses.dataclass
+class ControllerConfig:
+    """One controller of a scenario. ``gains`` overrides the scenario's;
+    ``sample_period`` > 0 samples an RDAC kind at that period (0:
+    continuous); ``sliding_bound`` is ρ(‖x_e‖) = Σ_j ρ_j ‖x_e‖^j of the
+    sliding-mode baseline and ``sliding_boundary_layer`` its ε (0: the
+    discontinuous law, stiff in continuous time)."""
+
+    kind: str = "rdac"
+    name: str = ""
+    gains: Optional[Gains] = None
+    sample_period: float = 0.0
+    computation_delay: bool = False
+    feedforward_table: bool = False
+    sliding_bound: List[float] = dataclasses.field(
+        default_factory=lambda: [30.0])
+    sliding_boundary_layer: float = 0.0
+
+    @property
+    def label(self) -> str:
+        return self.name or self.kind
+
+
+def _default_controllers() -> List[ControllerConfig]:
+    return [ControllerConfig(kind=kind) for kind in CONTROLLER_KINDS]
+
+
+@dataclasses.dataclass
+class Scenario:
+    """One experiment: robot, trajectory, uncertainty, controllers, run."""
+
+    description: str = ""
+    robot: RobotConfig = dataclasses.field(default_factory=RobotConfig)
+    trajectory: Union[Sinusoids, MinimumJerk, CsvTable] = dataclasses.field(
+        default_factory=Sinusoids)
+    uncertainty: UncertaintyConfig = dataclasses.field(
+        default_factory=UncertaintyConfig)
+    gains: Gains = dataclasses.field(default_factory=Gains)
+    controllers: List[ControllerConfig] = dataclasses.field(
+        default_factory=_default_controllers)
+    duration: float = 10.0
+    initial_error: List[float] = dataclasses.field(default_factory=list)
+    settle_time: float = 2.0
+    ball_radius: float = 0.01
+    error_cap: float = 3.0
+    log_period: float = 2e-3
+    seed: int = 0
+    simulator: SimulatorConfig = dataclasses.field(
+        default_factory=default_simulator_config)
+
+    @property
+    def folder(self) -> str:
+        """Where the scenario's relative paths start (its file's folder,
+        set by :func:`load_scenario`; else the working directory)."""
+        return getattr(self, "_folder", "")
+
+
+# ---- loading ----------------------------------------------------------------
+def scenarios_path() -> Path:
+    """The folder of the shipped scenario library."""
+    return models_path() / "scenarios"
+
+
+def list_scenarios() -> list[tuple[str, str]]:
+    """(name, description) of every shipped scenario, sorted by name."""
+    out = []
+    for path in sorted(scenarios_path().glob("*.yaml")):
+        out.append((path.stem, load_scenario(path).description))
+    return out
+
+
+class _TagLoader(yaml.SafeLoader):
+    """Reads ``!Tag {...}`` mappings as {"__tag__": "Tag", ...}."""
+
+
+def _tagged(loader, tag_suffix, node):
+    value = (loader.construct_mapping(node, deep=True)
+             if isinstance(node, yaml.MappingNode) else {})
+    return {"__tag__": tag_suffix, **value}
+
+
+_TagLoader.add_multi_constructor("!", _tagged)
+
+
+def _schema_fields(schema) -> dict:
+    hints = typing.get_type_hints(schema)
+    return {f.name: hints[f.name] for f in dataclasses.fields(schema)}
+
+
+def _dataclass_options(hint) -> list:
+    """The dataclasses a type hint allows (unwrapping Optional, Union,
+    List)."""
+    origin = typing.get_origin(hint)
+    if origin in (Union, typing.Union):
+        return [option for arg in typing.get_args(hint)
+                for option in _dataclass_options(arg)]
+    if origin in (list, List):
+        return _dataclass_options(typing.get_args(hint)[0])
+    if dataclasses.is_dataclass(hint):
+        return [hint]
+    return []
+
+
+def _check_keys(data, schema, where: str) -> None:
+    """Raises ScenarioError on the first unknown key, naming the valid
+    ones."""
+    if not isinstance(data, dict):
+        return
+    fields = _schema_fields(schema)
+    for key, value in data.items():
+        if key == "__tag__":
+            continue
+        if key not in fields:
+            raise ScenarioError(
+                f"unknown key '{where}{key}' ({schema.__name__}); valid keys:"
+                f" {', '.join(fields)}")
+        options = _dataclass_options(fields[key])
+        if not options:
+            continue
+        items = value if isinstance(value, list) else [value]
+        for index, item in enumerate(items):
+            if not isinstance(item, dict):
+                continue
+            sub = f"{where}{key}" + (f"[{index}]" if isinstance(value, list)
+                                     else "")
+            chosen = options[0]
+            tag = item.get("__tag__")
+            if len(options) > 1 and tag is not None:
+                # Untagged means the first option, as yaml_load_typed reads.
+                names = [o.__name__ for o in options]
+                if tag not in names:
+                    raise ScenarioError(
+                        f"'{sub}' has the type tag !{tag}; valid tags: "
+                        f"{', '.join('!' + n for n in names)}")
+                chosen = options[names.index(tag)]
+            _check_keys(item, chosen, sub + ".")
+
+
+def load_scenario(source) -> Scenario:
+    """Loads a scenario from a file path, or a shipped scenario by name.
+
+    Raises ScenarioError (naming the key, the path and what is valid) on an
+    unknown key, a wrong type, a bad value or a missing file.
+    """
+    path = Path(source)
+    if not path.suffix and not path.exists():
+        shipped = scenarios_path() / f"{source}.yaml"
+        if not shipped.is_file():
+            names = ", ".join(name for name, _ in list_scenarios())
+            raise ScenarioError(
+                f"no scenario named '{source}'; shipped scenarios: {names} "
+                "(or give the path of a .yaml file)")
+        path = shipped
+    if not path.is_file():
+        raise ScenarioError(f"scenario file not found: {path}")
+    text = path.read_text(encoding="utf-8")
+    try:
+        raw = yaml.load(text, Loader=_TagLoader) or {}
+    except yaml.YAMLError as error:
+        raise ScenarioError(f"{path}: not valid YAML: {error}") from None
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{path}: the top level must be a mapping of "
+                            f"keys; valid keys: "
+                            f"{', '.join(_schema_fields(Scenario))}")
+    try:
+        _check_keys(raw, Scenario, "")
+        scenario = yaml_load_typed(schema=Scenario, data=text)
+    except ScenarioError as error:
+        raise ScenarioError(f"{path}: {error}") from None
+    except (RuntimeError, ValueError, TypeError) as error:
+        raise ScenarioError(f"{path}: {error}") from None
+    scenario._folder = str(path.parent.resolve())
+    try:
+        validate_scenario(scenario)
+    except ValueError as error:
+        raise ScenarioError(f"{path}: {error}") from None
+    return scenario
+
+
+def validate_scenario(scenario: Scenario) -> None:
+    """Checks the values a schema cannot (ValueError names the key)."""
+    def fail(key, message):
+        raise ValueError(f"'{key}' {message}")
+    if not (np.isfinite(scenario.duration) and scenario.duration > 0):
+        fail("duration", f"must be > 0 (s); got {scenario.duration}")
+    for key in ("settle_time", "ball_radius", "error_cap", "log_period"):
+        value = getattr(scenario, key)
+        if not (np.isfinite(value) and value >= 0) or (
+                key != "settle_time" and value == 0):
+            fail(key, f"must be finite and {'>=' if key == 'settle_time' else '>'}"
+                 f" 0; got {value}")
+    if scenario.robot.mismatch is not None:
+        Mismatch(**dataclasses.asdict(scenario.robot.mismatch))
+    scenario.gains.to_params()
+    if not scenario.controllers:
+        fail("controllers", "must list at least one controller")
+    labels = [c.label for c in scenario.controllers]
+    for index, config in enumerate(scenario.controllers):
+        if config.kind not in CONTROLLER_KINDS:
+            fail(f"controllers[{index}].kind",
+                 f"must be one of {', '.join(CONTROLLER_KINDS)}; got "
+                 f"'{config.kind}'")
+        if config.gains is not None:
+            config.gains.to_params()
+        if labels.count(config.label) > 1:
+            fail(f"controllers[{index}].name",
+                 f"'{config.label}' names two controllers; give each a "
+                 "unique name")
+        if config.sample_period < 0:
+            fail(f"controllers[{index}].sample_period", "must be >= 0")
+
+
+# ---- building ---------------------------------------------------------------
+def _per_joint(values, n, key):
+    array = np.asarray(values, dtype=float)
+    if array.size == 1:
+        return np.full(n, float(array.reshape(-1)[0]))
+    if array.size != n:
+        raise ScenarioError(f"'{key}' needs 1 or {n} values; got "
+                            f"{list(values)}")
+    return array
+
+
+def make_trajectory(scenario: Scenario, n: int):
+    """The desired trajectory the scenario describes."""
+    spec = scenario.trajectory
+    if isinstance(spec, Sinusoids):
+        return SinusoidalTrajectory(
+            q0=_per_joint(spec.q0 or [0.0], n, "trajectory.q0"),
+            amplitude=_per_joint(spec.amplitude or [0.0], n,
+                                 "trajectory.amplitude"),
+            frequency=_per_joint(spec.frequency or [0.0], n,
+                                 "trajectory.frequency"),
+            phase=_per_joint(spec.phase or [0.0], n, "trajectory.phase"))
+    if isinstance(spec, MinimumJerk):
+        return MinimumJerkTrajectory(spec.waypoints, spec.durations)
+    path = Path(spec.path)
+    if not path.is_absolute():
+        path = Path(scenario.folder or ".") / path
+    return TabulatedTrajectory.from_csv(path)
+
+
+def make_uncertainty(scenario: Scenario, n: int) -> UnstructuredUncertainty:
+    """The T_u block (friction and disturbance torques)."""
+    spec = scenario.uncertainty
+    disturbances = [StepDisturbance(step.time,
+                                    _per_joint(step.torque, n, "steps.torque"))
+                    for step in spec.steps]
+    disturbances += [SinusoidalDisturbance(
+        _per_joint(s.amplitude, n, "sinusoids.amplitude"),
+        _per_joint(s.frequency, n, "sinusoids.frequency"),
+        _per_joint(s.phase, n, "sinusoids.phase"),
+        _per_joint(s.offset, n, "sinusoids.offset"))
+        for s in spec.sinusoids]
+    if spec.random is not None:
+        disturbances.append(RandomDisturbance(
+            _per_joint(spec.random.std, n, "random.std"), scenario.seed,
+            spec.random.period, n))
+    disturbance = (None if not disturbances else disturbances[0]
+                   if len(disturbances) == 1
+                   else SumOfDisturbances(*disturbances))
+    return UnstructuredUncertainty(
+        n, viscous=_per_joint(spec.friction.viscous, n, "friction.viscous"),
+        coulomb=_per_joint(spec.friction.coulomb, n, "friction.coulomb"),
+        coulomb_velocity=spec.friction.coulomb_velocity,
+        disturbance=disturbance)
+
+
+def make_scenario_controller(config: ControllerConfig, nominal, params,
+                             trajectory, q_ref, duration):
+    """One controller system of a scenario. A ``sample_period`` samples the
+    RDAC kinds with their own sampled mode and the baselines with a
+    zero-order hold (:func:`~rsdac_drake.sampling.sample_and_hold`)."""
+    if config.kind in ("rdac", "rdac_nominal"):
+        table = None
+        if config.feedforward_table:
+            table = NominalFeedforwardTable.from_trajectory(
+                nominal, trajectory,
+                np.linspace(0.0, duration, int(round(duration * 2000)) + 1))
+        return RobustAdaptiveController(
+            nominal, params, feedforward=table,
+            use_robust_term=config.kind == "rdac",
+            sample_period=config.sample_period or None,
+            computation_delay=config.computation_delay)
+    if config.kind == "idc":
+        controller = make_idc(nominal, params, q_ref)
+    elif config.kind == "pd_gravity":
+        kp, kd = matched_pd_gains(nominal, params, q_ref)
+        controller = PdGravityController(nominal, kp, kd)
+    else:
+        controller = SlidingModeController(
+            nominal, params, config.sliding_bound,
+            boundary_layer=config.sliding_boundary_layer)
+    if config.sample_period > 0.0:
+        controller = sample_and_hold(controller, config.sample_period)
+    return controller
+
+
+def run_scenario(scenario: Scenario, controllers=None, *, progress=None,
+                 meshcat=None, record_meshcat: bool = False
+                 ) -> dict[str, ClosedLoopLog]:
+    """Runs the scenario's controllers (or those labelled in
+    ``controllers``); returns their logs by label. A diverged run is marked
+    in its log (``diverged``) and the others still run.
+
+    ``progress(label, t, duration)`` is called as each run advances.
+    """
+    configs = scenario.controllers
+    if controllers:
+        labels = [c.label for c in configs]
+        unknown = [name for name in controllers if name not in labels]
+        if unknown:
+            raise ScenarioError(
+                f"no controller named {', '.join(unknown)} in this scenario;"
+                f" its controllers: {', '.join(labels)}")
+        configs = [c for c in configs if c.label in controllers]
+    nominal = load_plant(scenario.robot.nominal_model)
+    n = nominal.num_velocities()
+    trajectory = make_trajectory(scenario, n)
+    if trajectory.num_joints != n:
+        raise ScenarioError(
+            f"the trajectory has {trajectory.num_joints} joints, the robot "
+            f"{n}")
+    q_ref = trajectory.eval(0.0)[0]
+    true_url = scenario.robot.true_model or scenario.robot.nominal_model
+    initial_error = (None if not scenario.initial_error
+                     else _per_joint(scenario.initial_error, n,
+                                     "initial_error"))
+    limits = None
+    if scenario.uncertainty.torque_limits:
+        limits = effort_limits_of(load_plant(true_url))
+    logs = {}
+    for config in configs:
+        params = (config.gains or scenario.gains).to_params()
+        controller = make_scenario_controller(
+            config, nominal, params, trajectory, q_ref, scenario.duration)
+        noise = scenario.uncertainty.sensor_noise
+        callback = None
+        if progress is not None:
+            def callback(t, label=config.label):
+                progress(label, t, scenario.duration)
+        logs[config.label] = simulate_closed_loop(
+            true_url, controller, trajectory, duration=scenario.duration,
+            uncertainty=make_uncertainty(scenario, n),
+            initial_error=initial_error,
+            time_step=scenario.robot.time_step,
+            simulator_config=scenario.simulator,
+            log_period=scenario.log_period, name=config.label,
+            mismatch=scenario.robot.mismatch,
+            sensor_noise=None if noise is None else SensorNoise(
+                n, noise.position_std, noise.velocity_std, noise.period,
+                scenario.seed),
+            torque_limits=limits, error_cap=scenario.error_cap,
+            progress=callback, meshcat=meshcat,
+            record_meshcat=record_meshcat)
+    return logs

@@ -75,7 +75,7 @@ class MinimumJerk:
     """Rest-to-rest minimum-jerk segments through ``waypoints`` (one list of
     n positions each), segment k lasting ``durations[k]`` s."""
 
-    waypoints: List[List[float]] = dataclasses.field(default_factory=list)
+    waypoints: list[list[float]] = dataclasses.field(default_factory=list)
     durations: List[float] = dataclasses.field(default_factory=list)
 
 
@@ -202,7 +202,11 @@ class ControllerConfig:
 
 
 def _default_controllers() -> List[ControllerConfig]:
-    return [ControllerConfig(kind=kind) for kind in CONTROLLER_KINDS]
+    # The discontinuous sliding-mode law is stiff in continuous time: by
+    # default it runs sampled at 1 kHz, as it would on a robot.
+    return [ControllerConfig(kind=kind, sample_period=(
+        1e-3 if kind == "sliding_mode" else 0.0))
+        for kind in CONTROLLER_KINDS]
 
 
 @dataclasses.dataclass
@@ -369,6 +373,12 @@ def validate_scenario(scenario: Scenario) -> None:
                 key != "settle_time" and value == 0):
             fail(key, f"must be finite and {'>=' if key == 'settle_time' else '>'}"
                  f" 0; got {value}")
+    if isinstance(scenario.trajectory, CsvTable):
+        path = Path(scenario.trajectory.path)
+        if not path.is_absolute():
+            path = Path(scenario.folder or ".") / path
+        if not path.is_file():
+            fail("trajectory.path", f"names a missing file: {path}")
     if scenario.robot.mismatch is not None:
         Mismatch(**dataclasses.asdict(scenario.robot.mismatch))
     scenario.gains.to_params()

@@ -1,0 +1,16 @@
+description: "iiwa 14, 15% heavier links, shifted centres of mass, 2 kg tip payload, damping, friction, effort limits"
+robot:
+  nominal_model: package://rsdac_drake/iiwa14/iiwa14_nominal.urdf
+  true_model: package://rsdac_drake/iiwa14/iiwa14_true.urdf
+trajectory: !Sinusoids
+  q0: [0.0, 0.5, 0.0, -1.0, 0.0, 0.6, 0.0]
+  amplitude: [0.5, 0.3, 0.4, 0.4, 0.5, 0.4, 0.5]
+  frequency: [0.2, 0.25, 0.3, 0.2, 0.35, 0.3, 0.4]
+uncertainty:
+  friction: {viscous: [1.0], coulomb: [2.0]}
+  sinusoids:
+    - {amplitude: [2.0], frequency: [0.5]}
+  torque_limits: true
+gains: {k_a: 50.0}
+duration: 6.0
+initial_error: [0.02]

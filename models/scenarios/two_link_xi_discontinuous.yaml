@@ -1,0 +1,17 @@
+description: "ξ mode: discontinuous signum law (α = 0), RDAC sampled at 1 kHz with a one-sample delay"
+robot:
+  nominal_model: package://rsdac_drake/two_link/two_link_nominal.urdf
+  true_model: package://rsdac_drake/two_link/two_link_true.urdf
+trajectory: !Sinusoids
+  q0: [0.3, 0.5]
+  amplitude: [0.6, 0.8]
+  frequency: [0.25, 0.35]
+uncertainty:
+  friction: {viscous: [0.5], coulomb: [1.0]}
+gains: {xi_alpha: 0.0}
+controllers:
+  - {kind: rdac, name: rdac_1khz, sample_period: 0.001}
+  - {kind: rdac, name: rdac_1khz_delay, sample_period: 0.001, computation_delay: true}
+  - {kind: idc}
+duration: 8.0
+initial_error: [0.05, -0.05]

@@ -6,25 +6,46 @@ from .dynamics import ManipulatorDynamics
 from .feedforward import NominalFeedforwardTable
 from .controller import RobustAdaptiveController
 from .trajectories import (DesiredTrajectorySource, DrakeTrajectory,
-                           SinusoidalTrajectory)
-from .uncertainty import SinusoidalDisturbance, UnstructuredUncertainty
-from .robots import ROBOTS, add_models_package, add_plant, get_robot, \
-    load_plant, models_path
-from .baselines import make_idc, matched_idc_gains
-from .closed_loop import CONTROLLERS, ClosedLoopLog, make_controller, \
-    simulate_closed_loop
-from .certificate import GuaranteePrediction, RunCertificate, certify_run, \
-    fit_uncertainty_bounds, inertia_bounds, joint_damping, \
-    lyapunov_envelope, predict_guarantee
+                           MinimumJerkTrajectory, SinusoidalTrajectory,
+                           TabulatedTrajectory)
+from .uncertainty import (RandomDisturbance, SensorNoise,
+                          SinusoidalDisturbance, StepDisturbance,
+                          SumOfDisturbances, TorqueLimiter,
+                          UnstructuredUncertainty, effort_limits_of)
+from .robots import (ROBOTS, Mismatch, add_models_package, add_plant,
+                     get_robot, load_plant, load_true_plant, models_path)
+from .baselines import (PdGravityController, SlidingModeController,
+                        make_idc, matched_idc_gains, matched_pd_gains)
+from .sampling import sample_and_hold
+from .closed_loop import (CONTROLLERS, ClosedLoopLog, make_controller,
+                          simulate_closed_loop)
+from .certificate import (GuaranteePrediction, RunCertificate, certify_run,
+                          fit_uncertainty_bounds, inertia_bounds,
+                          joint_damping, lyapunov_envelope,
+                          predict_guarantee)
 
 __all__ = [
-    "RdacParams", "ManipulatorDynamics", "NominalFeedforwardTable",
-    "RobustAdaptiveController", "DesiredTrajectorySource", "DrakeTrajectory",
-    "SinusoidalTrajectory", "SinusoidalDisturbance",
-    "UnstructuredUncertainty", "ROBOTS", "add_models_package", "add_plant",
-    "get_robot", "load_plant", "models_path", "make_idc",
-    "matched_idc_gains", "CONTROLLERS", "ClosedLoopLog", "make_controller",
-    "simulate_closed_loop", "GuaranteePrediction", "RunCertificate",
-    "certify_run", "fit_uncertainty_bounds", "inertia_bounds",
-    "joint_damping", "lyapunov_envelope", "predict_guarantee",
+    # the controller and its model
+    "RdacParams", "RobustAdaptiveController", "ManipulatorDynamics",
+    "NominalFeedforwardTable",
+    # trajectories
+    "DesiredTrajectorySource", "SinusoidalTrajectory",
+    "MinimumJerkTrajectory", "TabulatedTrajectory", "DrakeTrajectory",
+    # the true robot's imperfections
+    "UnstructuredUncertainty", "SinusoidalDisturbance", "StepDisturbance",
+    "RandomDisturbance", "SumOfDisturbances", "SensorNoise",
+    "TorqueLimiter", "effort_limits_of",
+    # robots
+    "ROBOTS", "get_robot", "load_plant", "load_true_plant", "add_plant",
+    "add_models_package", "models_path", "Mismatch",
+    # baselines
+    "make_idc", "matched_idc_gains", "PdGravityController",
+    "matched_pd_gains", "SlidingModeController", "sample_and_hold",
+    # closed loop
+    "CONTROLLERS", "make_controller", "simulate_closed_loop",
+    "ClosedLoopLog",
+    # guarantees
+    "certify_run", "RunCertificate", "predict_guarantee",
+    "GuaranteePrediction", "fit_uncertainty_bounds", "lyapunov_envelope",
+    "inertia_bounds", "joint_damping",
 ]

@@ -34,3 +34,12 @@ def test_readme_example_runs_and_tracks():
     q = plant.GetPositions(plant.GetMyContextFromRoot(context))
     q_d = namespace["trajectory"].eval(2.0)[0]
     assert np.linalg.norm(q - q_d) < 0.05
+
+
+def test_public_api_table_lists_every_exported_name():
+    import rsdac_drake
+    text = README.read_text(encoding="utf-8")
+    section = text.split("## Public API", 1)[1].split("\n## ", 1)[0]
+    missing = [name for name in rsdac_drake.__all__
+               if f"`{name}" not in section]
+    assert not missing

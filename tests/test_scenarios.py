@@ -139,3 +139,25 @@ def test_a_diverging_controller_does_not_stop_the_others(tmp_path):
     assert logs["weak_idc"].t[-1] < 1.0
     assert not logs["rdac"].diverged
     assert logs["rdac"].t[-1] == pytest.approx(1.0)
+
+
+def test_every_key_is_documented():
+    import dataclasses
+    from pathlib import Path
+
+    from rsdac_drake import scenarios
+    from rsdac_drake.robots import Mismatch
+    text = (Path(__file__).resolve().parents[1] / "docs" /
+            "scenarios.md").read_text(encoding="utf-8")
+    schemas = [scenarios.Scenario, scenarios.RobotConfig, Mismatch,
+               scenarios.Sinusoids, scenarios.MinimumJerk, scenarios.CsvTable,
+               scenarios.UncertaintyConfig, scenarios.Friction,
+               scenarios.StepTorque, scenarios.SinusoidalTorque,
+               scenarios.RandomTorque, scenarios.Noise, scenarios.Gains,
+               scenarios.ControllerConfig]
+    missing = [f"{schema.__name__}.{field.name}" for schema in schemas
+               for field in dataclasses.fields(schema)
+               if field.name not in text]
+    assert not missing
+    for name in SHIPPED:
+        assert f"`{name}`" in text

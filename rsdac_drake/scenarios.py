@@ -15,6 +15,7 @@ lists what is valid, before anything runs.
 
 
 import dataclasses
+import functools
 import typing
 from pathlib import Path
 from typing import List, Optional, Union
@@ -486,6 +487,10 @@ def make_scenario_controller(config: ControllerConfig, nominal, params,
     return controller
 
 
+def _report(progress, label, duration, t):
+    progress(label, t, duration)
+
+
 def run_scenario(scenario: Scenario, controllers=None, *, progress=None,
                  meshcat=None, record_meshcat: bool = False
                  ) -> dict[str, ClosedLoopLog]:
@@ -525,10 +530,8 @@ def run_scenario(scenario: Scenario, controllers=None, *, progress=None,
         controller = make_scenario_controller(
             config, nominal, params, trajectory, q_ref, scenario.duration)
         noise = scenario.uncertainty.sensor_noise
-        callback = None
-        if progress is not None:
-            def callback(t, label=config.label):
-                progress(label, t, scenario.duration)
+        callback = (None if progress is None else functools.partial(
+            _report, progress, config.label, scenario.duration))
         logs[config.label] = simulate_closed_loop(
             true_url, controller, trajectory, duration=scenario.duration,
             uncertainty=make_uncertainty(scenario, n),

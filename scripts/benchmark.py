@@ -22,13 +22,14 @@ feedforward table, paper feature ii), ``rdac_1khz`` (sampled at 1 kHz),
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import os
 import platform
 import statistics
 import sys
 import time
 
 import numpy as np
-import pydrake
 
 from rsdac_drake import (NominalFeedforwardTable, RobustAdaptiveController,
                          load_plant, make_idc, simulate_closed_loop)
@@ -190,6 +191,38 @@ def duration_table(reps, durations):
     return "\n".join(rows)
 
 
+def sampled_table(reps, durations):
+    """Sampled RDAC (1 kHz) on the two-link arm, continuous plant: the cost
+    per simulated second for each ξ mode as the run gets longer."""
+    setup, base = _cases()["two_link"]
+    nominal = load_plant(setup.robot.nominal_url)
+    modes = {
+        "discontinuous (α = 0)": dict(xi_alpha=0.0),
+        "boundary layer (α = 0.1, β = 0)": dict(xi_alpha=0.1, xi_beta=0.0),
+        "continuous (α = 0.1, β = 0.5)": dict(xi_alpha=0.1, xi_beta=0.5),
+    }
+    rows = ["| ξ mode | simulated s | wall (s, median) | wall per simulated "
+            "s | steps per simulated s |", "|---|---|---|---|---|"]
+    for mode, changes in modes.items():
+        params = dataclasses.replace(base, **changes)
+        for duration in durations:
+            walls, steps = [], 0
+            for _ in range(reps):
+                controller = RobustAdaptiveController(nominal, params,
+                                                      sample_period=1e-3)
+                log = simulate_closed_loop(
+                    setup.robot.true_url, controller, setup.trajectory,
+                    duration=duration, uncertainty=setup.make_uncertainty(),
+                    initial_error=setup.initial_error, log_period=0.01)
+                walls.append(log.wall_time)
+                steps = log.num_steps
+            wall = statistics.median(walls)
+            rows.append(f"| {mode} | {duration:g} | {wall:.3f} | "
+                        f"{wall / duration:.3f} | {steps / duration:.0f} |")
+            print(rows[-1], file=sys.stderr, flush=True)
+    return "\n".join(rows)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--reps", type=int, default=3)
@@ -201,15 +234,20 @@ def main(argv=None) -> int:
     durations = (2.0, 4.0, 8.0)
     if args.quick:
         reps, duration, robots, durations = 1, 2.0, ("iiwa14",), (1.0, 2.0)
-    print(f"drake {pydrake.__version__ if hasattr(pydrake, '__version__') else '?'}"
-          f", Python {platform.python_version()}, {platform.machine()}; "
-          f"{reps} repetitions, {duration:g} s simulated\n")
-    print("## Closed loop (RK3, accuracy 1e-5, logs every 10 ms)\n")
+    from importlib.metadata import version
+    print(f"drake {version('drake')}, Python {platform.python_version()}, "
+          f"{platform.machine()}, {os.cpu_count()} cores; {reps} "
+          f"repetitions, {duration:g} s simulated\n")
+    print("## Closed loop (RK3, accuracy 1e-4, logs every 10 ms)\n")
     print(closed_loop_table(reps, duration, robots))
     print("\n## One controller evaluation\n")
     print(evaluation_table(2000 if not args.quick else 500))
     print("\n## Cost against simulated duration (iiwa 14, continuous)\n")
     print(duration_table(reps, durations))
+    print("\n## Sampled RDAC (1 kHz) per ξ mode (two-link, continuous "
+          "plant)\n")
+    print(sampled_table(reps, (2.0, 8.0) if args.quick else
+                        (2.0, 8.0, 32.0)))
     return 0
 
 

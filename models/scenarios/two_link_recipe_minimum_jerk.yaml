@@ -15,3 +15,11 @@ uncertainty:
   sensor_noise: {position_std: 1.0e-4, velocity_std: 2.0e-3, period: 1.0e-3}
 duration: 8.0
 settle_time: 1.0
+# Sensor noise through the robust term's high gain makes the continuous-time
+# loop stiff; the RDAC runs sampled at 1 kHz, as the robot's loop would.
+controllers:
+  - {kind: rdac, name: rdac_1khz, sample_period: 0.001}
+  - {kind: rdac_nominal}
+  - {kind: idc}
+  - {kind: pd_gravity}
+  - {kind: sliding_mode, sample_period: 0.001}

@@ -1,4 +1,4 @@
-description: "ξ mode: discontinuous signum law (α = 0), RDAC sampled at 1 kHz with a one-sample delay"
+description: "ξ mode: discontinuous signum law (α = 0), RDAC sampled at 1 kHz; with a one-sample delay its adapted bound runs away"
 robot:
   nominal_model: package://rsdac_drake/two_link/two_link_nominal.urdf
   true_model: package://rsdac_drake/two_link/two_link_true.urdf

@@ -236,3 +236,25 @@ def test_delay_needs_a_sample_period(nominal):
     with pytest.raises(ValueError, match="computation_delay"):
         RobustAdaptiveController(nominal, RdacParams(),
                                  computation_delay=True)
+
+
+def test_delayed_loop_needs_enough_leakage(setup, nominal):
+    # docs/sampled.md: with a one-sample delay the sampled chattering feeds
+    # the adaptation; ω = 0.005 runs away, ω = 0.02 stays bounded.
+    def run(omega):
+        return _run(setup, nominal, RdacParams(xi_alpha=0.0, omega_r=omega,
+                                               omega_u=omega),
+                    6.0, log_period=4e-3, sample_period=1e-3,
+                    computation_delay=True)
+    weak = simulate_closed_loop(
+        setup.robot.true_url,
+        RobustAdaptiveController(nominal, RdacParams(xi_alpha=0.0),
+                                 sample_period=1e-3, computation_delay=True),
+        setup.trajectory, duration=6.0, uncertainty=setup.make_uncertainty(),
+        initial_error=setup.initial_error, log_period=4e-3, error_cap=3.0)
+    assert weak.diverged
+    strong = run(0.02)
+    late = strong.t >= setup.settle_time
+    assert np.max(np.linalg.norm(strong.e[late], axis=1)) < 0.06
+    a_hat = strong.diagnostics["adaptive_state"][:, 0]
+    assert a_hat[-1] < 1.5 * np.max(a_hat[: len(a_hat) // 2])

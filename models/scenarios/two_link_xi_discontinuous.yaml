@@ -1,4 +1,4 @@
-description: "ξ mode: discontinuous signum law (α = 0), RDAC sampled at 1 kHz; with a one-sample delay its adapted bound runs away"
+description: "ξ mode: discontinuous signum law (α = 0), RDAC sampled at 1 kHz; a one-sample delay makes the bound run away unless the leakage is raised"
 robot:
   nominal_model: package://rsdac_drake/two_link/two_link_nominal.urdf
   true_model: package://rsdac_drake/two_link/two_link_true.urdf
@@ -12,6 +12,11 @@ gains: {xi_alpha: 0.0}
 controllers:
   - {kind: rdac, name: rdac_1khz, sample_period: 0.001}
   - {kind: rdac, name: rdac_1khz_delay, sample_period: 0.001, computation_delay: true}
+  - kind: rdac
+    name: rdac_1khz_delay_leak
+    sample_period: 0.001
+    computation_delay: true
+    gains: {xi_alpha: 0.0, omega_r: 0.02, omega_u: 0.02}
   - {kind: idc}
 duration: 8.0
 initial_error: [0.05, -0.05]

@@ -40,7 +40,6 @@ The PD law has no feedforward of q̈_d: it regulates, and lags a moving q_d
 
 from __future__ import annotations
 
-import copy
 import math
 import numbers
 from typing import Sequence, Union
@@ -51,7 +50,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from .controller import check_nominal_plant
+from .controller import check_nominal_plant, eval_finite_inputs
 from .dynamics import ManipulatorDynamics
 from .law import tracking_signals
 from .params import RdacParams
@@ -102,7 +101,8 @@ def matched_pd_gains(nominal_plant: MultibodyPlant, params: RdacParams,
 # ---------------------------------------------------------------------------
 class _Scratch:
     """The cache entry value: a nominal-plant context of its own (one per
-    controller context) and the last computed torques."""
+    controller context; ManipulatorDynamics clones it with the context) and
+    the last computed torques."""
 
     def __init__(self, plant: MultibodyPlant, n: int):
         self.dynamics = ManipulatorDynamics(plant)
@@ -111,18 +111,6 @@ class _Scratch:
         self.e_s = np.zeros(n)
         self.T_n = np.zeros(n)
         self.T_r = np.zeros(n)
-
-    def __deepcopy__(self, memo):
-        # Context.Clone() deep-copies cache values: share the plant, clone
-        # its context, copy the arrays.
-        other = object.__new__(_Scratch)
-        for key, value in self.__dict__.items():
-            if key == "dynamics":
-                other.dynamics = ManipulatorDynamics(value.plant,
-                                                     value.context.Clone())
-            else:
-                setattr(other, key, copy.deepcopy(value, memo))
-        return other
 
 
 class _JointTorqueController(LeafSystem):
@@ -191,17 +179,7 @@ class _JointTorqueController(LeafSystem):
 
     # ---- computation ------------------------------------------------------
     def _eval_finite(self, context, *ports) -> list[np.ndarray]:
-        """The values of ``ports``; RuntimeError names the first one with a
-        NaN or inf (one cheap test on the hot path)."""
-        values = [port.Eval(context) for port in ports]
-        if not math.isfinite(sum(value.sum() for value in values)):
-            for port, value in zip(ports, values):
-                if not np.all(np.isfinite(value)):
-                    raise RuntimeError(
-                        f"{self._WHO}: input port '{port.get_name()}' has a "
-                        f"non-finite value {value}; check the system that "
-                        "drives it (no torque is computed from NaN or inf)")
-        return values
+        return eval_finite_inputs(self._WHO, context, ports)
 
     def _finish(self, scratch, T, context) -> None:
         if not math.isfinite(T.sum()):

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 import math
 
 import numpy as np
@@ -50,8 +49,25 @@ def check_nominal_plant(plant, who: str) -> None:
             "per joint to map generalized forces to actuation")
 
 
+def eval_finite_inputs(who: str, context, ports) -> list:
+    """The values of ``ports`` in ``context``; RuntimeError names the first
+    port with a NaN or inf (one cheap test on the hot path, the slow one
+    only to name the culprit)."""
+    values = [port.Eval(context) for port in ports]
+    if not math.isfinite(sum(value.sum() for value in values)):
+        for port, value in zip(ports, values):
+            if not np.all(np.isfinite(value)):
+                raise RuntimeError(
+                    f"{who}: input port '{port.get_name()}' has a non-finite "
+                    f"value {value}; check the system that drives it (no "
+                    "torque is computed from NaN or inf)")
+    return values
+
+
 class _Solution:
-    """Everything the law computes at one context (the cache entry value)."""
+    """Everything the law computes at one context (the cache entry value).
+    Context.Clone() deep-copies it; its ManipulatorDynamics then clones the
+    nominal plant context, so each controller context has its own."""
 
     def __init__(self, plant: MultibodyPlant | None, n: int, m: int):
         # The nominal plant's own context, one per controller context.
@@ -65,19 +81,6 @@ class _Solution:
         self.phi_hat = np.zeros(2)
         self.R_e_s = np.zeros(m)
         self.state_rate = np.zeros(m)
-
-    def __deepcopy__(self, memo):
-        # Context.Clone() deep-copies cache values: share the plant, clone
-        # its context, copy the arrays.
-        other = object.__new__(_Solution)
-        for key, value in self.__dict__.items():
-            if key == "dynamics":
-                other.dynamics = (None if value is None else
-                                  ManipulatorDynamics(value.plant,
-                                                      value.context.Clone()))
-            else:
-                setattr(other, key, copy.deepcopy(value, memo))
-        return other
 
 
 class RobustAdaptiveController(LeafSystem):
@@ -363,31 +366,18 @@ class RobustAdaptiveController(LeafSystem):
             context.get_mutable_discrete_state(0).SetFromVector(x)
 
     # ---- computation ------------------------------------------------------
-    def _check_finite(self, context, values) -> None:
-        """Raises RuntimeError naming the first non-finite input or state."""
-        names = [port.get_name() for port in (
-            self._estimated_state, self._desired_state,
-            self._desired_acceleration)]
-        for name, value in zip(names + ["adaptive state [â, b̂]"], values):
-            if not np.all(np.isfinite(value)):
-                what = (f"input port '{name}'" if name in names else
-                        "the adaptive state [â, b̂] (the integration "
-                        "diverged?)")
-                raise RuntimeError(
-                    f"RobustAdaptiveController: {what} has a non-finite "
-                    f"value {value}; check the system that drives it (no "
-                    "torque is computed from NaN or inf)")
-
     def _calc_solution(self, context, abstract_value):
         sol = abstract_value.get_mutable_value()
         n = self._n
-        x = self._estimated_state.Eval(context)
-        x_d = self._desired_state.Eval(context)
-        a_d = self._desired_acceleration.Eval(context)
+        x, x_d, a_d = eval_finite_inputs(
+            "RobustAdaptiveController", context,
+            (self._estimated_state, self._desired_state,
+             self._desired_acceleration))
         state = self._adaptive_state(context)
-        # One cheap test on the hot path; the slow one only names the culprit.
-        if not math.isfinite(x.sum() + x_d.sum() + a_d.sum() + state.sum()):
-            self._check_finite(context, (x, x_d, a_d, state))
+        if not math.isfinite(state.sum()):
+            raise RuntimeError(
+                "RobustAdaptiveController: the adaptive state [â, b̂] has a "
+                f"non-finite value {state}; the integration diverged")
         a_hat, b_hat = state[:3], state[3:]
         q, v = x[:n], x[n:]
         q_d, v_d = x_d[:n], x_d[n:]

@@ -68,6 +68,12 @@ class ManipulatorDynamics:
         self._ad_context = None
         self._no_forces = MultibodyForces(plant)
 
+    def __deepcopy__(self, memo):
+        # A copy shares the plant (a model, not per-context data) and gets a
+        # clone of the context: so a cache entry holding this object gives
+        # every cloned system context a plant context of its own.
+        return ManipulatorDynamics(self._plant, self._context.Clone())
+
     @property
     def plant(self) -> MultibodyPlant:
         return self._plant

@@ -163,14 +163,24 @@ def _moving_bodies(plant: MultibodyPlant, model_instance):
             and plant.get_body(index).name() != "mismatch_payload"]
 
 
+def _add_model(plant: MultibodyPlant, url: str,
+               mismatch: Mismatch | None):
+    """Parses ``url`` into ``plant``, adds the mismatch's pre-Finalize
+    parts, finalizes; returns the model instance."""
+    parser = Parser(plant)
+    add_models_package(parser)
+    (model_instance,) = parser.AddModels(url=url)
+    if mismatch is not None:
+        mismatch.add_to(plant, model_instance)
+    plant.Finalize()
+    return model_instance
+
+
 def load_plant(url: str, time_step: float = 0.0) -> MultibodyPlant:
     """A finalized standalone MultibodyPlant (no SceneGraph) of one model,
     e.g. a controller's nominal plant."""
     plant = MultibodyPlant(time_step)
-    parser = Parser(plant)
-    add_models_package(parser)
-    parser.AddModels(url=url)
-    plant.Finalize()
+    _add_model(plant, url, None)
     return plant
 
 
@@ -178,12 +188,7 @@ def load_true_plant(url: str, mismatch: Mismatch | None = None):
     """A finalized standalone plant of ``url`` with ``mismatch`` added, and a
     context holding the mismatch's masses: (plant, context)."""
     plant = MultibodyPlant(0.0)
-    parser = Parser(plant)
-    add_models_package(parser)
-    (model_instance,) = parser.AddModels(url=url)
-    if mismatch is not None:
-        mismatch.add_to(plant, model_instance)
-    plant.Finalize()
+    model_instance = _add_model(plant, url, mismatch)
     context = plant.CreateDefaultContext()
     if mismatch is not None:
         mismatch.apply(plant, context, model_instance)
@@ -198,10 +203,5 @@ def add_plant(builder, url: str, time_step: float = 0.0,
     ``mismatch.apply(plant, plant_context, model_instance)`` on each context
     for the masses (``simulate_closed_loop`` does)."""
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step)
-    parser = Parser(plant)
-    add_models_package(parser)
-    (model_instance,) = parser.AddModels(url=url)
-    if mismatch is not None:
-        mismatch.add_to(plant, model_instance)
-    plant.Finalize()
+    _add_model(plant, url, mismatch)
     return plant, scene_graph

@@ -125,3 +125,26 @@ def test_feedforward_table_run_matches_online_run(setup, params):
     # trajectories agree to well inside the tracking error itself.
     assert np.max(np.abs(online.e - tabulated.e)) < 1e-4
     assert np.max(np.abs(online.tau - tabulated.tau)) < 1e-2
+
+
+def test_default_integrator_accuracy_does_not_change_the_metrics(setup,
+                                                                 params):
+    # docs/performance.md: the default RK3 accuracy (1e-4) gives the same
+    # tracking metrics as 1e-6 to well inside 1 %, at a fraction of the cost.
+    from rsdac_drake.closed_loop import default_simulator_config
+    nominal = load_plant(setup.robot.nominal_url)
+    metrics = []
+    for accuracy in (default_simulator_config().accuracy, 1e-6):
+        config = default_simulator_config()
+        config.accuracy = accuracy
+        log = simulate_closed_loop(
+            setup.robot.true_url,
+            RobustAdaptiveController(nominal, params), setup.trajectory,
+            duration=3.0, uncertainty=setup.make_uncertainty(),
+            initial_error=setup.initial_error, simulator_config=config)
+        metrics.append((rms_error(log.t, log.e, 1.0),
+                        max_error(log.t, log.e, 1.0), log.num_steps))
+    (rms, peak, steps), (rms_ref, peak_ref, steps_ref) = metrics
+    assert rms == pytest.approx(rms_ref, rel=1e-2)
+    assert peak == pytest.approx(peak_ref, rel=1e-2)
+    assert steps < steps_ref

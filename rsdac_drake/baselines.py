@@ -50,7 +50,8 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from .controller import check_nominal_plant, eval_finite_inputs
+from .controller import (ControllerPorts, actuation_inverse,
+                         check_nominal_plant, eval_finite_inputs)
 from .dynamics import ManipulatorDynamics
 from .law import tracking_signals
 from .params import RdacParams
@@ -113,7 +114,7 @@ class _Scratch:
         self.T_r = np.zeros(n)
 
 
-class _JointTorqueController(LeafSystem):
+class _JointTorqueController(ControllerPorts, LeafSystem):
     """Ports, checks and the per-context cache shared by the baselines."""
 
     _WHO = "baseline"
@@ -124,10 +125,7 @@ class _JointTorqueController(LeafSystem):
         n = nominal_plant.num_velocities()
         self._plant = nominal_plant
         self._n = n
-        B = np.asarray(nominal_plant.MakeActuationMatrix(), dtype=float)
-        # B⁻¹ maps T to actuation; None when B = I (the usual case).
-        self._B_inv = (None if np.array_equal(B, np.eye(n))
-                       else np.linalg.inv(B))
+        self._B_inv = actuation_inverse(nominal_plant)
         self._estimated_state = self.DeclareVectorInputPort(
             "estimated_state", BasicVector(2 * n))
         self._desired_state = self.DeclareVectorInputPort(
@@ -156,22 +154,6 @@ class _JointTorqueController(LeafSystem):
                 prerequisites_of_calc={self._scratch.ticket()})
         self._generalized_force = ports["generalized_force"]
         self._actuation = ports["actuation"]
-
-    # ---- Drake-style accessors -------------------------------------------
-    def get_input_port_estimated_state(self):
-        return self._estimated_state
-
-    def get_input_port_desired_state(self):
-        return self._desired_state
-
-    def get_input_port_desired_acceleration(self):
-        return self._desired_acceleration
-
-    def get_output_port_generalized_force(self):
-        return self._generalized_force
-
-    def get_output_port_actuation(self):
-        return self._actuation
 
     @property
     def num_joints(self) -> int:

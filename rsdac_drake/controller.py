@@ -64,6 +64,35 @@ def eval_finite_inputs(who: str, context, ports) -> list:
     return values
 
 
+def actuation_inverse(plant: MultibodyPlant):
+    """B⁻¹, which maps a generalized force to actuation; None when B = I
+    (the usual case: then actuation is the generalized force itself)."""
+    n = plant.num_velocities()
+    B = np.asarray(plant.MakeActuationMatrix(), dtype=float)
+    return None if np.array_equal(B, np.eye(n)) else np.linalg.inv(B)
+
+
+class ControllerPorts:
+    """Drake-style accessors of the ports a controller shares with Drake's
+    InverseDynamicsController (set ``_estimated_state``, ``_desired_state``,
+    ``_desired_acceleration``, ``_generalized_force``, ``_actuation``)."""
+
+    def get_input_port_estimated_state(self):
+        return self._estimated_state
+
+    def get_input_port_desired_state(self):
+        return self._desired_state
+
+    def get_input_port_desired_acceleration(self):
+        return self._desired_acceleration
+
+    def get_output_port_generalized_force(self):
+        return self._generalized_force
+
+    def get_output_port_actuation(self):
+        return self._actuation
+
+
 class _Solution:
     """Everything the law computes at one context (the cache entry value).
     Context.Clone() deep-copies it; its ManipulatorDynamics then clones the
@@ -83,7 +112,7 @@ class _Solution:
         self.state_rate = np.zeros(m)
 
 
-class RobustAdaptiveController(LeafSystem):
+class RobustAdaptiveController(ControllerPorts, LeafSystem):
     r"""Robust decentralized adaptive controller (RDAC), eqs. (2), (7)-(9).
 
     @system
@@ -221,10 +250,7 @@ class RobustAdaptiveController(LeafSystem):
                                       np.full(self._p + 1, self._omega_u)])
         self._powers = np.concatenate([np.arange(3.0),
                                        np.arange(self._p + 1.0)])
-        B = np.asarray(nominal_plant.MakeActuationMatrix(), dtype=float)
-        # B⁻¹ maps T to actuation; None when B = I (the usual case).
-        self._B_inv = (None if np.array_equal(B, np.eye(n))
-                       else np.linalg.inv(B))
+        self._B_inv = actuation_inverse(nominal_plant)
         self._num_states = m
 
         initial_state = np.concatenate([params.a_hat_initial,
@@ -306,22 +332,7 @@ class RobustAdaptiveController(LeafSystem):
             "adaptive_state", BasicVector(m), self._calc_adaptive_state,
             prerequisites_of_calc={state_ticket})
 
-    # ---- Drake-style accessors -------------------------------------------
-    def get_input_port_estimated_state(self):
-        return self._estimated_state
-
-    def get_input_port_desired_state(self):
-        return self._desired_state
-
-    def get_input_port_desired_acceleration(self):
-        return self._desired_acceleration
-
-    def get_output_port_generalized_force(self):
-        return self._generalized_force
-
-    def get_output_port_actuation(self):
-        return self._actuation
-
+    # ---- accessors ----------------------------------------------------------
     @property
     def params(self) -> RdacParams:
         return self._params

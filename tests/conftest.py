@@ -1,5 +1,6 @@
 """Shared fixtures: the four shipped plants, loaded once per session."""
 
+import numpy as np
 import pytest
 
 from rsdac_drake.robots import ROBOTS, get_robot, load_plant
@@ -16,3 +17,22 @@ def plants():
     """
     return {(name, kind): load_plant(getattr(get_robot(name), f"{kind}_url"))
             for name in ROBOTS for kind in KINDS}
+
+
+@pytest.fixture(scope="session")
+def two_link(plants):
+    """The shipped two-link nominal plant (shared: do not modify)."""
+    return plants["two_link", "nominal"]
+
+
+@pytest.fixture(scope="session")
+def iiwa(plants):
+    """The shipped iiwa 14 nominal plant (shared: do not modify)."""
+    return plants["iiwa14", "nominal"]
+
+
+@pytest.fixture(scope="session")
+def g(plants):
+    """|gravity| of the shipped models (9.81 m/s²)."""
+    return float(np.linalg.norm(
+        plants["two_link", "nominal"].gravity_field().gravity_vector()))

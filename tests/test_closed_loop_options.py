@@ -2,6 +2,7 @@
 limits, divergence, progress and a Meshcat replay."""
 
 import numpy as np
+import spong
 import pytest
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 
@@ -15,16 +16,10 @@ from rsdac_drake.uncertainty import SensorNoise
 G = 9.81
 
 
-def spong(q, m1, lc1, I1, m2, lc2, I2, l1=1.0):
-    """Spong's two-link M(q), G(q) (q from horizontal)."""
-    c2 = np.cos(q[1])
-    M11 = m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * c2) + I1 + I2
-    M12 = m2 * (lc2**2 + l1 * lc2 * c2) + I2
-    M22 = m2 * lc2**2 + I2
-    G1 = ((m1 * lc1 + m2 * l1) * G * np.cos(q[0])
-          + m2 * lc2 * G * np.cos(q[0] + q[1]))
-    G2 = m2 * lc2 * G * np.cos(q[0] + q[1])
-    return np.array([[M11, M12], [M12, M22]]), np.array([G1, G2])
+def spong_arm(q, m1, lc1, I1, m2, lc2, I2):
+    """Spong's two-link M(q), G(q) with the given link parameters."""
+    links = dict(m1=m1, lc1=lc1, I1=I1, m2=m2, lc2=lc2, I2=I2)
+    return spong.mass_matrix(q, **links), spong.gravity(q, G, **links)
 
 
 def test_mismatch_recipe_matches_the_closed_form_heavier_arm():
@@ -48,7 +43,7 @@ def test_mismatch_recipe_matches_the_closed_form_heavier_arm():
           + 0.4 * payload * radius**2 + payload * (1.0 - lc2) ** 2)
     dynamics = ManipulatorDynamics(plant, context)
     for q in np.random.default_rng(3).uniform(-np.pi, np.pi, (4, 2)):
-        M, Gq = spong(q, m1, lc1, I1, m2, lc2, I2)
+        M, Gq = spong_arm(q, m1, lc1, I1, m2, lc2, I2)
         np.testing.assert_allclose(dynamics.mass_matrix(q), M, rtol=1e-10)
         np.testing.assert_allclose(dynamics.gravity(q), Gq, rtol=1e-10,
                                    atol=1e-10)

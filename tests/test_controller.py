@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import spong
 import pytest
 from pydrake.autodiffutils import ExtractGradient, InitializeAutoDiff
 from pydrake.math import RigidTransform
@@ -25,7 +26,6 @@ from pydrake.multibody.tree import (FixedOffsetFrame, MultibodyForces,
 from rsdac_drake.baselines import make_idc
 from rsdac_drake.controller import RobustAdaptiveController
 from rsdac_drake.params import RdacParams
-from rsdac_drake.robots import get_robot, load_plant
 
 RTOL = 1e-9
 ATOL = 1e-10
@@ -35,58 +35,31 @@ OUTPUT_NAMES = ("generalized_force", "actuation", "sliding_variable",
                 "adaptive_state")
 INPUT_NAMES = ("estimated_state", "desired_state", "desired_acceleration")
 
-# Shipped two-link nominal model (docs/models.md).
-M1 = M2 = 1.0
-L1 = 1.0
-LC1 = LC2 = 0.5
-I1 = I2 = 1.0 / 12.0
 
 
 # ---------------------------------------------------------------------------
 # Fixtures
 # ---------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def two_link():
-    return load_plant(get_robot("two_link").nominal_url)
-
-
-@pytest.fixture(scope="module")
-def iiwa():
-    return load_plant(get_robot("iiwa14").nominal_url)
-
-
-@pytest.fixture(scope="module")
-def g(two_link):
-    return float(np.linalg.norm(two_link.gravity_field().gravity_vector()))
+# Fixtures two_link, iiwa (nominal plants) and g: tests/conftest.py.
 
 
 # ---------------------------------------------------------------------------
 # Independent models
 # ---------------------------------------------------------------------------
 class TwoLinkClosedForm:
-    """The textbook two-link planar elbow arm."""
+    """The textbook two-link planar elbow arm (tests/spong.py)."""
 
     def __init__(self, g):
         self.g = g
 
     def M(self, q):
-        c2 = math.cos(q[1])
-        m11 = (M1 * LC1**2 + M2 * (L1**2 + LC2**2 + 2 * L1 * LC2 * c2)
-               + I1 + I2)
-        m12 = M2 * (LC2**2 + L1 * LC2 * c2) + I2
-        m22 = M2 * LC2**2 + I2
-        return np.array([[m11, m12], [m12, m22]])
+        return spong.mass_matrix(q)
 
     def C(self, q, v):
-        h = -M2 * L1 * LC2 * math.sin(q[1])
-        return np.array([[h * v[1], h * (v[0] + v[1])],
-                         [-h * v[0], 0.0]])
+        return spong.coriolis_matrix(q, v)
 
     def G(self, q):
-        g = self.g
-        c1, c12 = math.cos(q[0]), math.cos(q[0] + q[1])
-        return np.array([(M1 * LC1 + M2 * L1) * g * c1 + M2 * LC2 * g * c12,
-                         M2 * LC2 * g * c12])
+        return spong.gravity(q, self.g)
 
 
 class DrakeIndependentModel:

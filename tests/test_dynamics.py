@@ -16,6 +16,7 @@ import textwrap
 from pathlib import Path
 
 import numpy as np
+import spong
 import pytest
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import SpatialInertia
@@ -69,31 +70,9 @@ def _random_state(rng, n, q_scale):
 # ---------------------------------------------------------------------------
 # Spong's two-link arm (nominal model)
 # ---------------------------------------------------------------------------
-m1 = m2 = 1.0
-l1 = 1.0
-lc1 = lc2 = 0.5
-I1 = I2 = 1.0 / 12.0
-
-
-def spong_M(q):
-    c2 = np.cos(q[1])
-    M11 = m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * c2) + I1 + I2
-    M12 = m2 * (lc2**2 + l1 * lc2 * c2) + I2
-    M22 = m2 * lc2**2 + I2
-    return np.array([[M11, M12], [M12, M22]])
-
-
-def spong_C(q, v):
-    h = -m2 * l1 * lc2 * np.sin(q[1])
-    return np.array([[h * v[1], h * (v[0] + v[1])],
-                     [-h * v[0], 0.0]])
-
-
-def spong_G(q, g):
-    G1 = (m1 * lc1 + m2 * l1) * g * np.cos(q[0]) \
-        + m2 * lc2 * g * np.cos(q[0] + q[1])
-    G2 = m2 * lc2 * g * np.cos(q[0] + q[1])
-    return np.array([G1, G2])
+spong_M = spong.mass_matrix
+spong_C = spong.coriolis_matrix
+spong_G = spong.gravity
 
 
 @pytest.fixture(scope="module")

@@ -4,58 +4,21 @@ reading it. Expected model values come from the closed-form two-link model
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
 from rsdac_drake.controller import RobustAdaptiveController
 from rsdac_drake.feedforward import NominalFeedforwardTable
 from rsdac_drake.params import RdacParams
-from rsdac_drake.robots import get_robot, load_plant
 from rsdac_drake.trajectories import SinusoidalTrajectory
+from spong import coriolis_matrix as cf_C  # closed form, tests/spong.py
+from spong import gravity as cf_G
+from spong import mass_matrix as cf_M
 
 RTOL = 1e-9
 
-# Shipped two-link nominal model (docs/models.md).
-M1 = M2 = 1.0
-L1 = 1.0
-LC1 = LC2 = 0.5
-I1 = I2 = 1.0 / 12.0
 
-
-def cf_M(q):
-    c2 = math.cos(q[1])
-    m11 = M1 * LC1**2 + M2 * (L1**2 + LC2**2 + 2 * L1 * LC2 * c2) + I1 + I2
-    m12 = M2 * (LC2**2 + L1 * LC2 * c2) + I2
-    m22 = M2 * LC2**2 + I2
-    return np.array([[m11, m12], [m12, m22]])
-
-
-def cf_C(q, v):
-    h = -M2 * L1 * LC2 * math.sin(q[1])
-    return np.array([[h * v[1], h * (v[0] + v[1])], [-h * v[0], 0.0]])
-
-
-def cf_G(q, g):
-    c1, c12 = math.cos(q[0]), math.cos(q[0] + q[1])
-    return np.array([(M1 * LC1 + M2 * L1) * g * c1 + M2 * LC2 * g * c12,
-                     M2 * LC2 * g * c12])
-
-
-@pytest.fixture(scope="module")
-def two_link():
-    return load_plant(get_robot("two_link").nominal_url)
-
-
-@pytest.fixture(scope="module")
-def iiwa():
-    return load_plant(get_robot("iiwa14").nominal_url)
-
-
-@pytest.fixture(scope="module")
-def g(two_link):
-    return float(np.linalg.norm(two_link.gravity_field().gravity_vector()))
+# Fixtures two_link, iiwa (nominal plants) and g: tests/conftest.py.
 
 
 TIMES = np.linspace(0.0, 2.0, 21)

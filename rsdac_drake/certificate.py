@@ -589,7 +589,7 @@ def certify_run(log, true_plant: MultibodyPlant,
             plant's default parameters.
         rtol, atol: the verdict's tolerance, V ≤ V_env (1 + rtol) + atol, for
             the integrator's error in the logged states (the simulator's
-            default accuracy is 1e-5 on a loose envelope; 1e-6 relative is
+            default accuracy is 1e-4 on a loose envelope; 1e-6 relative is
             far below any real violation and far above rounding).
 
     The steps (NOTES.md): ΔR_r (eq. 4) from the true and nominal models and

@@ -247,8 +247,12 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         mismatch.apply(plant, plant_context,
                        ModelInstanceIndex(plant.num_model_instances() - 1))
     q_d0, v_d0, _ = trajectory.eval(0.0)
-    q0 = q_d0 + (np.zeros(n) if initial_error is None
-                 else np.asarray(initial_error, dtype=float))
+    e0 = (np.zeros(n) if initial_error is None
+          else np.asarray(initial_error, dtype=float))
+    if e0.shape != (n,) or not np.all(np.isfinite(e0)):
+        raise ValueError(f"initial_error must be {n} finite values (one per "
+                         f"joint of {true_url}); got {initial_error!r}")
+    q0 = q_d0 + e0
     plant.SetPositions(plant_context, q0)
     plant.SetVelocities(plant_context, v_d0)
 

@@ -89,32 +89,32 @@ class ManipulatorDynamics:
     # ---- the paper's terms ------------------------------------------------
     def mass_matrix(self, q) -> np.ndarray:
         """M(q), n x n (includes the reflected rotor inertia of the drives)."""
-        self._plant.SetPositions(self._context, q)
+        self._set_q(q, "mass_matrix")
         return self._plant.CalcMassMatrix(self._context)
 
     def gravity(self, q) -> np.ndarray:
         """G(q) of eq. (1): minus Drake's gravity generalized force."""
-        self._plant.SetPositions(self._context, q)
+        self._set_q(q, "gravity")
         return -self._plant.CalcGravityGeneralizedForces(self._context)
 
     def bias(self, q, v) -> np.ndarray:
         """C(q, v) v: Coriolis, centripetal and gyroscopic terms."""
-        self._plant.SetPositions(self._context, q)
-        return self._bias_at_current_q(v)
+        self._set_q(q, "bias")
+        return self._bias_at_current_q(self._vector("v", v, "bias"))
 
     def coriolis_product(self, q, y, z) -> np.ndarray:
         """C(q, y) z = C(q, z) y (Property 3), by polarization of the bias."""
-        self._plant.SetPositions(self._context, q)
-        y = np.asarray(y, dtype=float)
-        z = np.asarray(z, dtype=float)
+        self._set_q(q, "coriolis_product")
+        y = self._vector("y", y, "coriolis_product")
+        z = self._vector("z", z, "coriolis_product")
         return 0.25 * (self._bias_at_current_q(y + z)
                        - self._bias_at_current_q(y - z))
 
     def coriolis_matrix(self, q, v) -> np.ndarray:
         """The Christoffel-symbol Coriolis matrix C(q, v), by polarization:
         column j is C(q, v) e_j = C(q, e_j) v."""
-        self._plant.SetPositions(self._context, q)
-        v = np.asarray(v, dtype=float)
+        self._set_q(q, "coriolis_matrix")
+        v = self._vector("v", v, "coriolis_matrix")
         C = np.empty((self._n, self._n))
         for j in range(self._n):
             e_j = np.zeros(self._n)
@@ -130,7 +130,8 @@ class ManipulatorDynamics:
         if self._ad_plant is None:
             self._ad_plant = self._plant.ToAutoDiffXd()
             self._ad_context = self._ad_plant.CreateDefaultContext()
-        q = np.asarray(q, dtype=float)
+        q = self._vector("q", q, "coriolis_matrix_autodiff")
+        v = self._vector("v", v, "coriolis_matrix_autodiff")
         # Same parameters as this object's context (masses may be changed).
         self._ad_context.SetTimeStateAndParametersFrom(self._context)
         # q is constant: zero derivatives with respect to the n velocities.
@@ -146,7 +147,11 @@ class ManipulatorDynamics:
         """M(q) a + C(q, v) y + G(q), from two inverse-dynamics calls (see
         the module docstring)."""
         plant, context = self._plant, self._context
-        plant.SetPositions(context, q)
+        who = "manipulator_torque"
+        v = self._vector("v", v, who)
+        y = self._vector("y", y, who)
+        a = self._vector("a", a, who)
+        self._set_q(q, who)
         plant.SetVelocities(context, v + y)
         plus = plant.CalcInverseDynamics(context, 2.0 * a, self._no_forces)
         plant.SetVelocities(context, v - y)
@@ -155,6 +160,20 @@ class ManipulatorDynamics:
                 - plant.CalcGravityGeneralizedForces(context))
 
     # ---- internals --------------------------------------------------------
+    def _vector(self, name: str, value, who: str) -> np.ndarray:
+        """``value`` as a float array of n; ValueError otherwise (a wrong
+        size would abort the process inside Drake, not raise)."""
+        array = np.asarray(value, dtype=float)
+        if array.shape != (self._n,):
+            raise ValueError(
+                f"ManipulatorDynamics.{who}: {name} must have {self._n} "
+                f"values (one per joint of the plant); got shape "
+                f"{array.shape}")
+        return array
+
+    def _set_q(self, q, who: str) -> None:
+        self._plant.SetPositions(self._context, self._vector("q", q, who))
+
     def _bias_at_current_q(self, v) -> np.ndarray:
         self._plant.SetVelocities(self._context, v)
         return self._plant.CalcBiasTerm(self._context)

@@ -177,3 +177,12 @@ def test_meshcat_replay_is_recorded(setup, nominal):
     empty = Meshcat().StaticHtml()
     # The replay embeds the scene and its animation frames.
     assert len(html) > len(empty) + 10_000
+
+
+@pytest.mark.parametrize("bad", [[0.1, 0.2, 0.3], [0.1], [np.nan, 0.0]])
+def test_bad_initial_error(setup, nominal, bad):
+    with pytest.raises(ValueError, match="initial_error must be 2 finite"):
+        simulate_closed_loop(
+            setup.robot.true_url,
+            RobustAdaptiveController(nominal, RdacParams()),
+            setup.trajectory, duration=0.1, initial_error=bad)

@@ -269,3 +269,19 @@ def test_floating_body_raises():
     with pytest.raises(ValueError, match=r"nq = 7.*nv = 6"):
         ManipulatorDynamics(plant)
 
+
+
+@pytest.mark.parametrize("method, args", [
+    ("mass_matrix", ([0.0] * 3,)),
+    ("gravity", ([0.0],)),
+    ("bias", ([0.0, 0.0], [0.0] * 3)),
+    ("coriolis_product", ([0.0, 0.0], [0.0, 0.0], [0.0])),
+    ("coriolis_matrix", ([0.0, 0.0], [[0.0, 0.0]])),
+    ("coriolis_matrix_autodiff", ([0.0, 0.0, 0.0], [0.0, 0.0])),
+    ("manipulator_torque", ([0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0])),
+])
+def test_wrong_sizes_raise_before_reaching_drake(two_link, method, args):
+    # A wrong-size q or v aborts the process inside Drake: the helper must
+    # refuse it first, naming the argument.
+    with pytest.raises(ValueError, match=rf"{method}: \w+ must have 2 values"):
+        getattr(two_link, method)(*args)

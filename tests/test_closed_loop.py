@@ -148,3 +148,14 @@ def test_default_integrator_accuracy_does_not_change_the_metrics(setup,
     assert rms == pytest.approx(rms_ref, rel=1e-2)
     assert peak == pytest.approx(peak_ref, rel=1e-2)
     assert steps < steps_ref
+
+
+def test_rdac_beats_idc_on_the_seven_joint_arm():
+    from rsdac_drake.demo import iiwa_params, iiwa_setup
+    setup, params = iiwa_setup(), iiwa_params()
+    logs = run_demo(duration=3.0, params=params, setup=setup,
+                    controllers=("rdac", "idc"))
+    rdac = rms_error(logs["rdac"].t, logs["rdac"].e, setup.settle_time)
+    idc = rms_error(logs["idc"].t, logs["idc"].e, setup.settle_time)
+    assert rdac < 0.01
+    assert idc > 4.0 * rdac

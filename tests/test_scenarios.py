@@ -161,3 +161,17 @@ def test_every_key_is_documented():
     assert not missing
     for name in SHIPPED:
         assert f"`{name}`" in text
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_every_shipped_scenario_runs_briefly(name):
+    # Every controller of every shipped scenario, 0.2 s: no error, finite
+    # logs, nothing diverged.
+    scenario = load_scenario(name)
+    scenario.duration = 0.2
+    logs = run_scenario(scenario)
+    assert list(logs) == [c.label for c in scenario.controllers]
+    for label, log in logs.items():
+        assert not log.diverged, (label, log.divergence_reason)
+        assert log.t[-1] == pytest.approx(0.2)
+        assert np.all(np.isfinite(log.q)) and np.all(np.isfinite(log.tau))

@@ -142,15 +142,22 @@ def _run(args, compare: bool) -> int:
     check_output_folder(out, args.force)
     controllers = None if compare else (args.controller or None)
     meshcat = None
+    live = not compare and args.meshcat
     if not compare and (args.meshcat or args.html):
         from pydrake.geometry import StartMeshcat
         meshcat = StartMeshcat()
+        if live:
+            # Watchable: simulate no faster than real time.
+            scenario.simulator.target_realtime_rate = 1.0
+            print(f"Meshcat: open {meshcat.web_url()} to watch the run")
     logs = run_scenario(scenario, controllers, progress=ProgressBar(),
-                        meshcat=meshcat, record_meshcat=bool(
-                            not compare and args.html))
+                        meshcat=meshcat, record_meshcat=meshcat is not None)
     if not compare and args.html:
         Path(args.html).write_text(meshcat.StaticHtml(), encoding="utf-8")
         print(f"wrote the Meshcat replay {args.html}")
+    if live and sys.stdin.isatty():
+        input(f"The recording can be replayed in Meshcat ({meshcat.web_url()},"
+              " Animation controls); press Enter to finish ... ")
     nominal = load_plant(scenario.robot.nominal_model)
     true_url = scenario.robot.true_model or scenario.robot.nominal_model
     true_plant, true_context = load_true_plant(true_url,
@@ -191,7 +198,9 @@ def main(argv=None) -> int:
             sub.add_argument("--controller", action="append",
                              help="run only this controller (repeatable)")
             sub.add_argument("--meshcat", action="store_true",
-                             help="show the run live in Meshcat")
+                             help="show the run live in Meshcat (at real "
+                             "time; the recording stays replayable until "
+                             "you press Enter)")
             sub.add_argument("--html", help="save a self-contained Meshcat "
                              "replay to this HTML file")
     args = parser.parse_args(argv)

@@ -178,3 +178,22 @@ def test_python_dash_m_entry_point():
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0
     assert "two_link_payload_friction" in result.stdout
+
+
+def test_meshcat_live_view_is_paced_and_recorded(scenario_file, tmp_path,
+                                                 capsys, monkeypatch):
+    seen = {}
+    real_run = cli.run_scenario
+
+    def spy(scenario, controllers, **kwargs):
+        seen["realtime"] = scenario.simulator.target_realtime_rate
+        seen["record"] = kwargs["record_meshcat"]
+        seen["meshcat"] = kwargs["meshcat"]
+        return real_run(scenario, controllers, **kwargs)
+    monkeypatch.setattr(cli, "run_scenario", spy)
+    assert cli.main(["run", str(scenario_file), "--controller", "idc",
+                     "--out", str(tmp_path / "out"), "--duration", "0.1",
+                     "--meshcat"]) == 0
+    assert seen["realtime"] == 1.0 and seen["record"] is True
+    assert seen["meshcat"] is not None
+    assert "Meshcat: open http://" in capsys.readouterr().out

@@ -26,10 +26,9 @@ from pydrake.common.yaml import yaml_load_typed
 from pydrake.systems.analysis import SimulatorConfig
 
 from .baselines import (PdGravityController, SlidingModeController,
-                        make_idc, matched_pd_gains)
+                        matched_pd_gains)
 from .closed_loop import (ClosedLoopLog, default_simulator_config,
-                          simulate_closed_loop)
-from .controller import RobustAdaptiveController
+                          make_controller, simulate_closed_loop)
 from .feedforward import NominalFeedforwardTable
 from .params import RdacParams
 from .robots import Mismatch, load_plant, models_path
@@ -468,13 +467,12 @@ def make_scenario_controller(config: ControllerConfig, nominal, params,
             table = NominalFeedforwardTable.from_trajectory(
                 nominal, trajectory,
                 np.linspace(0.0, duration, int(round(duration * 2000)) + 1))
-        return RobustAdaptiveController(
-            nominal, params, feedforward=table,
-            use_robust_term=config.kind == "rdac",
+        return make_controller(
+            config.kind, nominal, params, feedforward=table,
             sample_period=config.sample_period or None,
             computation_delay=config.computation_delay)
     if config.kind == "idc":
-        controller = make_idc(nominal, params, q_ref)
+        controller = make_controller("idc", nominal, params, q_ref)
     elif config.kind == "pd_gravity":
         kp, kd = matched_pd_gains(nominal, params, q_ref)
         controller = PdGravityController(nominal, kp, kd)

@@ -265,8 +265,10 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
             if error_cap is not None:
                 x = plant.GetOutputPort("state").Eval(
                     plant.GetMyContextFromRoot(root_context))
-                q_d, _, _ = trajectory.eval(t)
-                e_norm = float(np.linalg.norm(x[:n] - q_d))
+                # The source's cached output: no second trajectory evaluation.
+                x_d = source.GetOutputPort("desired_state").Eval(
+                    source.GetMyContextFromRoot(root_context))
+                e_norm = float(np.linalg.norm(x[:n] - x_d[:n]))
                 if not (np.all(np.isfinite(x)) and e_norm <= error_cap):
                     status["diverged"] = True
                     status["reason"] = (

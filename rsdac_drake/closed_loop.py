@@ -34,14 +34,16 @@ from .baselines import make_idc
 from .controller import RobustAdaptiveController
 from .params import RdacParams
 from .robots import Mismatch, add_plant
+from .slotine_li import SlotineLiController, SlotineLiGains
 from .trajectories import DesiredTrajectorySource
 from .uncertainty import SensorNoise, TorqueLimiter, UnstructuredUncertainty
 
-CONTROLLERS = ("rdac", "rdac_nominal", "idc")
+CONTROLLERS = ("rdac", "rdac_nominal", "idc", "slotine_li",
+               "slotine_li_desired")
 """Controller kinds :func:`make_controller` builds."""
 
 _DIAGNOSTICS = ("sliding_variable", "nominal_torque", "robust_torque",
-                "bound_estimates", "adaptive_state")
+                "bound_estimates", "adaptive_state", "parameter_estimates")
 
 
 def default_simulator_config() -> SimulatorConfig:
@@ -57,13 +59,19 @@ def default_simulator_config() -> SimulatorConfig:
 def make_controller(kind: str, nominal_plant: MultibodyPlant,
                     params: RdacParams, q_ref=None, feedforward=None,
                     sample_period: float | None = None,
-                    computation_delay: bool = False):
+                    computation_delay: bool = False,
+                    slotine_li: SlotineLiGains | None = None):
     """A controller system by name: ``rdac`` (eqs. 2, 7-9), ``rdac_nominal``
-    (T^n only, robust term off) or ``idc`` (Drake's
+    (T^n only, robust term off), ``idc`` (Drake's
     InverseDynamicsController on the nominal plant, poles matched to
-    ``params`` at ``q_ref``, see :mod:`rsdac_drake.baselines`).
+    ``params`` at ``q_ref``, see :mod:`rsdac_drake.baselines`),
+    ``slotine_li`` or ``slotine_li_desired`` (:class:`SlotineLiController`,
+    plain or desired-compensation, with ``slotine_li`` gains; their μ and
+    K_D are always RDAC's μ and k_a).
     ``sample_period`` and ``computation_delay`` make the RDAC kinds sampled
-    (see :class:`RobustAdaptiveController`); IDC is always continuous."""
+    (see :class:`RobustAdaptiveController`); IDC and Slotine-Li are always
+    continuous. ``feedforward`` is a NominalFeedforwardTable for RDAC, a
+    DesiredRegressorTable for ``slotine_li_desired``."""
     if kind in ("rdac", "rdac_nominal"):
         return RobustAdaptiveController(
             nominal_plant, params, feedforward=feedforward,
@@ -73,6 +81,13 @@ def make_controller(kind: str, nominal_plant: MultibodyPlant,
         if q_ref is None:
             q_ref = np.zeros(nominal_plant.num_positions())
         return make_idc(nominal_plant, params, q_ref)
+    if kind in ("slotine_li", "slotine_li_desired"):
+        gains = dataclasses.replace(slotine_li or SlotineLiGains(),
+                                    mu=params.mu, k_d=params.k_a)
+        return SlotineLiController(
+            nominal_plant, gains,
+            desired_compensation=(kind == "slotine_li_desired"),
+            regressor_table=feedforward)
     raise ValueError(f"unknown controller {kind!r}; valid names: "
                      f"{', '.join(CONTROLLERS)}")
 

@@ -21,9 +21,10 @@ import numpy as np
 
 from .certificate import certify_run
 from .metrics import all_metrics
-from .plots import (plot_adaptive_gains, plot_bound_estimates,
-                    plot_certificate, plot_error_norms, plot_torques,
-                    plot_tracking)
+from .plots import (parameter_relative_error, plot_adaptive_gains,
+                    plot_bound_estimates, plot_certificate, plot_error_norms,
+                    plot_parameter_errors, plot_torques, plot_tracking)
+from .regressor import InertialParameterRegressor
 from .results import (certificate_summary, check_output_folder,
                       markdown_table, write_results)
 from .robots import load_plant, load_true_plant
@@ -73,7 +74,23 @@ def _certify(scenario, logs, true_plant, true_context, nominal):
     return certificates
 
 
-def collect_metrics(name, scenario, logs, certificates, limits) -> dict:
+def _true_parameters(scenario, logs, true_plant, true_context, nominal):
+    """The true robot's lumped θ for each Slotine-Li run (where the true
+    model's bodies match the nominal's by name; else unknown, left out)."""
+    labels = [c.label for c in scenario.controllers
+              if c.kind.startswith("slotine_li") and c.label in logs]
+    if not labels:
+        return {}
+    try:
+        theta = InertialParameterRegressor(nominal).parameters_of(
+            true_plant, true_context)
+    except ValueError:
+        return {}
+    return {label: theta for label in labels}
+
+
+def collect_metrics(name, scenario, logs, certificates, limits,
+                    true_parameters=None) -> dict:
     """The metrics.json content."""
     import pydrake
     controllers = {}
@@ -94,6 +111,12 @@ def collect_metrics(name, scenario, logs, certificates, limits) -> dict:
         entry["diverged"] = entry["metrics"]["diverged"]
         if label in certificates:
             entry["certificate"] = certificate_summary(certificates[label])
+        if label in (true_parameters or {}):
+            error = parameter_relative_error(
+                log.diagnostics["parameter_estimates"],
+                true_parameters[label])
+            entry["parameter_error"] = {"initial": float(error[0]),
+                                        "final": float(error[-1])}
         controllers[label] = entry
     return {
         "scenario": name,
@@ -115,7 +138,7 @@ def _drake_version():
         return None
 
 
-def _figures(logs, certificates, limits):
+def _figures(logs, certificates, limits, true_parameters=None):
     def write(folder: Path):
         runs = list(logs.values())
         plot_tracking(runs, folder / "tracking.png")
@@ -127,6 +150,8 @@ def _figures(logs, certificates, limits):
                              folder / "bound_estimates.png")
         for label, cert in certificates.items():
             plot_certificate(cert, folder / f"certificate_{label}.png")
+        plot_parameter_errors(runs, true_parameters,
+                              folder / "parameter_errors.png")
     return write
 
 
@@ -165,9 +190,13 @@ def _run(args, compare: bool) -> int:
     limits = effort_limits_of(true_plant)
     certificates = _certify(scenario, logs, true_plant, true_context,
                             nominal)
-    metrics = collect_metrics(name, scenario, logs, certificates, limits)
+    theta = _true_parameters(scenario, logs, true_plant, true_context,
+                             nominal)
+    metrics = collect_metrics(name, scenario, logs, certificates, limits,
+                              theta)
     write_results(out, scenario, logs, metrics,
-                  _figures(logs, certificates, limits), force=args.force)
+                  _figures(logs, certificates, limits, theta),
+                  force=args.force)
     print(markdown_table(metrics))
     for label, entry in metrics["controllers"].items():
         if entry["diverged"]:

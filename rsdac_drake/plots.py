@@ -213,3 +213,34 @@ def plot_bound_estimates(logs, certificates, path) -> Path | None:
     ax.legend(fontsize="small")
     ax.set_title("Adapted bound against the actual uncertainty")
     return _save(fig, path)
+
+
+def parameter_relative_error(theta_hat, theta) -> np.ndarray:
+    """‖θ̂(t) − θ‖ / ‖θ‖ for each row of ``theta_hat`` (K, p)."""
+    theta = np.asarray(theta, dtype=float)
+    return (np.linalg.norm(np.asarray(theta_hat) - theta, axis=1)
+            / np.linalg.norm(theta))
+
+
+def plot_parameter_errors(logs, true_parameters, path) -> Path | None:
+    """Slotine-Li's parameter estimates against the true robot's θ: the
+    relative error ‖θ̂(t) − θ‖ / ‖θ‖ of every run that logs
+    ``parameter_estimates`` and whose θ is known (``true_parameters``:
+    {run name: θ}). None if no run has both."""
+    pairs = [(log, true_parameters[log.name]) for log in logs
+             if log.name in (true_parameters or {})
+             and "parameter_estimates" in log.diagnostics]
+    if not pairs:
+        return None
+    fig, ax = plt.subplots(figsize=(9, 4.2), constrained_layout=True)
+    for log, theta in pairs:
+        ax.plot(log.t, parameter_relative_error(
+            log.diagnostics["parameter_estimates"], theta), label=log.name)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("‖θ̂ − θ‖ / ‖θ‖")
+    ax.set_ylim(bottom=0.0)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize="small")
+    ax.set_title("Parameter estimates against the true robot's lumped "
+                 "parameters (θ̂(0) = θ₀, the nominal model)")
+    return _save(fig, path)

@@ -33,6 +33,7 @@ from .feedforward import NominalFeedforwardTable
 from .params import RdacParams
 from .robots import Mismatch, load_plant, models_path
 from .sampling import sample_and_hold
+from .slotine_li import DesiredRegressorTable, SlotineLiGains
 from .trajectories import (MinimumJerkTrajectory, SinusoidalTrajectory,
                            TabulatedTrajectory)
 from .uncertainty import (RandomDisturbance, SensorNoise,
@@ -171,11 +172,29 @@ class Gains:
 
 
 CONTROLLER_KINDS = ("rdac", "rdac_nominal", "idc", "pd_gravity",
-                    "sliding_mode")
+                    "sliding_mode", "slotine_li", "slotine_li_desired")
 """``rdac``: eqs. (2), (7)-(9); ``rdac_nominal``: T^n only; ``idc``: Drake's
 InverseDynamicsController on the nominal plant; ``pd_gravity``: PD plus
 nominal gravity; ``sliding_mode``: T^n plus a discontinuous term with a fixed
-bound. Baseline gains give the same nominal poles as RDAC's PD part."""
+bound; ``slotine_li``, ``slotine_li_desired``: parameter-adaptive control
+(docs/comparison.md; run only when listed). Baseline gains give the same
+nominal poles as RDAC's PD part (Slotine-Li: K_D = k_a, the same μ)."""
+
+
+@dataclasses.dataclass
+class SlotineLiConfig:
+    """The adaptation of the ``slotine_li`` kinds (their μ and K_D = k_a
+    come from the gains): ``gamma`` γ of Γ = diag(γ s²); ``sigma`` σ-leak
+    toward θ₀ (0: off); ``box`` r of the projection box θ₀ ± r s (0:
+    off)."""
+
+    gamma: float = 10.0
+    sigma: float = 0.0
+    box: float = 0.0
+
+    def to_gains(self):
+        return SlotineLiGains(gamma=self.gamma, sigma=self.sigma,
+                              box=self.box or None)
 
 
 @dataclasses.dataclass
@@ -195,6 +214,8 @@ class ControllerConfig:
     sliding_bound: List[float] = dataclasses.field(
         default_factory=lambda: [30.0])
     sliding_boundary_layer: float = 0.0
+    slotine_li: SlotineLiConfig = dataclasses.field(
+        default_factory=SlotineLiConfig)
 
     @property
     def label(self) -> str:
@@ -206,7 +227,7 @@ def _default_controllers() -> List[ControllerConfig]:
     # default it runs sampled at 1 kHz, as it would on a robot.
     return [ControllerConfig(kind=kind, sample_period=(
         1e-3 if kind == "sliding_mode" else 0.0))
-        for kind in CONTROLLER_KINDS]
+        for kind in CONTROLLER_KINDS if not kind.startswith("slotine_li")]
 
 
 @dataclasses.dataclass
@@ -398,6 +419,15 @@ def validate_scenario(scenario: Scenario) -> None:
                  "unique name")
         if config.sample_period < 0:
             fail(f"controllers[{index}].sample_period", "must be >= 0")
+        adaptation = config.slotine_li
+        for key, positive in (("gamma", True), ("sigma", False),
+                              ("box", False)):
+            value = getattr(adaptation, key)
+            if not (np.isfinite(value) and (value > 0 if positive
+                                            else value >= 0)):
+                fail(f"controllers[{index}].slotine_li.{key}",
+                     f"must be finite and {'>' if positive else '>='} 0; "
+                     f"got {value}")
 
 
 # ---- building ---------------------------------------------------------------
@@ -471,7 +501,16 @@ def make_scenario_controller(config: ControllerConfig, nominal, params,
             config.kind, nominal, params, feedforward=table,
             sample_period=config.sample_period or None,
             computation_delay=config.computation_delay)
-    if config.kind == "idc":
+    if config.kind.startswith("slotine_li"):
+        table = None
+        if config.feedforward_table and config.kind == "slotine_li_desired":
+            table = DesiredRegressorTable.from_trajectory(
+                nominal, trajectory,
+                np.linspace(0.0, duration, int(round(duration * 1000)) + 1))
+        controller = make_controller(config.kind, nominal, params,
+                                     feedforward=table,
+                                     slotine_li=config.slotine_li.to_gains())
+    elif config.kind == "idc":
         controller = make_controller("idc", nominal, params, q_ref)
     elif config.kind == "pd_gravity":
         kp, kd = matched_pd_gains(nominal, params, q_ref)

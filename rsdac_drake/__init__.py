@@ -19,6 +19,9 @@ from .baselines import (PdGravityController, SlidingModeController,
 from .sampling import sample_and_hold
 from .closed_loop import (CONTROLLERS, ClosedLoopLog, make_controller,
                           simulate_closed_loop)
+from .regressor import InertialParameterRegressor
+from .slotine_li import (DesiredRegressorTable, SlotineLiController,
+                         SlotineLiGains)
 from .certificate import (GuaranteePrediction, RunCertificate, certify_run,
                           fit_uncertainty_bounds, inertia_bounds,
                           joint_damping, lyapunov_envelope,
@@ -48,4 +51,7 @@ __all__ = [
     "certify_run", "RunCertificate", "predict_guarantee",
     "GuaranteePrediction", "fit_uncertainty_bounds", "lyapunov_envelope",
     "inertia_bounds", "joint_damping",
+    # the centralized adaptive baseline (docs/comparison.md)
+    "InertialParameterRegressor", "SlotineLiController", "SlotineLiGains",
+    "DesiredRegressorTable",
 ]

@@ -255,3 +255,50 @@ def test_set_parameter_estimates_checks_size(two_link):
         controller.set_parameter_estimates(context, np.zeros(3))
     np.testing.assert_array_equal(
         controller.get_parameter_estimates(context), controller.theta0)
+
+
+# ---- scenarios and the command line -----------------------------------------
+SCENARIO = """
+description: "Slotine-Li kinds, briefly"
+robot:
+  nominal_model: package://rsdac_drake/two_link/two_link_nominal.urdf
+  mismatch: {mass_scale: 1.3}
+trajectory: !Sinusoids {q0: [0.3, 0.5], amplitude: [0.6, 0.8],
+                        frequency: [0.25, 0.35]}
+controllers:
+  - {kind: slotine_li, slotine_li: {gamma: 5.0, box: 0.5}}
+  - {kind: slotine_li_desired, feedforward_table: true,
+     slotine_li: {gamma: 0.3, sigma: 0.1}}
+duration: 0.3
+settle_time: 0.1
+"""
+
+
+def test_cli_logs_theta_hat_against_the_true_parameters(tmp_path):
+    import json
+
+    from rsdac_drake import cli
+    path = tmp_path / "sl.yaml"
+    path.write_text(SCENARIO, encoding="utf-8")
+    out = tmp_path / "out"
+    assert cli.main(["compare", str(path), "--out", str(out)]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    for label in ("slotine_li", "slotine_li_desired"):
+        error = metrics["controllers"][label]["parameter_error"]
+        # Every mass and inertia 1.3 times the nominal: θ = 1.3 θ₀, so
+        # ‖θ₀ − θ‖ / ‖θ‖ = 0.3 / 1.3 at the start, and adaptation reduces it.
+        assert error["initial"] == pytest.approx(0.3 / 1.3, rel=1e-9)
+        assert error["final"] < error["initial"]
+        logs = np.load(out / "logs" / f"{label}.npz")
+        assert logs["parameter_estimates"].shape[1] == 20
+    assert (out / "parameter_errors.png").is_file()
+
+
+def test_scenario_refuses_bad_adaptation_gains(tmp_path):
+    from rsdac_drake.scenarios import ScenarioError, load_scenario
+    path = tmp_path / "bad.yaml"
+    path.write_text(SCENARIO.replace("gamma: 5.0", "gamma: 0.0"),
+                    encoding="utf-8")
+    with pytest.raises(ScenarioError,
+                       match=r"controllers\[0\]\.slotine_li\.gamma.*> 0"):
+        load_scenario(path)

@@ -20,7 +20,8 @@ controllers:
   - {kind: rdac}
   - {kind: idc}
   - {kind: slotine_li}
-  - {kind: slotine_li, name: slotine_li_box, slotine_li: {box: 0.5}}
+  - {kind: slotine_li, name: slotine_li_box, slotine_li: {box: 4.0}}
+  - {kind: slotine_li, name: slotine_li_box_tight, slotine_li: {box: 0.5}}
   - {kind: slotine_li_desired, slotine_li: {gamma: 0.3}}
 duration: 10.0
 initial_error: [0.05, -0.05]

@@ -17,7 +17,7 @@ controllers:
   - {kind: rdac, sample_period: 0.001}
   - {kind: idc, sample_period: 0.001}
   - {kind: slotine_li, sample_period: 0.001}
-  - {kind: slotine_li, name: slotine_li_box, sample_period: 0.001, slotine_li: {box: 0.5}}
+  - {kind: slotine_li, name: slotine_li_box, sample_period: 0.001, slotine_li: {box: 4.0}}
   - {kind: slotine_li_desired, sample_period: 0.001, slotine_li: {gamma: 0.3}}
 duration: 10.0
 initial_error: [0.05, -0.05]

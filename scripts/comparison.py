@@ -25,6 +25,7 @@ import numpy as np
 
 from rsdac_drake import cli
 from rsdac_drake.closed_loop import make_controller
+from rsdac_drake.feedforward import NominalFeedforwardTable
 from rsdac_drake.params import RdacParams
 from rsdac_drake.robots import get_robot, load_plant
 from rsdac_drake.slotine_li import DesiredRegressorTable
@@ -77,6 +78,10 @@ def evaluation_table(count: int, reps: int = 5) -> str:
                                 "slotine_li_desired")}
         systems["slotine_li_desired_table"] = make_controller(
             "slotine_li_desired", nominal, params, feedforward=table)
+        systems["rdac_table"] = make_controller(
+            "rdac", nominal, params,
+            feedforward=NominalFeedforwardTable.from_trajectory(
+                nominal, trajectory, np.linspace(0.0, 1.0, 101)))
         rng = np.random.default_rng(0)
         inputs = [(rng.uniform(-1, 1, 2 * n), rng.uniform(-1, 1, 2 * n),
                    rng.uniform(-1, 1, n)) for _ in range(count)]

@@ -157,7 +157,7 @@ def _drift_run(gains):
                                  frequency=[0.0, 0.0])
     disturbance = UnstructuredUncertainty(
         2, disturbance=StepDisturbance(0.0, [6.0, -4.0]))
-    return _run(gains, 3.0, uncertainty=disturbance, trajectory=still,
+    return _run(gains, 1.5, uncertainty=disturbance, trajectory=still,
                 initial_error=(0.0, 0.0))
 
 

@@ -3,7 +3,7 @@
 The guarantees are statements about one solution of the closed loop. With
 the true plant known (as in simulation), every quantity in them can be
 computed from the logs of a run, and the inequalities checked sample by
-sample. Notation follows ``../shared/paper/NOTES.md`` (see docs/theory.md).
+sample. Notation follows docs/theory.md.
 
 1. The actual uncertainty. With M, C, G of the TRUE plant and M₀, C₀, G₀ of
    the nominal one (eq. 4),
@@ -592,7 +592,7 @@ def certify_run(log, true_plant: MultibodyPlant,
             default accuracy is 1e-4 on a loose envelope; 1e-6 relative is
             far below any real violation and far above rounding).
 
-    The steps (NOTES.md): ΔR_r (eq. 4) from the true and nominal models and
+    The steps (docs/theory.md): ΔR_r (eq. 4) from the true and nominal models and
     T_u = logged T_u + D q̇ at each sample; (a, b) from
     :func:`fit_uncertainty_bounds`; V with the true M(q); γ₀, Q_min, Q_max
     over the run's M(q(t)) (smallest k_a, extreme λ); the envelope

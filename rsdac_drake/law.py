@@ -2,7 +2,7 @@
 
 These are the pieces of eqs. (2), (7)-(9) that do not need a robot model; the
 LeafSystem in :mod:`rsdac_drake.controller` composes them with the nominal
-model. Notation follows ``../shared/paper/NOTES.md`` (see docs/theory.md):
+model. Notation follows docs/theory.md:
 
 - e = q - q_d,  ė = q̇ - q̇_d,  x_e = (e, ė)
 - ė_r = q̇_d - μ e,  ë_r = q̈_d - μ ė,  e_s = q̇ - ė_r = ė + μ e
@@ -21,7 +21,7 @@ import numpy as np
 
 @dataclasses.dataclass
 class TrackingSignals:
-    """The error signals of one instant (names as in NOTES.md)."""
+    """The error signals of one instant (names as in docs/theory.md)."""
 
     e: np.ndarray          # e = q - q_d
     e_dot: np.ndarray      # ė = q̇ - q̇_d

@@ -55,7 +55,7 @@ def test_logged_sliding_variable_is_e_dot_plus_mu_e(logs, params):
 
 
 def test_lemma_1_bound_holds_on_the_run(logs, params, setup):
-    # NOTES.md, Lemma 1: with ‖e_s‖ ≤ γ_s on [t0, T],
+    # Lemma 1 (docs/theory.md): with ‖e_s‖ ≤ γ_s on [t0, T],
     #   ‖e(t)‖ ≤ exp(-μ(t - t0)) ‖e(t0)‖ + (γ_s / μ)(1 - exp(-μ(t - t0)))
     #   ‖ė(t)‖ ≤ γ_s + μ ‖e(t)‖
     log = logs["rdac"]

@@ -1,5 +1,5 @@
 """Tests of RobustAdaptiveController against an independent evaluation of the
-law (eqs. 2, 7-9 as written in shared/paper/NOTES.md).
+law (eqs. 2, 7-9 as docs/theory.md restates them).
 
 Expected values never come from rsdac_drake.law or ManipulatorDynamics:
 
@@ -106,7 +106,7 @@ class DrakeIndependentModel:
 
 
 # ---------------------------------------------------------------------------
-# Independent evaluation of the law, written from NOTES.md
+# Independent evaluation of the law, written from docs/theory.md
 # ---------------------------------------------------------------------------
 def expected_law(params, model, n, t, x, x_d, a_d, a_hat, b_hat,
                  use_robust_term=True):

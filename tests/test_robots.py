@@ -1,8 +1,11 @@
 """The shipped models against their documentation.
 
 Every expected number is typed in from docs/models.md or
-/work/shared/data/iiwa14.md (RobotLocomotion/models iiwa14_no_collision.urdf,
-commit deee02d4), or is derived from them here by a textbook formula.
+tests/reference/iiwa14.md (our copy of the values of Drake's iiwa 14 model,
+RobotLocomotion/models iiwa_description/urdf/iiwa14_no_collision.urdf at
+commit deee02d4d79937e112cb428e638e7ee44d51305f), or is derived from them
+here by a textbook formula. A test checks the typed-in iiwa numbers against
+that copy.
 """
 
 import math
@@ -18,7 +21,7 @@ MODELS = [(name, kind) for name in ROBOTS for kind in ("nominal", "true")]
 IDS = [f"{n}-{k}" for n, k in MODELS]
 NUM_JOINTS = {"two_link": 2, "iiwa14": 7}
 
-# ---- iiwa14.md -------------------------------------------------------------
+# ---- tests/reference/iiwa14.md -------------------------------------------------------------
 IIWA_JOINTS = [f"iiwa_joint_{i}" for i in range(1, 8)]
 IIWA_POSITION_LIMIT = [2.967, 2.094, 2.967, 2.094, 2.967, 2.094, 3.054]
 IIWA_VELOCITY_LIMIT = [1.483, 1.483, 1.745, 1.309, 2.269, 2.356, 2.356]
@@ -70,6 +73,29 @@ def body_inertia_about_com(body):
     spatial = body.default_spatial_inertia()  # about the body origin
     return spatial.Shift(body.default_com()).CalcRotationalInertia() \
         .CopyToFullMatrix3()
+
+
+REFERENCE = Path(__file__).resolve().parent / "reference" / "iiwa14.md"
+
+
+def test_typed_in_iiwa_numbers_match_the_reference_copy():
+    text = REFERENCE.read_text(encoding="utf-8")
+    links = {}
+    for line in text.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 4 and cells[0].split(" ")[0].isdigit():
+            links[int(cells[0].split(" ")[0])] = (
+                float(cells[1]),
+                tuple(float(x) for x in cells[2].split(",")),
+                tuple(float(x) for x in cells[3].split(",")))
+    assert links == {k: (m, tuple(map(float, c)), tuple(map(float, i)))
+                     for k, (m, c, i) in IIWA_LINKS.items()}
+    effort = text.split("- effort (N m):", 1)[1].splitlines()[0]
+    assert [float(x) for x in effort.split(",")] == IIWA_EFFORT_LIMIT
+    velocity = text.split("- velocity (rad/s):", 1)[1].splitlines()[0]
+    assert [float(x) for x in velocity.split(",")] == IIWA_VELOCITY_LIMIT
+    assert "1.321e-4" in text and "4.54e-5" in text
+    assert "160 (100 on joint 5)" in text
 
 
 # ---------------------------------------------------------------------------

@@ -1,8 +1,9 @@
 <?xml version="1.0"?>
 <!-- Seven-joint arm with the KUKA LBR iiwa 14 parameters.
      Values (joint origins, masses, coms, inertias, limits, rotor inertias, gear ratios)
-     transcribed from RobotLocomotion/models iiwa_description/urdf/iiwa14_no_collision.urdf
-     at commit deee02d4 (see /work/shared/data/iiwa14.md); file written independently.
+     transcribed from Drake's iiwa14 model, package://drake_models/iiwa_description/urdf/iiwa14_no_collision.urdf,
+     i.e. github.com/RobotLocomotion/models iiwa_description/urdf/iiwa14_no_collision.urdf at commit
+     deee02d4d79937e112cb428e638e7ee44d51305f (the drake_models commit drake 1.51.1 pins); file written independently.
      Reflected rotor inertia gear_ratio^2 * rotor_inertia is added by Drake to the
      mass-matrix diagonal.
      NOMINAL plant: source values, joint damping 0.5.

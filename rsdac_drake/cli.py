@@ -28,7 +28,7 @@ from .results import (certificate_summary, check_output_folder,
                       markdown_table, write_results)
 from .robots import load_plant, load_true_plant
 from .scenarios import (ScenarioError, list_scenarios, load_scenario,
-                        run_scenario)
+                        model_location, run_scenario)
 from .uncertainty import effort_limits_of
 
 
@@ -158,8 +158,8 @@ def _run(args, compare: bool) -> int:
     if live and sys.stdin.isatty():
         input(f"The recording can be replayed in Meshcat ({meshcat.web_url()},"
               " Animation controls); press Enter to finish ... ")
-    nominal = load_plant(scenario.robot.nominal_model)
-    true_url = scenario.robot.true_model or scenario.robot.nominal_model
+    nominal = load_plant(model_location(scenario))
+    true_url = model_location(scenario, "true_model")
     true_plant, true_context = load_true_plant(true_url,
                                                scenario.robot.mismatch)
     limits = effort_limits_of(true_plant)

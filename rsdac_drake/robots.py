@@ -5,10 +5,19 @@ a deliberately mismatched "true" model (what is simulated); docs/models.md
 lists every mismatch. The models form a ROS package named ``rsdac_drake``, so
 they load as ``package://rsdac_drake/...`` once :func:`add_models_package`
 has registered it with a parser.
+
+Wherever a model is named (:func:`load_plant`, :func:`load_true_plant`,
+:func:`add_plant`, ``simulate_closed_loop``, a scenario's ``robot`` keys), it
+may be given as a plain file path (relative to the working directory, or in
+a scenario file to that file's folder), a ``file://`` URL (absolute path) or
+a ``package://`` URL. A missing file or package raises
+:class:`ModelNotFoundError` naming the path and what exists there
+(:func:`resolve_model`).
 """
 
 
 import dataclasses
+import os
 from pathlib import Path
 from typing import List, Optional
 
@@ -163,13 +172,113 @@ def _moving_bodies(plant: MultibodyPlant, model_instance):
             and plant.get_body(index).name() != "mismatch_payload"]
 
 
+MODEL_SUFFIXES = (".urdf", ".sdf", ".xml", ".mjcf", ".usd", ".dmd.yaml")
+"""File endings listed when a model is not found (the formats Drake's
+Parser reads)."""
+
+
+class ModelNotFoundError(FileNotFoundError):
+    """A model file or package that does not exist; the message names the
+    key (when known), the path and what exists there."""
+
+
+def _model_files(folder: Path, limit: int = 12) -> list[str]:
+    entries = sorted(folder.iterdir())
+    names = [p.name for p in entries
+             if p.is_file() and p.name.lower().endswith(MODEL_SUFFIXES)]
+    names += [p.name + "/" for p in entries
+              if p.is_dir() and not p.name.startswith(".")]
+    return names[:limit] + (["..."] if len(names) > limit else [])
+
+
+def _what_exists(path: Path) -> str:
+    """"folder F holds: a.urdf, b/" for the deepest existing ancestor."""
+    folder = path.parent
+    while not folder.is_dir() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir():
+        return ""
+    names = _model_files(folder)
+    return (f"; {folder} holds: {', '.join(names)}" if names
+            else f"; {folder} holds no model files")
+
+
+def resolve_model(model, *, base=None, key: str = "") -> tuple[str, str]:
+    """Where the model named ``model`` is, checked before Drake parses it.
+
+    ``model`` is a plain file path (relative paths start at ``base``, else
+    the working directory), a ``file://`` URL (an absolute path) or a
+    ``package://PACKAGE/PATH`` URL (the ``rsdac_drake`` package of the
+    shipped models, or a package Drake knows, e.g. ``drake_models``).
+    ``key`` names the argument or scenario key in error messages.
+
+    Returns ``("file", absolute_path)`` or ``("url", package_url)``. Raises
+    :class:`ModelNotFoundError` for a missing file, package or packaged
+    file (listing what exists), ValueError for an empty name or another URL
+    scheme.
+    """
+    who = f"'{key}': " if key else ""
+    if isinstance(model, os.PathLike):
+        model = os.fspath(model)
+    if not isinstance(model, str) or not model.strip():
+        raise ValueError(f"{who}a model must be a file path, file:// or "
+                         f"package:// URL (a string); got {model!r}")
+    text = model.strip()
+    if text.startswith("package://"):
+        package, _, inner = text[len("package://"):].partition("/")
+        parser = Parser(MultibodyPlant(0.0))
+        add_models_package(parser)
+        package_map = parser.package_map()
+        if not package or not package_map.Contains(package):
+            raise ModelNotFoundError(
+                f"{who}{text}: no package named '{package}'; known packages:"
+                f" {', '.join(sorted(package_map.GetPackageNames()))}")
+        if package == PACKAGE_NAME:
+            target = models_path() / inner
+            if not target.is_file():
+                raise ModelNotFoundError(
+                    f"{who}{text}: package '{package}' ({models_path()}) has "
+                    f"no file '{inner}'{_what_exists(target)}")
+        return "url", text
+    if text.startswith("file://"):
+        path = Path(text[len("file://"):])
+        if not path.is_absolute():
+            raise ValueError(f"{who}{text}: a file:// URL needs an absolute "
+                             f"path (file:///abs/path); or give the plain "
+                             f"path {text[len('file://'):]!r}")
+    elif "://" in text:
+        raise ValueError(f"{who}{text}: unsupported URL scheme; give a file "
+                         "path, a file:// URL or a package:// URL")
+    else:
+        path = Path(text).expanduser()
+        if not path.is_absolute():
+            path = Path(base or os.getcwd()) / path
+    path = Path(os.path.abspath(path))
+    if not path.is_file():
+        given = "" if str(path) == text else f" (given as {text!r})"
+        raise ModelNotFoundError(
+            f"{who}model file not found: {path}{given}{_what_exists(path)}")
+    return "file", str(path)
+
+
 def _add_model(plant: MultibodyPlant, url: str,
                mismatch: Mismatch | None):
-    """Parses ``url`` into ``plant``, adds the mismatch's pre-Finalize
+    """Parses the model ``url`` (a path, file:// or package:// URL; see
+    :func:`resolve_model`) into ``plant``, adds the mismatch's pre-Finalize
     parts, finalizes; returns the model instance."""
+    kind, where = resolve_model(url, key="url")
     parser = Parser(plant)
     add_models_package(parser)
-    (model_instance,) = parser.AddModels(url=url)
+    try:
+        models = (parser.AddModels(file_name=where) if kind == "file"
+                  else parser.AddModels(url=where))
+    except RuntimeError as error:
+        raise ValueError(f"Drake could not parse the model {url}: "
+                         f"{error}") from None
+    if len(models) != 1:
+        raise ValueError(f"the model {url} holds {len(models)} model "
+                         "instances; give a file with exactly one robot")
+    (model_instance,) = models
     if mismatch is not None:
         mismatch.add_to(plant, model_instance)
     plant.Finalize()
@@ -178,7 +287,8 @@ def _add_model(plant: MultibodyPlant, url: str,
 
 def load_plant(url: str, time_step: float = 0.0) -> MultibodyPlant:
     """A finalized standalone MultibodyPlant (no SceneGraph) of one model,
-    e.g. a controller's nominal plant."""
+    e.g. a controller's nominal plant. ``url``: a file path, a ``file://``
+    or a ``package://`` URL (:func:`resolve_model`)."""
     plant = MultibodyPlant(time_step)
     _add_model(plant, url, None)
     return plant

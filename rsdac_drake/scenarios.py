@@ -31,7 +31,8 @@ from .closed_loop import (ClosedLoopLog, default_simulator_config,
                           make_controller, simulate_closed_loop)
 from .feedforward import NominalFeedforwardTable
 from .params import RdacParams
-from .robots import Mismatch, load_plant, models_path
+from .robots import (Mismatch, ModelNotFoundError, load_plant,
+                     models_path, resolve_model)
 from .sampling import sample_and_hold
 from .trajectories import (MinimumJerkTrajectory, SinusoidalTrajectory,
                            TabulatedTrajectory)
@@ -167,6 +168,10 @@ class Gains:
     def to_params(self) -> RdacParams:
         fields = dataclasses.asdict(self)
         fields["b_hat0"] = fields["b_hat0"] or None
+        # One value stands for all of â(0) (3) or b̂(0) (p + 1).
+        for name, size in (("a_hat0", 3), ("b_hat0", self.p + 1)):
+            if fields[name] is not None and len(fields[name]) == 1:
+                fields[name] = list(fields[name]) * size
         return RdacParams(**fields)
 
 
@@ -271,53 +276,143 @@ def _schema_fields(schema) -> dict:
     return {f.name: hints[f.name] for f in dataclasses.fields(schema)}
 
 
-def _dataclass_options(hint) -> list:
-    """The dataclasses a type hint allows (unwrapping Optional, Union,
-    List)."""
+_TYPE_NAMES = {float: "a number", int: "an integer", bool: "true or false",
+               str: "a string"}
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _type_error(key, expected, value):
+    raise ScenarioError(
+        f"'{key}' must be {expected}; got {value!r} "
+        f"({type(value).__name__})")
+
+
+def _check_scalar(value, hint, key):
+    """Checks one YAML scalar against a float/int/bool/str hint."""
+    if hint is float:
+        ok = _is_number(value)
+    elif hint is int:
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    elif hint is bool:
+        ok = isinstance(value, bool)
+    elif hint is str:
+        ok = isinstance(value, str)
+    else:
+        return value
+    if not ok:
+        _type_error(key, _TYPE_NAMES[hint], value)
+    return value
+
+
+def _simulator_fields() -> dict:
+    fields = getattr(SimulatorConfig, "__fields__", None) or ()
+    return {field.name: field.type for field in fields}
+
+
+def _normalize(value, hint, key: str):
+    """Checks ``value`` (raw YAML) against the schema type ``hint`` and
+    returns it ready for yaml_load_typed: a single number where a list of
+    numbers is expected becomes a list of one (one value for every joint).
+    Raises ScenarioError naming the key and the expected type."""
     origin = typing.get_origin(hint)
+    args = typing.get_args(hint)
     if origin in (Union, typing.Union):
-        return [option for arg in typing.get_args(hint)
-                for option in _dataclass_options(arg)]
-    if origin in (list, List):
-        return _dataclass_options(typing.get_args(hint)[0])
-    if dataclasses.is_dataclass(hint):
-        return [hint]
-    return []
-
-
-def _check_keys(data, schema, where: str) -> None:
-    """Raises ScenarioError on the first unknown key, naming the valid
-    ones."""
-    if not isinstance(data, dict):
-        return
-    fields = _schema_fields(schema)
-    for key, value in data.items():
-        if key == "__tag__":
-            continue
-        if key not in fields:
-            raise ScenarioError(
-                f"unknown key '{where}{key}' ({schema.__name__}); valid keys:"
-                f" {', '.join(fields)}")
-        options = _dataclass_options(fields[key])
-        if not options:
-            continue
-        items = value if isinstance(value, list) else [value]
-        for index, item in enumerate(items):
-            if not isinstance(item, dict):
-                continue
-            sub = f"{where}{key}" + (f"[{index}]" if isinstance(value, list)
-                                     else "")
+        if value is None and type(None) in args:
+            return None
+        options = [a for a in args if a is not type(None)]
+        if all(dataclasses.is_dataclass(o) for o in options):
+            if not isinstance(value, dict):
+                _type_error(key, "a mapping of keys" + (
+                    " (optionally tagged " + ", ".join(
+                        "!" + o.__name__ for o in options) + ")"
+                    if len(options) > 1 else ""), value)
             chosen = options[0]
-            tag = item.get("__tag__")
+            tag = value.get("__tag__")
             if len(options) > 1 and tag is not None:
                 # Untagged means the first option, as yaml_load_typed reads.
                 names = [o.__name__ for o in options]
                 if tag not in names:
                     raise ScenarioError(
-                        f"'{sub}' has the type tag !{tag}; valid tags: "
+                        f"'{key}' has the type tag !{tag}; valid tags: "
                         f"{', '.join('!' + n for n in names)}")
                 chosen = options[names.index(tag)]
-            _check_keys(item, chosen, sub + ".")
+            return _normalize(value, chosen, key)
+        if len(options) == 1:
+            return _normalize(value, options[0], key)
+        return value
+    if origin in (list, List):
+        (item,) = args
+        if typing.get_origin(item) in (list, List):  # a list of lists
+            if not isinstance(value, list):
+                _type_error(key, "a list of lists of numbers", value)
+            return [_normalize(v, item, f"{key}[{i}]")
+                    for i, v in enumerate(value)]
+        if item is float:
+            if _is_number(value):
+                return [value]
+            if not isinstance(value, list) or not all(
+                    _is_number(v) for v in value):
+                _type_error(key, "a number or a list of numbers", value)
+            return value
+        if not isinstance(value, list):
+            _type_error(key, "a list" + (
+                " of mappings" if dataclasses.is_dataclass(item) else ""),
+                value)
+        return [_normalize(v, item, f"{key}[{i}]")
+                for i, v in enumerate(value)]
+    if dataclasses.is_dataclass(hint):
+        if not isinstance(value, dict):
+            _type_error(key, f"a mapping of keys ({hint.__name__})", value)
+        return _normalize_mapping(value, _schema_fields(hint), hint.__name__,
+                                  key + ".")
+    if hint is SimulatorConfig:
+        if not isinstance(value, dict):
+            _type_error(key, "a mapping of keys (SimulatorConfig)", value)
+        return _normalize_mapping(value, _simulator_fields(),
+                                  "SimulatorConfig", key + ".")
+    return _check_scalar(value, hint, key)
+
+
+def _normalize_mapping(data: dict, fields: dict, name: str, where: str):
+    out = {}
+    for key, value in data.items():
+        if key == "__tag__":
+            out[key] = value
+            continue
+        if key not in fields:
+            raise ScenarioError(
+                f"unknown key '{where}{key}' ({name}); valid keys:"
+                f" {', '.join(fields)}")
+        out[key] = _normalize(value, fields[key], f"{where}{key}")
+    return out
+
+
+class _Tagged(dict):
+    """A mapping dumped back with its ``!Tag``."""
+
+
+class _TagDumper(yaml.SafeDumper):
+    pass
+
+
+def _represent_tagged(dumper, data):
+    items = {k: v for k, v in data.items() if k != "__tag__"}
+    return dumper.represent_mapping("!" + data["__tag__"], items)
+
+
+_TagDumper.add_representer(_Tagged, _represent_tagged)
+
+
+def _retag(value):
+    if isinstance(value, dict):
+        items = {k: _retag(v) for k, v in value.items()}
+        return _Tagged(items) if "__tag__" in items else items
+    if isinstance(value, list):
+        return [_retag(v) for v in value]
+    return value
 
 
 def load_scenario(source) -> Scenario:
@@ -347,7 +442,10 @@ def load_scenario(source) -> Scenario:
                             f"keys; valid keys: "
                             f"{', '.join(_schema_fields(Scenario))}")
     try:
-        _check_keys(raw, Scenario, "")
+        normalized = _normalize_mapping(raw, _schema_fields(Scenario),
+                                        "Scenario", "")
+        text = yaml.dump(_retag(normalized), Dumper=_TagDumper,
+                         sort_keys=False)
         scenario = yaml_load_typed(schema=Scenario, data=text)
     except ScenarioError as error:
         raise ScenarioError(f"{path}: {error}") from None
@@ -356,9 +454,25 @@ def load_scenario(source) -> Scenario:
     scenario._folder = str(path.parent.resolve())
     try:
         validate_scenario(scenario)
+        _resolve_models(scenario)
+        check_joint_counts(scenario)
     except ValueError as error:
         raise ScenarioError(f"{path}: {error}") from None
     return scenario
+
+
+def _resolve_models(scenario: Scenario) -> None:
+    """Turns a model given as a relative file path into an absolute one
+    (relative to the scenario file's folder), so that the scenario runs
+    from any working directory and its dump (results/scenario.yaml)
+    reproduces it."""
+    for key in ("nominal_model", "true_model"):
+        value = getattr(scenario.robot, key)
+        if value:
+            kind, where = resolve_model(value, base=scenario.folder or None,
+                                        key=f"robot.{key}")
+            if kind == "file":
+                setattr(scenario.robot, key, where)
 
 
 def validate_scenario(scenario: Scenario) -> None:
@@ -379,6 +493,14 @@ def validate_scenario(scenario: Scenario) -> None:
             path = Path(scenario.folder or ".") / path
         if not path.is_file():
             fail("trajectory.path", f"names a missing file: {path}")
+    for key in ("nominal_model", "true_model"):
+        value = getattr(scenario.robot, key)
+        if value or key == "nominal_model":
+            try:
+                resolve_model(value, base=scenario.folder or None,
+                              key=f"robot.{key}")
+            except ModelNotFoundError as error:
+                raise ScenarioError(str(error)) from None
     if scenario.robot.mismatch is not None:
         Mismatch(**dataclasses.asdict(scenario.robot.mismatch))
     scenario.gains.to_params()
@@ -402,13 +524,52 @@ def validate_scenario(scenario: Scenario) -> None:
 
 # ---- building ---------------------------------------------------------------
 def _per_joint(values, n, key):
-    array = np.asarray(values, dtype=float)
+    array = np.asarray(values, dtype=float).reshape(-1)
     if array.size == 1:
-        return np.full(n, float(array.reshape(-1)[0]))
+        return np.full(n, float(array[0]))
     if array.size != n:
-        raise ScenarioError(f"'{key}' needs 1 or {n} values; got "
-                            f"{list(values)}")
+        raise ScenarioError(
+            f"'{key}' needs 1 value (for every joint) or {n} (one per joint "
+            f"of the robot); got {array.size}: {[float(x) for x in array]}")
     return array
+
+
+def model_location(scenario: Scenario, key: str = "nominal_model") -> str:
+    """Where the scenario's ``robot.<key>`` model is (``true_model`` falls
+    back to ``nominal_model``): an absolute file path (a relative path
+    starts at the scenario file's folder) or a package:// URL.
+    ModelNotFoundError names the key when it is missing."""
+    value = getattr(scenario.robot, key)
+    if not value:
+        key, value = "nominal_model", scenario.robot.nominal_model
+    return resolve_model(value, base=scenario.folder or None,
+                         key=f"robot.{key}")[1]
+
+
+def check_joint_counts(scenario: Scenario) -> None:
+    """Checks every per-joint key against the nominal model's joint count,
+    and the true model's count against it (ScenarioError names the key and
+    both counts)."""
+    n = load_plant(model_location(scenario)).num_velocities()
+    if scenario.robot.true_model:
+        n_true = load_plant(model_location(scenario, "true_model")
+                            ).num_velocities()
+        if n_true != n:
+            raise ScenarioError(
+                f"'robot.true_model' ({scenario.robot.true_model}) has "
+                f"{n_true} joints, 'robot.nominal_model' "
+                f"({scenario.robot.nominal_model}) {n}: both must be the "
+                "same robot")
+    trajectory = make_trajectory(scenario, n)
+    if trajectory.num_joints != n:
+        key = ("trajectory.path" if isinstance(scenario.trajectory, CsvTable)
+               else "trajectory.waypoints")
+        raise ScenarioError(
+            f"'{key}' gives {trajectory.num_joints} joints; the robot "
+            f"('robot.nominal_model', {scenario.robot.nominal_model}) has {n}")
+    make_uncertainty(scenario, n)
+    if scenario.initial_error:
+        _per_joint(scenario.initial_error, n, "initial_error")
 
 
 def make_trajectory(scenario: Scenario, n: int):
@@ -423,7 +584,16 @@ def make_trajectory(scenario: Scenario, n: int):
                                  "trajectory.frequency"),
             phase=_per_joint(spec.phase or [0.0], n, "trajectory.phase"))
     if isinstance(spec, MinimumJerk):
-        return MinimumJerkTrajectory(spec.waypoints, spec.durations)
+        for index, point in enumerate(spec.waypoints):
+            if len(point) != n:
+                raise ScenarioError(
+                    f"'trajectory.waypoints[{index}]' has {len(point)} "
+                    f"positions; the robot has {n} joints")
+        try:
+            return MinimumJerkTrajectory(spec.waypoints, spec.durations)
+        except ValueError as error:
+            raise ScenarioError(f"'trajectory' (!MinimumJerk): {error}"
+                                ) from None
     path = Path(spec.path)
     if not path.is_absolute():
         path = Path(scenario.folder or ".") / path
@@ -433,25 +603,28 @@ def make_trajectory(scenario: Scenario, n: int):
 def make_uncertainty(scenario: Scenario, n: int) -> UnstructuredUncertainty:
     """The T_u block (friction and disturbance torques)."""
     spec = scenario.uncertainty
-    disturbances = [StepDisturbance(step.time,
-                                    _per_joint(step.torque, n, "steps.torque"))
-                    for step in spec.steps]
+    key = "uncertainty."
+    disturbances = [StepDisturbance(
+        step.time, _per_joint(step.torque, n, f"{key}steps[{i}].torque"))
+        for i, step in enumerate(spec.steps)]
     disturbances += [SinusoidalDisturbance(
-        _per_joint(s.amplitude, n, "sinusoids.amplitude"),
-        _per_joint(s.frequency, n, "sinusoids.frequency"),
-        _per_joint(s.phase, n, "sinusoids.phase"),
-        _per_joint(s.offset, n, "sinusoids.offset"))
-        for s in spec.sinusoids]
+        _per_joint(s.amplitude, n, f"{key}sinusoids[{i}].amplitude"),
+        _per_joint(s.frequency, n, f"{key}sinusoids[{i}].frequency"),
+        _per_joint(s.phase, n, f"{key}sinusoids[{i}].phase"),
+        _per_joint(s.offset, n, f"{key}sinusoids[{i}].offset"))
+        for i, s in enumerate(spec.sinusoids)]
     if spec.random is not None:
         disturbances.append(RandomDisturbance(
-            _per_joint(spec.random.std, n, "random.std"), scenario.seed,
+            _per_joint(spec.random.std, n, f"{key}random.std"), scenario.seed,
             spec.random.period, n))
     disturbance = (None if not disturbances else disturbances[0]
                    if len(disturbances) == 1
                    else SumOfDisturbances(*disturbances))
     return UnstructuredUncertainty(
-        n, viscous=_per_joint(spec.friction.viscous, n, "friction.viscous"),
-        coulomb=_per_joint(spec.friction.coulomb, n, "friction.coulomb"),
+        n, viscous=_per_joint(spec.friction.viscous, n,
+                              f"{key}friction.viscous"),
+        coulomb=_per_joint(spec.friction.coulomb, n,
+                           f"{key}friction.coulomb"),
         coulomb_velocity=spec.friction.coulomb_velocity,
         disturbance=disturbance)
 
@@ -507,15 +680,12 @@ def run_scenario(scenario: Scenario, controllers=None, *, progress=None,
                 f"no controller named {', '.join(unknown)} in this scenario;"
                 f" its controllers: {', '.join(labels)}")
         configs = [c for c in configs if c.label in controllers]
-    nominal = load_plant(scenario.robot.nominal_model)
+    check_joint_counts(scenario)
+    nominal = load_plant(model_location(scenario))
     n = nominal.num_velocities()
     trajectory = make_trajectory(scenario, n)
-    if trajectory.num_joints != n:
-        raise ScenarioError(
-            f"the trajectory has {trajectory.num_joints} joints, the robot "
-            f"{n}")
     q_ref = trajectory.eval(0.0)[0]
-    true_url = scenario.robot.true_model or scenario.robot.nominal_model
+    true_url = model_location(scenario, "true_model")
     initial_error = (None if not scenario.initial_error
                      else _per_joint(scenario.initial_error, n,
                                      "initial_error"))

@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 from pydrake.multibody.tree import BodyIndex
 
-from rsdac_drake.robots import PACKAGE_NAME, ROBOTS, get_robot, models_path
+from rsdac_drake.robots import (PACKAGE_NAME, ROBOTS, get_robot, load_plant,
+                                models_path)
 
 MODELS = [(name, kind) for name in ROBOTS for kind in ("nominal", "true")]
 IDS = [f"{n}-{k}" for n, k in MODELS]
@@ -312,3 +313,59 @@ def test_two_link_matches_documented_parameters(plants, kind):
         np.testing.assert_allclose(
             -plant.CalcGravityGeneralizedForces(context), G_ref,
             rtol=1e-10, atol=1e-10)
+
+
+# ---- a model named by path, file:// or package:// URL ----------------------
+def test_a_users_urdf_loads_by_path_file_url_and_relative_path(
+        tmp_path, monkeypatch):
+    from user_arm import LINKS, three_link_urdf
+    from rsdac_drake import load_true_plant
+    path = three_link_urdf(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    for name in (str(path), path, f"file://{path}", "arm3.urdf",
+                 "./arm3.urdf"):
+        plant = load_plant(name)
+        assert plant.num_velocities() == plant.num_actuators() == 3
+        assert total_mass(plant) == pytest.approx(sum(m for m, _ in LINKS))
+    plant, _ = load_true_plant("arm3.urdf")
+    assert plant.num_velocities() == 3
+
+
+def test_shipped_models_load_by_package_url_and_by_path():
+    for name in ROBOTS:
+        robot = get_robot(name)
+        path = models_path() / robot.true_url.split(f"{PACKAGE_NAME}/", 1)[1]
+        by_url, by_path = load_plant(robot.true_url), load_plant(path)
+        assert total_mass(by_url) == pytest.approx(total_mass(by_path))
+        assert by_url.num_velocities() == NUM_JOINTS[name]
+
+
+@pytest.mark.parametrize("name, expected", [
+    ("arm4.urdf", r"'url': model file not found: .*arm4.urdf \(given as "
+     r"'arm4.urdf'\); .* holds: arm3.urdf"),
+    ("file:///nowhere/arm3.urdf", r"model file not found: /nowhere/arm3"),
+    (f"package://{PACKAGE_NAME}/two_link/two_link_tru.urdf",
+     r"has no file 'two_link/two_link_tru.urdf'; .*two_link holds: "
+     r"two_link_nominal.urdf, two_link_true.urdf"),
+    ("package://no_such_package/arm.urdf",
+     r"no package named 'no_such_package'; known packages: .*rsdac_drake"),
+])
+def test_a_missing_model_names_the_path_and_what_exists(
+        tmp_path, monkeypatch, name, expected):
+    from user_arm import three_link_urdf
+    from rsdac_drake.robots import ModelNotFoundError
+    three_link_urdf(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ModelNotFoundError, match=expected):
+        load_plant(name)
+    assert issubclass(ModelNotFoundError, FileNotFoundError)
+
+
+@pytest.mark.parametrize("name, expected", [
+    ("file://arm3.urdf", r"needs an absolute path"),
+    ("http://example.com/arm3.urdf", r"unsupported URL scheme"),
+    ("", r"must be a file path, file:// or package:// URL"),
+])
+def test_a_malformed_model_name_says_which_forms_work(name, expected):
+    with pytest.raises(ValueError, match=expected):
+        load_plant(name)

@@ -175,3 +175,146 @@ def test_every_shipped_scenario_runs_briefly(name):
         assert not log.diverged, (label, log.divergence_reason)
         assert log.t[-1] == pytest.approx(0.2)
         assert np.all(np.isfinite(log.q)) and np.all(np.isfinite(log.tau))
+
+
+# ---- one number where a per-joint list is accepted; typed errors ----------
+SCALARS = """\
+trajectory: !Sinusoids {q0: 0.3, amplitude: 0.5, frequency: 0.25, phase: 0}
+uncertainty:
+  friction: {viscous: 0.4, coulomb: 1.5}
+  steps: [{time: 1, torque: 2}]
+  sinusoids: [{amplitude: 1, frequency: 0.5, phase: 0.1, offset: 0.2}]
+  random: {std: 0.5}
+gains: {a_hat0: 0.5, b_hat0: 0.25}
+controllers: [{kind: sliding_mode, sliding_bound: 30}]
+initial_error: 0.05
+"""
+
+LISTS = """\
+trajectory: !Sinusoids {q0: [0.3, 0.3], amplitude: [0.5, 0.5],
+                        frequency: [0.25, 0.25], phase: [0, 0]}
+uncertainty:
+  friction: {viscous: [0.4, 0.4], coulomb: [1.5, 1.5]}
+  steps: [{time: 1, torque: [2, 2]}]
+  sinusoids: [{amplitude: [1, 1], frequency: [0.5, 0.5], phase: [0.1, 0.1],
+               offset: [0.2, 0.2]}]
+  random: {std: [0.5, 0.5]}
+gains: {a_hat0: [0.5, 0.5, 0.5], b_hat0: [0.25, 0.25, 0.25]}
+controllers: [{kind: sliding_mode, sliding_bound: [30]}]
+initial_error: [0.05, 0.05]
+"""
+
+
+def test_a_scalar_means_the_same_value_for_every_joint(tmp_path):
+    scalar = load_scenario(write(tmp_path, SCALARS, "a.yaml"))
+    listed = load_scenario(write(tmp_path, LISTS, "b.yaml"))
+    for t in (0.0, 0.7, 1.3):
+        for x, y in zip(make_trajectory(scalar, 2).eval(t),
+                        make_trajectory(listed, 2).eval(t)):
+            np.testing.assert_array_equal(x, y)
+    torques = []
+    for scenario in (scalar, listed):
+        block = make_uncertainty(scenario, 2)
+        context = block.CreateDefaultContext()
+        context.SetTime(1.3)
+        block.get_input_port(0).FixValue(context, [0.1, -0.2, 0.7, -0.4])
+        torques.append(block.get_output_port(0).Eval(context))
+    np.testing.assert_allclose(torques[0], torques[1], rtol=0, atol=1e-15)
+    assert np.all(np.abs(torques[0]) > 0.1)
+    params = scalar.gains.to_params()
+    np.testing.assert_array_equal(params.a_hat0, [0.5, 0.5, 0.5])
+    np.testing.assert_array_equal(params.b_hat0, [0.25, 0.25, 0.25])
+    assert params == listed.gains.to_params()
+    assert scalar.uncertainty.friction.viscous == [0.4]
+    assert scalar.uncertainty.steps[0].torque == [2.0]
+    assert scalar.controllers[0].sliding_bound == [30.0]
+    assert scalar.initial_error == [0.05]
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("duration: long\n", r"'duration' must be a number; got 'long' \(str\)"),
+    ("seed: 1.5\n", r"'seed' must be an integer; got 1.5"),
+    ("description: 3\n", r"'description' must be a string; got 3 \(int\)"),
+    ("uncertainty: {torque_limits: 3}\n",
+     r"'uncertainty.torque_limits' must be true or false; got 3"),
+    ("uncertainty: {friction: {viscous: lots}}\n",
+     r"'uncertainty.friction.viscous' must be a number or a list of "
+     r"numbers; got 'lots'"),
+    ("uncertainty: {steps: [{time: 1, torque: [1, x]}]}\n",
+     r"'uncertainty.steps\[0\].torque' must be a number or a list"),
+    ("uncertainty: {steps: {time: 1, torque: 2}}\n",
+     r"'uncertainty.steps' must be a list of mappings"),
+    ("robot: 3\n", r"'robot' must be a mapping of keys \(RobotConfig\)"),
+    ("robot: {time_step: x}\n", r"'robot.time_step' must be a number"),
+    ("simulator: {accuracy: high}\n",
+     r"'simulator.accuracy' must be a number; got 'high'"),
+    ("simulator: {integrator: rk3}\n",
+     r"unknown key 'simulator.integrator' \(SimulatorConfig\).*"
+     r"integration_scheme"),
+    ("trajectory: !MinimumJerk {waypoints: [[0, a]], durations: 1}\n",
+     r"'trajectory.waypoints\[0\]' must be a number or a list"),
+    ("controllers: [{kind: rdac, sample_period: [1]}]\n",
+     r"'controllers\[0\].sample_period' must be a number; got \[1\]"),
+    ("gains: {p: two}\n", r"'gains.p' must be an integer"),
+])
+def test_a_wrong_type_names_the_key_and_the_expected_type(tmp_path, text,
+                                                           expected):
+    path = write(tmp_path, text)
+    with pytest.raises(ScenarioError, match=expected) as info:
+        load_scenario(path)
+    assert str(path) in str(info.value)
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("trajectory: !Sinusoids {q0: [1, 2, 3]}\n",
+     r"'trajectory.q0' needs 1 value \(for every joint\) or 2 \(one per "
+     r"joint of the robot\); got 3"),
+    ("uncertainty: {steps: [{time: 1, torque: 1}, {time: 2, torque: "
+     "[1, 2, 3]}]}\n", r"'uncertainty.steps\[1\].torque' needs 1 value"),
+    ("uncertainty: {friction: {coulomb: [1, 2, 3]}}\n",
+     r"'uncertainty.friction.coulomb' needs"),
+    ("initial_error: [0.1, 0.1, 0.1]\n", r"'initial_error' needs"),
+    ("trajectory: !MinimumJerk {waypoints: [[0, 0], [1, 1, 1]], "
+     "durations: [1]}\n",
+     r"'trajectory.waypoints\[1\]' has 3 positions; the robot has 2"),
+    ("robot: {true_model: package://rsdac_drake/iiwa14/iiwa14_true.urdf}\n",
+     r"'robot.true_model' .* has 7 joints, 'robot.nominal_model' .* 2"),
+])
+def test_a_wrong_joint_count_names_the_file_and_the_key(tmp_path, text,
+                                                        expected):
+    path = write(tmp_path, text)
+    with pytest.raises(ScenarioError, match=expected) as info:
+        load_scenario(path)
+    assert str(path) in str(info.value)
+
+
+def test_models_by_relative_path_file_url_and_package_url(tmp_path,
+                                                          monkeypatch):
+    from user_arm import three_link_urdf
+    (tmp_path / "robots").mkdir()
+    three_link_urdf(tmp_path / "robots", "nominal.urdf")
+    true = three_link_urdf(tmp_path / "robots", "true.urdf", scale=1.3)
+    scenario_path = write(tmp_path, f"""\
+        robot: {{nominal_model: robots/nominal.urdf,
+                 true_model: "file://{true}"}}
+        trajectory: !Sinusoids {{q0: 0.2, amplitude: 0.3, frequency: 0.3}}
+        """)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)  # relative to the file, not the cwd
+    scenario = load_scenario(scenario_path)
+    assert scenario.robot.nominal_model == str(
+        tmp_path / "robots" / "nominal.urdf")
+    assert make_trajectory(scenario, 3).num_joints == 3
+    with pytest.raises(ScenarioError,
+                       match=r"'robot.nominal_model': model file not found: "
+                       r".*robots/nominl.urdf \(given as 'robots/nominl.urdf'"
+                       r"\); .*robots holds: nominal.urdf, true.urdf"):
+        load_scenario(write(tmp_path, "robot: {nominal_model: "
+                            "robots/nominl.urdf}\n", "bad.yaml"))
+    with pytest.raises(ScenarioError, match=r"'robot.true_model': package://"
+                       r"rsdac_drake/two_link/two_link_tru.urdf: .*holds: "
+                       r"two_link_nominal.urdf, two_link_true.urdf"):
+        load_scenario(write(tmp_path, "robot: {true_model: package://"
+                            "rsdac_drake/two_link/two_link_tru.urdf}\n",
+                            "bad2.yaml"))

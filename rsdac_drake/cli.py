@@ -130,6 +130,22 @@ def _figures(logs, certificates, limits):
     return write
 
 
+def _start_meshcat(quiet: bool):
+    """A Meshcat server; ``quiet`` (for an offline --html replay only)
+    keeps Drake from announcing the localhost URL nobody needs to open."""
+    import logging
+    from pydrake.geometry import Meshcat, StartMeshcat
+    if not quiet:
+        return StartMeshcat()
+    logger = logging.getLogger("drake")
+    level = logger.level
+    logger.setLevel(logging.WARNING)
+    try:
+        return Meshcat()
+    finally:
+        logger.setLevel(level)
+
+
 def _run(args, compare: bool) -> int:
     scenario = load_scenario(args.scenario)
     name = Path(args.scenario).stem
@@ -144,8 +160,7 @@ def _run(args, compare: bool) -> int:
     meshcat = None
     live = not compare and args.meshcat
     if not compare and (args.meshcat or args.html):
-        from pydrake.geometry import StartMeshcat
-        meshcat = StartMeshcat()
+        meshcat = _start_meshcat(quiet=not live)
         if live:
             # Watchable: simulate no faster than real time.
             scenario.simulator.target_realtime_rate = 1.0

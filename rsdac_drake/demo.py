@@ -16,6 +16,7 @@ import numpy as np
 from .closed_loop import ClosedLoopLog, make_controller, simulate_closed_loop
 from .metrics import tracking_metrics
 from .params import RdacParams
+from .results import markdown_rows
 from .robots import Robot, get_robot, load_plant
 from .trajectories import SinusoidalTrajectory
 from .uncertainty import SinusoidalDisturbance, UnstructuredUncertainty
@@ -98,13 +99,13 @@ def run_demo(duration: float = 10.0, params: RdacParams | None = None,
 
 def metrics_table(logs: dict[str, ClosedLoopLog], settle_time: float) -> str:
     """A Markdown table of :func:`~rsdac_drake.metrics.tracking_metrics`."""
-    rows = ["| controller | RMS ‖e‖ after settling (rad) | max ‖e‖ after "
-            "settling (rad) | peak torque (N m) | ∫‖T‖² dt (N² m² s) | "
-            "wall time (s) |",
-            "|---|---|---|---|---|---|"]
+    header = ["controller", "RMS ‖e‖ after settling (rad)",
+              "max ‖e‖ after settling (rad)", "peak torque (N m)",
+              "∫‖T‖² dt (N² m² s)", "wall time (s)"]
+    rows = []
     for name, log in logs.items():
         m = tracking_metrics(log, settle_time)
-        rows.append(f"| {name} | {m['rms_error']:.2e} | {m['max_error']:.2e}"
-                    f" | {m['peak_torque']:.1f} | {m['torque_energy']:.0f} | "
-                    f"{log.wall_time:.1f} |")
-    return "\n".join(rows)
+        rows.append([name, f"{m['rms_error']:.2e}", f"{m['max_error']:.2e}",
+                     f"{m['peak_torque']:.1f}", f"{m['torque_energy']:.0f}",
+                     f"{log.wall_time:.1f}"])
+    return markdown_rows(header, rows)

@@ -7,7 +7,8 @@ over joints); docs/metrics.md has one line per metric with its unit:
 - ``max_error``: max_k ‖e(t_k)‖ over t_k ≥ t_s (rad)
 - ``peak_torque``: max over all samples and joints of |T_i| (N m)
 - ``torque_energy``: ∫ ‖T‖² dt over the whole run, trapezoidal (N² m² s)
-- ``settling_time``: the first t_k from which ‖e‖ ≤ r up to the end (s)
+- ``settling_time``: the first t_k from which ‖e‖ ≤ r up to the end, if
+  that stay lasts at least a fifth of the run; else None, "never" (s)
 - ``torque_total_variation``: Σ_k Σ_i |T_i(t_{k+1}) - T_i(t_k)| (N m), and
   its rate per second of the run (N m/s): chattering
 - ``saturation_fraction``: the fraction of the run's time during which some
@@ -122,10 +123,23 @@ def _norms(e) -> np.ndarray:
 # ---------------------------------------------------------------------------
 # Error metrics
 # ---------------------------------------------------------------------------
-def settling_time(t, e, radius: float) -> float | None:
-    """The first sample time t_k from which ‖e‖ ≤ radius at every sample up
-    to the end: t_0 if the error is always inside (0 for a log that starts
-    at 0), None if the last sample is outside. A NaN counts as outside.
+SETTLING_MIN_STAY_FRACTION = 0.2
+"""By default a run has settled only if it then stays in the ball for at
+least this fraction of its duration (the last fifth): a chance dip into the
+ball near the end of a run that is not tracking is not settling."""
+
+
+def settling_time(t, e, radius: float, min_stay: float | None = None
+                  ) -> float | None:
+    """The time the run entered the ball ‖e‖ ≤ radius for good, or None
+    ("never").
+
+    It is the first sample time t_k from which ‖e‖ ≤ radius at every sample
+    up to the end, provided the run stays in that long: t_{K-1} - t_k ≥
+    ``min_stay`` (default :data:`SETTLING_MIN_STAY_FRACTION` of the run's
+    duration t_{K-1} - t_0). t_0 if the error is always inside (0 for a log
+    that starts at 0); None if the last sample is outside or the final stay
+    is shorter than ``min_stay``. A NaN counts as outside.
 
     Sample-based: the true entry into the ball lies in (t_{k-1}, t_k], so the
     answer is at most one sample period late.
@@ -136,11 +150,18 @@ def settling_time(t, e, radius: float) -> float | None:
     if not (math.isfinite(radius) and radius >= 0.0):
         raise ValueError(f"{who}: radius must be finite and >= 0; got "
                          f"{radius!r}")
+    if min_stay is None:
+        min_stay = SETTLING_MIN_STAY_FRACTION * float(t[-1] - t[0])
+    if not (math.isfinite(min_stay) and min_stay >= 0.0):
+        raise ValueError(f"{who}: min_stay must be finite and >= 0 (s); got "
+                         f"{min_stay!r}")
     outside = ~(_norms(e) <= radius)
     if outside[-1]:
         return None
     last_outside = np.flatnonzero(outside)
     k = int(last_outside[-1]) + 1 if last_outside.size else 0
+    if float(t[-1] - t[k]) < min_stay * (1.0 - 1e-12):
+        return None
     return float(t[k])
 
 

@@ -13,10 +13,19 @@ Layout of ``OUT/``:
   ``adaptive_gains.png``, ``bound_estimates.png``,
   ``certificate_<controller>.png``
 
+- ``rsdac_drake_results.json``: the manifest: this program wrote the folder,
+  and which files it holds
+
 Everything is written into a hidden sibling folder first and renamed into
 place at the end, so an interrupted run never leaves a half-written folder
-that looks complete. An existing folder is replaced only with
-``force=True``.
+that looks complete. Folders get mode 0777 and files 0666 less the umask
+(0755 and 0644 under the usual umask 022).
+
+An existing folder is replaced only with ``force=True``, and only if it is
+a results folder this program wrote (its manifest lists every file in it):
+anything else at ``out`` (a plain file, a folder of your own, a results
+folder you added files to, the working directory or a folder holding it)
+is refused with :class:`OutputFolderError` and left untouched.
 """
 
 import csv
@@ -47,15 +56,110 @@ SUMMARY_COLUMNS = (
 )
 
 
+MANIFEST = "rsdac_drake_results.json"
+"""The file that marks a results folder as written by this program."""
+
+MANIFEST_PROGRAM = "rsdac-drake results"
+
+
+class OutputFolderError(FileExistsError):
+    """``out`` cannot be written or replaced; the message says why and what
+    to do. Nothing was changed."""
+
+
+def _read_manifest(folder: Path):
+    try:
+        manifest = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(manifest, dict) or manifest.get(
+            "program") != MANIFEST_PROGRAM or not isinstance(
+                manifest.get("files"), list):
+        return None
+    return manifest
+
+
+def _relative_files(folder: Path) -> list[str]:
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*")
+                  if not p.is_dir())
+
+
 def check_output_folder(out, force: bool) -> Path:
-    """Raises FileExistsError if ``out`` exists and ``force`` is False
-    (call it before running anything)."""
-    out = Path(out)
-    if out.exists() and not force:
-        raise FileExistsError(
+    """Checks that ``out`` can be written (call it before running
+    anything); returns it as an absolute path.
+
+    A missing ``out`` or an empty folder is fine. An existing results folder
+    needs ``force``; and ``force`` replaces only a results folder this
+    program wrote, holding nothing but the files its manifest lists.
+    Anything else raises :class:`OutputFolderError` (a FileExistsError) and
+    nothing is touched.
+    """
+    given = out
+    out = Path(os.path.abspath(Path(out).expanduser()))
+    if not out.exists() and not out.is_symlink():
+        return out
+    if not out.is_dir() or out.is_symlink():
+        raise OutputFolderError(
+            f"--out {given}: {out} exists and is not a folder; it is left "
+            "alone (even with --force): choose another --out")
+    cwd = Path(os.getcwd()).resolve()
+    if out.resolve() == cwd or out.resolve() in cwd.parents or \
+            out.parent == out:
+        raise OutputFolderError(
+            f"--out {given}: {out} is the working directory or holds it; "
+            "results go into a folder of their own: give a new folder, "
+            "e.g. --out results/mine")
+    if not any(out.iterdir()):
+        return out  # an empty folder: nothing to lose
+    manifest = _read_manifest(out)
+    if manifest is None:
+        raise OutputFolderError(
+            f"--out {given}: {out} exists and is not a results folder "
+            f"written by rsdac-drake (it has no {MANIFEST}); it is left "
+            "alone (even with --force): choose another --out, or move it "
+            "away yourself")
+    extra = sorted(set(_relative_files(out)) - set(manifest["files"]) -
+                   {MANIFEST})
+    if extra:
+        shown = ", ".join(extra[:5]) + (", ..." if len(extra) > 5 else "")
+        raise OutputFolderError(
+            f"--out {given}: the results folder {out} holds files "
+            f"rsdac-drake did not write ({shown}); it is left alone (even "
+            "with --force): move them out, or choose another --out")
+    if not force:
+        raise OutputFolderError(
             f"results folder {out} exists; choose another --out or pass "
             "--force to replace it")
     return out
+
+
+def _set_modes(folder: Path) -> None:
+    """mkdtemp makes 0700; give the usual modes (0777 / 0666 less the
+    umask)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    folder.chmod(0o777 & ~umask)
+    for path in folder.rglob("*"):
+        path.chmod((0o777 if path.is_dir() else 0o666) & ~umask)
+
+
+def markdown_cell(value) -> str:
+    """A table cell's text with its pipes escaped (GitHub-flavoured
+    Markdown splits cells at every unescaped ``|``, code spans included)."""
+    return str(value).replace("|", "\\|").replace("\n", " ")
+
+
+def markdown_rows(header, rows) -> str:
+    """A Markdown table: the header, the separator, one line per row; every
+    cell escaped, every row as many cells as the header."""
+    lines = ["| " + " | ".join(markdown_cell(h) for h in header) + " |",
+             "|" + "---|" * len(header)]
+    for row in rows:
+        if len(row) != len(header):
+            raise ValueError(f"a table row has {len(row)} cells, the header "
+                             f"{len(header)}: {row!r}")
+        lines.append("| " + " | ".join(markdown_cell(c) for c in row) + " |")
+    return "\n".join(lines)
 
 
 def _json_value(value):
@@ -108,6 +212,8 @@ def summary_rows(metrics: dict) -> list[list[str]]:
                            "holds" if cert["holds"] else "VIOLATED")
             elif key in ("diverged", "wall_time"):
                 row.append(_format(entry[key]))
+            elif key == "settling_time" and entry["metrics"].get(key) is None:
+                row.append("never")
             else:
                 row.append(_format(entry["metrics"].get(key)))
         rows.append(row)
@@ -115,11 +221,10 @@ def summary_rows(metrics: dict) -> list[list[str]]:
 
 
 def markdown_table(metrics: dict) -> str:
-    header = [title for _, title in SUMMARY_COLUMNS]
-    lines = ["| " + " | ".join(header) + " |",
-             "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(row) + " |" for row in summary_rows(metrics)]
-    return "\n".join(lines)
+    """The summary table in Markdown (summary.md, and what the command line
+    prints)."""
+    return markdown_rows([title for _, title in SUMMARY_COLUMNS],
+                         summary_rows(metrics))
 
 
 def write_results(out, scenario, logs: dict, metrics: dict, figures,
@@ -162,11 +267,23 @@ def write_results(out, scenario, logs: dict, metrics: dict, figures,
             writer.writerow([key for key, _ in SUMMARY_COLUMNS])
             writer.writerows(summary_rows(metrics))
         figures(staging)
+        files = _relative_files(staging)
+        (staging / MANIFEST).write_text(json.dumps({
+            "program": MANIFEST_PROGRAM,
+            "scenario": metrics.get("scenario"),
+            "files": files}, indent=2) + "\n", encoding="utf-8")
+        _set_modes(staging)
+        out = check_output_folder(out, force)  # again: it may have changed
         if out.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-",
                                         dir=out.parent))
             os.replace(out, old / out.name)
-            os.replace(staging, out)
+            try:
+                os.replace(staging, out)
+            except BaseException:
+                os.replace(old / out.name, out)  # put the old one back
+                shutil.rmtree(old, ignore_errors=True)
+                raise
             shutil.rmtree(old, ignore_errors=True)
         else:
             os.replace(staging, out)

@@ -2,13 +2,17 @@
 
 import csv
 import json
+import logging
+import os
+import re
+import stat
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
-from rsdac_drake import cli
+from rsdac_drake import cli, results
 from rsdac_drake.metrics import METRIC_KEYS
 from rsdac_drake.scenarios import list_scenarios
 
@@ -91,18 +95,78 @@ def test_run_one_controller(scenario_file, tmp_path):
     assert not (out / "adaptive_gains.png").exists()  # IDC has no â, b̂
 
 
-def test_existing_folder_needs_force(scenario_file, tmp_path, capsys):
+def _idc(scenario_file, out, *extra):
+    return cli.main(["run", str(scenario_file), "--controller", "idc",
+                     "--duration", "0.1", "--out", str(out), *extra])
+
+
+def test_existing_results_folder_needs_force(scenario_file, tmp_path,
+                                             capsys):
     out = tmp_path / "out"
-    out.mkdir()
-    (out / "keep.txt").write_text("old")
-    assert cli.main(["run", str(scenario_file), "--controller", "idc",
-                     "--out", str(out)]) == 2
+    assert _idc(scenario_file, out) == 0
+    manifest = json.loads((out / results.MANIFEST).read_text())
+    assert "metrics.json" in manifest["files"]
+    first = (out / "metrics.json").stat().st_mtime_ns
+    capsys.readouterr()
+    assert _idc(scenario_file, out) == 2
     assert "--force" in capsys.readouterr().err
-    assert (out / "keep.txt").exists()  # nothing ran, nothing replaced
-    assert cli.main(["run", str(scenario_file), "--controller", "idc",
-                     "--out", str(out), "--force"]) == 0
-    assert not (out / "keep.txt").exists()
-    assert (out / "metrics.json").exists()
+    assert (out / "metrics.json").stat().st_mtime_ns == first  # untouched
+    assert _idc(scenario_file, out, "--force") == 0
+    assert (out / "metrics.json").stat().st_mtime_ns != first  # replaced
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "short.yaml"]
+
+
+@pytest.mark.parametrize("setup, expected", [
+    ("own_folder", r"is not a results folder written by rsdac-drake"),
+    ("plain_file", r"exists and is not a folder"),
+    ("results_plus_own_file", r"holds files rsdac-drake did not write "
+     r"\(thesis.tex\)"),
+])
+def test_force_refuses_what_this_program_did_not_write(
+        scenario_file, tmp_path, capsys, setup, expected):
+    out = tmp_path / "precious"
+    if setup == "own_folder":
+        out.mkdir()
+        (out / "thesis.tex").write_text("years of work")
+    elif setup == "plain_file":
+        out.write_text("years of work")
+    else:
+        assert _idc(scenario_file, out) == 0
+        (out / "thesis.tex").write_text("years of work")
+    before = sorted(p.name for p in tmp_path.rglob("*"))
+    capsys.readouterr()
+    assert _idc(scenario_file, out, "--force") == 2
+    err = capsys.readouterr().err
+    assert re.search(expected, err), err
+    assert "left alone" in err
+    assert sorted(p.name for p in tmp_path.rglob("*")) == before  # nothing lost
+    target = out if setup == "plain_file" else out / "thesis.tex"
+    assert target.read_text() == "years of work"
+
+
+def test_out_dot_is_refused_cleanly(scenario_file, tmp_path, monkeypatch,
+                                    capsys):
+    monkeypatch.chdir(tmp_path)
+    for extra in ((), ("--force",)):
+        assert _idc(scenario_file, ".", *extra) == 2
+        assert "working directory" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["short.yaml"]
+
+
+def test_an_empty_folder_is_used_and_modes_are_the_usual(scenario_file,
+                                                         tmp_path):
+    out = tmp_path / "empty"
+    out.mkdir()
+    umask = os.umask(0o022)
+    try:
+        assert _idc(scenario_file, out) == 0
+    finally:
+        os.umask(umask)
+    assert stat.S_IMODE(out.stat().st_mode) == 0o755
+    assert stat.S_IMODE((out / "logs").stat().st_mode) == 0o755
+    for path in out.rglob("*"):
+        if path.is_file():
+            assert stat.S_IMODE(path.stat().st_mode) == 0o644, path
 
 
 def test_an_interrupted_write_leaves_no_complete_looking_folder(
@@ -154,6 +218,20 @@ def test_html_replay(scenario_file, tmp_path):
     assert html.stat().st_size > 100_000
 
 
+def test_html_alone_does_not_announce_a_meshcat_server(scenario_file,
+                                                       tmp_path, capsys,
+                                                       caplog):
+    caplog.set_level(logging.INFO, logger="drake")
+    html = tmp_path / "replay.html"
+    assert cli.main(["run", str(scenario_file), "--controller", "idc",
+                     "--out", str(tmp_path / "out"), "--duration", "0.05",
+                     "--html", str(html)]) == 0
+    printed = capsys.readouterr()
+    text = printed.out + printed.err + caplog.text
+    assert "Meshcat listening" not in text and "localhost" not in text
+    assert f"wrote the Meshcat replay {html}" in printed.out
+
+
 def test_progress_bar_draws_to_the_end():
     class Stream:
         text = ""
@@ -197,3 +275,49 @@ def test_meshcat_live_view_is_paced_and_recorded(scenario_file, tmp_path,
     assert seen["realtime"] == 1.0 and seen["record"] is True
     assert seen["meshcat"] is not None
     assert "Meshcat: open http://" in capsys.readouterr().out
+
+
+# ---- a user's own robot from the command line -------------------------------
+def test_compare_on_a_users_three_link_urdf(tmp_path, monkeypatch, capsys):
+    from user_arm import three_link_urdf
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    three_link_urdf(folder, "arm3_nominal.urdf")
+    true = three_link_urdf(folder, "arm3_true.urdf", scale=1.3)
+    (folder / "arm3.yaml").write_text(f"""\
+robot: {{nominal_model: arm3_nominal.urdf, true_model: "file://{true}"}}
+trajectory: !Sinusoids {{q0: 0.2, amplitude: 0.3, frequency: 0.4}}
+uncertainty: {{friction: {{viscous: 0.2, coulomb: 0.5}}}}
+controllers: [{{kind: rdac}}, {{kind: idc}}]
+duration: 0.5
+settle_time: 0.25
+""", encoding="utf-8")
+    monkeypatch.chdir(tmp_path)  # the scenario's paths start at its folder
+    assert cli.main(["compare", "mine/arm3.yaml", "--out", "res"]) == 0
+    metrics = json.loads((tmp_path / "res" / "metrics.json").read_text())
+    rdac = metrics["controllers"]["rdac"]["metrics"]
+    idc = metrics["controllers"]["idc"]["metrics"]
+    assert rdac["rms_error"] < 0.02 and not rdac["diverged"]
+    assert rdac["rms_error"] < idc["rms_error"]  # 30 % heavier than modelled
+    log = np.load(tmp_path / "res" / "logs" / "rdac.npz")
+    assert log["q"].shape[1] == 3
+
+
+@pytest.mark.parametrize("model, expected", [
+    ("arm3_nominl.urdf", r"'robot.nominal_model': model file not found: "
+     r".*arm3_nominl.urdf .*holds: arm3_nominal.urdf"),
+    ("package://rsdac_drake/two_link/two_link_tru.urdf",
+     r"'robot.nominal_model': .*has no file 'two_link/two_link_tru.urdf'"),
+    ("package://my_robots/arm.urdf", r"no package named 'my_robots'"),
+])
+def test_a_missing_model_is_a_one_line_error(tmp_path, capsys, model,
+                                             expected):
+    from user_arm import three_link_urdf
+    three_link_urdf(tmp_path, "arm3_nominal.urdf")
+    path = tmp_path / "bad.yaml"
+    path.write_text(f"robot: {{nominal_model: {model}}}\n")
+    assert cli.main(["run", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("rsdac-drake: error: ") and "Traceback" not in err
+    assert re.search(expected, err), err
+    assert not (tmp_path / "o").exists()

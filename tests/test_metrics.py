@@ -250,3 +250,22 @@ def test_docs_define_every_key():
     text = DOC.read_text()
     for key in METRIC_KEYS:
         assert re.search(rf"`{key}`", text), key
+
+
+def test_settling_time_needs_a_stay_of_a_fifth_of_the_run():
+    t = np.linspace(0.0, 10.0, 1001)                    # dt = 0.01
+    # Outside until 9.95 s, then a chance dip: not settled.
+    e = np.where(t < 9.95, 0.1, 0.005)
+    assert settling_time(t, e, 0.01) is None
+    assert settling_time(t, e, 0.01, min_stay=0.0) == pytest.approx(9.95)
+    # In for exactly the last fifth (2 s): settled at 8 s; a sample less: not.
+    e = np.where(t < 8.0 - 1e-9, 0.1, 0.005)
+    assert settling_time(t, e, 0.01) == pytest.approx(8.0)
+    e = np.where(t < 8.01 - 1e-9, 0.1, 0.005)
+    assert settling_time(t, e, 0.01) is None
+    assert settling_time(t, e, 0.01, min_stay=1.0) == pytest.approx(8.01)
+    m = all_metrics(t, np.where(t < 9.95, 0.1, 0.005), np.zeros_like(t),
+                    2.0, 0.01)
+    assert m["settling_time"] is None
+    with pytest.raises(ValueError, match="min_stay"):
+        settling_time(t, e, 0.01, min_stay=-1.0)

@@ -23,7 +23,7 @@ from .certificate import certify_run
 from .metrics import all_metrics
 from .plots import (plot_adaptive_gains, plot_bound_estimates,
                     plot_certificate, plot_error_norms, plot_torques,
-                    plot_tracking)
+                    plot_tracking, plot_tracking_errors)
 from .results import (certificate_summary, check_output_folder,
                       markdown_table, write_results)
 from .robots import load_plant, load_true_plant
@@ -115,16 +115,18 @@ def _drake_version():
         return None
 
 
-def _figures(logs, certificates, limits):
+def _figures(logs, certificates, limits, kinds=None):
     def write(folder: Path):
         runs = list(logs.values())
-        plot_tracking(runs, folder / "tracking.png")
+        plot_tracking(runs, folder / "tracking.png", kinds)
+        plot_tracking_errors(runs, folder / "tracking_error.png", kinds)
         plot_error_norms(runs, folder / "error_norm.png",
-                         {k: c.e_ball for k, c in certificates.items()})
-        plot_torques(runs, folder / "torques.png", limits)
-        plot_adaptive_gains(runs, folder / "adaptive_gains.png")
+                         {k: c.e_ball for k, c in certificates.items()},
+                         kinds=kinds)
+        plot_torques(runs, folder / "torques.png", limits, kinds)
+        plot_adaptive_gains(runs, folder / "adaptive_gains.png", kinds)
         plot_bound_estimates(runs, certificates,
-                             folder / "bound_estimates.png")
+                             folder / "bound_estimates.png", kinds)
         for label, cert in certificates.items():
             plot_certificate(cert, folder / f"certificate_{label}.png")
     return write
@@ -182,7 +184,9 @@ def _run(args, compare: bool) -> int:
                             nominal)
     metrics = collect_metrics(name, scenario, logs, certificates, limits)
     write_results(out, scenario, logs, metrics,
-                  _figures(logs, certificates, limits), force=args.force)
+                  _figures(logs, certificates, limits,
+                           {c.label: c.kind for c in scenario.controllers}),
+                  force=args.force)
     print(markdown_table(metrics))
     for label, entry in metrics["controllers"].items():
         if entry["diverged"]:

@@ -1,7 +1,18 @@
-"""Matplotlib figures of closed-loop runs."""
+"""Matplotlib figures of closed-loop runs.
+
+Every figure draws a controller in the colour of its kind
+(:data:`KIND_COLOURS`: RDAC blue, RDAC with the robust term off orange,
+Drake's InverseDynamicsController red, PD + gravity grey, sliding mode
+green), the same in every scenario; a second run of the same kind (say
+RDAC sampled) gets the same colour with another line style. Legends sit
+outside the axes, below the panels, so they cover no curve. ``kinds``
+({run name: controller kind}) tells the figures each run's kind; without
+it a run's name is taken as its kind.
+"""
 
 from __future__ import annotations
 
+import zlib
 from pathlib import Path
 
 import matplotlib
@@ -10,37 +21,92 @@ matplotlib.use("Agg")  # noqa: E402  (files only; no screen needed)
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+KIND_COLOURS = {
+    "rdac": "#1f77b4",          # blue
+    "rdac_nominal": "#ff7f0e",  # orange
+    "idc": "#d62728",           # red
+    "pd_gravity": "#7f7f7f",    # grey
+    "sliding_mode": "#2ca02c",  # green
+}
+"""One colour per controller kind, fixed across scenarios and figures."""
 
-def plot_comparison(logs, path, title: str = "") -> Path:
+_SPARE_COLOURS = ("#9467bd", "#8c564b", "#e377c2", "#bcbd22", "#17becf",
+                  "#393b79", "#637939", "#843c39")
+_LINE_STYLES = ("-", "--", "-.", ":")
+
+
+def kind_colour(kind: str) -> str:
+    """The colour of a controller kind: :data:`KIND_COLOURS`, or for any
+    other kind one of a spare palette chosen by the kind's name (so it too
+    is the same in every figure and every scenario)."""
+    if kind in KIND_COLOURS:
+        return KIND_COLOURS[kind]
+    return _SPARE_COLOURS[zlib.crc32(kind.encode()) % len(_SPARE_COLOURS)]
+
+
+def run_styles(logs, kinds=None) -> dict:
+    """{run name: dict(color=..., linestyle=...)}: the kind's colour; the
+    second, third ... run of one kind dashed, dash-dotted, dotted."""
+    kinds = kinds or {}
+    seen: dict[str, int] = {}
+    styles = {}
+    for log in logs:
+        kind = kinds.get(log.name, log.name)
+        index = seen.get(kind, 0)
+        seen[kind] = index + 1
+        styles[log.name] = dict(color=kind_colour(kind),
+                                linestyle=_LINE_STYLES[index %
+                                                       len(_LINE_STYLES)])
+    return styles
+
+
+def _legend_below(fig, axes, ncol=None, **kwargs):
+    """One legend for the figure, below the panels (outside every axes, so
+    it covers no curve); entries gathered from all ``axes``, each label
+    once."""
+    handles, labels = [], []
+    for ax in np.atleast_1d(axes).ravel():
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            if label not in labels and not label.startswith("_"):
+                handles.append(handle)
+                labels.append(label)
+    if handles:
+        fig.legend(handles, labels, loc="outside lower center",
+                   ncol=ncol or min(len(labels), 4), fontsize="small",
+                   frameon=False, **kwargs)
+
+
+def plot_comparison(logs, path, title: str = "", kinds=None) -> Path:
     """Writes a PNG comparing runs: ‖e(t)‖ on a log scale, each joint's error,
     and each joint's torque T_i(t). ``logs`` is a sequence of
     :class:`~rsdac_drake.closed_loop.ClosedLoopLog`. Returns the path."""
     logs = list(logs)
+    styles = run_styles(logs, kinds)
     n = logs[0].q.shape[1]
     fig, axes = plt.subplots(1 + 2 * n, 1, figsize=(9, 2.2 * (1 + 2 * n)),
-                             sharex=True, constrained_layout=True)
+                             sharex=True, layout="constrained")
     ax = axes[0]
     for log in logs:
         ax.semilogy(log.t, np.maximum(np.linalg.norm(log.e, axis=1), 1e-12),
-                    label=log.name)
+                    label=log.name, **styles[log.name])
     ax.set_ylabel("‖e‖ (rad)")
-    ax.legend(loc="upper right", fontsize="small")
     ax.grid(True, which="both", alpha=0.3)
     for i in range(n):
         ax = axes[1 + i]
         for log in logs:
-            ax.plot(log.t, log.e[:, i], label=log.name)
+            ax.plot(log.t, log.e[:, i], label=log.name, **styles[log.name])
         ax.set_ylabel(f"e_{i + 1} (rad)")
         ax.grid(True, alpha=0.3)
     for i in range(n):
         ax = axes[1 + n + i]
         for log in logs:
-            ax.plot(log.t, log.tau[:, i], label=log.name)
+            ax.plot(log.t, log.tau[:, i], label=log.name, **styles[log.name])
         ax.set_ylabel(f"T_{i + 1} (N m)")
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("t (s)")
     if title:
         fig.suptitle(title)
+    _legend_below(fig, axes[:1])
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
@@ -109,31 +175,66 @@ def _save(fig, path) -> Path:
     return path
 
 
-def plot_tracking(logs, path) -> Path:
+def plot_tracking(logs, path, kinds=None) -> Path:
     """Each joint's q(t) for every run, against q_d(t)."""
     logs = list(logs)
+    styles = run_styles(logs, kinds)
     n = logs[0].q.shape[1]
-    fig, axes = plt.subplots(n, 1, figsize=(9, 1.9 * n + 0.8), sharex=True,
-                             constrained_layout=True, squeeze=False)
+    fig, axes = plt.subplots(n, 1, figsize=(9, 1.9 * n + 1.2), sharex=True,
+                             layout="constrained", squeeze=False)
     for i, ax in enumerate(axes[:, 0]):
-        ax.plot(logs[0].t, logs[0].q_d[:, i], "k--", lw=1.2, label="q_d")
+        ax.plot(logs[0].t, logs[0].q_d[:, i], color="k", ls="--", lw=1.4,
+                label="q_d (desired)")
         for log in logs:
-            ax.plot(log.t, log.q[:, i], lw=1.0, label=log.name)
+            ax.plot(log.t, log.q[:, i], lw=1.0, label=log.name,
+                    **styles[log.name])
         ax.set_ylabel(f"q_{i + 1} (rad)")
         ax.grid(True, alpha=0.3)
-    axes[0, 0].legend(loc="upper right", fontsize="small", ncol=3)
     axes[-1, 0].set_xlabel("t (s)")
-    fig.suptitle("Joint tracking")
+    fig.suptitle("Joint tracking (tracking_error.png: the error per joint)")
+    _legend_below(fig, axes, ncol=min(len(logs) + 1, 6))
     return _save(fig, path)
 
 
-def plot_error_norms(logs, path, ultimate_bounds=None) -> Path:
+def plot_tracking_errors(logs, path, kinds=None) -> Path:
+    """Each joint's tracking error e_i(t) = q_i - q_{d,i} for every run:
+    where controllers that all look on the trajectory in
+    :func:`plot_tracking` differ. The y range is set by the runs after the
+    first tenth of the run (the initial transient may go off the axes)."""
+    logs = list(logs)
+    styles = run_styles(logs, kinds)
+    n = logs[0].q.shape[1]
+    fig, axes = plt.subplots(n, 1, figsize=(9, 1.9 * n + 1.2), sharex=True,
+                             layout="constrained", squeeze=False)
+    for i, ax in enumerate(axes[:, 0]):
+        peak = 0.0
+        for log in logs:
+            ax.plot(log.t, log.e[:, i], lw=0.9, label=log.name,
+                    **styles[log.name])
+            late = log.e[log.t >= log.t[0] + 0.1 * (log.t[-1] - log.t[0]), i]
+            if late.size and np.all(np.isfinite(late)):
+                peak = max(peak, float(np.max(np.abs(late))))
+        if peak > 0.0:
+            ax.set_ylim(-1.15 * peak, 1.15 * peak)
+        ax.axhline(0.0, color="k", lw=0.6)
+        ax.set_ylabel(f"e_{i + 1} (rad)")
+        ax.grid(True, alpha=0.3)
+    axes[-1, 0].set_xlabel("t (s)")
+    fig.suptitle("Tracking error per joint, e = q - q_d")
+    _legend_below(fig, axes, ncol=min(len(logs), 6))
+    return _save(fig, path)
+
+
+def plot_error_norms(logs, path, ultimate_bounds=None, kinds=None) -> Path:
     """‖e(t)‖ on a log scale for every run; dashed, the paper's ultimate
     bound on ‖e‖ where known (``ultimate_bounds``: {run name: radius})."""
-    fig, ax = plt.subplots(figsize=(9, 4.2), constrained_layout=True)
+    logs = list(logs)
+    styles = run_styles(logs, kinds)
+    fig, ax = plt.subplots(figsize=(9, 4.6), layout="constrained")
     for log in logs:
         line, = ax.semilogy(log.t, np.maximum(np.linalg.norm(log.e, axis=1),
-                                              1e-12), label=log.name)
+                                              1e-12), label=log.name,
+                            **styles[log.name])
         radius = (ultimate_bounds or {}).get(log.name)
         if radius is not None and np.isfinite(radius):
             ax.axhline(radius, color=line.get_color(), ls="--", lw=1.0,
@@ -141,57 +242,118 @@ def plot_error_norms(logs, path, ultimate_bounds=None) -> Path:
     ax.set_xlabel("t (s)")
     ax.set_ylabel("‖e‖ (rad)")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize="small")
     ax.set_title("Tracking error norm")
+    _legend_below(fig, [ax])
     return _save(fig, path)
 
 
-def plot_torques(logs, path, effort_limits=None) -> Path:
+def plot_torques(logs, path, effort_limits=None, kinds=None) -> Path:
     """Each joint's commanded torque for every run, with the effort limits
     when given."""
     logs = list(logs)
+    styles = run_styles(logs, kinds)
     n = logs[0].tau.shape[1]
-    fig, axes = plt.subplots(n, 1, figsize=(9, 1.9 * n + 0.8), sharex=True,
-                             constrained_layout=True, squeeze=False)
+    fig, axes = plt.subplots(n, 1, figsize=(9, 1.9 * n + 1.2), sharex=True,
+                             layout="constrained", squeeze=False)
     for i, ax in enumerate(axes[:, 0]):
         for log in logs:
-            ax.plot(log.t, log.tau[:, i], lw=0.9, label=log.name)
-        if effort_limits is not None:
+            ax.plot(log.t, log.tau[:, i], lw=0.9, label=log.name,
+                    **styles[log.name])
+        if effort_limits is not None and np.isfinite(effort_limits[i]):
             for sign in (-1, 1):
-                ax.axhline(sign * effort_limits[i], color="k", ls=":", lw=1)
+                ax.axhline(sign * effort_limits[i], color="k", ls=":", lw=1,
+                           label="effort limit")
         ax.set_ylabel(f"T_{i + 1} (N m)")
         ax.grid(True, alpha=0.3)
-    axes[0, 0].legend(loc="upper right", fontsize="small", ncol=3)
     axes[-1, 0].set_xlabel("t (s)")
-    fig.suptitle("Commanded torques" + (" (dotted: effort limits)"
-                                        if effort_limits is not None else ""))
+    fig.suptitle("Commanded torques")
+    _legend_below(fig, axes, ncol=min(len(logs) + 1, 6))
     return _save(fig, path)
 
 
-def plot_adaptive_gains(logs, path) -> Path | None:
-    """â(t) and b̂(t) of every run that has them (None if none does)."""
+def _robust_term_on(log, kinds) -> bool:
+    kind = (kinds or {}).get(log.name, log.name)
+    if kind == "rdac_nominal":
+        return False
+    robust = log.diagnostics.get("robust_torque")
+    return robust is None or bool(np.any(robust != 0.0))
+
+
+_GAIN_UNITS = ("N m", "N m per unit of ‖x_e‖", "N m per unit of ‖x_e‖²")
+
+
+def _gain_unit(j: int) -> str:
+    return _GAIN_UNITS[j] if j < 3 else f"N m per unit of ‖x_e‖^{j}"
+
+
+def plot_adaptive_gains(logs, path, kinds=None) -> Path | None:
+    """The adapted bound gains of every run whose robust term is on: â_j(t)
+    (φ̂_r = Σ_j â_j ‖x_e‖^j, so â_j in N m per unit of ‖x_e‖^j) and b̂_j(t)
+    (φ̂_u, likewise), a panel per gain. A run with the robust term off
+    (``rdac_nominal``) is left out: its gains adapt but act on nothing.
+    When b̂ = â throughout in every run (the two laws coincide when
+    λ_u = λ_r, ω_u = ω_r, p = 2 and b̂(0) = â(0), as by default), one
+    column is drawn and the title says so. None if no run has gains."""
     logs = [log for log in logs if "adaptive_state" in log.diagnostics]
-    if not logs:
+    shown = [log for log in logs if _robust_term_on(log, kinds)]
+    left_out = [log.name for log in logs if log not in shown]
+    if not shown:
         return None
-    fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True,
-                             constrained_layout=True)
-    for log in logs:
+    styles = run_styles(logs, kinds)
+    n_b = max(log.diagnostics["adaptive_state"].shape[1] - 3 for log in shown)
+    same = all(
+        log.diagnostics["adaptive_state"].shape[1] == 6 and np.allclose(
+            log.diagnostics["adaptive_state"][:, :3],
+            log.diagnostics["adaptive_state"][:, 3:], rtol=1e-9, atol=1e-12)
+        for log in shown)
+    rows = 3 if same else max(3, n_b)
+    cols = 1 if same else 2
+    fig, axes = plt.subplots(rows, cols, figsize=(9 if same else 11,
+                                                  2.2 * rows + 1.3),
+                             sharex=True, layout="constrained", squeeze=False)
+    for log in shown:
         state = log.diagnostics["adaptive_state"]
         for j in range(3):
-            axes[0].plot(log.t, state[:, j], label=f"{log.name}: â_{j}")
-        for j in range(state.shape[1] - 3):
-            axes[1].plot(log.t, state[:, 3 + j], label=f"{log.name}: b̂_{j}")
-    axes[0].set_ylabel("â")
-    axes[1].set_ylabel("b̂")
-    for ax in axes:
+            axes[j, 0].plot(log.t, state[:, j], label=log.name,
+                            **styles[log.name])
+        if not same:
+            for j in range(state.shape[1] - 3):
+                axes[j, 1].plot(log.t, state[:, 3 + j], label=log.name,
+                                **styles[log.name])
+    for j in range(rows):
+        name = f"â_{j} = b̂_{j}" if same else f"â_{j}"
+        if j < 3:
+            axes[j, 0].set_ylabel(f"{name}\n({_gain_unit(j)})", fontsize=9)
+        else:
+            axes[j, 0].set_visible(False)
+        if not same:
+            if j < n_b:
+                axes[j, 1].set_ylabel(f"b̂_{j}\n({_gain_unit(j)})",
+                                      fontsize=9)
+            else:
+                axes[j, 1].set_visible(False)
+    for ax in axes.ravel():
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize="x-small", ncol=3)
-    axes[1].set_xlabel("t (s)")
-    fig.suptitle("Adaptive bound gains")
+    for ax in axes[-1]:
+        ax.set_xlabel("t (s)")
+    if not same:
+        axes[0, 0].set_title("â: bound gains of ΔR_r (φ̂_r = R_r â)",
+                             fontsize=10)
+        axes[0, 1].set_title("b̂: bound gains of T_u (φ̂_u = R_u b̂)",
+                             fontsize=10)
+    title = "Adapted bound gains"
+    if same:
+        title += (" (b̂ = â throughout: with λ_u = λ_r, ω_u = ω_r, p = 2 "
+                  "and b̂(0) = â(0) the two laws are the same)")
+    if left_out:
+        title += (f"\nnot shown: {', '.join(left_out)} (robust term off: "
+                  "its gains adapt but act on nothing)")
+    fig.suptitle(title, fontsize=10)
+    _legend_below(fig, axes)
     return _save(fig, path)
 
 
-def plot_bound_estimates(logs, certificates, path) -> Path | None:
+def plot_bound_estimates(logs, certificates, path, kinds=None) -> Path | None:
     """What the adaptation does: φ̂_r + φ̂_u (the bound the robust term uses)
     against the actual uncertainty ‖ΔR_r + T_u‖ computed from the true plant
     (``certificates``: {run name: RunCertificate}). None if no run has
@@ -201,15 +363,19 @@ def plot_bound_estimates(logs, certificates, path) -> Path | None:
              log.diagnostics]
     if not pairs:
         return None
-    fig, ax = plt.subplots(figsize=(9, 4.5), constrained_layout=True)
+    styles = run_styles([log for log, _ in pairs], kinds)
+    fig, ax = plt.subplots(figsize=(9, 4.8), layout="constrained")
     for log, cert in pairs:
         phi = log.diagnostics["bound_estimates"].sum(axis=1)
-        line, = ax.plot(log.t, phi, label=f"{log.name}: φ̂_r + φ̂_u")
-        ax.plot(cert.t, cert.uncertainty_norm, color=line.get_color(),
-                ls="--", lw=1.0, label=f"{log.name}: ‖ΔR_r + T_u‖ (actual)")
+        colour = styles[log.name]["color"]
+        ax.plot(log.t, phi, color=colour, lw=1.4,
+                label=f"{log.name}: φ̂_r + φ̂_u (adapted)")
+        ax.plot(cert.t, cert.uncertainty_norm, color=colour, ls=":", lw=0.9,
+                label=f"{log.name}: ‖ΔR_r + T_u‖ (actual)")
     ax.set_xlabel("t (s)")
-    ax.set_ylabel("N m")
+    ax.set_ylabel("torque (N m)")
+    ax.set_ylim(bottom=0.0)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize="small")
     ax.set_title("Adapted bound against the actual uncertainty")
+    _legend_below(fig, [ax], ncol=2)
     return _save(fig, path)

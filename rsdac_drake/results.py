@@ -9,7 +9,8 @@ Layout of ``OUT/``:
 - ``summary.md``, ``summary.csv``: the side-by-side table
 - ``logs/<controller>.npz``: every logged signal (t, q, v, q_d, v_d, a_d,
   tau, tau_u and the diagnostics)
-- ``tracking.png``, ``error_norm.png``, ``torques.png``,
+- ``tracking.png``, ``tracking_error.png``, ``error_norm.png``,
+  ``torques.png``,
   ``adaptive_gains.png``, ``bound_estimates.png``,
   ``certificate_<controller>.png``
 

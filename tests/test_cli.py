@@ -78,8 +78,8 @@ def test_compare_writes_a_complete_results_folder(scenario_file, tmp_path,
         rows = list(csv.reader(f))
     assert [row[0] for row in rows[1:]] == ["rdac", "idc", "sliding_mode"]
     assert "| sliding_mode |" in (out / "summary.md").read_text()
-    for png in ("tracking", "tracking_error", "error_norm", "torques", "adaptive_gains",
-                "bound_estimates", "certificate_rdac"):
+    for png in ("tracking", "tracking_error", "error_norm", "torques",
+                "adaptive_gains", "bound_estimates", "certificate_rdac"):
         assert (out / f"{png}.png").read_bytes()[:8] == PNG_SIGNATURE
     assert "nominal_model" in (out / "scenario.yaml").read_text()
     assert not [p for p in tmp_path.iterdir() if ".partial-" in p.name]

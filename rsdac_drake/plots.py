@@ -183,8 +183,8 @@ def plot_tracking(logs, path, kinds=None) -> Path:
     fig, axes = plt.subplots(n, 1, figsize=(9, 1.9 * n + 1.2), sharex=True,
                              layout="constrained", squeeze=False)
     for i, ax in enumerate(axes[:, 0]):
-        ax.plot(logs[0].t, logs[0].q_d[:, i], color="k", ls="--", lw=1.4,
-                label="q_d (desired)")
+        ax.plot(logs[0].t, logs[0].q_d[:, i], color="k", ls="--", lw=1.2,
+                label="q_d (desired)", zorder=3)
         for log in logs:
             ax.plot(log.t, log.q[:, i], lw=1.0, label=log.name,
                     **styles[log.name])

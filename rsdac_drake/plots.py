@@ -46,7 +46,8 @@ def kind_colour(kind: str) -> str:
 
 def run_styles(logs, kinds=None) -> dict:
     """{run name: dict(color=..., linestyle=...)}: the kind's colour; the
-    second, third ... run of one kind dashed, dash-dotted, dotted."""
+    second, third ... run of one kind dashed, dash-dotted, dotted; a
+    diverged run faint and behind the others."""
     kinds = kinds or {}
     seen: dict[str, int] = {}
     styles = {}
@@ -57,6 +58,8 @@ def run_styles(logs, kinds=None) -> dict:
         styles[log.name] = dict(color=kind_colour(kind),
                                 linestyle=_LINE_STYLES[index %
                                                        len(_LINE_STYLES)])
+        if getattr(log, "diverged", False):  # faint, behind the others
+            styles[log.name].update(alpha=0.45, zorder=1.5)
     return styles
 
 
@@ -76,6 +79,33 @@ def _legend_below(fig, axes, ncol=None, **kwargs):
                    frameon=False, **kwargs)
 
 
+def _diverged(log) -> bool:
+    return bool(getattr(log, "diverged", False))
+
+
+def _label(log) -> str:
+    """The run's name, marked when the run diverged."""
+    return log.name + (" (diverged, stopped)" if _diverged(log) else "")
+
+
+def _ylim_without_diverged(ax, logs, values) -> None:
+    """When some run diverged, sets the y range from the runs that did not
+    (``values(log)``: the plotted data), so a blow-up does not flatten the
+    others; the diverged curve runs off the axes."""
+    if not any(_diverged(log) for log in logs):
+        return
+    kept = [np.asarray(values(log), dtype=float) for log in logs
+            if not _diverged(log)]
+    kept = [v[np.isfinite(v)] for v in kept]
+    kept = [v for v in kept if v.size]
+    if not kept:
+        return
+    low = min(float(v.min()) for v in kept)
+    high = max(float(v.max()) for v in kept)
+    pad = 0.08 * (high - low) or 0.1 * max(abs(high), 1e-9)
+    ax.set_ylim(low - pad, high + pad)
+
+
 def plot_comparison(logs, path, title: str = "", kinds=None) -> Path:
     """Writes a PNG comparing runs: ‖e(t)‖ on a log scale, each joint's error,
     and each joint's torque T_i(t). ``logs`` is a sequence of
@@ -88,19 +118,19 @@ def plot_comparison(logs, path, title: str = "", kinds=None) -> Path:
     ax = axes[0]
     for log in logs:
         ax.semilogy(log.t, np.maximum(np.linalg.norm(log.e, axis=1), 1e-12),
-                    label=log.name, **styles[log.name])
+                    label=_label(log), **styles[log.name])
     ax.set_ylabel("‖e‖ (rad)")
     ax.grid(True, which="both", alpha=0.3)
     for i in range(n):
         ax = axes[1 + i]
         for log in logs:
-            ax.plot(log.t, log.e[:, i], label=log.name, **styles[log.name])
+            ax.plot(log.t, log.e[:, i], label=_label(log), **styles[log.name])
         ax.set_ylabel(f"e_{i + 1} (rad)")
         ax.grid(True, alpha=0.3)
     for i in range(n):
         ax = axes[1 + n + i]
         for log in logs:
-            ax.plot(log.t, log.tau[:, i], label=log.name, **styles[log.name])
+            ax.plot(log.t, log.tau[:, i], label=_label(log), **styles[log.name])
         ax.set_ylabel(f"T_{i + 1} (N m)")
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("t (s)")
@@ -186,8 +216,10 @@ def plot_tracking(logs, path, kinds=None) -> Path:
         ax.plot(logs[0].t, logs[0].q_d[:, i], color="k", ls="--", lw=1.2,
                 label="q_d (desired)", zorder=3)
         for log in logs:
-            ax.plot(log.t, log.q[:, i], lw=1.0, label=log.name,
+            ax.plot(log.t, log.q[:, i], lw=1.0, label=_label(log),
                     **styles[log.name])
+        _ylim_without_diverged(ax, logs, lambda log: np.concatenate(
+            [log.q[:, i], log.q_d[:, i]]))
         ax.set_ylabel(f"q_{i + 1} (rad)")
         ax.grid(True, alpha=0.3)
     axes[-1, 0].set_xlabel("t (s)")
@@ -209,10 +241,10 @@ def plot_tracking_errors(logs, path, kinds=None) -> Path:
     for i, ax in enumerate(axes[:, 0]):
         peak = 0.0
         for log in logs:
-            ax.plot(log.t, log.e[:, i], lw=0.9, label=log.name,
+            ax.plot(log.t, log.e[:, i], lw=0.9, label=_label(log),
                     **styles[log.name])
             late = log.e[log.t >= log.t[0] + 0.1 * (log.t[-1] - log.t[0]), i]
-            if late.size and np.all(np.isfinite(late)):
+            if late.size and np.all(np.isfinite(late)) and not _diverged(log):
                 peak = max(peak, float(np.max(np.abs(late))))
         if peak > 0.0:
             ax.set_ylim(-1.15 * peak, 1.15 * peak)
@@ -233,7 +265,7 @@ def plot_error_norms(logs, path, ultimate_bounds=None, kinds=None) -> Path:
     fig, ax = plt.subplots(figsize=(9, 4.6), layout="constrained")
     for log in logs:
         line, = ax.semilogy(log.t, np.maximum(np.linalg.norm(log.e, axis=1),
-                                              1e-12), label=log.name,
+                                              1e-12), label=_label(log),
                             **styles[log.name])
         radius = (ultimate_bounds or {}).get(log.name)
         if radius is not None and np.isfinite(radius):
@@ -257,12 +289,13 @@ def plot_torques(logs, path, effort_limits=None, kinds=None) -> Path:
                              layout="constrained", squeeze=False)
     for i, ax in enumerate(axes[:, 0]):
         for log in logs:
-            ax.plot(log.t, log.tau[:, i], lw=0.9, label=log.name,
+            ax.plot(log.t, log.tau[:, i], lw=0.9, label=_label(log),
                     **styles[log.name])
         if effort_limits is not None and np.isfinite(effort_limits[i]):
             for sign in (-1, 1):
                 ax.axhline(sign * effort_limits[i], color="k", ls=":", lw=1,
                            label="effort limit")
+        _ylim_without_diverged(ax, logs, lambda log: log.tau[:, i])
         ax.set_ylabel(f"T_{i + 1} (N m)")
         ax.grid(True, alpha=0.3)
     axes[-1, 0].set_xlabel("t (s)")
@@ -314,12 +347,21 @@ def plot_adaptive_gains(logs, path, kinds=None) -> Path | None:
     for log in shown:
         state = log.diagnostics["adaptive_state"]
         for j in range(3):
-            axes[j, 0].plot(log.t, state[:, j], label=log.name,
+            axes[j, 0].plot(log.t, state[:, j], label=_label(log),
                             **styles[log.name])
         if not same:
             for j in range(state.shape[1] - 3):
-                axes[j, 1].plot(log.t, state[:, 3 + j], label=log.name,
+                axes[j, 1].plot(log.t, state[:, 3 + j], label=_label(log),
                                 **styles[log.name])
+    for j in range(3):
+        _ylim_without_diverged(
+            axes[j, 0], shown,
+            lambda log: log.diagnostics["adaptive_state"][:, j])
+    if not same:
+        for j in range(n_b):
+            _ylim_without_diverged(
+                axes[j, 1], shown,
+                lambda log: log.diagnostics["adaptive_state"][:, 3 + j])
     for j in range(rows):
         name = f"â_{j} = b̂_{j}" if same else f"â_{j}"
         if j < 3:

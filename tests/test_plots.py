@@ -133,3 +133,25 @@ def test_tracking_errors_show_each_joint_where_the_runs_differ(tmp_path,
                                       logs[1].e[:, i])
         low, high = ax.get_ylim()  # the larger error fills the panel
         assert high >= np.abs(logs[1].e[20:, i]).max() and high < 0.2
+
+
+def test_a_diverged_run_does_not_flatten_the_others(tmp_path, figures):
+    good, bad = _log("rdac"), _log("fast", scale=1.0)
+    bad.diverged = True
+    bad.e[-20:] *= 1e4
+    bad.q = bad.q_d + bad.e
+    bad.tau[-20:] *= 1e5
+    bad.diagnostics["adaptive_state"][-20:] *= 1e3
+    kinds = {"rdac": "rdac", "fast": "rdac"}
+    plots.plot_tracking_errors([good, bad], tmp_path / "e.png", kinds)
+    plots.plot_torques([good, bad], tmp_path / "t.png", None, kinds)
+    plots.plot_adaptive_gains([good, bad], tmp_path / "g.png", kinds)
+    for name in ("e.png", "t.png", "g.png"):
+        fig = figures[name]
+        labels = {line.get_label() for ax in fig.axes
+                  for line in ax.get_lines()}
+        assert "fast (diverged, stopped)" in labels, name
+        for ax in fig.axes:
+            if ax.get_visible():
+                low, high = ax.get_ylim()
+                assert high - low < 50.0, (name, ax.get_ylabel())

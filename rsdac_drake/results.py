@@ -12,7 +12,7 @@ Layout of ``OUT/``:
 - ``tracking.png``, ``tracking_error.png``, ``error_norm.png``,
   ``torques.png``,
   ``adaptive_gains.png``, ``bound_estimates.png``,
-  ``certificate_<controller>.png``
+  ``certificate_<controller>.png``, ``parameter_errors.png`` (Slotine-Li)
 
 - ``rsdac_drake_results.json``: the manifest: this program wrote the folder,
   and which files it holds

@@ -3,7 +3,9 @@
 The guarantees are statements about one solution of the closed loop. With
 the true plant known (as in simulation), every quantity in them can be
 computed from the logs of a run, and the inequalities checked sample by
-sample. Notation follows ``../shared/paper/NOTES.md`` (see docs/theory.md).
+sample. Notation follows the paper, "Robust Decentralized Adaptive
+Controller for Trajectory Tracking Control of Uncertain Robotic
+Manipulators", as docs/theory.md restates it.
 
 1. The actual uncertainty. With M, C, G of the TRUE plant and M₀, C₀, G₀ of
    the nominal one (eq. 4),
@@ -11,9 +13,10 @@ sample. Notation follows ``../shared/paper/NOTES.md`` (see docs/theory.md).
        ΔR_r = (M(q) − M₀(q_d)) ë_r + (C(q, q̇) − C₀(q_d, q̇_d)) ė_r
               + G(q) − G₀(q_d),
 
-   and the total unstructured torque T_u = (logged T_u) + D q̇, where D is
-   the true plant's joint damping (a Drake force element, outside M, C, G,
-   so it belongs to T_u). The error equation (3),
+   and the total unstructured torque T_u = (logged T_u) + D q̇ + (T −
+   sat(T)), where D is the true plant's joint damping (a Drake force
+   element, outside M, C, G, so it belongs to T_u) and T − sat(T) the
+   torque a limiter removed. The error equation (3),
 
        M(q) ė_s + C(q, q̇) e_s + k_a e_s − T^r = −(T_u + ΔR_r),
 
@@ -29,22 +32,26 @@ sample. Notation follows ``../shared/paper/NOTES.md`` (see docs/theory.md).
 
        V = ½ (e_sᵀ M(q) e_s + ãᵀ Γ_r⁻¹ ã + b̃ᵀ Γ_u⁻¹ b̃),
 
-   and the envelope obtained by integrating dV/dt ≤ −γ₀ V + 2ξ + γ (eq. 15)
-   from the first logged instant (:func:`lyapunov_envelope`), with
-   γ₀ = min(2 k_a, ω_r, ω_u) / Q_max.
+   and the envelope obtained by integrating dV/dt ≤ −γ₀′ V + 2ξ + γ from
+   the first logged instant (:func:`lyapunov_envelope`), with the
+   sharpened γ₀′ = min(2 k_a / σ_max(M), λ_r ω_r, λ_u ω_u) that eq. (14)
+   gives without the paper's Rayleigh step (the paper's γ₀ = min(2 k_a,
+   ω_r, ω_u) / Q_max is reported beside it).
 
-4. ‖e_s‖ ≤ sqrt(2 V / Q_min), and Lemma 1 (ė = −μ e + e_s) propagated over
-   the log intervals for ‖e‖ and ‖ė‖.
+4. ‖e_s‖ ≤ sqrt(2 V / σ_min(M)), and Lemma 1 (ė = −μ e + e_s) propagated
+   over the log intervals for ‖e‖ and ‖ė‖.
 
 :func:`certify_run` does all of it and returns a :class:`RunCertificate`
-with a verdict; :func:`predict_guarantee` evaluates the theorem's constants
-for given bounds before any simulation (a design aid).
+with a three-valued verdict (holds, fails, not applicable);
+:func:`predict_guarantee` evaluates the theorem's constants for given
+bounds before any simulation (a design aid).
 
-Layering: this module imports only params, law, dynamics (lower floors); a
-log is any object with the attributes of
+Layering: this module imports only params, law, dynamics, uncertainty
+(lower floors); a log is any object with the attributes of
 :class:`~rsdac_drake.closed_loop.ClosedLoopLog` it reads (``t``, ``q``,
-``v``, ``q_d``, ``v_d``, ``a_d``, ``tau_u`` and
-``diagnostics["adaptive_state"]``).
+``v``, ``q_d``, ``v_d``, ``a_d``, ``tau``, ``tau_u`` and
+``diagnostics["adaptive_state"]``; ``diagnostics["sliding_variable"]`` and
+``["saturated"]`` where present).
 """
 
 from __future__ import annotations
@@ -60,71 +67,139 @@ from pydrake.solvers import MathematicalProgram, Solve
 from .dynamics import ManipulatorDynamics
 from .law import tracking_signals
 from .params import RdacParams
+from .uncertainty import effort_limits_of
 
-_LOG_FIELDS = ("t", "q", "v", "q_d", "v_d", "a_d", "tau_u")
+_LOG_FIELDS = ("t", "q", "v", "q_d", "v_d", "a_d", "tau", "tau_u")
 
 
 # ---------------------------------------------------------------------------
-# The theorem's constants
+# The theorem's constants: the paper's and the sharpened ones
 # ---------------------------------------------------------------------------
+CONSTANTS = ("sharpened", "paper")
+
+
 @dataclasses.dataclass(frozen=True)
 class GuaranteePrediction:
     """The constants of Theorem 1 and Lemma 1 for given bound gains.
 
+    Two sets (docs/theory.md, "Sharpened constants"), named by
+    ``constants``:
+
+    - ``"sharpened"``: from eq. (14) without the paper's Rayleigh step,
+      γ₀ = min(2 k_a / σ_max(M), λ_r ω_r, λ_u ω_u) and
+      ‖e_s‖² ≤ 2 V / σ_min(M);
+    - ``"paper"``: as Theorem 1 states them, γ₀ = min(2 k_a, ω_r, ω_u) /
+      Q_max and ‖e_s‖² ≤ 2 V / Q_min.
+
+    The sharpened γ₀ is never smaller and the sharpened e_s factor never
+    larger, so its envelope and balls are never wider.
+
     Attributes:
-        gamma0: γ₀ = min(2 k_a, ω_r, ω_u) / Q_max (1/s), the decay rate of
-            the envelope.
-        gamma: γ = ω_r/2 ‖a‖² + ω_u/2 ‖b‖², the leakage's price.
+        constants: "sharpened" or "paper".
+        gamma0: the decay rate γ₀ of the envelope (1/s).
+        gamma0_set_by: the term of the min that sets γ₀, e.g. "λ_r ω_r".
+        gamma: γ = ω_r/2 ‖a‖² + ω_u/2 ‖b‖², the leakage's price (the same
+            in both sets).
         V_r: the ultimate value of the envelope: (2α + γ)/γ₀ for β = 0,
             γ/γ₀ for β > 0 (ξ → 0).
-        e_s_ball: sqrt(2 V_r / Q_min), the ultimate ‖e_s‖ radius.
-        e_ball: e_s_ball / μ, the ultimate ‖e‖ radius (Lemma 1).
-        e_dot_ball: e_s_ball + μ e_ball, the ultimate ‖ė‖ radius (Lemma 1;
-            2 e_s_ball for a scalar μ).
-        Q_min, Q_max: the Rayleigh bounds of V (eq. 11).
+        e_s_ball: sqrt(2 V_r / σ_min) (sharpened) or sqrt(2 V_r / Q_min)
+            (paper), the ultimate ‖e_s‖ radius.
+        e_ball: e_s_ball / μ_min, the ultimate ‖e‖ radius (Lemma 1).
+        e_dot_ball: e_s_ball + μ_max e_ball, the ultimate ‖ė‖ radius
+            (Lemma 1; 2 e_s_ball for a scalar μ).
+        sigma_min, sigma_max: the bounds of the eigenvalues of M used.
+        Q_min, Q_max: the paper's Rayleigh bounds of V (eq. 11),
+            min(σ_min, 1/λ_max) and max(σ_max, 1/λ_min) (reported in both
+            sets; only the paper's uses them).
+        e_s_factor: the denominator of the e_s bound: σ_min or Q_min.
         decay_time: 1/γ₀ (s).
     """
 
+    constants: str
     gamma0: float
+    gamma0_set_by: str
     gamma: float
     V_r: float
     e_s_ball: float
     e_ball: float
     e_dot_ball: float
+    sigma_min: float
+    sigma_max: float
     Q_min: float
     Q_max: float
+    e_s_factor: float
     decay_time: float
+
+    def width_reason(self, alpha: float, beta: float) -> str:
+        """Which constant makes the balls as wide as they are (one
+        sentence)."""
+        name = "γ₀′" if self.constants == "sharpened" else "γ₀"
+        xi_part = 2.0 * alpha / self.gamma0 if beta == 0.0 else 0.0
+        leak_part = self.gamma / self.gamma0
+        parts = [f"{name} = {self.gamma0:.3g} 1/s (set by "
+                 f"{self.gamma0_set_by}) makes V_r = "
+                 + (f"2α/{name} + γ/{name} = {xi_part:.3g} + "
+                    f"{leak_part:.3g}" if beta == 0.0 else
+                    f"γ/{name} = {leak_part:.3g}")]
+        if xi_part > leak_part:
+            parts.append("the 2α/γ₀ part (the boundary layer ξ = α) "
+                         "dominates")
+        if self.constants == "sharpened":
+            parts.append(f"the e_s ball is sqrt(2 V_r / σ_min(M)), σ_min(M) "
+                         f"= {self.e_s_factor:.3g}")
+        else:
+            parts.append(f"the e_s ball is sqrt(2 V_r / Q_min), Q_min = "
+                         f"min(σ_min(M), 1/λ_max) = {self.e_s_factor:.3g}")
+        return "; ".join(parts)
 
 
 def _gain_extremes(params: RdacParams, n: int):
-    """(k_a min, μ min, μ max, 1/λ extremes) with per-joint/-component
-    gains reduced the way the proofs need them."""
+    """(k_a min, μ min, μ max, λ_r min, λ_u min, 1/λ min, 1/λ max) with
+    per-joint/-component gains reduced the way the proofs need them."""
     k_a = params.per_joint("k_a", n)
     mu = params.per_joint("mu", n)
-    inv_lambda = 1.0 / np.concatenate([params.gamma_r(), params.gamma_u()])
+    lambdas = np.concatenate([params.gamma_r(), params.gamma_u()])
     return (float(k_a.min()), float(mu.min()), float(mu.max()),
-            float(inv_lambda.min()), float(inv_lambda.max()))
+            float(params.gamma_r().min()), float(params.gamma_u().min()),
+            float((1.0 / lambdas).min()), float((1.0 / lambdas).max()))
 
 
 def _constants(params: RdacParams, n: int, sigma_min: float,
                sigma_max: float, a: np.ndarray, b: np.ndarray,
-               alpha: float) -> GuaranteePrediction:
-    k_a, mu_min, mu_max, inv_lambda_min, inv_lambda_max = _gain_extremes(
-        params, n)
+               alpha: float, constants: str = "sharpened"
+               ) -> GuaranteePrediction:
+    (k_a, mu_min, mu_max, lambda_r, lambda_u, inv_lambda_min,
+     inv_lambda_max) = _gain_extremes(params, n)
     omega_r, omega_u = float(params.omega_r), float(params.omega_u)
     Q_max = max(sigma_max, inv_lambda_max)
     Q_min = min(sigma_min, inv_lambda_min)
-    gamma0 = min(2.0 * k_a, omega_r, omega_u) / Q_max
+    if constants == "sharpened":
+        candidates = {"2 k_a / σ_max(M)": 2.0 * k_a / sigma_max,
+                      "λ_r ω_r": lambda_r * omega_r,
+                      "λ_u ω_u": lambda_u * omega_u}
+        e_s_factor = sigma_min
+    elif constants == "paper":
+        candidates = {"2 k_a / Q_max": 2.0 * k_a / Q_max,
+                      "ω_r / Q_max": omega_r / Q_max,
+                      "ω_u / Q_max": omega_u / Q_max}
+        e_s_factor = Q_min
+    else:
+        raise ValueError(f"constants must be one of {CONSTANTS}; got "
+                         f"{constants!r}")
+    set_by = min(candidates, key=candidates.get)
+    gamma0 = candidates[set_by]
     gamma = 0.5 * omega_r * float(a @ a) + 0.5 * omega_u * float(b @ b)
     beta = float(params.xi_beta)
     V_r = ((2.0 * alpha + gamma) / gamma0 if beta == 0.0
            else gamma / gamma0)
-    e_s_ball = float(np.sqrt(2.0 * V_r / Q_min))
+    e_s_ball = float(np.sqrt(2.0 * V_r / e_s_factor))
     e_ball = e_s_ball / mu_min
     return GuaranteePrediction(
-        gamma0=gamma0, gamma=gamma, V_r=V_r, e_s_ball=e_s_ball,
-        e_ball=e_ball, e_dot_ball=e_s_ball + mu_max * e_ball, Q_min=Q_min,
-        Q_max=Q_max, decay_time=1.0 / gamma0)
+        constants=constants, gamma0=gamma0, gamma0_set_by=set_by,
+        gamma=gamma, V_r=V_r, e_s_ball=e_s_ball, e_ball=e_ball,
+        e_dot_ball=e_s_ball + mu_max * e_ball, sigma_min=sigma_min,
+        sigma_max=sigma_max, Q_min=Q_min, Q_max=Q_max,
+        e_s_factor=e_s_factor, decay_time=1.0 / gamma0)
 
 
 def _check_bound_gains(params: RdacParams, a, b, who: str):
@@ -141,8 +216,8 @@ def _check_bound_gains(params: RdacParams, a, b, who: str):
     return a, b
 
 
-def predict_guarantee(params: RdacParams, a, b, inertia_bounds
-                      ) -> GuaranteePrediction:
+def predict_guarantee(params: RdacParams, a, b, inertia_bounds, *,
+                      constants: str = "sharpened") -> GuaranteePrediction:
     """Theorem 1's constants and the ultimate balls, before simulating.
 
     Args:
@@ -152,17 +227,23 @@ def predict_guarantee(params: RdacParams, a, b, inertia_bounds
             Lemma 2 / Assumption 6.
         inertia_bounds: (σ_min, σ_max), bounds on the eigenvalues of the
             true M(q) over the workspace (see :func:`inertia_bounds`).
+        constants: "sharpened" (default) or "paper" (as Theorem 1 states
+            them); see :class:`GuaranteePrediction`.
 
-    With Q_max = max(σ_max, 1/λ_min), Q_min = min(σ_min, 1/λ_max):
+    Sharpened (smallest k_a per joint, smallest λ per bound):
 
-        γ₀  = min(2 k_a, ω_r, ω_u) / Q_max        (smallest k_a per joint)
+        γ₀′ = min(2 k_a / σ_max, λ_r ω_r, λ_u ω_u)
         γ   = ω_r/2 ‖a‖² + ω_u/2 ‖b‖²
-        V_r = (2α + γ)/γ₀  (β = 0),   γ/γ₀  (β > 0)
-        ‖e_s‖ → sqrt(2 V_r / Q_min),  ‖e‖ → that / μ_min,
+        V_r = (2α + γ)/γ₀′  (β = 0),   γ/γ₀′  (β > 0)
+        ‖e_s‖ → sqrt(2 V_r / σ_min),  ‖e‖ → that / μ_min,
         ‖ė‖ → ‖e_s‖ ball + μ_max ‖e‖ ball.
 
-    It shows the levers: γ₀ is usually set by the leakage ω (small ω, slow
-    envelope), γ grows with ω and the bounds, and V_r with α (β = 0).
+    The paper's replace γ₀′ by min(2 k_a, ω_r, ω_u) / Q_max and σ_min by
+    Q_min, with Q_max = max(σ_max, 1/λ_min), Q_min = min(σ_min, 1/λ_max).
+
+    The levers (sharpened): while λ ω < 2 k_a / σ_max, γ/γ₀′ =
+    (‖a‖² + ‖b‖²)/(2λ) and 2α/γ₀′ = 2α/(λω) both fall as λ grows; past
+    that, γ₀′ = 2 k_a / σ_max and γ/γ₀′ falls with ω and with k_a.
     """
     if not isinstance(params, RdacParams):
         raise ValueError("predict_guarantee: params must be an RdacParams; "
@@ -176,11 +257,46 @@ def predict_guarantee(params: RdacParams, a, b, inertia_bounds
     if not (np.isfinite(sigma_max) and 0.0 < sigma_min <= sigma_max):
         raise ValueError("predict_guarantee: inertia_bounds must satisfy "
                          f"0 < σ_min <= σ_max < inf; got {inertia_bounds!r}")
+    if constants not in CONSTANTS:
+        raise ValueError(f"predict_guarantee: constants must be one of "
+                         f"{CONSTANTS}; got {constants!r}")
     mu = np.atleast_1d(np.asarray(params.mu, dtype=float))
     k_a = np.atleast_1d(np.asarray(params.k_a, dtype=float))
     n = max(mu.size, k_a.size)
     return _constants(params, n, sigma_min, sigma_max, a, b,
-                      float(params.xi_alpha))
+                      float(params.xi_alpha), constants)
+
+
+def _scaled(params: RdacParams, **factors) -> RdacParams:
+    changes = {name: (np.asarray(getattr(params, name), dtype=float)
+                      * factor).tolist()
+               for name, factor in factors.items()}
+    return dataclasses.replace(params, **changes)
+
+
+def _suggestion(params: RdacParams, a, b, inertia, n: int,
+                current: float) -> str:
+    """What predict_guarantee (sharpened, with these bounds) gives for a
+    few one-knob changes of the design; the best one, as a sentence."""
+    candidates = [("λ_r = λ_u × 10", dict(lambda_r=10.0, lambda_u=10.0)),
+                  ("ω_r = ω_u ÷ 10", dict(omega_r=0.1, omega_u=0.1)),
+                  ("k_a × 2", dict(k_a=2.0))]
+    if params.xi_alpha > 0.0 and params.xi_beta == 0.0:
+        candidates.append(("α ÷ 10", dict(xi_alpha=0.1)))
+    best = None
+    for label, factors in candidates:
+        trial = _scaled(params, **factors)
+        g = _constants(trial, n, *inertia, a, b, float(trial.xi_alpha))
+        if best is None or g.e_ball < best[1].e_ball:
+            best = (label, g)
+    label, g = best
+    if g.e_ball >= 0.9 * current:
+        return ("predict_guarantee finds no single change of λ, ω (10×), "
+                "k_a (2×) or α (÷10) that shrinks the ‖e‖ ball by 10% with "
+                "these bounds")
+    return (f"predict_guarantee with these bounds suggests {label}: ‖e‖ "
+            f"ball {g.e_ball:.3g} rad (γ₀′ = {g.gamma0:.3g} 1/s); the "
+            "bounds a, b change with the gains, so re-run and re-certify")
 
 
 def inertia_bounds(plant: MultibodyPlant, q_samples) -> tuple:
@@ -391,6 +507,9 @@ def fit_uncertainty_bounds(x_e_norm, uncertainty_norm, params: RdacParams):
 # ---------------------------------------------------------------------------
 # The certificate of one run
 # ---------------------------------------------------------------------------
+VERDICTS = ("holds", "fails", "not applicable")
+
+
 @dataclasses.dataclass
 class RunCertificate:
     """Theorem 1 and Lemma 1 evaluated along one run (K samples, n joints).
@@ -398,42 +517,72 @@ class RunCertificate:
     Signals (arrays of K unless noted):
         t: sample times (s).
         V: ½(e_sᵀ M(q) e_s + ãᵀΓ_r⁻¹ã + b̃ᵀΓ_u⁻¹b̃), true M, ã = a − â.
-        V_envelope: :func:`lyapunov_envelope` from V(t₀).
-        e_s_norm, e_s_envelope: ‖e_s‖ and sqrt(2 V_envelope / Q_min).
+        V_envelope: :func:`lyapunov_envelope` from V(t₀) with the sharpened
+            γ₀′ (the one the verdict uses); V_envelope_paper: the same with
+            the paper's γ₀ (never below V_envelope).
+        e_s_norm, e_s_envelope: ‖e_s‖ and sqrt(2 V_envelope / σ_min).
         e_norm, e_envelope: ‖e‖ and Lemma 1 propagated over the samples.
         e_dot_norm, e_dot_envelope: ‖ė‖ and e_s_envelope + μ_max e_envelope.
         x_e_norm: ‖x_e‖ = ‖(e, ė)‖.
-        delta_R_r, T_u: (K, n) ΔR_r (eq. 4) and the total T_u (logged T_u +
-            D q̇).
+        delta_R_r, T_u: (K, n) ΔR_r (eq. 4) and the total T_u = logged T_u
+            + D q̇ + (T − sat(T)).
+        saturation: (K, n) T − sat(T), the torque the limiter removed (0
+            where it did not clip, or without a limiter); part of T_u.
         uncertainty_norm: ‖ΔR_r + T_u‖.
         bound: R_r a + R_u b.
 
     Constants:
         a, b: the bound gains used (fitted unless given).
-        gamma, gamma0, Q_min, Q_max, V_r, e_s_ball, e_ball, e_dot_ball: as in
-            :class:`GuaranteePrediction`, with Q from the run's M(q(t)).
+        sharpened, paper: :class:`GuaranteePrediction` of the two sets of
+            constants, with σ and Q from the run's M(q(t)).
+        gamma, gamma0, Q_min, Q_max, V_r, e_s_ball, e_ball, e_dot_ball: the
+            sharpened set's values (Q_min, Q_max: the paper's Rayleigh
+            bounds); the paper's are in ``paper``.
         alpha, beta: ξ = alpha e^(−beta (t − t₀)) on the log's clock.
         damping: (n,) the true plant's joint damping D.
         rtol, atol: the tolerance of the verdict.
 
-    Verdict:
-        holds: V ≤ V_envelope (1 + rtol) + atol at every sample.
+    Verdict (three-valued):
+        verdict: "holds", "fails" or "not applicable".
+        reason: why, with the numbers.
+        where: the time the verdict points at: the first sample where V
+            exceeds its envelope ("fails"); the time from which the theorem
+            does not apply ("not applicable"); None ("holds").
+        holds: verdict == "holds".
+        informative: the ultimate ‖e‖ ball (sharpened) is smaller than
+            ``joint_range``; note: when it is not, which constant makes it
+            wide and what :func:`predict_guarantee` suggests instead.
+        joint_range: ‖upper − lower‖ of the true plant's position limits
+            (2π for an unlimited joint): no two configurations in range are
+            further apart, so a ‖e‖ ball that wide says nothing.
+
+    Details of the check:
+        envelope_holds: V ≤ V_envelope (1 + rtol) + atol at every sample
+            (whatever the verdict). first_violation_time: the first sample
+            where not (None if none).
         margin: min of V_envelope − V over the samples after the first (at
             t₀ both are V(t₀) by construction).
         max_ratio: max of V / V_envelope over the samples after the first;
             > 1 is a violation. max_ratio_time: where it occurs.
-        bound_ratio: max of uncertainty_norm / bound (1 for fitted gains;
-            > 1 means given gains do not cover the run, and the theorem's
-            hypothesis fails).
+            max_ratio_paper: the same against V_envelope_paper.
+        bound_ratio: max of uncertainty_norm / bound (1 for fitted gains).
+            Theorem 1 needs ≤ 1: where it is exceeded the hypothesis fails
+            and from there the verdict is "not applicable".
+        hypothesis_end: the first sample where the bound is exceeded (None).
+        state_mismatch: max ‖logged e_s − e_s of the logged true state‖ (0
+            when the controller saw the true state, continuously).
         signal_bounds_hold: ‖e_s‖, ‖e‖, ‖ė‖ all under their envelopes (same
             tolerance).
         time_to_ball: the first sample time after which V ≤ V_r for good
             (None if the run ends outside).
+        max_log_interval: the longest interval between samples (s). The
+            check is made at the samples only (docs/theory.md).
     """
 
     t: np.ndarray
     V: np.ndarray
     V_envelope: np.ndarray
+    V_envelope_paper: np.ndarray
     e_s_norm: np.ndarray
     e_s_envelope: np.ndarray
     e_norm: np.ndarray
@@ -443,10 +592,13 @@ class RunCertificate:
     x_e_norm: np.ndarray
     delta_R_r: np.ndarray
     T_u: np.ndarray
+    saturation: np.ndarray
     uncertainty_norm: np.ndarray
     bound: np.ndarray
     a: np.ndarray
     b: np.ndarray
+    sharpened: GuaranteePrediction
+    paper: GuaranteePrediction
     gamma: float
     gamma0: float
     Q_min: float
@@ -460,34 +612,77 @@ class RunCertificate:
     damping: np.ndarray
     rtol: float
     atol: float
-    holds: bool
+    verdict: str
+    reason: str
+    where: float | None
+    informative: bool
+    note: str
+    joint_range: float
+    envelope_holds: bool
+    first_violation_time: float | None
     margin: float
     max_ratio: float
     max_ratio_time: float
+    max_ratio_paper: float
     bound_ratio: float
+    hypothesis_end: float | None
+    state_mismatch: float
     signal_bounds_hold: bool
     time_to_ball: float | None
+    max_log_interval: float
+
+    @property
+    def holds(self) -> bool:
+        """The verdict is "holds" (V under the envelope, the hypotheses
+        met, at every sample)."""
+        return self.verdict == "holds"
+
+    @property
+    def verdict_text(self) -> str:
+        """One line: the verdict, where, and whether it says anything."""
+        if self.verdict == "holds":
+            if self.informative:
+                return (f"holds (ultimate ‖e‖ bound {self.e_ball:.3g} rad, "
+                        f"joint range {self.joint_range:.3g} rad)")
+            return (f"holds, but the bound ({self.e_ball:.3g} rad) is wider "
+                    f"than the joint range ({self.joint_range:.3g} rad): "
+                    "not informative")
+        if self.verdict == "fails":
+            return f"fails at t = {self.where:.4g} s"
+        return f"not applicable from t = {self.where:.4g} s"
 
     def summary(self) -> str:
-        """A few lines: the verdict and the constants."""
+        """A few lines: the verdict, its reason and the constants (both
+        sets, labelled)."""
         ball = ("never" if self.time_to_ball is None
                 else f"{self.time_to_ball:.3f} s")
-        return "\n".join([
-            f"Theorem 1 {'holds' if self.holds else 'VIOLATED'}: "
+        s, p = self.sharpened, self.paper
+        lines = [
+            f"Theorem 1 {self.verdict_text}: {self.reason}",
             f"max V/V_env = {self.max_ratio:.4g} at t = "
-            f"{self.max_ratio_time:.3f} s, min (V_env - V) = "
-            f"{self.margin:.4g}",
-            f"gamma0 = {self.gamma0:.4g} 1/s, gamma = {self.gamma:.4g}, "
-            f"Q in [{self.Q_min:.4g}, {self.Q_max:.4g}], V_r = "
-            f"{self.V_r:.4g}, V(t0) = {self.V[0]:.4g}",
-            f"ultimate balls: |e_s| <= {self.e_s_ball:.4g}, |e| <= "
-            f"{self.e_ball:.4g}, |e_dot| <= {self.e_dot_ball:.4g}; "
-            f"in V <= V_r for good from: {ball}",
-            f"bounds: a = {np.array2string(self.a, precision=4)}, b = "
-            f"{np.array2string(self.b, precision=4)}, max |dR_r + T_u| / "
-            f"bound = {self.bound_ratio:.4g}; signal envelopes "
+            f"{self.max_ratio_time:.3f} s (paper's envelope: "
+            f"{self.max_ratio_paper:.4g}), min (V_env - V) = "
+            f"{self.margin:.4g}; max |dR_r + T_u| / bound = "
+            f"{self.bound_ratio:.4g}; checked at {self.t.size} samples "
+            f"(<= {self.max_log_interval:.3g} s apart), not between them",
+            f"sharpened constants: gamma0' = {s.gamma0:.4g} 1/s (set by "
+            f"{s.gamma0_set_by}), V_r = {s.V_r:.4g}, balls |e_s| <= "
+            f"{s.e_s_ball:.4g}, |e| <= {s.e_ball:.4g}, |e_dot| <= "
+            f"{s.e_dot_ball:.4g} (sigma(M) in [{s.sigma_min:.4g}, "
+            f"{s.sigma_max:.4g}])",
+            f"paper's constants: gamma0 = {p.gamma0:.4g} 1/s (set by "
+            f"{p.gamma0_set_by}), V_r = {p.V_r:.4g}, balls |e_s| <= "
+            f"{p.e_s_ball:.4g}, |e| <= {p.e_ball:.4g}, |e_dot| <= "
+            f"{p.e_dot_ball:.4g} (Q in [{p.Q_min:.4g}, {p.Q_max:.4g}])",
+            f"gamma = {self.gamma:.4g}, V(t0) = {self.V[0]:.4g}; in "
+            f"V <= V_r for good from: {ball}; signal envelopes "
             f"{'hold' if self.signal_bounds_hold else 'VIOLATED'}",
-        ])
+            f"bounds: a = {np.array2string(self.a, precision=4)}, b = "
+            f"{np.array2string(self.b, precision=4)}",
+        ]
+        if self.note:
+            lines.append(self.note)
+        return "\n".join(lines)
 
 
 def joint_damping(plant: MultibodyPlant) -> np.ndarray:
@@ -531,7 +726,7 @@ def _read_log(log, n: int, p: int):
     if missing or not hasattr(log, "diagnostics"):
         raise ValueError(
             "certify_run: log must have the attributes of a ClosedLoopLog "
-            f"(t, q, v, q_d, v_d, a_d, tau_u, diagnostics); missing "
+            f"(t, q, v, q_d, v_d, a_d, tau, tau_u, diagnostics); missing "
             f"{missing or ['diagnostics']}")
     data = {f: np.asarray(getattr(log, f), dtype=float) for f in _LOG_FIELDS}
     t = data["t"]
@@ -566,23 +761,87 @@ def _read_log(log, n: int, p: int):
     return data, state
 
 
+def joint_range(plant: MultibodyPlant) -> float:
+    """‖upper − lower‖ over the position limits of ``plant`` (2π for a
+    position without finite limits): two configurations within the limits
+    are never further apart, so an ‖e‖ bound at least this wide says
+    nothing about the run."""
+    lower = np.asarray(plant.GetPositionLowerLimits(), dtype=float)
+    upper = np.asarray(plant.GetPositionUpperLimits(), dtype=float)
+    width = upper - lower
+    width = np.where(np.isfinite(width), width, 2.0 * np.pi)
+    return float(np.linalg.norm(width))
+
+
+def _saturation(data, diagnostics, torque_limits, true_plant, n: int):
+    """T − sat(T) per sample ((K, n); zeros without a limiter)."""
+    flags = diagnostics.get("saturated")
+    if torque_limits is None and flags is None:
+        return np.zeros_like(data["tau"])
+    if torque_limits is None:
+        limits = effort_limits_of(true_plant)
+    else:
+        try:
+            limits = np.broadcast_to(np.asarray(torque_limits, dtype=float),
+                                     (n,))
+        except ValueError:
+            raise ValueError(
+                f"certify_run: torque_limits must be one limit or {n} (one "
+                f"per joint); got {torque_limits!r}") from None
+        if np.any(np.isnan(limits)) or np.any(limits <= 0.0):
+            raise ValueError("certify_run: torque_limits must be > 0 (inf "
+                             f"for none); got {torque_limits!r}")
+    tau = data["tau"]
+    removed = tau - np.clip(tau, -limits, limits)
+    if flags is not None:
+        flags = np.asarray(flags, dtype=float)
+        clipped = np.abs(tau) > limits
+        if flags.shape != tau.shape or np.any((flags > 0.5) != clipped):
+            raise ValueError(
+                "certify_run: the log's diagnostics['saturated'] does not "
+                "match the torque limits "
+                f"{np.array2string(limits, precision=4)} (N m): pass the "
+                "limits the run clipped to as torque_limits")
+    return removed
+
+
+def _state_mismatch(log, e_s: np.ndarray, t: np.ndarray):
+    """(max ‖logged e_s − true e_s‖, first time above the tolerance or
+    None): whether the controller saw the logged (true) state."""
+    logged = log.diagnostics.get("sliding_variable")
+    if logged is None:
+        return 0.0, None
+    logged = np.asarray(logged, dtype=float)
+    if logged.shape != e_s.shape:
+        return 0.0, None
+    gap = np.linalg.norm(logged - e_s, axis=1)
+    tolerance = 1e-9 * (1.0 + float(np.max(np.linalg.norm(e_s, axis=1))))
+    above = np.nonzero(gap > tolerance)[0]
+    return float(gap.max()), (None if above.size == 0 else float(t[above[0]]))
+
+
 def certify_run(log, true_plant: MultibodyPlant,
                 nominal_plant: MultibodyPlant, params: RdacParams, *,
                 bounds=None, rtol: float = 1e-6, atol: float = 1e-12,
-                true_context=None) -> RunCertificate:
-    """Checks Theorem 1 (V under its envelope) and Lemma 1 along a run.
+                true_context=None, torque_limits=None,
+                sensor_noise: bool = False, sample_period: float | None = None,
+                plant_time_step: float = 0.0) -> RunCertificate:
+    """Checks Theorem 1 (V under its envelope) and Lemma 1 along a run, and
+    says whether the theorem applies to it.
 
     Args:
         log: the run, a :class:`~rsdac_drake.closed_loop.ClosedLoopLog` of a
             :class:`~rsdac_drake.controller.RobustAdaptiveController` (any
-            object with its attributes t, q, v, q_d, v_d, a_d, tau_u and
-            diagnostics["adaptive_state"]).
-        true_plant: the simulated robot (M, C, G and joint damping D).
+            object with its attributes t, q, v, q_d, v_d, a_d, tau, tau_u
+            and diagnostics["adaptive_state"]).
+        true_plant: the simulated robot (M, C, G, joint damping D, position
+            and effort limits).
         nominal_plant: the controller's model (M₀, C₀, G₀).
         params: the parameters the controller ran with.
         bounds: optional (a, b) to certify with instead of the fitted
-            smallest gains (e.g. a-priori bounds); ``bound_ratio`` then says
-            whether they cover the run.
+            smallest gains (e.g. a-priori bounds, or gains fitted on another
+            run); where the run exceeds them the verdict is "not
+            applicable" (``bound_ratio``, ``hypothesis_end``).
         true_context: a context of ``true_plant`` whose parameters (masses,
             inertias) differ from its defaults, e.g. after
             :meth:`~rsdac_drake.robots.Mismatch.apply`; default: the
@@ -591,26 +850,43 @@ def certify_run(log, true_plant: MultibodyPlant,
             the integrator's error in the logged states (the simulator's
             default accuracy is 1e-4 on a loose envelope; 1e-6 relative is
             far below any real violation and far above rounding).
+        torque_limits: the effort limits the run clipped T to (N m, one or
+            one per joint). Default: none, unless the log has
+            ``diagnostics["saturated"]`` (a TorqueLimiter ran), then the
+            true plant's effort limits. T − sat(T) goes into T_u.
+        sensor_noise: the controller saw a noisy state: "not applicable".
+        sample_period: the controller was sampled at this period: "not
+            applicable" (Theorem 1 is for the continuous-time law).
+        plant_time_step: > 0 for a discrete plant: "not applicable".
 
-    The steps (NOTES.md): ΔR_r (eq. 4) from the true and nominal models and
-    T_u = logged T_u + D q̇ at each sample; (a, b) from
-    :func:`fit_uncertainty_bounds`; V with the true M(q); γ₀, Q_min, Q_max
-    over the run's M(q(t)) (smallest k_a, extreme λ); the envelope
-    :func:`lyapunov_envelope` from V(t₀) with ξ = α e^(−β t) on the
-    simulator's clock; ‖e_s‖ ≤ sqrt(2 V_env / Q_min); and Lemma 1 over each
-    log interval [t_k, t_k+1] of length h:
+    The steps (docs/theory.md): ΔR_r (eq. 4) from the true and nominal
+    models and T_u = logged T_u + D q̇ + (T − sat(T)) at each sample; (a, b)
+    from :func:`fit_uncertainty_bounds`; V with the true M(q); both sets of
+    constants over the run's M(q(t)) (:class:`GuaranteePrediction`); the
+    envelope :func:`lyapunov_envelope` from V(t₀) with the sharpened γ₀′ and
+    ξ = α e^(−β t) on the simulator's clock; ‖e_s‖ ≤ sqrt(2 V_env / σ_min);
+    and Lemma 1 over each log interval [t_k, t_k+1] of length h:
 
         ‖e‖_{k+1} ≤ e^(−μ h) ‖e‖_k + (1 − e^(−μ h))/μ · γ_s,k,
         ‖ė‖ ≤ E_s + μ_max ‖e‖_env,
 
     with γ_s,k the larger e_s envelope of the interval's two ends and μ the
-    smallest μ_i (ė = −μ e + e_s). Samples are instants: what happens between
-    them (a peak of M, of the uncertainty, or of the envelope inside an
-    interval) is not seen; use a fine log period.
+    smallest μ_i (ė = −μ e + e_s).
+
+    The verdict, in this order: "not applicable" from t₀ for a discrete
+    plant, a sampled controller or sensor noise, and from the first sample
+    where the logged e_s differs from the true state's (the controller did
+    not see the true state); else "not applicable" from the first sample
+    where ‖ΔR_r + T_u‖ > (R_r a + R_u b)(1 + rtol), unless V already left
+    its envelope before it ("fails"); else "fails" at the first sample where
+    V > V_env (1 + rtol) + atol; else "holds", and ``informative`` says
+    whether the ‖e‖ ball is narrower than the joint range. Samples are
+    instants: what happens between them is not seen (docs/theory.md says
+    what that misses).
 
     Raises:
         ValueError: plants of different sizes, a log of the wrong shape or
-            without diagnostics["adaptive_state"], bad bounds.
+            without diagnostics["adaptive_state"], bad bounds or limits.
     """
     if not isinstance(params, RdacParams):
         raise ValueError("certify_run: params must be an RdacParams; got "
@@ -627,6 +903,13 @@ def certify_run(log, true_plant: MultibodyPlant,
     if not (rtol >= 0.0 and atol >= 0.0):
         raise ValueError(f"certify_run: rtol and atol must be >= 0; got "
                          f"{rtol!r}, {atol!r}")
+    if sample_period is not None and not (np.isfinite(sample_period)
+                                          and sample_period >= 0.0):
+        raise ValueError("certify_run: sample_period must be None or a "
+                         f"finite number >= 0; got {sample_period!r}")
+    if not (np.isfinite(plant_time_step) and plant_time_step >= 0.0):
+        raise ValueError("certify_run: plant_time_step must be finite and "
+                         f">= 0; got {plant_time_step!r}")
     p = int(params.p)
     data, adaptive_state = _read_log(log, n, p)
     t = data["t"]
@@ -655,7 +938,9 @@ def certify_run(log, true_plant: MultibodyPlant,
         M_all[k] = M
         e_s[k], e[k], e_dot[k] = s.e_s, s.e, s.e_dot
         x_e_norm[k] = s.x_e_norm
-    T_u = data["tau_u"] + D * data["v"]
+    saturation = _saturation(data, log.diagnostics, torque_limits,
+                             true_plant, n)
+    T_u = data["tau_u"] + D * data["v"] + saturation
     uncertainty_norm = np.linalg.norm(delta_R_r + T_u, axis=1)
 
     if bounds is None:
@@ -680,22 +965,27 @@ def certify_run(log, true_plant: MultibodyPlant,
     sigma_min, sigma_max = float(eig[:, 0].min()), float(eig[:, -1].max())
     beta = float(params.xi_beta)
     alpha = float(params.xi_alpha) * float(np.exp(-beta * t[0]))
-    const = _constants(params, n, sigma_min, sigma_max, a, b, alpha)
-    V_r = const.V_r
+    sharp = _constants(params, n, sigma_min, sigma_max, a, b, alpha,
+                       "sharpened")
+    paper = _constants(params, n, sigma_min, sigma_max, a, b, alpha,
+                       "paper")
+    V_r = sharp.V_r
 
     a_tilde = a - adaptive_state[:, :3]
     b_tilde = b - adaptive_state[:, 3:]
     V = 0.5 * (np.einsum("ki,kij,kj->k", e_s, M_all, e_s)
                + np.sum(a_tilde ** 2 / params.gamma_r(), axis=1)
                + np.sum(b_tilde ** 2 / params.gamma_u(), axis=1))
-    V_env = lyapunov_envelope(t - t[0], float(V[0]), const.gamma0,
-                              const.gamma, alpha, beta)
+    V_env = lyapunov_envelope(t - t[0], float(V[0]), sharp.gamma0,
+                              sharp.gamma, alpha, beta)
+    V_env_paper = lyapunov_envelope(t - t[0], float(V[0]), paper.gamma0,
+                                    paper.gamma, alpha, beta)
 
     # ‖e_s‖ and Lemma 1.
     e_s_norm = np.linalg.norm(e_s, axis=1)
     e_norm = np.linalg.norm(e, axis=1)
     e_dot_norm = np.linalg.norm(e_dot, axis=1)
-    e_s_env = np.sqrt(2.0 * V_env / const.Q_min)
+    e_s_env = np.sqrt(2.0 * V_env / sigma_min)
     mu_min, mu_max = float(mu.min()), float(mu.max())
     decay = np.exp(-mu_min * np.diff(t))
     gamma_s = np.maximum(e_s_env[:-1], e_s_env[1:])
@@ -706,10 +996,14 @@ def certify_run(log, true_plant: MultibodyPlant,
                         + (1.0 - decay[k]) / mu_min * gamma_s[k])
     e_dot_env = e_s_env + mu_max * e_env
 
-    def under(x, envelope):
-        return bool(np.all(x <= envelope * (1.0 + rtol) + atol))
+    def above(x, envelope):
+        return x > envelope * (1.0 + rtol) + atol
 
-    holds = under(V, V_env)
+    def under(x, envelope):
+        return bool(not np.any(above(x, envelope)))
+
+    violations = np.nonzero(above(V, V_env))[0]
+    first_violation = None if violations.size == 0 else int(violations[0])
     ratio = V[1:] / V_env[1:]
     k_worst = int(np.argmax(ratio)) + 1
     inside = V <= V_r
@@ -720,22 +1014,98 @@ def certify_run(log, true_plant: MultibodyPlant,
         time_to_ball = None
     else:
         time_to_ball = float(t[outside[-1] + 1])
-    e_s_ball = float(np.sqrt(2.0 * V_r / const.Q_min))
+
+    # The verdict.
+    mismatch, mismatch_time = _state_mismatch(log, e_s, t)
+    exceeded = np.nonzero(ratios > 1.0 + rtol)[0]
+    hypothesis_end = None if exceeded.size == 0 else float(t[exceeded[0]])
+    t0 = float(t[0])
+    if plant_time_step > 0.0:
+        verdict, where = "not applicable", t0
+        reason = (f"the plant is discrete (time step {plant_time_step:g} s);"
+                  " Theorem 1 is about the continuous-time closed loop")
+    elif sample_period:
+        verdict, where = "not applicable", t0
+        reason = (f"the controller is sampled every {sample_period:g} s "
+                  "(zero-order hold): between samples the torque is not the "
+                  "law (9) of the current state, and Theorem 1 is about the "
+                  "continuous-time law (docs/sampled.md)")
+    elif sensor_noise:
+        verdict, where = "not applicable", t0
+        reason = ("the controller saw a noisy state: its e_s, ‖x_e‖ and "
+                  "adaptation are those of the measured state, not of the "
+                  "true one, so the error equation (3) and the steps of the "
+                  "proof do not hold as written")
+    elif mismatch_time is not None:
+        verdict, where = "not applicable", mismatch_time
+        reason = (f"the controller's e_s (diagnostics['sliding_variable']) "
+                  f"differs from the true state's by up to {mismatch:.3g} "
+                  f"rad/s, first at t = {mismatch_time:.4g} s: it did not "
+                  "see the true state (sensor noise, sampling or a delay)")
+    elif hypothesis_end is not None and (
+            first_violation is None or t[first_violation] >= hypothesis_end):
+        verdict, where = "not applicable", hypothesis_end
+        reason = (f"the hypothesis ‖ΔR_r + T_u‖ ≤ R_r a + R_u b fails from t "
+                  f"= {hypothesis_end:.4g} s (max ratio {bound_ratio:.3g} at "
+                  f"t = {float(t[int(np.argmax(ratios))]):.4g} s): the "
+                  "bounds do not cover the run; before that V stays under "
+                  "its envelope")
+    elif first_violation is not None:
+        verdict, where = "fails", float(t[first_violation])
+        reason = (f"V exceeds its envelope first at t = {where:.4g} s "
+                  f"(V/V_env = {V[first_violation] / V_env[first_violation]:.6g};"
+                  f" max {ratio[k_worst - 1]:.6g} at t = "
+                  f"{float(t[k_worst]):.4g} s)"
+                  + ("" if hypothesis_end is None else
+                     f", before the bounds stop covering the run at t = "
+                     f"{hypothesis_end:.4g} s"))
+    else:
+        verdict, where = "holds", None
+        reason = (f"V ≤ V_env at all {K} samples, with the bounds covering "
+                  f"the run (max ratio {bound_ratio:.3g})")
+        if saturation.any():
+            reason += "; the torque the limiter removed is inside T_u"
+
+    scale = joint_range(true_plant)
+    informative = bool(sharp.e_ball < scale)
+    note = ""
+    if not informative:
+        note = (f"The ultimate ‖e‖ bound ({sharp.e_ball:.3g} rad, sharpened "
+                f"constants) is wider than the joint range ({scale:.3g} "
+                f"rad): not informative. "
+                + sharp.width_reason(alpha, beta) + ". "
+                + _suggestion(params, a, b, (sigma_min, sigma_max), n,
+                              sharp.e_ball) + ".")
+    if paper.e_ball >= scale:
+        note += ((" " if note else "")
+                 + f"With the paper's constants the ‖e‖ bound is "
+                 f"{paper.e_ball:.3g} rad, also not informative: "
+                 + paper.width_reason(alpha, beta) + ".")
 
     return RunCertificate(
-        t=t.copy(), V=V, V_envelope=V_env, e_s_norm=e_s_norm,
-        e_s_envelope=e_s_env, e_norm=e_norm, e_envelope=e_env,
-        e_dot_norm=e_dot_norm, e_dot_envelope=e_dot_env, x_e_norm=x_e_norm,
-        delta_R_r=delta_R_r, T_u=T_u, uncertainty_norm=uncertainty_norm,
-        bound=bound, a=a, b=b, gamma=const.gamma, gamma0=const.gamma0,
-        Q_min=const.Q_min, Q_max=const.Q_max, V_r=V_r, e_s_ball=e_s_ball,
-        e_ball=e_s_ball / mu_min,
-        e_dot_ball=e_s_ball + mu_max * e_s_ball / mu_min, alpha=alpha,
+        t=t.copy(), V=V, V_envelope=V_env, V_envelope_paper=V_env_paper,
+        e_s_norm=e_s_norm, e_s_envelope=e_s_env, e_norm=e_norm,
+        e_envelope=e_env, e_dot_norm=e_dot_norm, e_dot_envelope=e_dot_env,
+        x_e_norm=x_e_norm, delta_R_r=delta_R_r, T_u=T_u,
+        saturation=saturation, uncertainty_norm=uncertainty_norm,
+        bound=bound, a=a, b=b, sharpened=sharp, paper=paper,
+        gamma=sharp.gamma, gamma0=sharp.gamma0, Q_min=sharp.Q_min,
+        Q_max=sharp.Q_max, V_r=V_r, e_s_ball=sharp.e_s_ball,
+        e_ball=sharp.e_ball, e_dot_ball=sharp.e_dot_ball, alpha=alpha,
         beta=beta, damping=D, rtol=float(rtol), atol=float(atol),
-        holds=holds, margin=float(np.min(V_env[1:] - V[1:])),
+        verdict=verdict, reason=reason, where=where,
+        informative=informative, note=note, joint_range=scale,
+        envelope_holds=first_violation is None,
+        first_violation_time=(None if first_violation is None
+                              else float(t[first_violation])),
+        margin=float(np.min(V_env[1:] - V[1:])),
         max_ratio=float(ratio[k_worst - 1]),
-        max_ratio_time=float(t[k_worst]), bound_ratio=bound_ratio,
+        max_ratio_time=float(t[k_worst]),
+        max_ratio_paper=float(np.max(V[1:] / V_env_paper[1:])),
+        bound_ratio=bound_ratio, hypothesis_end=hypothesis_end,
+        state_mismatch=mismatch,
         signal_bounds_hold=(under(e_s_norm, e_s_env)
                             and under(e_norm, e_env)
                             and under(e_dot_norm, e_dot_env)),
-        time_to_ball=time_to_ball)
+        time_to_ball=time_to_ball,
+        max_log_interval=float(np.max(np.diff(t))))

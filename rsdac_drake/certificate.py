@@ -544,6 +544,10 @@ class RunCertificate:
 
     Verdict (three-valued):
         verdict: "holds", "fails" or "not applicable".
+        cause: a few words for a table ("" for "holds"): "V above its
+            envelope", "bounds exceeded", "sampled controller", "sensor
+            noise", "discrete plant", "controller did not see the true
+            state".
         reason: why, with the numbers.
         where: the time the verdict points at: the first sample where V
             exceeds its envelope ("fails"); the time from which the theorem
@@ -613,6 +617,7 @@ class RunCertificate:
     rtol: float
     atol: float
     verdict: str
+    cause: str
     reason: str
     where: float | None
     informative: bool
@@ -648,8 +653,9 @@ class RunCertificate:
                     f"than the joint range ({self.joint_range:.3g} rad): "
                     "not informative")
         if self.verdict == "fails":
-            return f"fails at t = {self.where:.4g} s"
-        return f"not applicable from t = {self.where:.4g} s"
+            return f"fails at t = {self.where:.4g} s ({self.cause})"
+        return (f"not applicable from t = {self.where:.4g} s "
+                f"({self.cause})")
 
     def summary(self) -> str:
         """A few lines: the verdict, its reason and the constants (both
@@ -1021,23 +1027,24 @@ def certify_run(log, true_plant: MultibodyPlant,
     hypothesis_end = None if exceeded.size == 0 else float(t[exceeded[0]])
     t0 = float(t[0])
     if plant_time_step > 0.0:
-        verdict, where = "not applicable", t0
+        verdict, where, cause = "not applicable", t0, "discrete plant"
         reason = (f"the plant is discrete (time step {plant_time_step:g} s);"
                   " Theorem 1 is about the continuous-time closed loop")
     elif sample_period:
-        verdict, where = "not applicable", t0
+        verdict, where, cause = "not applicable", t0, "sampled controller"
         reason = (f"the controller is sampled every {sample_period:g} s "
                   "(zero-order hold): between samples the torque is not the "
                   "law (9) of the current state, and Theorem 1 is about the "
                   "continuous-time law (docs/sampled.md)")
     elif sensor_noise:
-        verdict, where = "not applicable", t0
+        verdict, where, cause = "not applicable", t0, "sensor noise"
         reason = ("the controller saw a noisy state: its e_s, ‖x_e‖ and "
                   "adaptation are those of the measured state, not of the "
                   "true one, so the error equation (3) and the steps of the "
                   "proof do not hold as written")
     elif mismatch_time is not None:
         verdict, where = "not applicable", mismatch_time
+        cause = "controller did not see the true state"
         reason = (f"the controller's e_s (diagnostics['sliding_variable']) "
                   f"differs from the true state's by up to {mismatch:.3g} "
                   f"rad/s, first at t = {mismatch_time:.4g} s: it did not "
@@ -1045,6 +1052,7 @@ def certify_run(log, true_plant: MultibodyPlant,
     elif hypothesis_end is not None and (
             first_violation is None or t[first_violation] >= hypothesis_end):
         verdict, where = "not applicable", hypothesis_end
+        cause = "bounds exceeded"
         reason = (f"the hypothesis ‖ΔR_r + T_u‖ ≤ R_r a + R_u b fails from t "
                   f"= {hypothesis_end:.4g} s (max ratio {bound_ratio:.3g} at "
                   f"t = {float(t[int(np.argmax(ratios))]):.4g} s): the "
@@ -1052,6 +1060,7 @@ def certify_run(log, true_plant: MultibodyPlant,
                   "its envelope")
     elif first_violation is not None:
         verdict, where = "fails", float(t[first_violation])
+        cause = "V above its envelope"
         reason = (f"V exceeds its envelope first at t = {where:.4g} s "
                   f"(V/V_env = {V[first_violation] / V_env[first_violation]:.6g};"
                   f" max {ratio[k_worst - 1]:.6g} at t = "
@@ -1060,7 +1069,7 @@ def certify_run(log, true_plant: MultibodyPlant,
                      f", before the bounds stop covering the run at t = "
                      f"{hypothesis_end:.4g} s"))
     else:
-        verdict, where = "holds", None
+        verdict, where, cause = "holds", None, ""
         reason = (f"V ≤ V_env at all {K} samples, with the bounds covering "
                   f"the run (max ratio {bound_ratio:.3g})")
         if saturation.any():
@@ -1078,8 +1087,9 @@ def certify_run(log, true_plant: MultibodyPlant,
                               sharp.e_ball) + ".")
     if paper.e_ball >= scale:
         note += ((" " if note else "")
-                 + f"With the paper's constants the ‖e‖ bound is "
-                 f"{paper.e_ball:.3g} rad, also not informative: "
+                 + f"With the paper's constants, as Theorem 1 states them, "
+                 f"the ‖e‖ bound is {paper.e_ball:.3g} rad, wider than the "
+                 f"joint range (not informative): "
                  + paper.width_reason(alpha, beta) + ".")
 
     return RunCertificate(
@@ -1093,7 +1103,7 @@ def certify_run(log, true_plant: MultibodyPlant,
         Q_max=sharp.Q_max, V_r=V_r, e_s_ball=sharp.e_s_ball,
         e_ball=sharp.e_ball, e_dot_ball=sharp.e_dot_ball, alpha=alpha,
         beta=beta, damping=D, rtol=float(rtol), atol=float(atol),
-        verdict=verdict, reason=reason, where=where,
+        verdict=verdict, cause=cause, reason=reason, where=where,
         informative=informative, note=note, joint_range=scale,
         envelope_holds=first_violation is None,
         first_violation_time=(None if first_violation is None

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .certificate import certify_run
+from .certificate import RunCertificate, certify_run
 from .metrics import all_metrics
 from .plots import (plot_adaptive_gains, plot_bound_estimates,
                     plot_certificate, plot_error_norms, plot_torques,
@@ -59,18 +59,49 @@ class ProgressBar:
 
 
 def _certify(scenario, logs, true_plant, true_context, nominal):
-    """Theorem 1 certificates of the continuous RDAC runs (the theorem is
-    for the continuous law)."""
+    """Theorem 1 certificates of the RDAC runs: {label: RunCertificate}, or
+    {label: {"verdict": "not applicable", "cause", "reason"}} for a run
+    that cannot be certified at all (too short, non-finite log).
+
+    The theorem is about the continuous-time law on a continuous plant
+    seeing the true state: sampled runs, runs with sensor noise and a
+    discrete plant get "not applicable" with the reason (certify_run). A
+    run with torque limits is certified with T − sat(T) inside T_u."""
     certificates = {}
+    limits = (effort_limits_of(true_plant)
+              if scenario.uncertainty.torque_limits else None)
+    noise = scenario.uncertainty.sensor_noise
+    noisy = noise is not None and bool(
+        np.any(np.asarray(noise.position_std, dtype=float) > 0.0)
+        or np.any(np.asarray(noise.velocity_std, dtype=float) > 0.0))
     for config in scenario.controllers:
         log = logs.get(config.label)
-        if (log is None or config.kind != "rdac" or config.sample_period
-                or log.diverged or len(log.t) < 3):
+        if log is None or config.kind != "rdac":
+            continue
+        if len(log.t) < 3:
+            certificates[config.label] = {
+                "verdict": "not applicable", "cause": "run too short",
+                "reason": f"the log has {len(log.t)} samples; the "
+                "certificate needs at least 3", "where": None}
             continue
         params = (config.gains or scenario.gains).to_params()
-        certificates[config.label] = certify_run(
-            log, true_plant, nominal, params, true_context=true_context)
+        try:
+            certificates[config.label] = certify_run(
+                log, true_plant, nominal, params, true_context=true_context,
+                torque_limits=limits, sensor_noise=noisy,
+                sample_period=config.sample_period or None,
+                plant_time_step=scenario.robot.time_step)
+        except ValueError as error:
+            certificates[config.label] = {
+                "verdict": "not applicable", "cause": "log not usable",
+                "reason": str(error), "where": None}
     return certificates
+
+
+def _certified(certificates) -> dict:
+    """The entries of _certify that are RunCertificates."""
+    return {label: cert for label, cert in certificates.items()
+            if isinstance(cert, RunCertificate)}
 
 
 def collect_metrics(name, scenario, logs, certificates, limits) -> dict:
@@ -93,7 +124,10 @@ def collect_metrics(name, scenario, logs, certificates, limits) -> dict:
             entry["metrics"]["diverged"] or log.diverged)
         entry["diverged"] = entry["metrics"]["diverged"]
         if label in certificates:
-            entry["certificate"] = certificate_summary(certificates[label])
+            cert = certificates[label]
+            entry["certificate"] = (certificate_summary(cert)
+                                    if isinstance(cert, RunCertificate)
+                                    else dict(cert))
         controllers[label] = entry
     return {
         "scenario": name,
@@ -119,13 +153,15 @@ def _figures(logs, certificates, limits):
     def write(folder: Path):
         runs = list(logs.values())
         plot_tracking(runs, folder / "tracking.png")
+        certified = _certified(certificates)
         plot_error_norms(runs, folder / "error_norm.png",
-                         {k: c.e_ball for k, c in certificates.items()})
+                         {k: c.e_ball for k, c in certified.items()
+                          if c.holds})
         plot_torques(runs, folder / "torques.png", limits)
         plot_adaptive_gains(runs, folder / "adaptive_gains.png")
-        plot_bound_estimates(runs, certificates,
+        plot_bound_estimates(runs, certified,
                              folder / "bound_estimates.png")
-        for label, cert in certificates.items():
+        for label, cert in certified.items():
             plot_certificate(cert, folder / f"certificate_{label}.png")
     return write
 

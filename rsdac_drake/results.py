@@ -75,13 +75,50 @@ def _json_value(value):
     return value
 
 
+_PREDICTION_KEYS = ("gamma0", "gamma0_set_by", "gamma", "V_r", "e_s_ball",
+                    "e_ball", "e_dot_ball", "sigma_min", "sigma_max",
+                    "Q_min", "Q_max", "decay_time")
+
+
 def certificate_summary(cert) -> dict:
-    """The scalar part of a RunCertificate, for metrics.json."""
-    keys = ("holds", "signal_bounds_hold", "margin", "max_ratio",
-            "max_ratio_time", "bound_ratio", "time_to_ball", "gamma",
+    """The scalar part of a RunCertificate, for metrics.json: the verdict
+    (``verdict``, ``cause``, ``reason``, ``where``, ``informative``,
+    ``note``), the check's details, the sharpened constants at the top level
+    and both sets under ``sharpened`` and ``paper`` (docs/theory.md)."""
+    keys = ("verdict", "cause", "reason", "where", "holds", "informative",
+            "note", "joint_range", "envelope_holds", "first_violation_time",
+            "signal_bounds_hold", "margin", "max_ratio", "max_ratio_time",
+            "max_ratio_paper", "bound_ratio", "hypothesis_end",
+            "state_mismatch", "time_to_ball", "max_log_interval", "gamma",
             "gamma0", "Q_min", "Q_max", "V_r", "e_s_ball", "e_ball",
             "e_dot_ball", "a", "b")
-    return {key: _json_value(getattr(cert, key)) for key in keys}
+    summary = {key: _json_value(getattr(cert, key)) for key in keys}
+    summary["saturated"] = bool(np.any(cert.saturation))
+    for name in ("sharpened", "paper"):
+        prediction = getattr(cert, name)
+        summary[name] = {key: _json_value(getattr(prediction, key))
+                         for key in _PREDICTION_KEYS}
+    return summary
+
+
+def certificate_cell(summary) -> str:
+    """The summary table's Theorem 1 cell for a certificate_summary (or a
+    {"verdict", "cause", ...} dict of a run that was not certified); "–"
+    for a run without one."""
+    if summary is None:
+        return "–"
+    verdict = summary.get("verdict")
+    where = summary.get("where")
+    cause = summary.get("cause") or ""
+    if verdict == "holds":
+        if summary.get("informative", True):
+            return "holds"
+        return (f"holds, but the bound ({summary['e_ball']:.3g} rad) is "
+                "wider than the joint range: not informative")
+    at = "" if where is None else (
+        f" at t = {where:.3g} s" if verdict == "fails"
+        else f" from t = {where:.3g} s")
+    return f"{verdict}{at}" + (f" ({cause})" if cause else "")
 
 
 def _format(value) -> str:
@@ -103,9 +140,7 @@ def summary_rows(metrics: dict) -> list[list[str]]:
             if key == "controller":
                 row.append(label)
             elif key == "certificate":
-                cert = entry.get("certificate")
-                row.append("n/a" if cert is None else
-                           "holds" if cert["holds"] else "VIOLATED")
+                row.append(certificate_cell(entry.get("certificate")))
             elif key in ("diverged", "wall_time"):
                 row.append(_format(entry[key]))
             else:

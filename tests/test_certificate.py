@@ -6,7 +6,9 @@ optima, the error equation (3) by finite differences, hand-evaluated
 constants."""
 
 import dataclasses
+import json
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
@@ -17,6 +19,7 @@ from rsdac_drake.certificate import (certify_run, fit_uncertainty_bounds,
                                      inertia_bounds, lyapunov_envelope,
                                      predict_guarantee)
 from rsdac_drake.demo import two_link_setup
+from rsdac_drake import cli, plots
 from rsdac_drake.plots import plot_certificate
 from rsdac_drake.robots import load_plant, load_true_plant
 from rsdac_drake.scenarios import list_scenarios, load_scenario, run_scenario
@@ -769,9 +772,89 @@ def test_between_samples(fine, two_link):
     assert dense.envelope_holds
 
 
-def test_plot_certificate_writes_a_png(boundary_layer, tmp_path):
-    path = plot_certificate(boundary_layer[2], tmp_path / "cert.png")
+def test_plot_certificate_writes_a_png(boundary_layer, two_link, tmp_path):
+    params, log, cert = boundary_layer
+    path = plot_certificate(cert, tmp_path / "cert.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    half = certify_run(log, *two_link, params,
+                       bounds=(cert.a / 2, cert.b / 2))
+    path = plot_certificate(half, tmp_path / "half.png")
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_error_norm_plot_keeps_the_axis_on_the_data(boundary_layer,
+                                                    monkeypatch, tmp_path):
+    # A bound 1000× above the data is an arrow and a note, not a line that
+    # stretches the axis; one near the data is a dashed line.
+    params, log, cert = boundary_layer
+    figures = []
+    monkeypatch.setattr(plots, "_save",
+                        lambda fig, path: figures.append(fig) or path)
+    far = dataclasses.replace(log, name="far")
+    near = dataclasses.replace(log, name="near")
+    top = float(np.max(np.linalg.norm(log.e, axis=1)))
+    plots.plot_error_norms([far, near], tmp_path / "e.png",
+                           {"far": 1e3 * top, "near": 1.5 * top})
+    ax = figures[0].axes[0]
+    assert ax.get_ylim()[1] < 3 * top
+    notes = [child.get_text() for child in ax.texts]
+    assert notes == [f"far: ultimate bound {1e3 * top:.3g} rad: off scale ↑"]
+    labels = ax.get_legend_handles_labels()[1]
+    assert f"near: ultimate bound {1.5 * top:.3g} rad" in labels
+    assert not any(label.startswith("far:") for label in labels)
+    plt.close(figures[0])
+
+
+CLI_SCENARIO = """\
+robot:
+  nominal_model: package://rsdac_drake/two_link/two_link_nominal.urdf
+  true_model: package://rsdac_drake/two_link/two_link_true.urdf
+trajectory: !Sinusoids
+  q0: [0.3, 0.5]
+  amplitude: [0.6, 0.8]
+  frequency: [0.25, 0.35]
+uncertainty:
+  friction: {viscous: [0.5], coulomb: [1.0]}
+  torque_limits: true
+NOISE
+controllers:
+  - {kind: rdac}
+  - {kind: rdac, name: rdac_1khz, sample_period: 0.001}
+  - {kind: idc}
+duration: 0.2
+settle_time: 0.1
+log_period: 0.002
+initial_error: [0.05, -0.05]
+"""
+
+
+@pytest.mark.parametrize("noise", [False, True])
+def test_the_cli_certifies_what_the_theorem_covers(tmp_path, noise):
+    path = tmp_path / "s.yaml"
+    path.write_text(CLI_SCENARIO.replace("NOISE", (
+        "  sensor_noise: {position_std: 1.0e-4, velocity_std: 1.0e-3}"
+        if noise else "")), encoding="utf-8")
+    out = tmp_path / "out"
+    assert cli.main(["compare", str(path), "--out", str(out)]) == 0
+    entries = json.loads((out / "metrics.json").read_text())["controllers"]
+    continuous = entries["rdac"]["certificate"]
+    sampled = entries["rdac_1khz"]["certificate"]
+    assert "certificate" not in entries["idc"]
+    if noise:
+        assert continuous["verdict"] == "not applicable"
+        assert continuous["cause"] == "sensor noise"
+    else:
+        assert continuous["verdict"] == "holds" and continuous["holds"]
+        assert continuous["saturated"] is False
+        assert continuous["sharpened"]["gamma0"] == continuous["gamma0"]
+        assert continuous["paper"]["gamma0"] < continuous["gamma0"]
+    assert sampled["verdict"] == "not applicable" and sampled["where"] == 0
+    assert sampled["cause"] == "sampled controller"
+    assert "sampled every 0.001 s" in sampled["reason"]
+    table = (out / "summary.md").read_text()
+    assert "| not applicable from t = 0 s (sampled controller) |" in table
+    assert ("| holds |" in table) is not noise
+    assert (out / "certificate_rdac_1khz.png").exists()
 
 
 # ---------------------------------------------------------------------------

@@ -144,6 +144,9 @@ class GuaranteePrediction:
         if xi_part > leak_part:
             parts.append("the 2α/γ₀ part (the boundary layer ξ = α) "
                          "dominates")
+        else:
+            parts.append(f"the γ/γ₀ part dominates (γ = ω_r/2 ‖a‖² + "
+                         f"ω_u/2 ‖b‖² = {self.gamma:.3g}, from the bounds)")
         if self.constants == "sharpened":
             parts.append(f"the e_s ball is sqrt(2 V_r / σ_min(M)), σ_min(M) "
                          f"= {self.e_s_factor:.3g}")
@@ -1071,7 +1074,7 @@ def certify_run(log, true_plant: MultibodyPlant,
     else:
         verdict, where, cause = "holds", None, ""
         reason = (f"V ≤ V_env at all {K} samples, with the bounds covering "
-                  f"the run (max ratio {bound_ratio:.3g})")
+                  f"the run (max ‖ΔR_r + T_u‖ / bound = {bound_ratio:.3g})")
         if saturation.any():
             reason += "; the torque the limiter removed is inside T_u"
 

@@ -227,6 +227,11 @@ def _run(args, compare: bool) -> int:
     for label, entry in metrics["controllers"].items():
         if entry["diverged"]:
             print(f"{label} diverged: {entry['divergence_reason']}")
+    for label, cert in certificates.items():
+        if isinstance(cert, RunCertificate):
+            print(f"{label}: Theorem 1 {cert.verdict_text}: {cert.reason}")
+        else:
+            print(f"{label}: Theorem 1 not applicable: {cert['reason']}")
     print(f"\nwrote {out}/")
     return 0
 

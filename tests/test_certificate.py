@@ -829,13 +829,16 @@ initial_error: [0.05, -0.05]
 
 
 @pytest.mark.parametrize("noise", [False, True])
-def test_the_cli_certifies_what_the_theorem_covers(tmp_path, noise):
+def test_the_cli_certifies_what_the_theorem_covers(tmp_path, capsys, noise):
     path = tmp_path / "s.yaml"
     path.write_text(CLI_SCENARIO.replace("NOISE", (
         "  sensor_noise: {position_std: 1.0e-4, velocity_std: 1.0e-3}"
         if noise else "")), encoding="utf-8")
     out = tmp_path / "out"
     assert cli.main(["compare", str(path), "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "rdac_1khz: Theorem 1 not applicable from t = 0 s (sampled " \
+        "controller): the controller is sampled every 0.001 s" in printed
     entries = json.loads((out / "metrics.json").read_text())["controllers"]
     continuous = entries["rdac"]["certificate"]
     sampled = entries["rdac_1khz"]["certificate"]

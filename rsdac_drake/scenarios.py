@@ -462,10 +462,10 @@ def load_scenario(source) -> Scenario:
 
 
 def _resolve_models(scenario: Scenario) -> None:
-    """Turns a model given as a relative file path into an absolute one
-    (relative to the scenario file's folder), so that the scenario runs
-    from any working directory and its dump (results/scenario.yaml)
-    reproduces it."""
+    """Turns a model or CSV table given as a relative file path into an
+    absolute one (relative to the scenario file's folder), so that the
+    scenario runs from any working directory and its dump
+    (results/scenario.yaml) reproduces it from anywhere."""
     for key in ("nominal_model", "true_model"):
         value = getattr(scenario.robot, key)
         if value:
@@ -473,6 +473,11 @@ def _resolve_models(scenario: Scenario) -> None:
                                         key=f"robot.{key}")
             if kind == "file":
                 setattr(scenario.robot, key, where)
+    if isinstance(scenario.trajectory, CsvTable):
+        path = Path(scenario.trajectory.path)
+        if not path.is_absolute():
+            scenario.trajectory.path = str(
+                (Path(scenario.folder or ".") / path).resolve())
 
 
 def validate_scenario(scenario: Scenario) -> None:

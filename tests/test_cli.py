@@ -301,6 +301,23 @@ settle_time: 0.25
     assert rdac["rms_error"] < idc["rms_error"]  # 30 % heavier than modelled
     log = np.load(tmp_path / "res" / "logs" / "rdac.npz")
     assert log["q"].shape[1] == 3
+    # The scenario as run reproduces from the results folder, from anywhere.
+    from rsdac_drake.scenarios import load_scenario
+    again = load_scenario(tmp_path / "res" / "scenario.yaml")
+    assert again.robot.nominal_model == str(folder / "arm3_nominal.urdf")
+    assert again.robot.true_model == str(true)
+
+
+def test_the_scenario_as_run_reloads_from_the_results_folder(tmp_path):
+    # A CSV table given relative to the scenario file.
+    out = tmp_path / "out"
+    assert cli.main(["run", "two_link_csv_table", "--controller", "idc",
+                     "--duration", "0.05", "--out", str(out)]) == 0
+    from rsdac_drake.scenarios import load_scenario, make_trajectory
+    again = load_scenario(out / "scenario.yaml")
+    original = load_scenario("two_link_csv_table")
+    np.testing.assert_array_equal(make_trajectory(again, 2).eval(1.0)[0],
+                                  make_trajectory(original, 2).eval(1.0)[0])
 
 
 @pytest.mark.parametrize("model, expected", [

@@ -217,7 +217,7 @@ class InertialParameterRegressor:
 
     @property
     def parameter_names(self) -> tuple:
-        """Names of θ's entries, e.g. ``link1.m``, ``link1.m*cx``, ``F_v[0]``."""
+        """Names of θ's entries (``link1.m``, ``link1.m*cx``, ``F_v[0]``)."""
         return self._names
 
     @property

@@ -199,7 +199,7 @@ def test_matched_gains_through_make_controller(two_link):
                                    atol=1e-9)
 
 
-# ---- bad inputs --------------------------------------------------------------
+# ---- bad inputs -------------------------------------------------------------
 @pytest.mark.parametrize("gains, match", [
     (SlotineLiGains(mu=[1.0, 2.0, 3.0]), "mu .* 2 numbers"),
     (SlotineLiGains(k_d=-1.0), "k_d .* > 0"),

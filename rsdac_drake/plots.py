@@ -3,11 +3,12 @@
 Every figure draws a controller in the colour of its kind
 (:data:`KIND_COLOURS`: RDAC blue, RDAC with the robust term off orange,
 Drake's InverseDynamicsController red, PD + gravity grey, sliding mode
-green, Slotine-Li purple, its desired-compensation variant brown), the
-same in every scenario; a second run of the same kind (say RDAC sampled)
-gets the same colour with another line style. Legends sit outside the axes, below the panels, so they cover no curve. ``kinds``
-({run name: controller kind}) tells the figures each run's kind; without
-it a run's name is taken as its kind.
+green, Slotine-Li purple, its desired-compensation variant brown), the same
+in every scenario; a second run of the same kind (say RDAC sampled) gets
+the same colour with another line style. Legends sit outside the axes,
+below the panels, so they cover no curve. ``kinds`` ({run name: controller
+kind}) tells the figures each run's kind; without it a run's name is taken
+as its kind.
 """
 
 from __future__ import annotations

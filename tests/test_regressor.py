@@ -235,3 +235,20 @@ def test_bad_inputs(arms, two_link):
     with pytest.raises(ValueError, match="has 7 velocities"):
         regressor.parameters_of(arms["iiwa14"],
                                 arms["iiwa14"].CreateDefaultContext())
+
+
+@pytest.mark.parametrize("name", ["two_link", "iiwa14"])
+def test_shipped_true_models_parameters_reproduce_their_dynamics(plants,
+                                                                 name):
+    # The shipped true URDFs (the iiwa's payload is a link of its own,
+    # welded to the flange) map onto the nominal regressor too.
+    regressor = InertialParameterRegressor(plants[name, "nominal"])
+    plant, context = load_true_plant(get_robot(name).true_url)
+    theta = regressor.parameters_of(plant, context)
+    assert np.linalg.norm(theta - regressor.theta0) > 0.05 * np.linalg.norm(
+        theta)
+    dynamics = ManipulatorDynamics(plant, context)
+    for q, v, a, b in random_states(plant.num_velocities(), 3, seed=7):
+        np.testing.assert_allclose(
+            regressor.model_torque(q, v, a, b, theta),
+            dynamics.manipulator_torque(q, v, b, a), rtol=0, atol=1e-9)

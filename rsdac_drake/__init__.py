@@ -23,6 +23,8 @@ from .certificate import (GuaranteePrediction, RunCertificate, certify_run,
                           fit_uncertainty_bounds, inertia_bounds,
                           joint_damping, lyapunov_envelope,
                           predict_guarantee)
+from .sampling_check import (SamplingCheck, StiffnessCheck, check_sampling,
+                             check_stiffness)
 
 __all__ = [
     # the controller and its model
@@ -48,4 +50,6 @@ __all__ = [
     "certify_run", "RunCertificate", "predict_guarantee",
     "GuaranteePrediction", "fit_uncertainty_bounds", "lyapunov_envelope",
     "inertia_bounds", "joint_damping",
+    # design rules before a run (sampled loop, continuous stiffness)
+    "check_sampling", "SamplingCheck", "check_stiffness", "StiffnessCheck",
 ]

@@ -12,6 +12,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 from .dynamics import ManipulatorDynamics
 from .feedforward import NominalFeedforwardTable
 from .law import (adaptation_rate, regressor_powers, robust_term,
+                  sampled_loop_gain, sampled_robust_torque,
                   tracking_signals)
 from .params import RdacParams
 
@@ -199,7 +200,8 @@ class RobustAdaptiveController(ControllerPorts, LeafSystem):
                  feedforward: NominalFeedforwardTable | None = None,
                  use_robust_term: bool = True,
                  sample_period: float | None = None,
-                 computation_delay: bool = False):
+                 computation_delay: bool = False,
+                 sampling_remedy: bool = True):
         super().__init__()
         who = "RobustAdaptiveController"
         if not isinstance(params, RdacParams):
@@ -230,6 +232,10 @@ class RobustAdaptiveController(ControllerPorts, LeafSystem):
                 f"{who}: computation_delay=True needs a sample_period (a "
                 "one-sample delay is defined for the sampled controller)")
         self._sample_period = sample_period
+        # The sampling-aware boundary layer (docs/sampled.md): sampled only.
+        self._sampling_remedy = (sample_period is not None
+                                 and bool(sampling_remedy))
+        self._loop_gain = sampled_loop_gain(computation_delay)
         self._computation_delay = bool(computation_delay)
         self._plant = nominal_plant
         self._params = params
@@ -239,6 +245,7 @@ class RobustAdaptiveController(ControllerPorts, LeafSystem):
         self._p = int(params.p)
         self._mu = params.per_joint("mu", n)
         self._k_a = params.per_joint("k_a", n)
+        self._k_a_max = float(np.max(self._k_a))
         self._gamma_r = params.gamma_r()
         self._gamma_u = params.gamma_u()
         self._omega_r = float(params.omega_r)
@@ -346,6 +353,12 @@ class RobustAdaptiveController(ControllerPorts, LeafSystem):
         """The sampling period h, or None for the continuous law."""
         return self._sample_period
 
+    @property
+    def sampling_remedy(self) -> bool:
+        """True if the sampled law raises ξ to its sampling-aware boundary
+        layer (docs/sampled.md); always False for the continuous law."""
+        return self._sampling_remedy
+
     def _adaptive_state(self, context) -> np.ndarray:
         if self._sample_period is None:
             return context.get_continuous_state_vector().CopyToVector()
@@ -395,6 +408,7 @@ class RobustAdaptiveController(ControllerPorts, LeafSystem):
         t = context.get_time()
 
         s = tracking_signals(q, v, q_d, v_d, a_d, self._mu)
+        M0 = None
         if self._table is not None:
             M0, C0, G0 = self._table.eval(t)
             T_model = M0 @ s.e_r_ddot + C0 @ s.e_r_dot + G0
@@ -411,8 +425,17 @@ class RobustAdaptiveController(ControllerPorts, LeafSystem):
         phi_u = float(R[3:] @ b_hat)
         if self._use_robust_term:
             xi = self._params.xi(t)
-            T_r = (robust_term(phi_r, s.e_s, e_s_norm, xi)
-                   + robust_term(phi_u, s.e_s, e_s_norm, xi))
+            if self._sampling_remedy:
+                # Eq. (9) with ξ_i = max(ξ, h Φ̂² / max(ρ m_i − h k_a,
+                # ρ m_i / 2)) along each eigen-direction m_i of M₀(q_d,k).
+                if M0 is None:
+                    M0 = sol.dynamics.mass_matrix(q_d)
+                T_r = sampled_robust_torque(
+                    phi_r, phi_u, s.e_s, e_s_norm, xi, self._sample_period,
+                    self._k_a_max, M0, self._loop_gain)
+            else:
+                T_r = (robust_term(phi_r, s.e_s, e_s_norm, xi)
+                       + robust_term(phi_u, s.e_s, e_s_norm, xi))
         else:
             T_r = np.zeros(n)
         T = T_n + T_r

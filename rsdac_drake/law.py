@@ -10,6 +10,10 @@ model. Notation follows ``../shared/paper/NOTES.md`` (see docs/theory.md):
 - robust part of one bound φ̂:  -φ̂² e_s / (‖e_s‖ φ̂ + ξ), and 0 where the
   denominator is exactly 0
 - adaptation:  d(ĝ)/dt = Γ (Rᵀ ‖e_s‖ - ω ĝ)  for ĝ = â or b̂
+- sampled controller only (a deviation from the paper, docs/sampled.md):
+  the sampling-aware boundary layer along each eigen-direction m_i of
+  M₀(q_d,k): ξ_i = max(ξ(t_k), h (φ̂_r² + φ̂_u²) / max(ρ m_i - h k_a,
+  ρ m_i / 2))
 """
 
 from __future__ import annotations
@@ -75,3 +79,103 @@ def adaptation_rate(gamma_diag: np.ndarray, R: np.ndarray, e_s_norm: float,
     """Eqs. (7), (8): Γ (Rᵀ ‖e_s‖ - ω ĝ), with Γ = diag(gamma_diag) and ω a
     scalar or one leakage per component."""
     return gamma_diag * (R * e_s_norm - omega * g_hat)
+
+
+
+def sampled_loop_gain(computation_delay: bool = False) -> float:
+    """ρ: the largest discrete gain h (k_a + κ)/m that the sampling-aware
+    boundary layer lets the sampled loop reach along an inertia direction.
+
+    Without a delay the one-joint loop e_{k+1} = (1 − g) e_k is stable for
+    g < 2 and does not alternate sign for g ≤ 1: ρ = 1, which also leaves a
+    factor 2 for a true inertia lighter than the nominal one. With a
+    one-sample delay, e_{k+1} = e_k − g e_{k−1} (roots of z² − z + g) is
+    stable for g < 1 and does not oscillate for g ≤ ¼: ρ = ½."""
+    return 0.5 if computation_delay else 1.0
+
+
+def smallest_inertia(M0: np.ndarray) -> float:
+    """λ_min(M₀): the smallest eigenvalue of a (symmetric positive definite)
+    inertia matrix, the inertia of the joint-space direction that a sampled
+    torque loop moves fastest (kg m²)."""
+    return float(np.linalg.eigvalsh(M0)[0])
+
+
+def sampling_boundary_layer(xi: float, phi_r: float, phi_u: float,
+                            sample_period: float, k_a_max: float,
+                            inertia, loop_gain: float = 1.0) -> np.ndarray:
+    """The boundary layer of the sampled law along an inertia direction: the
+    paper's ξ(t_k), raised to the smallest value with which one sample period
+    cannot overshoot on that inertia.
+
+        ξ_i = max(ξ(t_k), h (φ̂_r² + φ̂_u²) / max(ρ m_i − h k_a, ρ m_i / 2))
+
+    with h = ``sample_period``, k_a = ``k_a_max`` (the largest per-joint
+    k_a), m_i = ``inertia`` (a number or an array: the eigenvalues of
+    M₀(q_d,k)) and ρ = ``loop_gain`` (:func:`sampled_loop_gain`: 1, or ½
+    with a one-sample delay). Returns an array shaped like ``inertia``.
+
+    Why (docs/sampled.md derives it): near e_s = 0 the two terms of eq. (9)
+    act as a gain κ = (φ̂_r² + φ̂_u²)/ξ, and k_a e_s adds k_a. Held over one
+    period h on an inertia m, the sampled sliding variable obeys
+    e_s,k+1 = (1 − h (k_a + κ)/m) e_s,k + h d_k / m, with d_k the
+    uncertainty. With ξ_i as above, h (k_a + κ_i)/m_i ≤ ρ whenever
+    h k_a ≤ ρ m_i/2: the loop no longer alternates sign at the sample rate
+    (no chattering), the residual e_s ≈ h d / (ρ m) no longer grows with φ̂,
+    and the adaptation, driven by ‖e_s‖, can no longer feed on its own
+    chattering. (When h k_a > ρ m_i/2 the robust part's share is capped at
+    h κ/m_i ≤ ρ/2; :func:`rsdac_drake.sampling_check.check_sampling` flags
+    such a rate.)
+
+    The raise is O(h): as h → 0 it vanishes and ξ_i = ξ(t_k), the paper's
+    value. A deviation from the paper made for sampling; the continuous law
+    never calls this.
+    """
+    m = loop_gain * np.asarray(inertia, dtype=float)
+    denominator = np.maximum(m - sample_period * k_a_max, 0.5 * m)
+    return np.maximum(xi, sample_period * (phi_r * phi_r + phi_u * phi_u)
+                      / denominator)
+
+
+def sampled_robust_torque(phi_r: float, phi_u: float, e_s: np.ndarray,
+                          e_s_norm: float, xi: float, sample_period: float,
+                          k_a_max: float, M0: np.ndarray,
+                          loop_gain: float = 1.0) -> np.ndarray:
+    """T^r of the sampled law with the sampling-aware boundary layer.
+
+    In the eigenbasis M₀(q_d,k) = V diag(m_i) Vᵀ, the component z_i of
+    z = Vᵀ e_s gets the terms of eq. (9) with its own boundary layer ξ_i
+    (:func:`sampling_boundary_layer`):
+
+        T^r = −V diag(g_i) Vᵀ e_s,
+        g_i = φ̂_r² / (‖e_s‖ φ̂_r + ξ_i) + φ̂_u² / (‖e_s‖ φ̂_u + ξ_i).
+
+    Where ξ_i = ξ for every direction (the heavy directions, and all of them
+    as h → 0) this is eq. (9) exactly: the function then returns the sum of
+    :func:`robust_term` itself. Only a direction whose inertia is too small
+    for the sample period gets a wider layer, so the heavy joints keep the
+    paper's gain. ‖T^r‖ ≤ φ̂_r + φ̂_u as in eq. (9), since each g_i ≤ the
+    paper's φ̂_r²/(‖e_s‖ φ̂_r + ξ) + … and ≤ (φ̂_r + φ̂_u)/‖e_s‖.
+    """
+    paper = (robust_term(phi_r, e_s, e_s_norm, xi)
+             + robust_term(phi_u, e_s, e_s_norm, xi))
+    m, V = np.linalg.eigh(M0)
+    xi_i = sampling_boundary_layer(xi, phi_r, phi_u, sample_period, k_a_max,
+                                   m, loop_gain)
+    raised = xi_i > xi
+    if not np.any(raised):
+        return paper
+
+    def gain(layer):
+        total = np.zeros_like(layer)
+        for phi in (phi_r, phi_u):
+            denominator = e_s_norm * phi + layer
+            total += np.divide(phi * phi, denominator,
+                               out=np.zeros_like(layer),
+                               where=denominator != 0.0)
+        return total
+
+    # Eq. (9) plus the correction of the raised directions only.
+    Vr = V[:, raised]
+    correction = gain(xi_i[raised]) - gain(np.full(int(raised.sum()), xi))
+    return paper - Vr @ (correction * (Vr.T @ e_s))

@@ -39,15 +39,29 @@ def test_converges_to_the_continuous_controller_at_first_order(setup,
                                                                 nominal):
     # Zero-order hold of the torque and of R‖e_s‖ is a first-order
     # discretization: the error against the continuous law halves with h.
+    # The paper's sampled law (sampling_remedy=False) shows it at every h;
+    # the sampling-aware boundary layer adds an O(h) raise of ξ that
+    # vanishes below some h (here 0.25 ms), so with it the error falls at
+    # least as fast, and from there on the two are the same law.
     params = RdacParams()
     reference = _run(setup, nominal, params, 0.5)
-    periods = [4e-3, 2e-3, 1e-3, 5e-4]
-    errors = [np.max(np.abs(_run(setup, nominal, params, 0.5,
-                                 sample_period=h).q - reference.q))
-              for h in periods]
-    rates = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
-    assert np.all(rates > 0.8) and np.all(rates < 1.25), rates
-    assert errors[-1] < 2e-4
+    periods = [4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4]
+    errors = {}
+    for remedy in (False, True):
+        errors[remedy] = np.array([
+            np.max(np.abs(_run(setup, nominal, params, 0.5, sample_period=h,
+                               sampling_remedy=remedy).q - reference.q))
+            for h in periods])
+    paper_rates = np.log2(errors[False][:-1] / errors[False][1:])
+    assert np.all(paper_rates > 0.8) and np.all(paper_rates < 1.25), \
+        paper_rates
+    assert errors[False][-2] < 2e-4
+    remedy_rates = np.log2(errors[True][:-1] / errors[True][1:])
+    assert np.all(remedy_rates > 0.8), remedy_rates
+    # O(h): error / h stays bounded as h shrinks.
+    assert np.all(errors[True] / np.array(periods)
+                  <= errors[True][0] / periods[0] * 1.01)
+    assert errors[True][-1] == errors[False][-1]
 
 
 def test_discontinuous_law_runs_at_fixed_cost_and_tracks(setup, nominal):
@@ -74,16 +88,22 @@ def test_decaying_xi_long_run_is_bounded(setup, nominal):
 
 
 def test_chattering_grows_as_the_period_shrinks(setup, nominal):
-    # Sampled sliding mode (α = 0): near e_s = 0 the torque switches about
-    # once a sample, so its total variation grows as h shrinks (here about
-    # 1.4x per halving: the adapted bound φ̂, the size of each switch, is
-    # smaller when the loop is faster).
+    # The paper's sampled sliding mode (α = 0, sampling_remedy=False): near
+    # e_s = 0 the torque switches about once a sample, so its total
+    # variation grows as h shrinks (here about 1.4x per halving: the adapted
+    # bound φ̂, the size of each switch, is smaller when the loop is faster).
     params = RdacParams(xi_alpha=0.0)
     tv = [_total_variation(_run(setup, nominal, params, 1.0,
-                                log_period=5e-4, sample_period=h).tau)
+                                log_period=5e-4, sample_period=h,
+                                sampling_remedy=False).tau)
           for h in (4e-3, 2e-3, 1e-3)]
     assert tv[0] < tv[1] < tv[2]
     assert tv[2] > 1.6 * tv[0]
+    # The sampling-aware boundary layer removes the switching: at 1 ms the
+    # torque varies more than ten times less.
+    smooth = _total_variation(_run(setup, nominal, params, 1.0,
+                                   log_period=5e-4, sample_period=1e-3).tau)
+    assert smooth < tv[2] / 10
 
 
 def _stepped_diagram(setup, nominal, **kwargs):
@@ -238,23 +258,29 @@ def test_delay_needs_a_sample_period(nominal):
                                  computation_delay=True)
 
 
-def test_delayed_loop_needs_enough_leakage(setup, nominal):
-    # docs/sampled.md: with a one-sample delay the sampled chattering feeds
-    # the adaptation; ω = 0.005 runs away, ω = 0.02 stays bounded.
-    def run(omega):
-        return _run(setup, nominal, RdacParams(xi_alpha=0.0, omega_r=omega,
-                                               omega_u=omega),
-                    6.0, log_period=4e-3, sample_period=1e-3,
-                    computation_delay=True)
-    weak = simulate_closed_loop(
-        setup.robot.true_url,
-        RobustAdaptiveController(nominal, RdacParams(xi_alpha=0.0),
-                                 sample_period=1e-3, computation_delay=True),
-        setup.trajectory, duration=6.0, uncertainty=setup.make_uncertainty(),
-        initial_error=setup.initial_error, log_period=4e-3, error_cap=3.0)
-    assert weak.diverged
-    strong = run(0.02)
-    late = strong.t >= setup.settle_time
-    assert np.max(np.linalg.norm(strong.e[late], axis=1)) < 0.06
-    a_hat = strong.diagnostics["adaptive_state"][:, 0]
+def _bounded(log, setup, e_max):
+    late = log.t >= setup.settle_time
+    assert not log.diverged
+    assert np.max(np.linalg.norm(log.e[late], axis=1)) < e_max
+    a_hat = log.diagnostics["adaptive_state"][:, 0]
     assert a_hat[-1] < 1.5 * np.max(a_hat[: len(a_hat) // 2])
+
+
+def test_delayed_loop_runs_away_only_with_the_papers_law(setup, nominal):
+    # docs/sampled.md: with a one-sample delay the paper's sampled law
+    # chatters and the chattering feeds the adaptation: ω = 0.005 runs away,
+    # ω = 0.02 stays bounded. The sampling-aware boundary layer (the
+    # default) keeps the default ω = 0.005 bounded.
+    def run(omega, remedy):
+        controller = RobustAdaptiveController(
+            nominal, RdacParams(xi_alpha=0.0, omega_r=omega, omega_u=omega),
+            sample_period=1e-3, computation_delay=True,
+            sampling_remedy=remedy)
+        return simulate_closed_loop(
+            setup.robot.true_url, controller, setup.trajectory, duration=6.0,
+            uncertainty=setup.make_uncertainty(),
+            initial_error=setup.initial_error, log_period=4e-3,
+            error_cap=3.0)
+    assert run(0.005, False).diverged
+    _bounded(run(0.02, False), setup, 0.06)
+    _bounded(run(0.005, True), setup, 0.03)

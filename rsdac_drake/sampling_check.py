@@ -1,0 +1,444 @@
+"""Design rules before a run: is a sampled RDAC loop inside its stable
+region, and is a continuous one stiff? (docs/sampled.md, docs/scenarios.md)
+
+Both checks look at the same numbers along the desired trajectory, before
+any simulation:
+
+- m(t) = λ_min(M₀(q_d(t))), the smallest inertia of the nominal model (the
+  joint-space direction the torque moves fastest);
+- Φ̂ = (φ̂_r, φ̂_u) at the largest gains the bounds may reach: where they
+  cover the uncertainty d = max ‖ΔR_r + T_u‖ they estimate, φ̂_r + φ̂_u = d,
+  split as the σ-leakage levels of eqs. (7), (8) (ĝ = Rᵀ ‖e_s‖ / ω, so in
+  proportion to 1/ω_r, 1/ω_u). On the demo and on a light three-link arm
+  the adapted bounds settle within a factor 1.5 of that level;
+- ξ_min, the smallest ξ(t) = α e^(−βt) of the run.
+
+:func:`check_sampling` computes, for a sample period h, the sampled loop's
+discrete gain h (k_a + Φ̂²/ξ) / m (the paper's law chatters above 2), the
+gain of the chattering-adaptation loop h (1/ω_r + 1/ω_u) / (2 m) (the bounds
+run away above 1), and what the sampling-aware boundary layer of the
+sampled controller leaves of them. :func:`check_stiffness` computes the
+continuous law's stiffness (k_a + Φ̂²/ξ) / m, the rate an explicit
+integrator must resolve. Each returns a verdict and, outside the safe
+region, a warning that names the remedy.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+
+from .certificate import joint_damping
+from .controller import check_nominal_plant
+from .dynamics import ManipulatorDynamics
+from .law import sampled_loop_gain
+from .params import RdacParams
+
+DEFAULT_MODEL_ERROR = 0.5
+"""Without a true plant or an ``uncertainty_bound``, the uncertainty is
+taken as this fraction of the nominal model's torque along the trajectory:
+eq. (4) at e = 0 is Y(q_d, q̇_d, q̈_d)(θ − θ₀), linear in the parameters, so
+a true arm whose every inertial parameter is off by 50 % has exactly
+‖ΔR_r‖ = 0.5 ‖M₀ q̈_d + C₀ q̇_d + G₀‖ (the paper's Remark 1 puts θ₀ in the
+middle of each parameter's range)."""
+
+STIFFNESS_LIMIT = 3000.0
+"""(1/s) Above this rate the continuous law needs more integrator steps per
+simulated second than the sampled controller at 1 kHz takes (an explicit
+Runge-Kutta step is stable for h·rate ≲ 2.5, the sampled loop takes one to
+three steps a millisecond)."""
+
+
+@dataclasses.dataclass
+class _Along:
+    """The trajectory's numbers: times, m(t), d(t)."""
+
+    times: np.ndarray
+    inertia_min: np.ndarray       # λ_min(M₀(q_d))
+    true_inertia_min: np.ndarray  # λ_min(M(q_d)) of the true arm, or M₀'s
+    uncertainty: np.ndarray
+
+
+def _times(trajectory, duration, num_points):
+    start = float(getattr(trajectory, "start_time", 0.0) or 0.0)
+    if duration is None:
+        end = getattr(trajectory, "end_time", None)
+        duration = (float(end) - start) if end is not None else 10.0
+    if not (np.isfinite(duration) and duration > 0.0):
+        raise ValueError(f"duration must be finite and > 0; got {duration!r}")
+    if int(num_points) < 2:
+        raise ValueError(f"num_points must be >= 2; got {num_points!r}")
+    return start + np.linspace(0.0, duration, int(num_points))
+
+
+def _along(who, nominal_plant, trajectory, duration, num_points,
+           uncertainty_bound, true_plant, true_context, uncertainty,
+           model_error) -> _Along:
+    check_nominal_plant(nominal_plant, who)
+    n = nominal_plant.num_velocities()
+    if getattr(trajectory, "num_joints", n) != n:
+        raise ValueError(f"{who}: the trajectory has "
+                         f"{trajectory.num_joints} joints, the plant {n}")
+    times = _times(trajectory, duration, num_points)
+    nominal = ManipulatorDynamics(nominal_plant)
+    true = None
+    if true_plant is not None:
+        if (not isinstance(true_plant, MultibodyPlant)
+                or true_plant.num_velocities() != n):
+            raise ValueError(f"{who}: true_plant must be a finalized "
+                             f"MultibodyPlant with {n} velocities")
+        true = ManipulatorDynamics(true_plant, true_context)
+        damping = joint_damping(true_plant)
+    m = np.empty(times.size)
+    m_true = np.empty(times.size)
+    d = np.empty(times.size)
+    for k, t in enumerate(times):
+        q_d, v_d, a_d = (np.asarray(x, dtype=float)
+                         for x in trajectory.eval(float(t)))
+        m[k] = np.linalg.eigvalsh(nominal.mass_matrix(q_d))[0]
+        m_true[k] = (m[k] if true is None else
+                     np.linalg.eigvalsh(true.mass_matrix(q_d))[0])
+        if uncertainty_bound is not None:
+            continue
+        tau0 = nominal.manipulator_torque(q_d, v_d, v_d, a_d)
+        if true is None:
+            d[k] = model_error * np.linalg.norm(tau0)
+            continue
+        # Eq. (4) at e = 0 plus T_u at the desired motion.
+        delta = true.manipulator_torque(q_d, v_d, v_d, a_d) - tau0
+        delta = delta + damping * v_d
+        if uncertainty is not None:
+            delta = delta + uncertainty.T_u(float(t), v_d)
+        d[k] = np.linalg.norm(delta)
+    if uncertainty_bound is not None:
+        value = float(uncertainty_bound)
+        if not (np.isfinite(value) and value >= 0.0):
+            raise ValueError(f"{who}: uncertainty_bound must be finite and "
+                             f">= 0 (N m); got {uncertainty_bound!r}")
+        d[:] = value
+    return _Along(times, m, m_true, d)
+
+
+def _largest_bounds(params: RdacParams, d_max: float):
+    """(φ̂_r, φ̂_u) when the bounds cover the uncertainty they estimate,
+    φ̂_r + φ̂_u = d_max, split as their σ-leakage levels (ĝ = R ‖e_s‖/ω:
+    in proportion to 1/ω_r and 1/ω_u), and at least their initial values
+    (at x_e = 0)."""
+    w_r, w_u = 1.0 / float(params.omega_r), 1.0 / float(params.omega_u)
+    phi_r = max(float(params.a_hat_initial[0]), d_max * w_r / (w_r + w_u))
+    phi_u = max(float(params.b_hat_initial[0]), d_max * w_u / (w_r + w_u))
+    return phi_r, phi_u
+
+
+def _smallest_xi(params: RdacParams, times: np.ndarray) -> float:
+    return params.xi(float(times[-1]))
+
+
+@dataclasses.dataclass
+class SamplingCheck:
+    """Whether a sampled RDAC loop is inside its stable region.
+
+    Gains are along the trajectory at the largest bounds (``phi_hat``),
+    reported at the worst sample (``time``), where the nominal model's
+    smallest inertia is ``inertia_min`` = λ_min(M₀(q_d)) and the true arm's
+    ``true_inertia_min`` (the nominal one when no true plant was given):
+    the loop's physical gains are set by the true inertia m.
+
+    - ``pd_gain`` = h k_a / m: the PD part's discrete gain.
+    - ``paper_gain`` = h (k_a + (φ̂_r² + φ̂_u²)/ξ_min) / m: the paper's
+      sampled law near e_s = 0. Above the limit (2; 1 with a one-sample
+      delay) it chatters at the sample rate.
+    - ``adaptation_loop_gain`` = h (1/ω_r + 1/ω_u) / (2 m) (twice that with
+      a delay), the largest along the trajectory: how much a chattering
+      loop raises its own bounds (a sampled signum term of size Φ̂ leaves
+      ‖e_s‖ ≈ h Φ̂ / (2 m), which eqs. (7), (8) turn into
+      Φ̂ ≈ (1/ω_r + 1/ω_u) ‖e_s‖). Above 1 the bounds run away.
+    - ``discrete_gain``: the gain that decides. With ``sampling_remedy`` the
+      boundary layer caps the loop at
+      min(paper_gain, max(ρ, h k_a/m₀ + ρ/2) m₀/m) (ρ = 1, ½ with a delay),
+      stable below the limit. Without it, the paper's law is stable where it
+      does not chatter, and where it chatters only if the chattering does
+      not feed the bounds (then the deciding gain is adaptation_loop_gain,
+      limit 1).
+    - ``margin``: the limit over the deciding gain (> 1 inside the region).
+    - ``max_sample_period``: the largest h that passes the same check.
+    - ``warning``: None inside the region, else what is wrong and the remedy.
+    """
+
+    sample_period: float
+    sampling_remedy: bool
+    computation_delay: bool
+    inertia_min: float
+    true_inertia_min: float
+    time: float
+    uncertainty_bound: float
+    phi_hat: tuple
+    xi_min: float
+    pd_gain: float
+    paper_gain: float
+    adaptation_loop_gain: float
+    discrete_gain: float
+    chatters: bool
+    stable: bool
+    margin: float
+    max_sample_period: float
+    warning: str | None
+
+    def summary(self) -> str:
+        verdict = "stable" if self.stable else "UNSTABLE"
+        law = ("sampling-aware boundary layer" if self.sampling_remedy
+               else "paper's law")
+        return (f"sampled at h = {self.sample_period * 1e3:g} ms ({law}): "
+                f"{verdict}, margin {self.margin:.2f}; discrete gain "
+                f"{self.discrete_gain:.3g} (PD {self.pd_gain:.3g}, paper "
+                f"{self.paper_gain:.3g}), adaptation loop gain "
+                f"{self.adaptation_loop_gain:.3g}; λ_min(M₀) = "
+                f"{self.inertia_min:.3g} kg m² at t = {self.time:g} s; "
+                f"largest h that passes {self.max_sample_period * 1e3:.3g} "
+                "ms")
+
+
+def _sampled_gains(h, k_a, m0, mt, phi2_over_xi, inv_omega_sum, remedy,
+                   delay):
+    """The gains along the trajectory (arrays over its samples) for period
+    h: m0 the nominal smallest inertia, mt the true one."""
+    limit = 1.0 if delay else 2.0
+    pd = h * k_a / mt
+    with np.errstate(invalid="ignore"):
+        paper = h * (k_a + phi2_over_xi) / mt
+    # A chattering sampled signum term of size Φ̂ leaves ‖e_s‖ ≈ h Φ̂/(2m)
+    # (about twice that with a one-sample delay).
+    loop = (2.0 if delay else 1.0) * h * inv_omega_sum / (2.0 * mt)
+    if remedy:
+        rho = sampled_loop_gain(delay)
+        capped = np.maximum(rho, h * k_a / m0 + 0.5 * rho) * m0 / mt
+        deciding = np.minimum(paper, capped)
+        return pd, paper, loop, deciding, limit
+    return pd, paper, loop, None, limit
+
+
+def _verdict(gains, remedy):
+    """(index, deciding gain, limit, chatters, stable) of the worst sample."""
+    pd, paper, loop, deciding, limit = gains
+    if remedy:
+        k = int(np.argmax(deciding))
+        g = float(deciding[k])
+        return k, g, limit, g >= limit, g < limit
+    chatter = paper >= limit
+    # Where it does not chatter the loop is linear and stable; where it
+    # does, the bounds run away if the chattering feeds them (loop ≥ 1).
+    score = np.where(chatter, loop / 1.0, paper / limit)
+    k = int(np.argmax(score))
+    if chatter[k]:
+        return k, float(loop[k]), 1.0, True, bool(loop[k] < 1.0)
+    return k, float(paper[k]), limit, False, True
+
+
+def check_sampling(nominal_plant: MultibodyPlant, params: RdacParams,
+                   sample_period: float, trajectory, *,
+                   sampling_remedy: bool = True,
+                   computation_delay: bool = False,
+                   duration: float | None = None, num_points: int = 200,
+                   uncertainty_bound: float | None = None,
+                   true_plant: MultibodyPlant | None = None,
+                   true_context=None, uncertainty=None,
+                   model_error: float = DEFAULT_MODEL_ERROR
+                   ) -> SamplingCheck:
+    """Whether ``RobustAdaptiveController(nominal_plant, params,
+    sample_period=h, sampling_remedy=...)`` is inside its stable region on
+    ``trajectory``, and with what margin (:class:`SamplingCheck`).
+
+    Args:
+        nominal_plant: the controller's model (M₀).
+        params: the design parameters.
+        sample_period: h (s).
+        trajectory: the desired trajectory (``eval(t) -> (q_d, q̇_d, q̈_d)``).
+        sampling_remedy: check the controller with its sampling-aware
+            boundary layer (the default) or the paper's law as is.
+        computation_delay: check the loop with a one-sample delay (its
+            stability limit is 1 instead of 2).
+        duration: the span checked (s); default the trajectory's own span,
+            or 10 s.
+        num_points: samples of the trajectory.
+        uncertainty_bound: d, a bound on ‖ΔR_r + T_u‖ (N m), if known.
+        true_plant, true_context, uncertainty: the true robot (and its
+            :class:`~rsdac_drake.uncertainty.UnstructuredUncertainty`), if
+            known (a simulation): then d is eq. (4) at e = 0 plus its joint
+            damping and T_u, along the trajectory.
+        model_error: else d = this fraction of ‖M₀ q̈_d + C₀ q̇_d + G₀‖
+            (:data:`DEFAULT_MODEL_ERROR`).
+
+    The numbers are estimates from a one-joint model of the sampled loop
+    (docs/sampled.md): trust the verdict far from a limit, and confirm a
+    margin near 1 by simulating.
+    """
+    who = "check_sampling"
+    if not isinstance(params, RdacParams):
+        raise ValueError(f"{who}: params must be an RdacParams; got "
+                         f"{type(params).__name__}")
+    h = sample_period
+    if (isinstance(h, bool) or not isinstance(h, (int, float))
+            or not np.isfinite(h) or h <= 0.0):
+        raise ValueError(f"{who}: sample_period must be a finite number > 0 "
+                         f"(seconds); got {h!r}")
+    h = float(h)
+    along = _along(who, nominal_plant, trajectory, duration, num_points,
+                   uncertainty_bound, true_plant, true_context, uncertainty,
+                   model_error)
+    n = nominal_plant.num_velocities()
+    d_max = float(np.max(along.uncertainty))
+    phi_r, phi_u = _largest_bounds(params, d_max)
+    xi_min = _smallest_xi(params, along.times)
+    phi2 = phi_r * phi_r + phi_u * phi_u
+    phi2_over_xi = np.inf if xi_min == 0.0 and phi2 > 0.0 else (
+        0.0 if phi2 == 0.0 else phi2 / xi_min)
+    k_a = float(np.max(params.per_joint("k_a", n)))
+    inv_omega_sum = 1.0 / params.omega_r + 1.0 / params.omega_u
+    remedy = bool(sampling_remedy)
+    delay = bool(computation_delay)
+    m0, mt = along.inertia_min, along.true_inertia_min
+
+    def evaluate(period):
+        gains = _sampled_gains(period, k_a, m0, mt, phi2_over_xi,
+                               inv_omega_sum, remedy, delay)
+        return gains, _verdict(gains, remedy)
+
+    (pd_all, paper_all, loop_all, _, _), (index, deciding, limit, chatters,
+                                           stable) = evaluate(h)
+    margin = limit / deciding if deciding > 0.0 else np.inf
+    pd = float(pd_all[index])
+    paper = float(paper_all[index])
+    loop = float(np.max(loop_all))
+    m = float(m0[index])
+    rho = sampled_loop_gain(delay)
+    pd_nominal = float(np.max(h * k_a / m0))
+
+    # The largest passing h, by bisection (every gain grows with h).
+    def passes(period):
+        return evaluate(period)[1][4]
+    low, high = 0.0, h
+    while passes(high) and high < 1.0:
+        low, high = high, 2.0 * high
+    for _ in range(60):
+        middle = 0.5 * (low + high)
+        low, high = (middle, high) if passes(middle) else (low, middle)
+    max_period = low
+
+    warning = None
+    if not stable:
+        if remedy:
+            warning = (
+                f"the sampled loop at h = {h * 1e3:g} ms is unstable even "
+                f"with its boundary layer: the PD part alone has discrete "
+                f"gain h k_a / λ_min(M₀) = {pd:.3g} (λ_min(M₀) = {m:.3g} "
+                f"kg m² at t = {along.times[index]:g} s). Remedy: sample "
+                f"faster (h ≤ {max_period * 1e3:.3g} ms) or lower k_a")
+        else:
+            warning = (
+                f"the paper's sampled law at h = {h * 1e3:g} ms chatters "
+                f"(discrete gain {paper:.3g} > {2.0 if not delay else 1.0:g})"
+                " and its bounds feed on "
+                f"the chattering (adaptation loop gain {loop:.3g} > 1): "
+                "â, b̂ will run away. Remedy: keep the sampling-aware "
+                "boundary layer (sampling_remedy=True, the default), or "
+                f"sample faster (h ≤ {max_period * 1e3:.3g} ms), or raise "
+                "ω_r, ω_u")
+    elif remedy and pd_nominal >= 0.5 * rho:
+        warning = (
+            f"at h = {h * 1e3:g} ms the PD part alone has discrete gain "
+            f"h k_a / λ_min(M₀) = {pd_nominal:.2f}, more than half the "
+            f"budget ρ = {rho:g} the boundary layer keeps the loop in; it "
+            f"caps the robust term at ρ/2, and the loop may ring at the "
+            "sample rate. Remedy: sample faster or lower k_a")
+    return SamplingCheck(
+        sample_period=h, sampling_remedy=remedy,
+        computation_delay=delay, inertia_min=m,
+        true_inertia_min=float(mt[index]),
+        time=float(along.times[index]), uncertainty_bound=d_max,
+        phi_hat=(phi_r, phi_u), xi_min=xi_min, pd_gain=pd,
+        paper_gain=paper, adaptation_loop_gain=loop, discrete_gain=deciding,
+        chatters=chatters, stable=stable, margin=margin,
+        max_sample_period=max_period, warning=warning)
+
+
+@dataclasses.dataclass
+class StiffnessCheck:
+    """How stiff the continuous law is along a trajectory.
+
+    ``stiffness`` = (k_a + (φ̂_r² + φ̂_u²)/ξ_min) / λ_min(M₀) (1/s), the
+    largest rate of the error dynamics near e_s = 0 at the largest bounds
+    ``phi_hat``, at ``time``. An error-controlled explicit integrator needs
+    steps of about 2.5 / stiffness (``steps_per_second`` ≈ stiffness / 2.5);
+    ``stiff`` when that exceeds :data:`STIFFNESS_LIMIT` / 2.5, the cost of
+    the sampled controller at 1 kHz. ``warning`` names the remedy.
+    """
+
+    stiffness: float
+    time: float
+    inertia_min: float
+    uncertainty_bound: float
+    phi_hat: tuple
+    xi_min: float
+    steps_per_second: float
+    stiff: bool
+    warning: str | None
+
+    def summary(self) -> str:
+        return (f"continuous law: stiffness {self.stiffness:.3g} 1/s "
+                f"(about {self.steps_per_second:.3g} integrator steps per "
+                f"simulated second); {'STIFF' if self.stiff else 'fine'}")
+
+
+def check_stiffness(nominal_plant: MultibodyPlant, params: RdacParams,
+                    trajectory, *, duration: float | None = None,
+                    num_points: int = 200,
+                    uncertainty_bound: float | None = None,
+                    true_plant: MultibodyPlant | None = None,
+                    true_context=None, uncertainty=None,
+                    model_error: float = DEFAULT_MODEL_ERROR
+                    ) -> StiffnessCheck:
+    """Whether the continuous ``RobustAdaptiveController(nominal_plant,
+    params)`` will be stiff on ``trajectory`` (:class:`StiffnessCheck`):
+    the same numbers as :func:`check_sampling` (its ``paper_gain`` is
+    h × this stiffness), without h. Arguments as there."""
+    who = "check_stiffness"
+    if not isinstance(params, RdacParams):
+        raise ValueError(f"{who}: params must be an RdacParams; got "
+                         f"{type(params).__name__}")
+    along = _along(who, nominal_plant, trajectory, duration, num_points,
+                   uncertainty_bound, true_plant, true_context, uncertainty,
+                   model_error)
+    n = nominal_plant.num_velocities()
+    d_max = float(np.max(along.uncertainty))
+    phi_r, phi_u = _largest_bounds(params, d_max)
+    xi_min = _smallest_xi(params, along.times)
+    phi2 = phi_r * phi_r + phi_u * phi_u
+    k_a = float(np.max(params.per_joint("k_a", n)))
+    index = int(np.argmin(along.inertia_min))
+    m = float(along.inertia_min[index])
+    stiffness = np.inf if xi_min == 0.0 and phi2 > 0.0 else (
+        (k_a + (phi2 / xi_min if phi2 > 0.0 else 0.0)) / m)
+    steps = stiffness / 2.5
+    stiff = stiffness > STIFFNESS_LIMIT
+    warning = None
+    if stiff:
+        what = ("ξ = 0 (α = 0, the signum law)" if xi_min == 0.0 else
+                f"near e_s = 0 the robust term is a gain Φ̂²/ξ ≈ "
+                f"{phi2 / xi_min:.3g} N m s/rad on an inertia of "
+                f"{m:.3g} kg m² (t = {along.times[index]:g} s)")
+        warning = (
+            f"the continuous law will be stiff: {what}, about "
+            f"{steps:.3g} integrator steps per simulated second. Remedy: "
+            "run the controller sampled (sample_period: 0.001, which costs "
+            "the same per simulated second whatever the stiffness), or "
+            f"raise ξ (α ≥ {phi2 / (STIFFNESS_LIMIT * m - k_a):.3g} keeps "
+            "it below the sampled controller's cost)"
+            if STIFFNESS_LIMIT * m > k_a else
+            f"the continuous law will be stiff: {what}. Remedy: run the "
+            "controller sampled (sample_period: 0.001)")
+    return StiffnessCheck(
+        stiffness=stiffness, time=float(along.times[index]),
+        inertia_min=m, uncertainty_bound=d_max, phi_hat=(phi_r, phi_u),
+        xi_min=xi_min, steps_per_second=steps, stiff=stiff, warning=warning)

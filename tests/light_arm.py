@@ -1,0 +1,83 @@
+"""An unseen three-link arm with a light distal link, written to a folder
+(no shipped robot or scenario uses it): the sampled-loop tests and
+scripts/sampled_soak.py run on it.
+
+Planar, vertical (x-z plane, joint axes (0, -1, 0), gravity -z), uniform
+rods. Nominal masses 3.0, 2.0, 0.4 kg, lengths 0.6, 0.5, 0.6 m, a reflected
+rotor inertia of 0.036 kg m² on each joint (the same in both); the true arm
+is ``scale`` = 1.6 times heavier link by link (masses and inertias), with
+viscous joint damping 0.1 N m s/rad.
+"""
+
+from pathlib import Path
+
+MASSES = (3.0, 2.0, 0.4)
+LENGTHS = (0.6, 0.5, 0.6)
+ROTOR_INERTIA = 4.0e-5   # kg m², on the motor side
+GEAR_RATIO = 30.0        # reflected: 900 × 4e-5 = 0.036 kg m² per joint
+
+
+def _link(i: int, mass: float, length: float) -> str:
+    izz = mass * length ** 2 / 12.0
+    return f"""
+  <link name="link{i}">
+    <inertial>
+      <origin xyz="{length / 2} 0 0"/>
+      <mass value="{mass}"/>
+      <inertia ixx="{1e-4 * mass}" ixy="0" ixz="0" iyy="{izz}" iyz="0"
+               izz="{izz}"/>
+    </inertial>
+  </link>"""
+
+
+def _joint(i: int, parent: str, offset: float, damping: float,
+           rotor_inertia: float) -> str:
+    return f"""
+  <joint name="joint{i}" type="revolute">
+    <parent link="{parent}"/>
+    <child link="link{i}"/>
+    <origin xyz="{offset} 0 0"/>
+    <axis xyz="0 -1 0"/>
+    <limit effort="500" velocity="20"/>
+    <dynamics damping="{damping}"/>
+  </joint>
+  <transmission type="SimpleTransmission" name="t{i}">
+    <actuator name="motor{i}">
+      <drake:rotor_inertia value="{rotor_inertia}"/>
+      <drake:gear_ratio value="{GEAR_RATIO}"/>
+    </actuator>
+    <joint name="joint{i}"/>
+    <mechanicalReduction>1</mechanicalReduction>
+  </transmission>"""
+
+
+def arm_urdf(name: str, scale: float = 1.0, damping: float = 0.0,
+             rotor_inertia: float = ROTOR_INERTIA) -> str:
+    body = ['<?xml version="1.0"?>', f'<robot name="{name}" xmlns:drake="http://drake.mit.edu">',
+            '  <link name="base"/>',
+            '  <joint name="weld" type="fixed"><parent link="world"/>'
+            '<child link="base"/></joint>']
+    parent, offset = "base", 0.0
+    for i, (mass, length) in enumerate(zip(MASSES, LENGTHS), start=1):
+        body.append(_link(i, scale * mass, length))
+        body.append(_joint(i, parent, offset, damping, rotor_inertia))
+        parent, offset = f"link{i}", length
+    body.append("</robot>")
+    return "\n".join(body)
+
+
+def write_light_arm(folder, scale: float = 1.6,
+                    rotor_inertia: float = ROTOR_INERTIA):
+    """Writes arm3_nominal.urdf and arm3_true.urdf into ``folder``; returns
+    their file:// URLs (nominal, true). ``rotor_inertia`` = 0 leaves the
+    joints without reflected inertia (then the last link's inertia is
+    small, and the continuous law stiff)."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    nominal = folder / "arm3_nominal.urdf"
+    true = folder / "arm3_true.urdf"
+    nominal.write_text(arm_urdf("arm3_nominal",
+                                rotor_inertia=rotor_inertia))
+    true.write_text(arm_urdf("arm3_true", scale, damping=0.1,
+                             rotor_inertia=rotor_inertia))
+    return nominal.resolve().as_uri(), true.resolve().as_uri()

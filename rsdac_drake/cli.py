@@ -130,6 +130,11 @@ def _figures(logs, certificates, limits):
     return write
 
 
+def _print_warning(message: str) -> None:
+    """A design-rule warning (scenarios.design_warnings), before the run."""
+    print(f"rsdac-drake: warning: {message}", file=sys.stderr)
+
+
 def _run(args, compare: bool) -> int:
     scenario = load_scenario(args.scenario)
     name = Path(args.scenario).stem
@@ -151,7 +156,8 @@ def _run(args, compare: bool) -> int:
             scenario.simulator.target_realtime_rate = 1.0
             print(f"Meshcat: open {meshcat.web_url()} to watch the run")
     logs = run_scenario(scenario, controllers, progress=ProgressBar(),
-                        meshcat=meshcat, record_meshcat=meshcat is not None)
+                        meshcat=meshcat, record_meshcat=meshcat is not None,
+                        warn=_print_warning)
     if not compare and args.html:
         Path(args.html).write_text(meshcat.StaticHtml(), encoding="utf-8")
         print(f"wrote the Meshcat replay {args.html}")

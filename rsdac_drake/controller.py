@@ -181,6 +181,19 @@ class RobustAdaptiveController(ControllerPorts, LeafSystem):
             at sample k only from sample k + 1 on (one-sample delay, as a
             real control loop has). ``generalized_force`` and ``actuation``
             are delayed; the diagnostic outputs show sample k's values.
+        sampling_remedy: with ``sample_period`` (default True), the
+            sampling-aware boundary layer, a deviation from the paper made
+            for sampling (docs/sampled.md): along each eigen-direction m_i
+            of M₀(q_d,k) = V diag(m_i) Vᵀ, ξ is raised to
+            ξ_i = max(ξ(t_k), h (φ̂_r² + φ̂_u²) / max(ρ m_i − h k_a,
+            ρ m_i/2)) (k_a its largest value; ρ = 1, ½ with
+            ``computation_delay``), and
+            T^r = −V diag(g_i) Vᵀ e_s, g_i = Σ φ̂² / (‖e_s‖ φ̂ + ξ_i).
+            The sampled loop's discrete gain h (k_a + φ̂²/ξ)/m then stays
+            ≤ ρ: it does not chatter, and the bounds cannot feed on their
+            own chattering and run away. The raise is O(h) and vanishes
+            as h → 0 (then T^r is eq. (9) bit for bit). False: the paper's
+            law sampled as is. Ignored by the continuous law.
 
     State: continuous [â (3), b̂ (p + 1)] by default. Sampled: discrete group
     0 = [â, b̂]; group 1 = the held sample [T, T^n, T^r, e_s, φ̂_r, φ̂_u]

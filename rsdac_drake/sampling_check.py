@@ -44,11 +44,16 @@ a true arm whose every inertial parameter is off by 50 % has exactly
 ‖ΔR_r‖ = 0.5 ‖M₀ q̈_d + C₀ q̇_d + G₀‖ (the paper's Remark 1 puts θ₀ in the
 middle of each parameter's range)."""
 
-STIFFNESS_LIMIT = 3000.0
-"""(1/s) Above this rate the continuous law needs more integrator steps per
-simulated second than the sampled controller at 1 kHz takes (an explicit
-Runge-Kutta step is stable for h·rate ≲ 2.5, the sampled loop takes one to
-three steps a millisecond)."""
+STIFFNESS_LIMIT = 1.5e5
+"""(1/s) The stiffness above which :func:`check_stiffness` warns. Measured
+with the default integrator (RK3, accuracy 1e-4), over 10 s: the two-link
+demo (7.8e4 1/s by this estimate) takes 1,060 steps per simulated second,
+about what the sampled controller at 1 kHz takes (1,000 to 3,000); a light
+three-link arm without rotor inertia (3.1e5 1/s) takes 2,540, growing as
+its bounds grow (a user's arm with a 0.3 kg last link took 6,900). The
+estimate is the rate at e_s = 0, which a loop whose e_s stays outside its
+boundary layer does not see, so it is a warning, not a step-count
+prediction."""
 
 
 @dataclasses.dataclass
@@ -312,8 +317,6 @@ def check_sampling(nominal_plant: MultibodyPlant, params: RdacParams,
     paper = float(paper_all[index])
     loop = float(np.max(loop_all))
     m = float(m0[index])
-    rho = sampled_loop_gain(delay)
-    pd_nominal = float(np.max(h * k_a / m0))
 
     # The largest passing h, by bisection (every gain grows with h).
     def passes(period):
@@ -345,13 +348,6 @@ def check_sampling(nominal_plant: MultibodyPlant, params: RdacParams,
                 "boundary layer (sampling_remedy=True, the default), or "
                 f"sample faster (h ≤ {max_period * 1e3:.3g} ms), or raise "
                 "ω_r, ω_u")
-    elif remedy and pd_nominal >= 0.5 * rho:
-        warning = (
-            f"at h = {h * 1e3:g} ms the PD part alone has discrete gain "
-            f"h k_a / λ_min(M₀) = {pd_nominal:.2f}, more than half the "
-            f"budget ρ = {rho:g} the boundary layer keeps the loop in; it "
-            f"caps the robust term at ρ/2, and the loop may ring at the "
-            "sample rate. Remedy: sample faster or lower k_a")
     return SamplingCheck(
         sample_period=h, sampling_remedy=remedy,
         computation_delay=delay, inertia_min=m,
@@ -369,10 +365,8 @@ class StiffnessCheck:
 
     ``stiffness`` = (k_a + (φ̂_r² + φ̂_u²)/ξ_min) / λ_min(M₀) (1/s), the
     largest rate of the error dynamics near e_s = 0 at the largest bounds
-    ``phi_hat``, at ``time``. An error-controlled explicit integrator needs
-    steps of about 2.5 / stiffness (``steps_per_second`` ≈ stiffness / 2.5);
-    ``stiff`` when that exceeds :data:`STIFFNESS_LIMIT` / 2.5, the cost of
-    the sampled controller at 1 kHz. ``warning`` names the remedy.
+    ``phi_hat``, at ``time``; ``stiff`` above :data:`STIFFNESS_LIMIT`.
+    ``warning`` names the remedy.
     """
 
     stiffness: float
@@ -381,14 +375,14 @@ class StiffnessCheck:
     uncertainty_bound: float
     phi_hat: tuple
     xi_min: float
-    steps_per_second: float
     stiff: bool
     warning: str | None
 
     def summary(self) -> str:
         return (f"continuous law: stiffness {self.stiffness:.3g} 1/s "
-                f"(about {self.steps_per_second:.3g} integrator steps per "
-                f"simulated second); {'STIFF' if self.stiff else 'fine'}")
+                f"(warning above {STIFFNESS_LIMIT:.3g}) at t = "
+                f"{self.time:g} s, λ_min(M₀) = {self.inertia_min:.3g} kg m²; "
+                f"{'STIFF' if self.stiff else 'fine'}")
 
 
 def check_stiffness(nominal_plant: MultibodyPlant, params: RdacParams,
@@ -420,7 +414,6 @@ def check_stiffness(nominal_plant: MultibodyPlant, params: RdacParams,
     m = float(along.inertia_min[index])
     stiffness = np.inf if xi_min == 0.0 and phi2 > 0.0 else (
         (k_a + (phi2 / xi_min if phi2 > 0.0 else 0.0)) / m)
-    steps = stiffness / 2.5
     stiff = stiffness > STIFFNESS_LIMIT
     warning = None
     if stiff:
@@ -428,17 +421,18 @@ def check_stiffness(nominal_plant: MultibodyPlant, params: RdacParams,
                 f"near e_s = 0 the robust term is a gain Φ̂²/ξ ≈ "
                 f"{phi2 / xi_min:.3g} N m s/rad on an inertia of "
                 f"{m:.3g} kg m² (t = {along.times[index]:g} s)")
+        sampled = ("run the controller sampled (sample_period: 0.001, "
+                   "which costs the same per simulated second whatever the "
+                   "stiffness; check_sampling says whether 1 kHz is inside "
+                   "its stable region)")
         warning = (
-            f"the continuous law will be stiff: {what}, about "
-            f"{steps:.3g} integrator steps per simulated second. Remedy: "
-            "run the controller sampled (sample_period: 0.001, which costs "
-            "the same per simulated second whatever the stiffness), or "
-            f"raise ξ (α ≥ {phi2 / (STIFFNESS_LIMIT * m - k_a):.3g} keeps "
-            "it below the sampled controller's cost)"
+            f"the continuous law will be stiff: {what}; an explicit "
+            f"integrator will take tiny steps. Remedy: {sampled}, or raise "
+            f"ξ (α ≥ {phi2 / (STIFFNESS_LIMIT * m - k_a):.3g} brings this "
+            "estimate under the limit)"
             if STIFFNESS_LIMIT * m > k_a else
-            f"the continuous law will be stiff: {what}. Remedy: run the "
-            "controller sampled (sample_period: 0.001)")
+            f"the continuous law will be stiff: {what}. Remedy: {sampled}")
     return StiffnessCheck(
         stiffness=stiffness, time=float(along.times[index]),
         inertia_min=m, uncertainty_bound=d_max, phi_hat=(phi_r, phi_u),
-        xi_min=xi_min, steps_per_second=steps, stiff=stiff, warning=warning)
+        xi_min=xi_min, stiff=stiff, warning=warning)

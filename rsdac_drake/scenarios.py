@@ -17,6 +17,7 @@ lists what is valid, before anything runs.
 import dataclasses
 import functools
 import typing
+import warnings
 from pathlib import Path
 from typing import List, Optional, Union
 
@@ -31,8 +32,9 @@ from .closed_loop import (ClosedLoopLog, default_simulator_config,
                           make_controller, simulate_closed_loop)
 from .feedforward import NominalFeedforwardTable
 from .params import RdacParams
-from .robots import Mismatch, load_plant, models_path
+from .robots import Mismatch, load_plant, load_true_plant, models_path
 from .sampling import sample_and_hold
+from .sampling_check import check_sampling, check_stiffness
 from .trajectories import (MinimumJerkTrajectory, SinusoidalTrajectory,
                            TabulatedTrajectory)
 from .uncertainty import (RandomDisturbance, SensorNoise,
@@ -485,18 +487,57 @@ def make_scenario_controller(config: ControllerConfig, nominal, params,
     return controller
 
 
+def design_warnings(scenario: Scenario, controllers=None) -> list[str]:
+    """The design rules before the run (docs/sampled.md, docs/scenarios.md)
+    for the scenario's RDAC controllers (or those labelled in
+    ``controllers``): :func:`~rsdac_drake.sampling_check.check_sampling` for
+    a sampled one, :func:`~rsdac_drake.sampling_check.check_stiffness` for
+    a continuous one, with the true robot and its T_u known. Returns one
+    message per controller outside its safe region, each naming the
+    controller and the remedy."""
+    configs = [c for c in scenario.controllers if c.kind == "rdac"
+               and (not controllers or c.label in controllers)]
+    if not configs:
+        return []
+    nominal = load_plant(scenario.robot.nominal_model)
+    n = nominal.num_velocities()
+    trajectory = make_trajectory(scenario, n)
+    true_plant, true_context = load_true_plant(
+        scenario.robot.true_model or scenario.robot.nominal_model,
+        scenario.robot.mismatch)
+    if trajectory.num_joints != n or true_plant.num_velocities() != n:
+        return []  # run_scenario names the mismatch
+    common = dict(duration=scenario.duration, true_plant=true_plant,
+                  true_context=true_context,
+                  uncertainty=make_uncertainty(scenario, n))
+    messages = []
+    for config in configs:
+        params = (config.gains or scenario.gains).to_params()
+        if config.sample_period > 0.0:
+            result = check_sampling(
+                nominal, params, config.sample_period, trajectory,
+                computation_delay=config.computation_delay, **common)
+        else:
+            result = check_stiffness(nominal, params, trajectory, **common)
+        if result.warning:
+            messages.append(f"{config.label}: {result.warning}")
+    return messages
+
+
 def _report(progress, label, duration, t):
     progress(label, t, duration)
 
 
 def run_scenario(scenario: Scenario, controllers=None, *, progress=None,
-                 meshcat=None, record_meshcat: bool = False
-                 ) -> dict[str, ClosedLoopLog]:
+                 meshcat=None, record_meshcat: bool = False,
+                 warn=None) -> dict[str, ClosedLoopLog]:
     """Runs the scenario's controllers (or those labelled in
     ``controllers``); returns their logs by label. A diverged run is marked
     in its log (``diverged``) and the others still run.
 
     ``progress(label, t, duration)`` is called as each run advances.
+    Before the runs, each message of :func:`design_warnings` goes to
+    ``warn(message)`` (default: a Python ``RuntimeWarning``).
     """
     configs = scenario.controllers
     if controllers:
@@ -507,6 +548,11 @@ def run_scenario(scenario: Scenario, controllers=None, *, progress=None,
                 f"no controller named {', '.join(unknown)} in this scenario;"
                 f" its controllers: {', '.join(labels)}")
         configs = [c for c in configs if c.label in controllers]
+    for message in design_warnings(scenario, [c.label for c in configs]):
+        if warn is None:
+            warnings.warn(message, RuntimeWarning, stacklevel=2)
+        else:
+            warn(message)
     nominal = load_plant(scenario.robot.nominal_model)
     n = nominal.num_velocities()
     trajectory = make_trajectory(scenario, n)

@@ -1,0 +1,112 @@
+"""Soak the sampled RDAC controller: an hour (by default) at 1 kHz.
+
+    python scripts/sampled_soak.py [--duration S] [--period H]
+                                   [--paper-law] [--robot NAME ...]
+
+Robots: ``two_link`` (the demo set-up), ``iiwa14`` (the iiwa14_payload
+scenario's arm, trajectory and uncertainty) and ``light_arm`` (the unseen
+three-link arm with a light last link of tests/light_arm.py, with the
+gains of issue 10). For each it prints, per window of ``--window`` seconds,
+the largest ‖e‖ and the largest adaptive bound, and at the end whether the
+bounds settled (the largest over the last third within 10 % of the largest
+over the first third). ``--paper-law`` runs ``sampling_remedy=False``.
+Not part of the test suite: an hour at 1 kHz is about 20 minutes of CPU per
+robot (docs/sampled.md).
+"""
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from rsdac_drake import (RdacParams, RobustAdaptiveController,
+                         SinusoidalTrajectory, UnstructuredUncertainty,
+                         check_sampling, load_plant, simulate_closed_loop)
+from rsdac_drake.demo import two_link_setup
+from rsdac_drake.scenarios import (load_scenario, make_trajectory,
+                                   make_uncertainty, scenarios_path)
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from light_arm import write_light_arm  # noqa: E402
+
+
+def _set_ups(folder):
+    setup = two_link_setup()
+    yield ("two_link", setup.robot.nominal_url, setup.robot.true_url,
+           RdacParams(), setup.trajectory, setup.make_uncertainty,
+           setup.initial_error)
+    scenario = load_scenario(scenarios_path() / "iiwa14_payload.yaml")
+    nominal = load_plant(scenario.robot.nominal_model)
+    n = nominal.num_velocities()
+    initial = np.broadcast_to(scenario.initial_error or [0.0], (n,))
+    yield ("iiwa14", scenario.robot.nominal_model, scenario.robot.true_model,
+           scenario.gains.to_params(), make_trajectory(scenario, n),
+           lambda: make_uncertainty(scenario, n), initial.copy())
+    nominal_url, true_url = write_light_arm(folder)
+    yield ("light_arm", nominal_url, true_url,
+           RdacParams(mu=4.0, k_a=30.0, lambda_r=10.0, lambda_u=10.0,
+                      omega_r=0.01, omega_u=0.01, p=2, xi_alpha=0.05),
+           SinusoidalTrajectory(q0=[0.2, 0.4, -0.3],
+                                amplitude=[0.5, 0.6, 0.8],
+                                frequency=[0.2, 0.3, 0.45]),
+           lambda: UnstructuredUncertainty(3, viscous=0.3, coulomb=0.5),
+           [0.05, -0.05, 0.05])
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=3600.0)
+    parser.add_argument("--period", type=float, default=1e-3)
+    parser.add_argument("--window", type=float, default=300.0)
+    parser.add_argument("--paper-law", action="store_true")
+    parser.add_argument("--robot", action="append",
+                        choices=("two_link", "iiwa14", "light_arm"))
+    args = parser.parse_args(argv)
+    settled_all = True
+    with tempfile.TemporaryDirectory() as folder:
+        for (name, nominal_url, true_url, params, trajectory,
+             make_unc, initial_error) in _set_ups(folder):
+            if args.robot and name not in args.robot:
+                continue
+            nominal = load_plant(nominal_url)
+            check = check_sampling(
+                nominal, params, args.period, trajectory,
+                sampling_remedy=not args.paper_law, duration=60.0,
+                true_plant=load_plant(true_url), uncertainty=make_unc())
+            print(f"{name}: {check.summary()}", flush=True)
+            controller = RobustAdaptiveController(
+                nominal, params, sample_period=args.period,
+                sampling_remedy=not args.paper_law)
+            start = time.process_time()
+            log = simulate_closed_loop(
+                true_url, controller, trajectory, duration=args.duration,
+                uncertainty=make_unc(), initial_error=initial_error,
+                log_period=0.01, error_cap=3.0)
+            cpu = time.process_time() - start
+            e = np.linalg.norm(log.e, axis=1)
+            gains = log.diagnostics["adaptive_state"].max(axis=1)
+            for k in range(int(np.ceil(log.t[-1] / args.window))):
+                window = ((log.t >= k * args.window)
+                          & (log.t < (k + 1) * args.window))
+                if window.any():
+                    print(f"  [{k * args.window:7.0f}, "
+                          f"{(k + 1) * args.window:7.0f}) s  max ‖e‖ "
+                          f"{e[window].max():.4f} rad  max bound "
+                          f"{gains[window].max():.2f}", flush=True)
+            third = log.t[-1] / 3.0
+            first = gains[log.t <= third].max()
+            last = gains[log.t >= 2.0 * third].max()
+            settled = not log.diverged and last <= 1.1 * first
+            settled_all &= settled
+            print(f"  {name}: {'settled' if settled else 'NOT settled'} "
+                  f"(diverged: {log.diverged}; bounds {first:.2f} then "
+                  f"{last:.2f}); {cpu:.0f} s of CPU for {log.t[-1]:.0f} s",
+                  flush=True)
+    return 0 if settled_all else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,275 @@
+"""The sampling-aware boundary layer of the sampled controller, and the
+design rules before a run (check_sampling, check_stiffness), on an unseen
+three-link arm with a light last link (tests/light_arm.py)."""
+
+import time
+
+import numpy as np
+import pytest
+
+from rsdac_drake import (RdacParams, RobustAdaptiveController,
+                         SinusoidalTrajectory, UnstructuredUncertainty,
+                         check_sampling, check_stiffness, load_plant,
+                         simulate_closed_loop)
+from rsdac_drake.demo import two_link_setup
+from rsdac_drake.dynamics import ManipulatorDynamics
+from rsdac_drake.law import (robust_term, sampled_loop_gain,
+                             sampled_robust_torque, sampling_boundary_layer)
+
+from light_arm import write_light_arm
+
+# The gains of the review that found the run-away (issue 10).
+PARAMS = RdacParams(mu=4.0, k_a=30.0, lambda_r=10.0, lambda_u=10.0,
+                    omega_r=0.01, omega_u=0.01, p=2, xi_alpha=0.05,
+                    xi_beta=0.0)
+TRAJECTORY = SinusoidalTrajectory(q0=[0.2, 0.4, -0.3],
+                                  amplitude=[0.5, 0.6, 0.8],
+                                  frequency=[0.2, 0.3, 0.45])
+INITIAL_ERROR = [0.05, -0.05, 0.05]
+
+
+def _uncertainty():
+    return UnstructuredUncertainty(3, viscous=0.3, coulomb=0.5)
+
+
+@pytest.fixture(scope="module")
+def arm(tmp_path_factory):
+    nominal_url, true_url = write_light_arm(tmp_path_factory.mktemp("arm3"))
+    return load_plant(nominal_url), true_url, load_plant(true_url)
+
+
+def _run(arm, duration, h, remedy):
+    nominal, true_url, _ = arm
+    controller = RobustAdaptiveController(nominal, PARAMS, sample_period=h,
+                                          sampling_remedy=remedy)
+    return simulate_closed_loop(
+        true_url, controller, TRAJECTORY, duration=duration,
+        uncertainty=_uncertainty(), initial_error=INITIAL_ERROR,
+        log_period=4e-3, error_cap=3.0)
+
+
+# ---------------------------------------------------------------------------
+# The law's pieces, against independent computations
+# ---------------------------------------------------------------------------
+def _one_joint_samples(m, h, k_a, phi, xi, e0, steps=60):
+    """The sampled loop of one joint with a held torque and no
+    uncertainty, integrated exactly over each period (ė_s = T/m)."""
+    e = [e0]
+    for _ in range(steps):
+        tau = -k_a * e[-1] + robust_term(phi, np.array([e[-1]]),
+                                         abs(e[-1]), xi)[0]
+        e.append(e[-1] + h * tau / m)
+    return np.array(e)
+
+
+@pytest.mark.parametrize("m,k_a", [(0.07, 30.0), (0.02, 5.0), (0.5, 100.0)])
+def test_boundary_layer_stops_the_one_joint_loop_alternating(m, k_a):
+    # docs/sampled.md: with ξ from sampling_boundary_layer, the sampled
+    # one-joint loop decays without changing sign (discrete gain ≤ 1), from
+    # inside and outside the layer; with the paper's ξ it alternates.
+    h, phi, xi = 1e-3, 20.0, 0.05
+    assert h * k_a <= m / 2
+    layer = float(sampling_boundary_layer(xi, phi, 0.0, h, k_a, m))
+    assert layer > xi
+    for e0 in (1e-4, 0.1, 3.0):
+        e = _one_joint_samples(m, h, k_a, phi, layer, e0)
+        # (At the layer's edge the gain is 1: e_s reaches 0 in one step.)
+        assert np.all(e >= 0.0) and np.all(np.diff(e) <= 0.0)
+        assert e[-1] < 1e-3 * e0
+        paper = _one_joint_samples(m, h, k_a, phi, xi, e0)
+        assert np.any(paper < 0.0)
+    # At the layer's edge the linear gain is exactly ρ = 1.
+    assert h * (k_a + phi ** 2 / layer) / m == pytest.approx(1.0)
+
+
+def test_boundary_layer_with_a_large_pd_share_and_a_delay():
+    h, m, phi, xi = 1e-3, 0.05, 20.0, 0.05
+    # h k_a > m/2: the robust part gets ρ/2 of the budget.
+    k_a = 40.0
+    layer = float(sampling_boundary_layer(xi, phi, 0.0, h, k_a, m))
+    assert h * phi ** 2 / (layer * m) == pytest.approx(0.5)
+    # A one-sample delay: e_{k+1} = e_k − g e_{k−1} is stable for g < 1;
+    # ρ = ½ keeps it there.
+    assert sampled_loop_gain(True) == 0.5 and sampled_loop_gain(False) == 1.0
+    layer = float(sampling_boundary_layer(xi, phi, 0.0, h, 5.0, m, 0.5))
+    g = h * (5.0 + phi ** 2 / layer) / m
+    assert g == pytest.approx(0.5)
+    assert np.max(np.abs(np.roots([1.0, -1.0, g]))) < 1.0
+    # Small h: no raise at all, the paper's ξ.
+    assert float(sampling_boundary_layer(xi, phi, 0.0, 1e-6, k_a, m)) == xi
+
+
+def test_sampled_robust_torque_per_inertia_direction():
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(3, 3))
+    M0 = A @ A.T + np.diag([0.02, 0.5, 2.0])
+    e_s = rng.normal(size=3) * 0.05
+    norm = float(np.linalg.norm(e_s))
+    h, k_a, xi, phi_r, phi_u = 1e-3, 20.0, 0.1, 12.0, 7.0
+    T = sampled_robust_torque(phi_r, phi_u, e_s, norm, xi, h, k_a, M0)
+    # Independent: loop over the eigenvectors one by one.
+    m, V = np.linalg.eigh(M0)
+    expected = np.zeros(3)
+    for i in range(3):
+        layer = max(xi, h * (phi_r ** 2 + phi_u ** 2)
+                    / max(m[i] - h * k_a, m[i] / 2))
+        g = (phi_r ** 2 / (norm * phi_r + layer)
+             + phi_u ** 2 / (norm * phi_u + layer))
+        expected -= g * (V[:, i] @ e_s) * V[:, i]
+    np.testing.assert_allclose(T, expected, rtol=1e-12, atol=1e-14)
+    # Never larger than the paper's term: |T^r| ≤ φ̂_r + φ̂_u still.
+    paper = robust_term(phi_r, e_s, norm, xi) + robust_term(phi_u, e_s,
+                                                            norm, xi)
+    assert np.linalg.norm(T) <= np.linalg.norm(paper) * (1 + 1e-12)
+    assert np.linalg.norm(T) <= phi_r + phi_u
+    # Where no direction is raised it is eq. (9), bit for bit.
+    heavy = M0 + 10.0 * np.eye(3)
+    T = sampled_robust_torque(phi_r, phi_u, e_s, norm, 10.0, h, k_a, heavy)
+    assert np.array_equal(T, robust_term(phi_r, e_s, norm, 10.0)
+                          + robust_term(phi_u, e_s, norm, 10.0))
+
+
+def test_remedy_flag_and_continuous_law(arm):
+    nominal = arm[0]
+    assert RobustAdaptiveController(nominal, PARAMS,
+                                    sample_period=1e-3).sampling_remedy
+    assert not RobustAdaptiveController(nominal, PARAMS, sample_period=1e-3,
+                                        sampling_remedy=False).sampling_remedy
+    # The continuous law never uses it, whatever the flag says.
+    assert not RobustAdaptiveController(nominal, PARAMS).sampling_remedy
+
+
+# ---------------------------------------------------------------------------
+# Closed loop on the light arm at 1 kHz
+# ---------------------------------------------------------------------------
+def test_remedy_keeps_the_light_arm_bounded_for_60_s_at_1_khz(arm):
+    # The bound stated in docs/sampled.md: ‖e‖ ≤ 0.06 rad after 5 s (the
+    # run keeps about 0.04), and the bounds [â, b̂] settle: their largest
+    # value over the last 20 s is within 0.5 of that over the first 20 s.
+    start = time.process_time()
+    log = _run(arm, 60.0, 1e-3, True)
+    cpu = time.process_time() - start
+    assert not log.diverged
+    assert log.num_steps <= 3 * 60_000
+    late = log.t >= 5.0
+    assert np.max(np.linalg.norm(log.e[late], axis=1)) < 0.06
+    gains = log.diagnostics["adaptive_state"]
+    first = np.max(gains[log.t <= 20.0])
+    last = np.max(gains[log.t >= 40.0])
+    assert last <= first + 0.5, (first, last)
+    assert np.all(np.isfinite(gains))
+    print(f"60 s at 1 kHz: {cpu:.1f} s of CPU, max gain {first:.2f} then "
+          f"{last:.2f}")
+
+
+def test_papers_law_runs_away_on_the_light_arm_at_1_khz(arm):
+    # The same loop with the paper's law as is: its chattering feeds the
+    # bounds until the run leaves the 3 rad cap (after about 16 s), with
+    # the bounds an order of magnitude above the remedied loop's.
+    log = _run(arm, 25.0, 1e-3, False)
+    assert log.diverged
+    assert log.t[-1] < 25.0
+    assert np.max(log.diagnostics["adaptive_state"]) > 50.0
+
+
+# ---------------------------------------------------------------------------
+# check_sampling and check_stiffness
+# ---------------------------------------------------------------------------
+def test_check_sampling_on_the_light_arm(arm):
+    nominal, _, true = arm
+    for kwargs in ({}, {"true_plant": true, "uncertainty": _uncertainty()}):
+        def check(h, remedy):
+            return check_sampling(nominal, PARAMS, h, TRAJECTORY,
+                                  sampling_remedy=remedy, duration=20.0,
+                                  **kwargs)
+        for remedy in (True, False):
+            fast, slow = check(5e-4, remedy), check(4e-3, remedy)
+            assert fast.stable and fast.margin > 1.0, fast.summary()
+            assert not slow.stable and slow.margin < 1.0, slow.summary()
+            assert slow.warning and "Remedy" in slow.warning
+            assert fast.max_sample_period < 4e-3
+        # What the simulations show at 1 kHz: bounded with the remedy, a
+        # run-away with the paper's law (whose warning names the remedy).
+        assert check(1e-3, True).stable
+        paper = check(1e-3, False)
+        assert not paper.stable and paper.chatters
+        assert "sampling_remedy=True" in paper.warning
+        assert paper.max_sample_period < 1e-3 < check(
+            1e-3, True).max_sample_period
+
+
+def test_check_sampling_gains_against_an_independent_computation(arm):
+    nominal = arm[0]
+    h = 1e-3
+    result = check_sampling(nominal, PARAMS, h, TRAJECTORY, duration=20.0,
+                            num_points=101, uncertainty_bound=10.0,
+                            sampling_remedy=False)
+    # λ_min(M₀) along the same samples, by Drake's mass matrix directly.
+    context = nominal.CreateDefaultContext()
+    m = []
+    for t in np.linspace(0.0, 20.0, 101):
+        nominal.SetPositions(context, TRAJECTORY.eval(t)[0])
+        m.append(np.linalg.eigvalsh(nominal.CalcMassMatrix(context))[0])
+    assert result.inertia_min == pytest.approx(min(m), rel=1e-12)
+    assert result.phi_hat == pytest.approx((5.0, 5.0))
+    assert result.adaptation_loop_gain == pytest.approx(
+        h * (1 / 0.01 + 1 / 0.01) / (2 * min(m)), rel=1e-12)
+    assert result.paper_gain == pytest.approx(
+        h * (30.0 + 50.0 / 0.05) / min(m), rel=1e-12)
+    # The largest passing period is where the deciding gain hits 1.
+    edge = check_sampling(nominal, PARAMS, result.max_sample_period,
+                          TRAJECTORY, duration=20.0, num_points=101,
+                          uncertainty_bound=10.0, sampling_remedy=False)
+    assert edge.adaptation_loop_gain == pytest.approx(1.0, rel=1e-6)
+
+
+def test_check_stiffness(arm, tmp_path):
+    # The light arm without rotor inertia: λ_min(M₀) = 0.014 kg m², the
+    # continuous law takes 2,500 steps per simulated second over 10 s
+    # (docs/scenarios.md); the demo 1,060. Only the first is flagged.
+    nominal_url, true_url = write_light_arm(tmp_path, rotor_inertia=0.0)
+    stiff = check_stiffness(load_plant(nominal_url), PARAMS, TRAJECTORY,
+                            duration=10.0, true_plant=load_plant(true_url),
+                            uncertainty=_uncertainty())
+    assert stiff.stiff and "sample_period" in stiff.warning
+    assert stiff.inertia_min < 0.02
+    setup = two_link_setup()
+    demo = check_stiffness(load_plant(setup.robot.nominal_url), RdacParams(),
+                           setup.trajectory, duration=10.0,
+                           true_plant=load_plant(setup.robot.true_url),
+                           uncertainty=setup.make_uncertainty())
+    assert not demo.stiff and demo.warning is None
+    assert demo.stiffness < stiff.stiffness / 2
+    # The stiffness is check_sampling's paper gain without h.
+    same = check_sampling(load_plant(setup.robot.nominal_url), RdacParams(),
+                          1e-3, setup.trajectory, duration=10.0,
+                          uncertainty_bound=demo.uncertainty_bound,
+                          sampling_remedy=False)
+    assert same.inertia_min == demo.inertia_min
+    assert same.paper_gain == pytest.approx(1e-3 * demo.stiffness,
+                                            rel=1e-12)
+    # The signum law (α = 0) is infinitely stiff.
+    signum = check_stiffness(load_plant(setup.robot.nominal_url),
+                             RdacParams(xi_alpha=0.0), setup.trajectory,
+                             duration=2.0)
+    assert signum.stiff and np.isinf(signum.stiffness)
+
+
+@pytest.mark.parametrize("bad", [0.0, -1e-3, float("nan"), True, "1ms"])
+def test_check_sampling_bad_period(arm, bad):
+    with pytest.raises(ValueError, match="sample_period"):
+        check_sampling(arm[0], PARAMS, bad, TRAJECTORY)
+
+
+def test_check_sampling_bad_inputs(arm):
+    nominal = arm[0]
+    with pytest.raises(ValueError, match="params"):
+        check_sampling(nominal, {"mu": 4}, 1e-3, TRAJECTORY)
+    with pytest.raises(ValueError, match="joints"):
+        check_sampling(nominal, PARAMS, 1e-3, SinusoidalTrajectory(
+            q0=[0, 0], amplitude=[1, 1], frequency=[1, 1]))
+    with pytest.raises(ValueError, match="uncertainty_bound"):
+        check_sampling(nominal, PARAMS, 1e-3, TRAJECTORY,
+                       uncertainty_bound=-1.0)
+    with pytest.raises(ValueError, match="duration"):
+        check_stiffness(nominal, PARAMS, TRAJECTORY, duration=0.0)

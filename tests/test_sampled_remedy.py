@@ -273,3 +273,62 @@ def test_check_sampling_bad_inputs(arm):
                        uncertainty_bound=-1.0)
     with pytest.raises(ValueError, match="duration"):
         check_stiffness(nominal, PARAMS, TRAJECTORY, duration=0.0)
+
+
+# ---------------------------------------------------------------------------
+# The scenario runner and the CLI print the warnings before the run
+# ---------------------------------------------------------------------------
+def _scenario_yaml(folder, controllers):
+    nominal_url, true_url = write_light_arm(folder, rotor_inertia=0.0)
+    path = folder / "light_arm.yaml"
+    path.write_text(f"""
+description: "light three-link arm, no rotor inertia"
+robot:
+  nominal_model: {nominal_url}
+  true_model: {true_url}
+trajectory: !Sinusoids
+  q0: [0.2, 0.4, -0.3]
+  amplitude: [0.5, 0.6, 0.8]
+  frequency: [0.2, 0.3, 0.45]
+uncertainty:
+  friction: {{viscous: [0.3], coulomb: [0.5]}}
+gains: {{mu: 4.0, k_a: 30.0, lambda_r: 10.0, lambda_u: 10.0,
+        omega_r: 0.01, omega_u: 0.01, xi_alpha: 0.05}}
+controllers: {controllers}
+duration: 0.02
+settle_time: 0.0
+""")
+    return path
+
+
+def test_design_warnings_of_a_scenario(tmp_path):
+    from rsdac_drake.scenarios import design_warnings, load_scenario
+    path = _scenario_yaml(tmp_path, "[{kind: rdac}, {kind: idc}, "
+                          "{kind: rdac, name: rdac_1khz, sample_period: "
+                          "0.001}, {kind: rdac, name: rdac_4ms, "
+                          "sample_period: 0.004}]")
+    scenario = load_scenario(path)
+    messages = design_warnings(scenario)
+    # Without rotor inertia λ_min(M₀) ≈ 0.017 kg m² over this short run:
+    # the continuous law is stiff, and even with the boundary layer the PD
+    # part alone is unstable at 4 ms; 1 ms passes (on the 1.6 times
+    # heavier true arm).
+    labels = [m.split(":")[0] for m in messages]
+    assert labels == ["rdac", "rdac_4ms"], messages
+    assert "stiff" in messages[0] and "sample_period" in messages[0]
+    assert "h ≤" in messages[2]
+    assert design_warnings(scenario, ["idc"]) == []
+    got = []
+    from rsdac_drake.scenarios import run_scenario
+    run_scenario(scenario, ["idc", "rdac_4ms"], warn=got.append)
+    assert [m.split(":")[0] for m in got] == ["rdac_4ms"]
+
+
+def test_cli_prints_the_warning_before_the_run(tmp_path, capsys):
+    from rsdac_drake import cli
+    path = _scenario_yaml(tmp_path, "[{kind: rdac, name: rdac_4ms, "
+                          "sample_period: 0.004}]")
+    assert cli.main(["run", str(path), "--out", str(tmp_path / "out")]) == 0
+    err = capsys.readouterr().err
+    assert "rsdac-drake: warning: rdac_4ms:" in err
+    assert "Remedy" in err

@@ -316,7 +316,7 @@ def test_design_warnings_of_a_scenario(tmp_path):
     labels = [m.split(":")[0] for m in messages]
     assert labels == ["rdac", "rdac_4ms"], messages
     assert "stiff" in messages[0] and "sample_period" in messages[0]
-    assert "h ≤" in messages[2]
+    assert "h ≤" in messages[1]
     assert design_warnings(scenario, ["idc"]) == []
     got = []
     from rsdac_drake.scenarios import run_scenario

@@ -162,20 +162,16 @@ def sampled_robust_torque(phi_r: float, phi_u: float, e_s: np.ndarray,
     m, V = np.linalg.eigh(M0)
     xi_i = sampling_boundary_layer(xi, phi_r, phi_u, sample_period, k_a_max,
                                    m, loop_gain)
-    raised = xi_i > xi
-    if not np.any(raised):
+    if not xi_i.max() > xi:
         return paper
-
-    def gain(layer):
-        total = np.zeros_like(layer)
-        for phi in (phi_r, phi_u):
-            denominator = e_s_norm * phi + layer
-            total += np.divide(phi * phi, denominator,
-                               out=np.zeros_like(layer),
-                               where=denominator != 0.0)
-        return total
-
-    # Eq. (9) plus the correction of the raised directions only.
-    Vr = V[:, raised]
-    correction = gain(xi_i[raised]) - gain(np.full(int(raised.sum()), xi))
-    return paper - Vr @ (correction * (Vr.T @ e_s))
+    # Raised somewhere, so ξ_i > 0 everywhere (φ̂_r² + φ̂_u² > 0): no
+    # denominator below is 0. Eq. (9) plus the correction per direction
+    # (exactly 0 where ξ_i = ξ: the same operations on the same numbers).
+    g_i = (phi_r * phi_r / (e_s_norm * phi_r + xi_i)
+           + phi_u * phi_u / (e_s_norm * phi_u + xi_i))
+    g = 0.0
+    for phi in (phi_r, phi_u):
+        denominator = e_s_norm * phi + xi
+        if denominator != 0.0:
+            g += phi * phi / denominator
+    return paper - V @ ((g_i - g) * (V.T @ e_s))

@@ -67,15 +67,16 @@ class _Along:
 
 
 def _times(trajectory, duration, num_points):
-    start = float(getattr(trajectory, "start_time", 0.0) or 0.0)
+    """[0, duration] (a run starts at t = 0), by default up to the
+    trajectory's end or 10 s."""
     if duration is None:
         end = getattr(trajectory, "end_time", None)
-        duration = (float(end) - start) if end is not None else 10.0
+        duration = float(end) if end is not None and end > 0.0 else 10.0
     if not (np.isfinite(duration) and duration > 0.0):
         raise ValueError(f"duration must be finite and > 0; got {duration!r}")
     if int(num_points) < 2:
         raise ValueError(f"num_points must be >= 2; got {num_points!r}")
-    return start + np.linspace(0.0, duration, int(num_points))
+    return np.linspace(0.0, float(duration), int(num_points))
 
 
 def _along(who, nominal_plant, trajectory, duration, num_points,

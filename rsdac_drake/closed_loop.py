@@ -57,18 +57,21 @@ def default_simulator_config() -> SimulatorConfig:
 def make_controller(kind: str, nominal_plant: MultibodyPlant,
                     params: RdacParams, q_ref=None, feedforward=None,
                     sample_period: float | None = None,
-                    computation_delay: bool = False):
+                    computation_delay: bool = False,
+                    sampling_remedy: bool = True):
     """A controller system by name: ``rdac`` (eqs. 2, 7-9), ``rdac_nominal``
     (T^n only, robust term off) or ``idc`` (Drake's
     InverseDynamicsController on the nominal plant, poles matched to
     ``params`` at ``q_ref``, see :mod:`rsdac_drake.baselines`).
-    ``sample_period`` and ``computation_delay`` make the RDAC kinds sampled
-    (see :class:`RobustAdaptiveController`); IDC is always continuous."""
+    ``sample_period``, ``computation_delay`` and ``sampling_remedy`` make the
+    RDAC kinds sampled (see :class:`RobustAdaptiveController`); IDC is
+    always continuous."""
     if kind in ("rdac", "rdac_nominal"):
         return RobustAdaptiveController(
             nominal_plant, params, feedforward=feedforward,
             use_robust_term=(kind == "rdac"), sample_period=sample_period,
-            computation_delay=computation_delay)
+            computation_delay=computation_delay,
+            sampling_remedy=sampling_remedy)
     if kind == "idc":
         if q_ref is None:
             q_ref = np.zeros(nominal_plant.num_positions())

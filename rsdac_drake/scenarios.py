@@ -193,6 +193,7 @@ class ControllerConfig:
     gains: Optional[Gains] = None
     sample_period: float = 0.0
     computation_delay: bool = False
+    sampling_remedy: bool = True
     feedforward_table: bool = False
     sliding_bound: List[float] = dataclasses.field(
         default_factory=lambda: [30.0])
@@ -472,7 +473,8 @@ def make_scenario_controller(config: ControllerConfig, nominal, params,
         return make_controller(
             config.kind, nominal, params, feedforward=table,
             sample_period=config.sample_period or None,
-            computation_delay=config.computation_delay)
+            computation_delay=config.computation_delay,
+            sampling_remedy=config.sampling_remedy)
     if config.kind == "idc":
         controller = make_controller("idc", nominal, params, q_ref)
     elif config.kind == "pd_gravity":
@@ -516,7 +518,8 @@ def design_warnings(scenario: Scenario, controllers=None) -> list[str]:
         if config.sample_period > 0.0:
             result = check_sampling(
                 nominal, params, config.sample_period, trajectory,
-                computation_delay=config.computation_delay, **common)
+                computation_delay=config.computation_delay,
+                sampling_remedy=config.sampling_remedy, **common)
         else:
             result = check_stiffness(nominal, params, trajectory, **common)
         if result.warning:

@@ -305,18 +305,28 @@ def test_design_warnings_of_a_scenario(tmp_path):
     from rsdac_drake.scenarios import design_warnings, load_scenario
     path = _scenario_yaml(tmp_path, "[{kind: rdac}, {kind: idc}, "
                           "{kind: rdac, name: rdac_1khz, sample_period: "
-                          "0.001}, {kind: rdac, name: rdac_4ms, "
+                          "0.001}, {kind: rdac, name: paper_1khz, "
+                          "sample_period: 0.001, sampling_remedy: false}, "
+                          "{kind: rdac, name: rdac_4ms, "
                           "sample_period: 0.004}]")
     scenario = load_scenario(path)
     messages = design_warnings(scenario)
     # Without rotor inertia λ_min(M₀) ≈ 0.017 kg m² over this short run:
     # the continuous law is stiff, and even with the boundary layer the PD
     # part alone is unstable at 4 ms; 1 ms passes (on the 1.6 times
-    # heavier true arm).
+    # heavier true arm), but not with the paper's law.
     labels = [m.split(":")[0] for m in messages]
-    assert labels == ["rdac", "rdac_4ms"], messages
+    assert labels == ["rdac", "paper_1khz", "rdac_4ms"], messages
     assert "stiff" in messages[0] and "sample_period" in messages[0]
-    assert "h ≤" in messages[1]
+    assert "sampling_remedy=True" in messages[1]
+    assert "h ≤" in messages[2]
+    from rsdac_drake.scenarios import make_scenario_controller
+    nominal = load_plant(scenario.robot.nominal_model)
+    built = {c.label: make_scenario_controller(
+        c, nominal, scenario.gains.to_params(), TRAJECTORY, np.zeros(3), 1.0)
+        for c in scenario.controllers if c.kind == "rdac"}
+    assert built["rdac_1khz"].sampling_remedy
+    assert not built["paper_1khz"].sampling_remedy
     assert design_warnings(scenario, ["idc"]) == []
     got = []
     from rsdac_drake.scenarios import run_scenario

@@ -10,8 +10,8 @@ gains of issue 10). For each it prints, per window of ``--window`` seconds,
 the largest ‖e‖ and the largest adaptive bound, and at the end whether the
 bounds settled (the largest over the last third within 10 % of the largest
 over the first third). ``--paper-law`` runs ``sampling_remedy=False``.
-Not part of the test suite: an hour at 1 kHz is about 20 minutes of CPU per
-robot (docs/sampled.md).
+Not part of the test suite: an hour at 1 kHz is about half an hour of CPU
+per robot (the two-link arm: 265 s of CPU for 600 s, on a loaded machine).
 """
 
 import argparse

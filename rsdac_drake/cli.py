@@ -23,12 +23,12 @@ from .certificate import certify_run
 from .metrics import all_metrics
 from .plots import (plot_adaptive_gains, plot_bound_estimates,
                     plot_certificate, plot_error_norms, plot_torques,
-                    plot_tracking)
+                    plot_tracking, plot_tracking_errors)
 from .results import (certificate_summary, check_output_folder,
                       markdown_table, write_results)
 from .robots import load_plant, load_true_plant
 from .scenarios import (ScenarioError, list_scenarios, load_scenario,
-                        run_scenario)
+                        model_location, run_scenario)
 from .uncertainty import effort_limits_of
 
 
@@ -115,16 +115,18 @@ def _drake_version():
         return None
 
 
-def _figures(logs, certificates, limits):
+def _figures(logs, certificates, limits, kinds=None):
     def write(folder: Path):
         runs = list(logs.values())
-        plot_tracking(runs, folder / "tracking.png")
+        plot_tracking(runs, folder / "tracking.png", kinds)
+        plot_tracking_errors(runs, folder / "tracking_error.png", kinds)
         plot_error_norms(runs, folder / "error_norm.png",
-                         {k: c.e_ball for k, c in certificates.items()})
-        plot_torques(runs, folder / "torques.png", limits)
-        plot_adaptive_gains(runs, folder / "adaptive_gains.png")
+                         {k: c.e_ball for k, c in certificates.items()},
+                         kinds=kinds)
+        plot_torques(runs, folder / "torques.png", limits, kinds)
+        plot_adaptive_gains(runs, folder / "adaptive_gains.png", kinds)
         plot_bound_estimates(runs, certificates,
-                             folder / "bound_estimates.png")
+                             folder / "bound_estimates.png", kinds)
         for label, cert in certificates.items():
             plot_certificate(cert, folder / f"certificate_{label}.png")
     return write
@@ -133,6 +135,22 @@ def _figures(logs, certificates, limits):
 def _print_warning(message: str) -> None:
     """A design-rule warning (scenarios.design_warnings), before the run."""
     print(f"rsdac-drake: warning: {message}", file=sys.stderr)
+
+
+def _start_meshcat(quiet: bool):
+    """A Meshcat server; ``quiet`` (for an offline --html replay only)
+    keeps Drake from announcing the localhost URL nobody needs to open."""
+    import logging
+    from pydrake.geometry import Meshcat, StartMeshcat
+    if not quiet:
+        return StartMeshcat()
+    logger = logging.getLogger("drake")
+    level = logger.level
+    logger.setLevel(logging.WARNING)
+    try:
+        return Meshcat()
+    finally:
+        logger.setLevel(level)
 
 
 def _run(args, compare: bool) -> int:
@@ -149,8 +167,7 @@ def _run(args, compare: bool) -> int:
     meshcat = None
     live = not compare and args.meshcat
     if not compare and (args.meshcat or args.html):
-        from pydrake.geometry import StartMeshcat
-        meshcat = StartMeshcat()
+        meshcat = _start_meshcat(quiet=not live)
         if live:
             # Watchable: simulate no faster than real time.
             scenario.simulator.target_realtime_rate = 1.0
@@ -164,8 +181,8 @@ def _run(args, compare: bool) -> int:
     if live and sys.stdin.isatty():
         input(f"The recording can be replayed in Meshcat ({meshcat.web_url()},"
               " Animation controls); press Enter to finish ... ")
-    nominal = load_plant(scenario.robot.nominal_model)
-    true_url = scenario.robot.true_model or scenario.robot.nominal_model
+    nominal = load_plant(model_location(scenario))
+    true_url = model_location(scenario, "true_model")
     true_plant, true_context = load_true_plant(true_url,
                                                scenario.robot.mismatch)
     limits = effort_limits_of(true_plant)
@@ -173,7 +190,9 @@ def _run(args, compare: bool) -> int:
                             nominal)
     metrics = collect_metrics(name, scenario, logs, certificates, limits)
     write_results(out, scenario, logs, metrics,
-                  _figures(logs, certificates, limits), force=args.force)
+                  _figures(logs, certificates, limits,
+                           {c.label: c.kind for c in scenario.controllers}),
+                  force=args.force)
     print(markdown_table(metrics))
     for label, entry in metrics["controllers"].items():
         if entry["diverged"]:

@@ -45,15 +45,21 @@ a true arm whose every inertial parameter is off by 50 % has exactly
 middle of each parameter's range)."""
 
 STIFFNESS_LIMIT = 1.5e5
-"""(1/s) The stiffness above which :func:`check_stiffness` warns. Measured
-with the default integrator (RK3, accuracy 1e-4), over 10 s: the two-link
-demo (7.8e4 1/s by this estimate) takes 1,060 steps per simulated second,
-about what the sampled controller at 1 kHz takes (1,000 to 3,000); a light
-three-link arm without rotor inertia (3.1e5 1/s) takes 2,540, growing as
-its bounds grow (a user's arm with a 0.3 kg last link took 6,900). The
-estimate is the rate at e_s = 0, which a loop whose e_s stays outside its
-boundary layer does not see, so it is a warning, not a step-count
-prediction."""
+"""(1/s) The stiffness (k_a + Φ̂²/ξ)/λ_min(M₀) above which
+:func:`check_stiffness` warns. Measured with the default integrator (RK3,
+accuracy 1e-4): the two-link demo (7.8e4 1/s by this estimate) takes 1,100
+steps per simulated second, about what the sampled controller at 1 kHz
+takes (1,000 to 3,000), and two_link_large_disturbance (1.5e5) 1,260;
+two_link_fast (4.6e5) takes 8,200, and a light three-link arm without
+rotor inertia (3.1e5) 2,540 over 10 s, growing as its bounds grow. The
+robust term's part is the rate at e_s = 0, which a loop whose e_s stays
+outside its boundary layer does not see: a warning, not a step count."""
+
+PD_RATE_LIMIT = 5.0e3
+"""(1/s) The PD part's rate k_a/λ_min(M₀) above which :func:`check_stiffness`
+warns whatever the bounds: unlike the robust term it acts everywhere. A
+user's three-link arm with a 0.3 kg, 0.2 m last link (λ_min(M₀) = 1.4e-3
+kg m², k_a = 20: 1.5e4 1/s) takes 23,700 steps per simulated second."""
 
 
 @dataclasses.dataclass
@@ -366,11 +372,13 @@ class StiffnessCheck:
 
     ``stiffness`` = (k_a + (φ̂_r² + φ̂_u²)/ξ_min) / λ_min(M₀) (1/s), the
     largest rate of the error dynamics near e_s = 0 at the largest bounds
-    ``phi_hat``, at ``time``; ``stiff`` above :data:`STIFFNESS_LIMIT`.
-    ``warning`` names the remedy.
+    ``phi_hat``, at ``time``; ``pd_rate`` = k_a / λ_min(M₀), the PD part's
+    share, which acts everywhere. ``stiff`` above :data:`STIFFNESS_LIMIT`
+    or :data:`PD_RATE_LIMIT`. ``warning`` names the remedy.
     """
 
     stiffness: float
+    pd_rate: float
     time: float
     inertia_min: float
     uncertainty_bound: float
@@ -381,7 +389,8 @@ class StiffnessCheck:
 
     def summary(self) -> str:
         return (f"continuous law: stiffness {self.stiffness:.3g} 1/s "
-                f"(warning above {STIFFNESS_LIMIT:.3g}) at t = "
+                f"(warning above {STIFFNESS_LIMIT:.3g}; PD part "
+                f"{self.pd_rate:.3g}, above {PD_RATE_LIMIT:.3g}) at t = "
                 f"{self.time:g} s, λ_min(M₀) = {self.inertia_min:.3g} kg m²; "
                 f"{'STIFF' if self.stiff else 'fine'}")
 
@@ -415,9 +424,20 @@ def check_stiffness(nominal_plant: MultibodyPlant, params: RdacParams,
     m = float(along.inertia_min[index])
     stiffness = np.inf if xi_min == 0.0 and phi2 > 0.0 else (
         (k_a + (phi2 / xi_min if phi2 > 0.0 else 0.0)) / m)
-    stiff = stiffness > STIFFNESS_LIMIT
+    pd_rate = k_a / m
+    stiff = stiffness > STIFFNESS_LIMIT or pd_rate > PD_RATE_LIMIT
     warning = None
-    if stiff:
+    if pd_rate > PD_RATE_LIMIT:
+        # The sampled loop's PD part is stable, with the boundary layer,
+        # for h k_a / m < 3/2.
+        warning = (
+            f"the continuous law will be stiff: the PD part alone is a rate "
+            f"k_a / λ_min(M₀) = {pd_rate:.3g} 1/s on an inertia of "
+            f"{m:.3g} kg m² (t = {along.times[index]:g} s), and the robust "
+            "term adds to it. Remedy: lower k_a, or model the joints' "
+            "reflected rotor inertia if the robot has it; a sampled "
+            f"controller would need h < {1.5 * m / k_a * 1e3:.2g} ms")
+    elif stiff:
         what = ("ξ = 0 (α = 0, the signum law)" if xi_min == 0.0 else
                 f"near e_s = 0 the robust term is a gain Φ̂²/ξ ≈ "
                 f"{phi2 / xi_min:.3g} N m s/rad on an inertia of "
@@ -434,6 +454,7 @@ def check_stiffness(nominal_plant: MultibodyPlant, params: RdacParams,
             if STIFFNESS_LIMIT * m > k_a else
             f"the continuous law will be stiff: {what}. Remedy: {sampled}")
     return StiffnessCheck(
-        stiffness=stiffness, time=float(along.times[index]),
+        stiffness=stiffness, pd_rate=pd_rate,
+        time=float(along.times[index]),
         inertia_min=m, uncertainty_bound=d_max, phi_hat=(phi_r, phi_u),
         xi_min=xi_min, stiff=stiff, warning=warning)

@@ -342,3 +342,20 @@ def test_cli_prints_the_warning_before_the_run(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "rsdac-drake: warning: rdac_4ms:" in err
     assert "Remedy" in err
+
+
+def test_check_stiffness_of_a_stiff_pd_part(tmp_path):
+    # A user's arm with a 0.3 kg, 0.2 m last link (tests/user_arm.py):
+    # k_a / λ_min(M₀) ≈ 1.5e4 1/s with the default gains; the continuous
+    # law takes 23,700 steps per simulated second (docs/scenarios.md), and
+    # 1 kHz sampling is no remedy (h k_a / m ≈ 15).
+    from user_arm import three_link_urdf
+    nominal = load_plant(str(three_link_urdf(tmp_path)))
+    result = check_stiffness(nominal, RdacParams(), TRAJECTORY,
+                             duration=10.0)
+    assert result.stiff and result.pd_rate > 1e4
+    assert "lower k_a" in result.warning
+    assert result.pd_rate == pytest.approx(20.0 / result.inertia_min)
+    sampled = check_sampling(nominal, RdacParams(), 1e-3, TRAJECTORY,
+                             duration=10.0)
+    assert not sampled.stable and sampled.max_sample_period < 2e-4

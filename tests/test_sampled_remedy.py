@@ -12,7 +12,6 @@ from rsdac_drake import (RdacParams, RobustAdaptiveController,
                          check_sampling, check_stiffness, load_plant,
                          simulate_closed_loop)
 from rsdac_drake.demo import two_link_setup
-from rsdac_drake.dynamics import ManipulatorDynamics
 from rsdac_drake.law import (robust_term, sampled_loop_gain,
                              sampled_robust_torque, sampling_boundary_layer)
 

@@ -1,4 +1,4 @@
-description: "ξ mode: discontinuous signum law (α = 0), RDAC sampled at 1 kHz; a one-sample delay makes the bound run away unless the leakage is raised"
+description: "ξ mode: discontinuous signum law (α = 0), RDAC sampled at 1 kHz, with and without a one-sample delay (the paper's law runs away with the delay; the sampling-aware boundary layer keeps it bounded)"
 robot:
   nominal_model: package://rsdac_drake/two_link/two_link_nominal.urdf
   true_model: package://rsdac_drake/two_link/two_link_true.urdf

@@ -26,6 +26,8 @@ from .certificate import (GuaranteePrediction, RunCertificate, certify_run,
                           fit_uncertainty_bounds, inertia_bounds,
                           joint_damping, lyapunov_envelope,
                           predict_guarantee)
+from .sampling_check import (SamplingCheck, StiffnessCheck, check_sampling,
+                             check_stiffness)
 
 __all__ = [
     # the controller and its model
@@ -51,6 +53,8 @@ __all__ = [
     "certify_run", "RunCertificate", "predict_guarantee",
     "GuaranteePrediction", "fit_uncertainty_bounds", "lyapunov_envelope",
     "inertia_bounds", "joint_damping",
+    # design rules before a run (sampled loop, continuous stiffness)
+    "check_sampling", "SamplingCheck", "check_stiffness", "StiffnessCheck",
     # the centralized adaptive baseline (docs/comparison.md)
     "InertialParameterRegressor", "SlotineLiController", "SlotineLiGains",
     "DesiredRegressorTable",

@@ -60,6 +60,7 @@ def make_controller(kind: str, nominal_plant: MultibodyPlant,
                     params: RdacParams, q_ref=None, feedforward=None,
                     sample_period: float | None = None,
                     computation_delay: bool = False,
+                    sampling_remedy: bool = True,
                     slotine_li: SlotineLiGains | None = None):
     """A controller system by name: ``rdac`` (eqs. 2, 7-9), ``rdac_nominal``
     (T^n only, robust term off), ``idc`` (Drake's
@@ -68,15 +69,17 @@ def make_controller(kind: str, nominal_plant: MultibodyPlant,
     ``slotine_li`` or ``slotine_li_desired`` (:class:`SlotineLiController`,
     plain or desired-compensation, with ``slotine_li`` gains; their μ and
     K_D are always RDAC's μ and k_a).
-    ``sample_period`` and ``computation_delay`` make the RDAC kinds sampled
-    (see :class:`RobustAdaptiveController`); IDC and Slotine-Li are always
-    continuous. ``feedforward`` is a NominalFeedforwardTable for RDAC, a
-    DesiredRegressorTable for ``slotine_li_desired``."""
+    ``sample_period``, ``computation_delay`` and ``sampling_remedy`` make the
+    RDAC kinds sampled (see :class:`RobustAdaptiveController`); IDC and
+    Slotine-Li are always continuous. ``feedforward`` is a
+    NominalFeedforwardTable for RDAC, a DesiredRegressorTable for
+    ``slotine_li_desired``."""
     if kind in ("rdac", "rdac_nominal"):
         return RobustAdaptiveController(
             nominal_plant, params, feedforward=feedforward,
             use_robust_term=(kind == "rdac"), sample_period=sample_period,
-            computation_delay=computation_delay)
+            computation_delay=computation_delay,
+            sampling_remedy=sampling_remedy)
     if kind == "idc":
         if q_ref is None:
             q_ref = np.zeros(nominal_plant.num_positions())

@@ -14,7 +14,7 @@ trajectory: !Sinusoids
 uncertainty:
   sensor_noise: {position_std: 1.0e-4, velocity_std: 2.0e-3, period: 1.0e-3}
 controllers:
-  - {kind: rdac, sample_period: 0.001}
+  - {kind: rdac, sample_period: 0.001, sampling_remedy: false}
   - {kind: idc, sample_period: 0.001}
   - {kind: slotine_li, sample_period: 0.001}
   - {kind: slotine_li, name: slotine_li_box, sample_period: 0.001, slotine_li: {box: 4.0}}

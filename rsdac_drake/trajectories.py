@@ -9,6 +9,13 @@ second derivative exists. :class:`MinimumJerkTrajectory` moves rest to rest
 through waypoints with quintic minimum-jerk segments;
 :class:`TabulatedTrajectory` interpolates a table of samples (e.g. a CSV
 file, :meth:`TabulatedTrajectory.from_csv`) with a C² cubic spline.
+
+:class:`DesiredTrajectorySource` feeds a trajectory to a controller. For the
+shipped kinds it is a Diagram of Drake's C++ systems with exact derivatives
+(no Python runs during a simulation): sinusoids are Drake's ``Sine``, a
+minimum-jerk move, a table and a ``PiecewisePolynomial`` are a
+``TrajectorySource``. Any other trajectory object is evaluated in Python
+(docs/performance.md, "The rest of the diagram").
 """
 
 from __future__ import annotations
@@ -19,7 +26,12 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.polynomial import Polynomial
+from pydrake.systems.framework import (BasicVector, Diagram, DiagramBuilder,
+                                       LeafSystem, ValueProducer)
+from pydrake.systems.primitives import (AffineSystem, Demultiplexer,
+                                        MatrixGain, Multiplexer, Sine,
+                                        TrajectorySource)
 from pydrake.trajectories import PiecewisePolynomial
 
 
@@ -153,6 +165,21 @@ class MinimumJerkTrajectory:
         self.durations = T
         self.breaks = start + np.concatenate([[0.0], np.cumsum(T)])
         self.num_joints = points.shape[1]
+        self.polynomial = self._piecewise_polynomial()
+
+    def _piecewise_polynomial(self) -> PiecewisePolynomial:
+        """The same quintics as a Drake ``PiecewisePolynomial`` in the local
+        time τ = t - t_j of each segment: q_j + Δ (10 τ³/T³ - 15 τ⁴/T⁴ +
+        6 τ⁵/T⁵). Its derivatives are the polynomials' own (exact)."""
+        segments = []
+        for j, T in enumerate(self.durations):
+            q_j = self.waypoints[j]
+            delta = self.waypoints[j + 1] - q_j
+            segments.append(np.array([[Polynomial(np.array([
+                q_j[i], 0.0, 0.0, 10.0 * delta[i] / T ** 3,
+                -15.0 * delta[i] / T ** 4, 6.0 * delta[i] / T ** 5]))]
+                for i in range(self.num_joints)], dtype=object))
+        return PiecewisePolynomial(segments, self.breaks.tolist())
 
     @property
     def start_time(self) -> float:
@@ -372,16 +399,9 @@ class TabulatedTrajectory:
                    delimiter=",", header=header, comments="", fmt="%.17g")
 
 
-class DesiredTrajectorySource(LeafSystem):
-    """Outputs a trajectory's desired state and acceleration.
-
-    @system
-    name: DesiredTrajectorySource
-    output_ports:
-    - desired_state        (q_d, q̇_d; 2n)
-    - desired_acceleration (q̈_d; n)
-    @endsystem
-    """
+class _PythonTrajectorySource(LeafSystem):
+    """Evaluates ``trajectory.eval(t)`` in Python, once per context time:
+    the form for a trajectory object with no exact C++ form."""
 
     def __init__(self, trajectory):
         super().__init__()
@@ -406,10 +426,122 @@ class DesiredTrajectorySource(LeafSystem):
                 self._sample.Eval(context)[2 * n:]),
             prerequisites_of_calc={self._sample.ticket()})
 
+    def _calc_sample(self, context, value):
+        q, v, a = self._trajectory.eval(context.get_time())
+        value.set_value(np.concatenate([q, v, a]))
+
+
+def _add_sine_source(builder, trajectory: SinusoidalTrajectory):
+    """q_d = q0 + S y, q̇_d = S ẏ, q̈_d = S ÿ, with (y, ẏ, ÿ) the three
+    outputs of Drake's ``Sine`` for the K n stacked sinusoids A_k sin(ω_k t
+    + φ_k) and S = [I_n ... I_n] summing over k."""
+    n = trajectory.num_joints
+    K = trajectory.amplitude.shape[0]
+    sine = builder.AddSystem(Sine(trajectory.amplitude.ravel(),
+                                  trajectory.omega.ravel(),
+                                  trajectory.phase.ravel()))
+    mux = builder.AddSystem(Multiplexer([K * n, K * n]))
+    builder.Connect(sine.get_output_port(0), mux.get_input_port(0))
+    builder.Connect(sine.get_output_port(1), mux.get_input_port(1))
+    S = np.tile(np.eye(n), (1, K))
+    D = np.zeros((2 * n, 2 * K * n))
+    D[:n, :K * n] = S
+    D[n:, K * n:] = S
+    # A stateless affine map: desired_state = D [y; ẏ] + [q0; 0].
+    state = builder.AddSystem(AffineSystem(
+        np.zeros((0, 0)), np.zeros((0, 2 * K * n)), np.zeros(0),
+        np.zeros((2 * n, 0)), D, np.concatenate([trajectory.q0,
+                                                 np.zeros(n)])))
+    builder.Connect(mux.get_output_port(), state.get_input_port())
+    acceleration = sine.get_output_port(2)
+    if K > 1:
+        gain = builder.AddSystem(MatrixGain(S))
+        builder.Connect(acceleration, gain.get_input_port())
+        acceleration = gain.get_output_port()
+    return state.get_output_port(), acceleration
+
+
+def _add_polynomial_source(builder, polynomial: PiecewisePolynomial,
+                           hold: bool):
+    """Drake's ``TrajectorySource`` of a PiecewisePolynomial with its first
+    two derivatives (the polynomials' own). With ``hold``, the derivatives
+    are zero outside the time span (the value is held at either end, as
+    the polynomial's value clamps t there); without, they are the
+    polynomial's clamped derivatives, as ``EvalDerivative`` gives."""
+    n = polynomial.rows()
+    source = builder.AddSystem(TrajectorySource(
+        polynomial, output_derivative_order=2,
+        zero_derivatives_beyond_limits=hold))
+    split = builder.AddSystem(Demultiplexer([2 * n, n]))
+    builder.Connect(source.get_output_port(), split.get_input_port())
+    return split.get_output_port(0), split.get_output_port(1)
+
+
+def _add_drake_source(builder, trajectory):
+    """The C++ form of ``trajectory``, or None when it has none."""
+    if isinstance(trajectory, SinusoidalTrajectory):
+        return _add_sine_source(builder, trajectory)
+    if isinstance(trajectory, MinimumJerkTrajectory):
+        return _add_polynomial_source(builder, trajectory.polynomial, True)
+    if isinstance(trajectory, TabulatedTrajectory):
+        return _add_polynomial_source(builder, trajectory.spline, True)
+    if isinstance(trajectory, DrakeTrajectory) and isinstance(
+            trajectory.trajectory, PiecewisePolynomial):
+        return _add_polynomial_source(builder, trajectory.trajectory, False)
+    return None
+
+
+class DesiredTrajectorySource(Diagram):
+    """Outputs a trajectory's desired state and acceleration.
+
+    @system
+    name: DesiredTrajectorySource
+    output_ports:
+    - desired_state        (q_d, q̇_d; 2n)
+    - desired_acceleration (q̈_d; n)
+    @endsystem
+
+    A Diagram of Drake's C++ systems for the trajectories that have an
+    exact C++ form, with the same values as their ``eval`` (to rounding):
+
+    - :class:`SinusoidalTrajectory`: Drake's ``Sine`` (value, first and
+      second derivative in closed form) and constant gains for q0 and the
+      sum over the sinusoids;
+    - :class:`MinimumJerkTrajectory` (its quintics, ``polynomial``) and
+      :class:`TabulatedTrajectory` (its spline): a ``TrajectorySource``
+      with the polynomial's own derivatives, holding the first or last
+      position with zero velocity and acceleration outside the time span,
+      as their ``eval`` does;
+    - :class:`DrakeTrajectory` of a ``PiecewisePolynomial``: the same
+      ``TrajectorySource``, with the polynomial's clamped derivatives
+      outside the span, as ``EvalDerivative`` gives.
+
+    Any other trajectory object (anything with ``eval(t)`` and
+    ``num_joints``) is evaluated in Python once per context time
+    (``python_fallback`` is then True). The C++ forms copy the trajectory's
+    numbers when the source is built: changing the trajectory object later
+    does not change the source.
+    """
+
+    def __init__(self, trajectory):
+        super().__init__()
+        self._trajectory = trajectory
+        builder = DiagramBuilder()
+        ports = _add_drake_source(builder, trajectory)
+        self._python_fallback = ports is None
+        if ports is None:
+            leaf = builder.AddSystem(_PythonTrajectorySource(trajectory))
+            ports = (leaf.GetOutputPort("desired_state"),
+                     leaf.GetOutputPort("desired_acceleration"))
+        builder.ExportOutput(ports[0], "desired_state")
+        builder.ExportOutput(ports[1], "desired_acceleration")
+        builder.BuildInto(self)
+
     @property
     def trajectory(self):
         return self._trajectory
 
-    def _calc_sample(self, context, value):
-        q, v, a = self._trajectory.eval(context.get_time())
-        value.set_value(np.concatenate([q, v, a]))
+    @property
+    def python_fallback(self) -> bool:
+        """True when the trajectory is evaluated in Python (no C++ form)."""
+        return self._python_fallback

@@ -8,7 +8,8 @@ the robot *loses*. :class:`UnstructuredUncertainty` computes
 (viscous friction F_v, smooth Coulomb friction F_c with a velocity scale v_c,
 and an external disturbance torque d(t)) and outputs the generalized force
 the plant receives, -T_u, on ``generalized_force``; add it to the
-controller's torque at the plant's ``applied_generalized_force`` input.
+controller's torque at the plant's ``applied_generalized_force`` input. It
+is a Diagram of Drake's C++ systems (see the class).
 
 Disturbances d(t) are plain callables ``d(t) -> torque`` (a number or one
 value per joint), each a pure function of t: :class:`SinusoidalDisturbance`,
@@ -34,7 +35,14 @@ import numbers
 from typing import Callable
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.symbolic import (Expression, MakeVectorVariable, Variable,
+                              tanh)
+from pydrake.systems.framework import (BasicVector, Diagram, DiagramBuilder,
+                                       LeafSystem)
+from pydrake.systems.primitives import (Adder, ConstantVectorSource, Gain,
+                                        MatrixGain, Sine, SymbolicVectorSystem,
+                                        TrajectorySource)
+from pydrake.trajectories import PiecewisePolynomial
 
 
 class SinusoidalDisturbance:
@@ -62,7 +70,7 @@ def _per_joint(name: str, value, n: int) -> np.ndarray:
     return np.broadcast_to(array, (n,)).astype(float)
 
 
-class UnstructuredUncertainty(LeafSystem):
+class UnstructuredUncertainty(Diagram):
     """Friction and disturbance torques of the true robot.
 
     @system
@@ -74,12 +82,35 @@ class UnstructuredUncertainty(LeafSystem):
     - uncertainty        (T_u; n)
     @endsystem
 
+    A Diagram of Drake's C++ systems (no Python runs during a simulation
+    unless a disturbance has no C++ form):
+
+    - viscous friction: a ``MatrixGain`` -F_v on q̇;
+    - smooth Coulomb friction: a ``SymbolicVectorSystem`` of -F_c tanh(q̇ /
+      v_c) (present only when some F_c > 0; it carries one constant
+      continuous state, zero, because Drake's SymbolicVectorSystem needs a
+      state next to the plant's continuous state);
+    - d(t): :class:`SinusoidalDisturbance` is Drake's ``Sine`` plus a
+      constant, :class:`StepDisturbance` a zero-order-hold
+      ``TrajectorySource``, :class:`SumOfDisturbances` the sum of its
+      parts; any other callable (:class:`RandomDisturbance`, a user's
+      function) is evaluated in Python once per context time
+      (``python_parts`` counts them);
+    - an ``Adder`` of the parts gives -T_u, a ``Gain`` of -1 gives T_u.
+
+    The values equal :meth:`T_u` (the closed form) to rounding. The
+    disturbances' numbers are copied when the block is built.
+
     Args:
         num_joints: n.
         viscous: F_v ≥ 0 (N m s/rad), scalar or per joint.
         coulomb: F_c ≥ 0 (N m), scalar or per joint.
         coulomb_velocity: v_c > 0 (rad/s), the width of the tanh.
         disturbance: optional d(t) -> (n,) external torque on the joints.
+
+    Raises:
+        ValueError: a bad gain, or a disturbance whose size is neither 1
+            nor n (named).
     """
 
     def __init__(self, num_joints: int, *, viscous=0.0, coulomb=0.0,
@@ -95,18 +126,43 @@ class UnstructuredUncertainty(LeafSystem):
                              f"be finite and > 0; got {coulomb_velocity!r}")
         self.coulomb_velocity = float(coulomb_velocity)
         self.disturbance = disturbance
-        self._state = self.DeclareVectorInputPort("state", BasicVector(2 * n))
-        self.DeclareVectorOutputPort(
-            "generalized_force", BasicVector(n),
-            lambda context, output: output.SetFromVector(
-                -self.torque(context)))
-        self.DeclareVectorOutputPort(
-            "uncertainty", BasicVector(n),
-            lambda context, output: output.SetFromVector(
-                self.torque(context)))
+        builder = DiagramBuilder()
+        # -F_v q̇ (also the anchor of the exported state input).
+        viscous_gain = builder.AddSystem(MatrixGain(
+            np.hstack([np.zeros((n, n)), -np.diag(self.viscous)])))
+        builder.ExportInput(viscous_gain.get_input_port(), "state")
+        parts = [viscous_gain.get_output_port()]
+        if np.any(self.coulomb > 0.0):
+            coulomb_system = builder.AddSystem(_coulomb_friction(
+                self.coulomb, self.coulomb_velocity))
+            builder.ConnectInput("state", coulomb_system.get_input_port())
+            parts.append(coulomb_system.get_output_port())
+        self._python_parts = 0
+        if disturbance is not None:
+            port, self._python_parts = _add_disturbance(builder, disturbance,
+                                                        n)
+            parts.append(port)
+        force = parts[0]
+        if len(parts) > 1:
+            adder = builder.AddSystem(Adder(len(parts), n))
+            for i, part in enumerate(parts):
+                builder.Connect(part, adder.get_input_port(i))
+            force = adder.get_output_port()
+        negate = builder.AddSystem(Gain(-1.0, n))
+        builder.Connect(force, negate.get_input_port())
+        builder.ExportOutput(force, "generalized_force")
+        builder.ExportOutput(negate.get_output_port(), "uncertainty")
+        builder.BuildInto(self)
+
+    @property
+    def python_parts(self) -> int:
+        """How many Python systems the block holds (0 or 1: the
+        disturbances with no C++ form, summed in one system)."""
+        return self._python_parts
 
     def T_u(self, t: float, v: np.ndarray) -> np.ndarray:
-        """T_u(t, q̇) = F_v q̇ + F_c tanh(q̇ / v_c) - d(t)."""
+        """T_u(t, q̇) = F_v q̇ + F_c tanh(q̇ / v_c) - d(t), in Python (the
+        closed form the block's C++ systems reproduce)."""
         tau = self.viscous * v + self.coulomb * np.tanh(
             v / self.coulomb_velocity)
         if self.disturbance is not None:
@@ -114,8 +170,105 @@ class UnstructuredUncertainty(LeafSystem):
         return tau
 
     def torque(self, context) -> np.ndarray:
-        x = self._state.Eval(context)
-        return self.T_u(context.get_time(), x[self._n:])
+        """T_u in ``context`` (this block's own context): the
+        ``uncertainty`` output."""
+        return self.GetOutputPort("uncertainty").Eval(context).copy()
+
+
+def _coulomb_friction(coulomb: np.ndarray, velocity_scale: float):
+    """A SymbolicVectorSystem y = -F_c ⊙ tanh(q̇ / v_c) of x = (q, q̇).
+
+    Drake's SymbolicVectorSystem with no state aborts the process when a
+    diagram with continuous state asks it for derivatives (a DRAKE_DEMAND
+    on its dynamics): it gets one constant state z, ż = 0, which adds
+    nothing to the integrator's error."""
+    n = coulomb.size
+    x = MakeVectorVariable(2 * n, "x")
+    z = Variable("z")
+    output = [-float(coulomb[i]) * tanh(x[n + i] / velocity_scale)
+              if coulomb[i] > 0.0 else Expression(0.0) for i in range(n)]
+    return SymbolicVectorSystem(state=[z], dynamics=[Expression(0.0)],
+                                input=x, output=output)
+
+
+def _broadcast_disturbance(who: str, name: str, value, n: int) -> np.ndarray:
+    array = np.asarray(value, dtype=float)
+    if array.ndim > 1 or (array.ndim == 1 and array.size not in (1, n)):
+        raise ValueError(f"UnstructuredUncertainty: the {who}'s {name} must "
+                         f"be a number or have {n} values (one per joint); "
+                         f"got {value!r}")
+    return np.broadcast_to(array.reshape(-1) if array.ndim else array,
+                           (n,)).astype(float)
+
+
+def _flatten_disturbances(disturbance) -> list:
+    if isinstance(disturbance, SumOfDisturbances):
+        parts = []
+        for d in disturbance.disturbances:
+            parts += _flatten_disturbances(d)
+        return parts
+    return [disturbance]
+
+
+def _add_disturbance(builder, disturbance, n: int):
+    """Adds d(t) to ``builder``; returns (its output port, the number of
+    Python systems used)."""
+    ports, constant, python = [], np.zeros(n), []
+    for d in _flatten_disturbances(disturbance):
+        if isinstance(d, SinusoidalDisturbance):
+            amplitude = _broadcast_disturbance("SinusoidalDisturbance",
+                                               "amplitude", d.amplitude, n)
+            omega = 2.0 * np.pi * _broadcast_disturbance(
+                "SinusoidalDisturbance", "frequency", d.frequency, n)
+            phase = _broadcast_disturbance("SinusoidalDisturbance", "phase",
+                                           d.phase, n)
+            constant = constant + _broadcast_disturbance(
+                "SinusoidalDisturbance", "offset", d.offset, n)
+            sine = builder.AddSystem(Sine(amplitude, omega, phase))
+            ports.append(sine.get_output_port(0))
+        elif isinstance(d, StepDisturbance):
+            torque = _broadcast_disturbance("StepDisturbance", "torque",
+                                            d.torque, n)
+            # d = 0 before t₀, torque from t₀ on (a segment holds from its
+            # start time; outside the breaks the value clamps to the end).
+            span = max(1.0, abs(d.time))
+            hold = PiecewisePolynomial.ZeroOrderHold(
+                [d.time - span, d.time, d.time + span],
+                np.column_stack([np.zeros(n), torque, torque]))
+            ports.append(builder.AddSystem(TrajectorySource(
+                hold)).get_output_port())
+        else:
+            python.append(d)
+    if python:
+        leaf = builder.AddSystem(_DisturbanceSource(
+            python[0] if len(python) == 1 else SumOfDisturbances(*python), n))
+        ports.append(leaf.get_output_port())
+    if np.any(constant != 0.0):
+        ports.append(builder.AddSystem(
+            ConstantVectorSource(constant)).get_output_port())
+    if not ports:
+        ports.append(builder.AddSystem(
+            ConstantVectorSource(np.zeros(n))).get_output_port())
+    if len(ports) == 1:
+        return ports[0], int(len(python) > 0)
+    adder = builder.AddSystem(Adder(len(ports), n))
+    for i, port in enumerate(ports):
+        builder.Connect(port, adder.get_input_port(i))
+    return adder.get_output_port(), int(len(python) > 0)
+
+
+class _DisturbanceSource(LeafSystem):
+    """d(t) of a Python callable, evaluated once per context time."""
+
+    def __init__(self, disturbance, n: int):
+        super().__init__()
+        self._disturbance = disturbance
+        self._n = n
+        self.DeclareVectorOutputPort(
+            "disturbance", BasicVector(n),
+            lambda context, output: output.SetFromVector(np.broadcast_to(
+                disturbance(context.get_time()), (n,))),
+            prerequisites_of_calc={self.time_ticket()})
 
 
 # ---------------------------------------------------------------------------

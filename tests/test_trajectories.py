@@ -431,3 +431,121 @@ def test_csv_errors(tmp_path, text, match):
     with pytest.raises(ValueError, match=match) as info:
         TabulatedTrajectory.from_csv(path)
     assert "bad.csv" in str(info.value)
+
+
+# ---- The C++ forms of DesiredTrajectorySource against eval ----------------
+def _source_values(source, t, context=None):
+    context = context or source.CreateDefaultContext()
+    context.SetTime(t)
+    x_d = source.GetOutputPort("desired_state").Eval(context)
+    a_d = source.GetOutputPort("desired_acceleration").Eval(context)
+    return x_d.copy(), a_d.copy()
+
+
+def _assert_source_matches_eval(traj, times, atol=1e-12):
+    """The source's outputs equal the trajectory's own eval (the closed
+    form or, for a table, the spline with its hold rule) at every time,
+    in one context stepped through the times."""
+    source = DesiredTrajectorySource(traj)
+    assert not source.python_fallback
+    assert source.trajectory is traj
+    context = source.CreateDefaultContext()
+    for t in times:
+        q, v, a = traj.eval(t)
+        x_d, a_d = _source_values(source, t, context)
+        scale = 1.0 + np.abs(np.concatenate([q, v, a])).max()
+        np.testing.assert_allclose(x_d, np.concatenate([q, v]), rtol=0,
+                                   atol=atol * scale, err_msg=f"t = {t}")
+        np.testing.assert_allclose(a_d, a, rtol=0, atol=atol * scale,
+                                   err_msg=f"t = {t}")
+
+
+def test_cpp_sinusoid_matches_eval():
+    traj = SinusoidalTrajectory([0.1, -0.2, 0.3], [0.5, 0.3, 0.2],
+                                [0.25, 1.0, 0.5], [0.0, 0.7, 1.0])
+    _assert_source_matches_eval(traj, [0.0, 0.013, 0.4, 1.3, 7.77, 0.4,
+                                       -2.0, 123.4])
+
+
+def test_cpp_sum_of_sinusoids_matches_eval():
+    traj = SinusoidalTrajectory([0.0, 1.0], [[0.5, 0.1], [0.2, -0.3],
+                                             [0.05, 0.4]],
+                                [[0.2, 0.3], [1.1, 0.7], [3.0, 2.5]],
+                                [[0.0, 0.5], [1.0, -2.0], [0.3, 0.0]])
+    _assert_source_matches_eval(traj, np.linspace(-1.0, 5.0, 37))
+
+
+def test_cpp_minimum_jerk_matches_eval_inside_at_and_outside_breaks():
+    traj = MinimumJerkTrajectory(WAYPOINTS, DURATIONS, start_time=0.5)
+    times = np.concatenate([
+        [-3.0, 0.0, 0.5, 2.0, 2.75, 3.0, 100.0],
+        np.linspace(0.5, 2.75, 41), traj.breaks + 1e-9, traj.breaks - 1e-9])
+    _assert_source_matches_eval(traj, times)
+    # The held ends exactly: zero velocity and acceleration.
+    source = DesiredTrajectorySource(traj)
+    for t, j in ((-3.0, 0), (50.0, -1)):
+        x_d, a_d = _source_values(source, t)
+        np.testing.assert_allclose(x_d[:3], WAYPOINTS[j], atol=1e-15)
+        np.testing.assert_array_equal(x_d[3:], np.zeros(3))
+        np.testing.assert_array_equal(a_d, np.zeros(3))
+
+
+def test_minimum_jerk_polynomial_is_the_closed_form():
+    """The PiecewisePolynomial the C++ source uses against the closed form
+    of eval, derivatives included."""
+    traj = MinimumJerkTrajectory([[1.0, 0.0], [3.0, -1.0], [2.0, 0.5]],
+                                 [2.0, 0.5])
+    for t in np.linspace(0.0, 2.5, 26):
+        q, v, a = traj.eval(t)
+        np.testing.assert_allclose(traj.polynomial.value(t).ravel(), q,
+                                   atol=1e-14)
+        np.testing.assert_allclose(
+            traj.polynomial.EvalDerivative(t, 1).ravel(), v, atol=1e-13)
+        np.testing.assert_allclose(
+            traj.polynomial.EvalDerivative(t, 2).ravel(), a, atol=1e-12)
+
+
+@pytest.mark.parametrize("clamped", [False, True])
+def test_cpp_table_matches_eval_and_holds_outside(clamped):
+    times = np.array([0.2, 0.5, 0.9, 1.4, 2.0])
+    positions = np.column_stack([np.sin(times), np.cos(2 * times)])
+    kwargs = (dict(start_velocity=[0.5, 0.0], end_velocity=0.0)
+              if clamped else {})
+    traj = TabulatedTrajectory(times, positions, **kwargs)
+    _assert_source_matches_eval(traj, np.concatenate([
+        [-1.0, 0.0, 0.2, 2.0, 2.5, 40.0], np.linspace(0.2, 2.0, 31)]))
+    source = DesiredTrajectorySource(traj)
+    x_d, a_d = _source_values(source, 3.0)
+    np.testing.assert_allclose(x_d[:2], positions[-1], atol=1e-14)
+    np.testing.assert_array_equal(np.concatenate([x_d[2:], a_d]),
+                                  np.zeros(4))
+
+
+def test_cpp_drake_trajectory_matches_eval_outside_too():
+    """A PiecewisePolynomial keeps Drake's own rule outside its span (the
+    value and the derivatives clamp to the end), as DrakeTrajectory.eval."""
+    breaks = [0.0, 1.0, 2.0]
+    samples = np.column_stack([_poly(t)[0] for t in breaks])
+    slopes = np.column_stack([_poly(t)[1] for t in breaks])
+    traj = DrakeTrajectory(PiecewisePolynomial.CubicHermite(breaks, samples,
+                                                            slopes))
+    _assert_source_matches_eval(traj, [-1.0, 0.0, 0.3, 1.0, 1.7, 2.0, 3.5])
+    assert np.any(traj.eval(3.5)[1] != 0.0)  # not held at rest
+
+
+class _CustomTrajectory:
+    """A user's trajectory object with no C++ form."""
+    num_joints = 2
+
+    def eval(self, t):
+        return (np.array([t, t * t]), np.array([1.0, 2 * t]),
+                np.array([0.0, 2.0]))
+
+
+def test_other_trajectories_fall_back_to_python():
+    traj = _CustomTrajectory()
+    source = DesiredTrajectorySource(traj)
+    assert source.python_fallback and source.trajectory is traj
+    x_d, a_d = _source_values(source, 1.5)
+    np.testing.assert_array_equal(x_d, [1.5, 2.25, 1.0, 3.0])
+    np.testing.assert_array_equal(a_d, [0.0, 2.0])

@@ -433,3 +433,62 @@ def test_effort_limits_of_follows_the_joints_not_the_actuators():
     plant.Finalize()
     np.testing.assert_array_equal(effort_limits_of(plant),
                                   [10.0, np.inf, 30.0])
+
+
+# ---------------------------------------------------------------------------
+# The C++ form of UnstructuredUncertainty against the closed form
+# ---------------------------------------------------------------------------
+def test_block_matches_closed_form_for_every_disturbance_kind():
+    """Sinusoids with offsets, a step (at and around its time), a seeded
+    random torque and a user's function, summed: the block's outputs equal
+    the hand formula and T_u() at many times and velocities."""
+    n = 3
+    viscous, coulomb, vc = [0.5, 0.0, 2.0], [1.0, 3.0, 0.0], 0.2
+    sine = SinusoidalDisturbance([1.0, 0.5, 2.0], [0.5, 2.0, 1.0],
+                                 [0.0, 0.3, -1.0], [0.1, 0.0, -0.2])
+    step = StepDisturbance(0.75, [2.0, -1.0, 0.5])
+    random = RandomDisturbance(0.8, seed=4, period=0.1, num_joints=n)
+    d = SumOfDisturbances(sine, SumOfDisturbances(step, random),
+                          lambda t: 0.125 * t, SinusoidalDisturbance(0.3, 3.0))
+    system = UnstructuredUncertainty(n, viscous=viscous, coulomb=coulomb,
+                                     coulomb_velocity=vc, disturbance=d)
+    assert system.python_parts == 1
+    rng = np.random.default_rng(7)
+    context = system.CreateDefaultContext()
+    for t in (0.0, 0.3, 0.75 - 1e-12, 0.75, 0.9, 1.234, 7.5, -0.5):
+        v = rng.normal(0.0, 0.3, n)
+        context.SetTime(t)
+        system.GetInputPort("state").FixValue(context, np.concatenate(
+            [rng.normal(size=n), v]))
+        by_hand = [
+            sine.offset[i] + sine.amplitude[i] * math.sin(
+                2 * math.pi * sine.frequency[i] * t + sine.phase[i])
+            + (step.torque[i] if t >= 0.75 else 0.0) + random(t)[i]
+            + 0.125 * t + 0.3 * math.sin(2 * math.pi * 3.0 * t)
+            for i in range(n)]
+        expected = _hand_T_u(v, viscous, coulomb, vc, by_hand)
+        T_u = system.GetOutputPort("uncertainty").Eval(context)
+        force = system.GetOutputPort("generalized_force").Eval(context)
+        np.testing.assert_allclose(T_u, expected, rtol=1e-13, atol=1e-14)
+        np.testing.assert_allclose(T_u, system.T_u(t, v), rtol=1e-13,
+                                   atol=1e-14)
+        np.testing.assert_array_equal(force, -T_u)
+        np.testing.assert_allclose(system.torque(context), T_u, rtol=0)
+
+
+def test_block_is_all_cpp_for_sinusoids_and_steps():
+    system = UnstructuredUncertainty(
+        2, viscous=1.0, coulomb=2.0, disturbance=SumOfDisturbances(
+            SinusoidalDisturbance(1.0, 0.5), StepDisturbance(-2.0, [1, 2])))
+    assert system.python_parts == 0
+    T_u, _ = _outputs(system, -2.5, np.zeros(2), np.array([0.1, -0.3]))
+    np.testing.assert_allclose(T_u, system.T_u(-2.5, np.array([0.1, -0.3])),
+                               rtol=1e-14)
+
+
+def test_block_rejects_a_disturbance_of_the_wrong_size():
+    with pytest.raises(ValueError, match="SinusoidalDisturbance's amplitude"):
+        UnstructuredUncertainty(3, disturbance=SinusoidalDisturbance(
+            [1.0, 2.0], 0.5))
+    with pytest.raises(ValueError, match="StepDisturbance's torque"):
+        UnstructuredUncertainty(3, disturbance=StepDisturbance(0.0, [1, 2]))

@@ -17,6 +17,7 @@ InverseDynamicsController ``generalized_force``.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time as _time
 from typing import Callable
 
@@ -39,6 +40,12 @@ from .uncertainty import SensorNoise, TorqueLimiter, UnstructuredUncertainty
 
 CONTROLLERS = ("rdac", "rdac_nominal", "idc")
 """Controller kinds :func:`make_controller` builds."""
+
+MONITOR_STEPS = 16
+"""The divergence cap and the progress callback of
+:func:`simulate_closed_loop` are checked every this many simulator steps
+and once at the end of the run (docs/performance.md: a check every step
+cost up to a fifth of a cheap run)."""
 
 _DIAGNOSTICS = ("sliding_variable", "nominal_torque", "robust_torque",
                 "bound_estimates", "adaptive_state")
@@ -154,10 +161,15 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
             is clipped to them before it reaches the plant. ``tau`` logs the
             commanded torque, ``diagnostics["saturated"]`` where it clipped.
         error_cap: stop the run, marked diverged, once ‖e‖ exceeds this (rad)
-            or the state is not finite. A controller that raises on a
-            non-finite input also ends the run as diverged. The logs up to
-            that point are returned.
-        progress: called with the simulated time after every step.
+            or the state is not finite. Checked every :data:`MONITOR_STEPS`
+            simulator steps and at the end of the run, so a run stops at
+            most that many steps after ‖e‖ first exceeds the cap (a run
+            that ends above the cap is always marked). A controller that
+            raises on a non-finite input also ends the run as diverged. The
+            logs up to that point are returned.
+        progress: called with the simulated time every
+            :data:`MONITOR_STEPS` simulator steps and at the end of the run
+            (with the final time).
         meshcat: a ``pydrake.geometry.Meshcat`` to draw the true robot in.
         record_meshcat: with ``meshcat``, record the run and publish the
             recording at the end (``meshcat.StaticHtml()`` then saves a
@@ -257,28 +269,52 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
     plant.SetVelocities(plant_context, v_d0)
 
     status = {"diverged": False, "reason": ""}
+    plant_port = plant.get_state_output_port()
+    source_port = source.GetOutputPort("desired_state")
+    plant_sub = plant.GetMyContextFromRoot
+    source_sub = source.GetMyContextFromRoot
+    reported = [None]
+
+    def check(root_context):
+        """The monitor's work: progress, then the divergence test (True
+        when the run must stop)."""
+        t = root_context.get_time()
+        if progress is not None and t != reported[0]:
+            reported[0] = t
+            progress(t)
+        if error_cap is None:
+            return False
+        x = plant_port.Eval(plant_sub(root_context))
+        # The source's cached output: no second trajectory evaluation.
+        x_d = source_port.Eval(source_sub(root_context))
+        e = x[:n] - x_d[:n]
+        e_norm = math.sqrt(float(e @ e))
+        # A NaN or inf anywhere in x makes the sum non-finite.
+        if math.isfinite(float(x.sum())) and e_norm <= error_cap:
+            return False
+        e_norm = float(np.linalg.norm(e))
+        status["diverged"] = True
+        status["reason"] = (
+            f"‖e‖ = {e_norm:.3g} rad exceeded the cap {error_cap:g} at "
+            f"t = {t:.4g} s" if np.isfinite(e_norm) else
+            f"non-finite state at t = {t:.4g} s")
+        return True
+
     if error_cap is not None or progress is not None:
+        did_nothing = EventStatus.DidNothing()
+        steps = [0]
+
         def monitor(root_context):
-            t = root_context.get_time()
-            if progress is not None:
-                progress(t)
-            if error_cap is not None:
-                x = plant.GetOutputPort("state").Eval(
-                    plant.GetMyContextFromRoot(root_context))
-                # The source's cached output: no second trajectory evaluation.
-                x_d = source.GetOutputPort("desired_state").Eval(
-                    source.GetMyContextFromRoot(root_context))
-                e_norm = float(np.linalg.norm(x[:n] - x_d[:n]))
-                if not (np.all(np.isfinite(x)) and e_norm <= error_cap):
-                    status["diverged"] = True
-                    status["reason"] = (
-                        f"‖e‖ = {e_norm:.3g} rad exceeded the cap "
-                        f"{error_cap:g} at t = {t:.4g} s"
-                        if np.isfinite(e_norm) else
-                        f"non-finite state at t = {t:.4g} s")
-                    return EventStatus.ReachedTermination(
-                        diagram, status["reason"])
-            return EventStatus.DidNothing()
+            # The full check every MONITOR_STEPS steps: a Python call per
+            # step that only counts costs far less than the check.
+            steps[0] += 1
+            if steps[0] < MONITOR_STEPS:
+                return did_nothing
+            steps[0] = 0
+            if check(root_context):
+                return EventStatus.ReachedTermination(diagram,
+                                                      status["reason"])
+            return did_nothing
         simulator.set_monitor(monitor)
 
     if visualizer is not None and record_meshcat:
@@ -292,6 +328,9 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
             raise
         status["diverged"] = True
         status["reason"] = f"simulation stopped: {error}"
+    if not status["diverged"] and (error_cap is not None
+                                   or progress is not None):
+        check(context)  # the last steps since the last check
     wall_time = _time.perf_counter() - start
     if visualizer is not None and record_meshcat:
         visualizer.StopRecording()

@@ -4,10 +4,14 @@ not "it ran"."""
 import numpy as np
 import pytest
 from pydrake.systems.analysis import SimulatorConfig
+from pydrake.systems.framework import BasicVector, LeafSystem
 
 from rsdac_drake import (NominalFeedforwardTable, RdacParams,
                          RobustAdaptiveController, load_plant,
+                         SinusoidalDisturbance, StepDisturbance,
+                         SumOfDisturbances, UnstructuredUncertainty,
                          simulate_closed_loop)
+from rsdac_drake.closed_loop import make_controller
 from rsdac_drake.demo import run_demo, two_link_setup
 from rsdac_drake.metrics import max_error, rms_error
 
@@ -159,3 +163,69 @@ def test_rdac_beats_idc_on_the_seven_joint_arm():
     idc = rms_error(logs["idc"].t, logs["idc"].e, setup.settle_time)
     assert rdac < 0.01
     assert idc > 4.0 * rdac
+
+
+# ---- The C++ trajectory source and T_u against the Python forms ------------
+class _PythonTrajectory:
+    """Hides a trajectory's type: DesiredTrajectorySource evaluates it in
+    Python, as every trajectory was before the C++ sources."""
+
+    def __init__(self, trajectory):
+        self._trajectory = trajectory
+        self.num_joints = trajectory.num_joints
+
+    def eval(self, t):
+        return self._trajectory.eval(t)
+
+
+class _PythonUncertainty(LeafSystem):
+    """T_u = F_v q̇ + F_c tanh(q̇ / v_c) - d(t) computed in Python (the
+    LeafSystem the C++ block replaced), from the closed form."""
+
+    def __init__(self, n, viscous, coulomb, coulomb_velocity, disturbance):
+        super().__init__()
+        self._state = self.DeclareVectorInputPort("state", BasicVector(2 * n))
+
+        def T_u(context):
+            v = self._state.Eval(context)[n:]
+            return (viscous * v + coulomb * np.tanh(v / coulomb_velocity)
+                    - disturbance(context.get_time()))
+        self.DeclareVectorOutputPort(
+            "generalized_force", BasicVector(n),
+            lambda context, output: output.SetFromVector(-T_u(context)))
+        self.DeclareVectorOutputPort(
+            "uncertainty", BasicVector(n),
+            lambda context, output: output.SetFromVector(T_u(context)))
+
+
+@pytest.mark.parametrize("kind", ["rdac", "idc"])
+def test_cpp_harness_equals_the_python_harness(setup, params, kind):
+    """The same closed loop with the C++ trajectory source and T_u block,
+    and with Python ones computing the closed forms: equal trajectories,
+    torques and T_u within integration tolerance; in fact the integrator
+    takes the same steps, and they agree to rounding (1e-14 rad measured)."""
+    nominal = load_plant(setup.robot.nominal_url)
+    d = SumOfDisturbances(SinusoidalDisturbance([2.0, 1.0], [0.5, 0.7]),
+                          StepDisturbance(0.4, [1.5, -0.5]))
+    kwargs = dict(viscous=np.array([0.5, 0.3]), coulomb=np.array([1.0, 0.6]),
+                  coulomb_velocity=0.05)
+    logs = []
+    for trajectory, uncertainty in (
+            (setup.trajectory, UnstructuredUncertainty(2, disturbance=d,
+                                                       **kwargs)),
+            (_PythonTrajectory(setup.trajectory),
+             _PythonUncertainty(2, disturbance=d, **kwargs))):
+        logs.append(simulate_closed_loop(
+            setup.robot.true_url,
+            make_controller(kind, nominal, params,
+                            q_ref=setup.trajectory.eval(0.0)[0]),
+            trajectory, duration=1.0, uncertainty=uncertainty,
+            initial_error=setup.initial_error, log_period=5e-3))
+    cpp, python = logs
+    assert cpp.num_steps == python.num_steps
+    for name in ("q", "v", "q_d", "v_d", "a_d"):
+        np.testing.assert_allclose(getattr(cpp, name), getattr(python, name),
+                                   rtol=0, atol=1e-10, err_msg=name)
+    for name in ("tau", "tau_u"):
+        np.testing.assert_allclose(getattr(cpp, name), getattr(python, name),
+                                   rtol=0, atol=1e-8, err_msg=name)

@@ -1,22 +1,37 @@
 #!/usr/bin/env python3
-"""Benchmark: RDAC against Drake's InverseDynamicsController, in one process.
+"""Benchmark: RDAC against Drake's InverseDynamicsController and a floor.
 
 Runs the same closed loop (the demo set-ups of rsdac_drake.demo: the
 mismatched two-link arm and the mismatched iiwa 14, boundary-layer ξ) with
-each controller, interleaved, several times, and prints Markdown tables:
+each controller, interleaved, several times, and prints Markdown tables as
+it goes (each table's header first, then its rows as they are measured):
 
-1. closed-loop wall time (median over repetitions), the ratio to IDC in the
-   same run, simulator steps, controller evaluations and µs per evaluation,
-   for the continuous plant and a discrete plant at 1 kHz;
-2. the cost per controller evaluation alone (a fixed context, inputs changed
-   every call), for 2 and 7 joints;
-3. how the cost grows with simulated duration.
+1. the harness (iiwa 14, continuous plant): the *floor* against the
+   project's own IDC loop (``simulate_closed_loop``) with and without its
+   logs and its monitor, and with the Python trajectory source and T_u the
+   C++ ones replaced;
+2. closed-loop wall time (median over repetitions) against the floor and
+   against the project's IDC loop in the same run, steps, evaluations and
+   µs per evaluation, for the continuous plant and a discrete plant at
+   1 kHz;
+3. the cost per controller evaluation alone (a fixed context, inputs
+   changed every call), for 2 and 7 joints;
+4. how the cost grows with simulated duration;
+5. the sampled controller per ξ mode;
+6. the issue's targets, measured and met or not.
+
+The floor is what the simulation costs with no project code at all: the
+true plant with its own joint damping (no other T_u), Drake's
+InverseDynamicsController, the same trajectory as a C++ ``TrajectorySource``
+(a C² cubic spline through samples every 1 ms), no Python system and no
+logger.
 
     python scripts/benchmark.py [--reps 3] [--duration 4] [--quick]
 
 Controllers: ``rdac`` (online nominal model), ``rdac_table`` (the off-line
 feedforward table, paper feature ii), ``rdac_1khz`` (sampled at 1 kHz),
-``idc`` (Drake's InverseDynamicsController, C++).
+``idc`` (Drake's InverseDynamicsController, C++, in the project's harness).
+Wall times of one run share the machine's load; compare ratios.
 """
 
 from __future__ import annotations
@@ -30,25 +45,46 @@ import sys
 import time
 
 import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import (BasicVector, DiagramBuilder,
+                                       LeafSystem)
+from pydrake.systems.primitives import (ConstantVectorSource, Demultiplexer,
+                                        TrajectorySource)
+from pydrake.trajectories import PiecewisePolynomial
 
 from rsdac_drake import (NominalFeedforwardTable, RobustAdaptiveController,
                          load_plant, make_idc, simulate_closed_loop)
+from rsdac_drake.closed_loop import default_simulator_config
 from rsdac_drake.demo import iiwa_params, iiwa_setup, two_link_setup
 from rsdac_drake.params import RdacParams
+from rsdac_drake.robots import add_plant
 
 CONTROLLERS = ("rdac", "rdac_table", "rdac_1khz", "idc")
+LOG_PERIOD = 0.01
+TARGETS = {
+    "harness": 1.3,          # project's IDC loop / floor
+    "rdac_table_loop": 2.3,  # RDAC (table) loop / floor, continuous
+    "rdac_loop": 2.8,        # RDAC (online) loop / floor, continuous
+    "rdac_1khz_discrete": 1.0,  # sampled RDAC / project's IDC, 1 kHz plant
+    "rdac_table_eval": 2.0,  # controller alone / IDC, 7 joints
+    "rdac_eval": 3.0,
+}
 
 
-class _CountingRdac(RobustAdaptiveController):
-    """Counts evaluations of the law (cache-entry computations)."""
+class _Table:
+    """A Markdown table printed as it is measured: the header at once, then
+    each row when it is ready (stdout only, so rows never land above their
+    header)."""
 
-    def __init__(self, *args, **kwargs):
-        self.evaluations = 0
-        super().__init__(*args, **kwargs)
+    def __init__(self, title: str, columns):
+        self.rows = []
+        print(f"\n## {title}\n", flush=True)
+        print("| " + " | ".join(columns) + " |")
+        print("|" + "---|" * len(columns), flush=True)
 
-    def _calc_solution(self, context, value):
-        self.evaluations += 1
-        super()._calc_solution(context, value)
+    def row(self, *cells):
+        self.rows.append(cells)
+        print("| " + " | ".join(str(c) for c in cells) + " |", flush=True)
 
 
 def _cases():
@@ -58,63 +94,206 @@ def _cases():
     }
 
 
+def _rms_second_half(log, duration):
+    """RMS ‖e‖ over the second half of the run (t ≥ duration / 2): many
+    samples for a short run too."""
+    norms = np.linalg.norm(log.e[log.t >= 0.5 * duration], axis=1)
+    return float(np.sqrt(np.mean(norms ** 2))) if norms.size else float("nan")
+
+
+# ---------------------------------------------------------------------------
+# The floor: no project system, no Python, no logger
+# ---------------------------------------------------------------------------
+def _floor(setup, params, nominal, duration, time_step):
+    """Wall time, steps and evaluations of the floor diagram."""
+    builder = DiagramBuilder()
+    plant, _ = add_plant(builder, setup.robot.true_url, time_step)
+    n = plant.num_velocities()
+    trajectory = setup.trajectory
+    times = np.arange(0.0, duration + 0.1 + 5e-4, 1e-3)
+    spline = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
+        times.tolist(), np.column_stack([trajectory.eval(t)[0]
+                                         for t in times]), False)
+    source = builder.AddSystem(TrajectorySource(spline, 2))
+    split = builder.AddSystem(Demultiplexer([2 * n, n]))
+    idc = builder.AddSystem(make_idc(nominal, params,
+                                     trajectory.eval(0.0)[0]))
+    zero = builder.AddSystem(ConstantVectorSource(np.zeros(n)))
+    builder.Connect(source.get_output_port(), split.get_input_port())
+    builder.Connect(plant.get_state_output_port(),
+                    idc.GetInputPort("estimated_state"))
+    builder.Connect(split.get_output_port(0),
+                    idc.GetInputPort("desired_state"))
+    builder.Connect(split.get_output_port(1),
+                    idc.GetInputPort("desired_acceleration"))
+    builder.Connect(idc.GetOutputPort("generalized_force"),
+                    plant.get_applied_generalized_force_input_port())
+    builder.Connect(zero.get_output_port(), plant.get_actuation_input_port())
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    ApplySimulatorConfig(default_simulator_config(), simulator)
+    plant_context = plant.GetMyMutableContextFromRoot(
+        simulator.get_mutable_context())
+    q_d0, v_d0, _ = trajectory.eval(0.0)
+    plant.SetPositions(plant_context, q_d0 + setup.initial_error)
+    plant.SetVelocities(plant_context, v_d0)
+    start = time.perf_counter()
+    simulator.Initialize()
+    simulator.AdvanceTo(duration)
+    wall = time.perf_counter() - start
+    return _Result(wall, simulator.get_num_steps_taken(),
+                   simulator.get_integrator()
+                   .get_num_derivative_evaluations(), float("nan"))
+
+
+@dataclasses.dataclass
+class _Result:
+    wall: float
+    steps: int
+    derivative_evaluations: int
+    rms: float
+
+    @property
+    def evaluations(self) -> int:
+        """The integrator's derivative evaluations, or the steps of a
+        diagram with no continuous state (a discrete plant under IDC)."""
+        return self.derivative_evaluations or self.steps
+
+
+# ---------------------------------------------------------------------------
+# The project's harness
+# ---------------------------------------------------------------------------
 def _make(kind, nominal, params, setup, duration):
     if kind == "idc":
         return make_idc(nominal, params, setup.trajectory.eval(0.0)[0])
     if kind == "rdac":
-        return _CountingRdac(nominal, params)
+        return RobustAdaptiveController(nominal, params)
     if kind == "rdac_1khz":
-        return _CountingRdac(nominal, params, sample_period=1e-3)
+        return RobustAdaptiveController(nominal, params, sample_period=1e-3)
     table = NominalFeedforwardTable.from_trajectory(
-        nominal, setup.trajectory, np.linspace(0.0, duration, 
+        nominal, setup.trajectory, np.linspace(0.0, duration,
                                                int(duration * 1000) + 1))
-    return _CountingRdac(nominal, params, feedforward=table)
+    return RobustAdaptiveController(nominal, params, feedforward=table)
 
 
-def _run(kind, setup, params, nominal, duration, time_step):
+def _run(kind, setup, params, nominal, duration, time_step, **options):
+    if kind == "floor":
+        return _floor(setup, params, nominal, duration, time_step)
     controller = _make(kind, nominal, params, setup, duration)
+    trajectory = options.pop("trajectory", setup.trajectory)
+    uncertainty = options.pop("uncertainty", None) or setup.make_uncertainty()
     log = simulate_closed_loop(
-        setup.robot.true_url, controller, setup.trajectory,
-        duration=duration, uncertainty=setup.make_uncertainty(),
+        setup.robot.true_url, controller, trajectory,
+        duration=duration, uncertainty=uncertainty,
         initial_error=setup.initial_error, time_step=time_step,
-        log_period=0.01)
-    if kind == "idc":
-        # IDC is evaluated once per derivative evaluation (continuous
-        # plant) or once per plant step (discrete plant).
-        evaluations = (log.num_derivative_evaluations if time_step == 0.0
-                       else log.num_steps)
-    else:
-        evaluations = controller.evaluations
-    error = float(np.sqrt(np.mean(np.sum(log.e[log.t >= 2.0] ** 2, axis=1))))
-    return log.wall_time, log.num_steps, evaluations, error
+        **{"log_period": LOG_PERIOD, **options})
+    return _Result(log.wall_time, log.num_steps,
+                   log.num_derivative_evaluations,
+                   _rms_second_half(log, duration))
 
 
-def closed_loop_table(reps, duration, robots):
-    rows = ["| robot | plant | controller | wall (s, median) | ratio to IDC "
-            "| steps | controller evals | µs per eval (wall / evals) | "
-            "RMS ‖e‖ after 2 s (rad) |",
-            "|---|---|---|---|---|---|---|---|---|"]
+class _PythonTrajectory:
+    """Hides the trajectory's type: the project's source then evaluates it
+    in Python (the form every trajectory had before the C++ sources)."""
+
+    def __init__(self, trajectory):
+        self._trajectory = trajectory
+        self.num_joints = trajectory.num_joints
+
+    def eval(self, t):
+        return self._trajectory.eval(t)
+
+
+class _PythonUncertainty(LeafSystem):
+    """The demo's T_u computed in a Python LeafSystem (the form T_u had
+    before the C++ block)."""
+
+    def __init__(self, setup):
+        super().__init__()
+        block = setup.make_uncertainty()
+        n = setup.trajectory.num_joints
+        self._state = self.DeclareVectorInputPort("state", BasicVector(2 * n))
+
+        def T_u(context):
+            return block.T_u(context.get_time(),
+                             self._state.Eval(context)[n:])
+        self.DeclareVectorOutputPort(
+            "generalized_force", BasicVector(n),
+            lambda context, output: output.SetFromVector(-T_u(context)))
+        self.DeclareVectorOutputPort(
+            "uncertainty", BasicVector(n),
+            lambda context, output: output.SetFromVector(T_u(context)))
+
+
+def harness_table(reps, duration, measured):
+    """The iiwa's continuous loop: the floor against the project's IDC loop
+    in its variants."""
+    setup, params = _cases()["iiwa14"]
+    nominal = load_plant(setup.robot.nominal_url)
+    variants = {
+        "floor (C++ only, no T_u, no logs)": ("floor", {}),
+        "IDC loop, logs every 10 ms": ("idc", {}),
+        "IDC loop, no logs (log period > duration)": (
+            "idc", {"log_period": 10.0 * duration}),
+        "IDC loop + monitor (error_cap, progress)": (
+            "idc", {"error_cap": 3.0, "progress": lambda t: None}),
+        "IDC loop, Python source and T_u (before)": (
+            "idc", {"python": True}),
+    }
+    results = {name: [] for name in variants}
+    for _ in range(reps):
+        for name, (kind, options) in variants.items():  # interleaved
+            options = dict(options)
+            if options.pop("python", False):
+                options["trajectory"] = _PythonTrajectory(setup.trajectory)
+                options["uncertainty"] = _PythonUncertainty(setup)
+            results[name].append(_run(kind, setup, params, nominal, duration,
+                                      0.0, **options))
+    table = _Table("The harness (iiwa 14, continuous plant, IDC)",
+                   ["diagram", "wall (s, median)", "ratio to floor", "steps",
+                    "derivative evals", "µs per eval"])
+    floor = statistics.median(r.wall for r in
+                              results["floor (C++ only, no T_u, no logs)"])
+    for name, runs in results.items():
+        wall = statistics.median(r.wall for r in runs)
+        first = runs[0]
+        table.row(name, f"{wall:.3f}", f"{wall / floor:.2f}", first.steps,
+                  first.evaluations, f"{1e6 * wall / first.evaluations:.0f}")
+        measured[f"harness: {name}"] = wall / floor
+    return table
+
+
+def closed_loop_table(reps, duration, robots, measured):
+    table = _Table(
+        "Closed loop (RK3, accuracy 1e-4, logs every 10 ms)",
+        ["robot", "plant", "controller", "wall (s, median)",
+         "ratio to floor", "ratio to IDC loop", "steps", "evals",
+         "µs per eval", "RMS ‖e‖, 2nd half (rad)"])
+    kinds = ("floor",) + CONTROLLERS
     for robot in robots:
         setup, params = _cases()[robot]
         nominal = load_plant(setup.robot.nominal_url)
         for plant_name, time_step in (("continuous", 0.0),
                                       ("discrete 1 kHz", 1e-3)):
-            results = {kind: [] for kind in CONTROLLERS}
+            results = {kind: [] for kind in kinds}
             for _ in range(reps):
-                for kind in CONTROLLERS:  # interleaved
+                for kind in kinds:  # interleaved
                     results[kind].append(_run(kind, setup, params, nominal,
                                               duration, time_step))
-            idc_wall = statistics.median(r[0] for r in results["idc"])
-            for kind in CONTROLLERS:
-                walls = [r[0] for r in results[kind]]
-                wall = statistics.median(walls)
-                _, steps, evaluations, error = results[kind][0]
-                rows.append(
-                    f"| {robot} | {plant_name} | {kind} | {wall:.3f} | "
-                    f"{wall / idc_wall:.2f} | {steps} | {evaluations} | "
-                    f"{1e6 * wall / max(evaluations, 1):.0f} | {error:.2e} |")
-            print(rows[-1], file=sys.stderr, flush=True)
-    return "\n".join(rows)
+            floor = statistics.median(r.wall for r in results["floor"])
+            idc = statistics.median(r.wall for r in results["idc"])
+            for kind in kinds:
+                wall = statistics.median(r.wall for r in results[kind])
+                first = results[kind][0]
+                rms = "–" if kind == "floor" else f"{first.rms:.2e}"
+                table.row(robot, plant_name, kind, f"{wall:.3f}",
+                          f"{wall / floor:.2f}", f"{wall / idc:.2f}",
+                          first.steps, first.evaluations,
+                          f"{1e6 * wall / first.evaluations:.0f}", rms)
+                measured[f"{robot} {plant_name} {kind} / floor"] = \
+                    wall / floor
+                measured[f"{robot} {plant_name} {kind} / idc"] = wall / idc
+    return table
 
 
 def _time_evaluations(system, context, set_inputs, count):
@@ -127,18 +306,19 @@ def _time_evaluations(system, context, set_inputs, count):
     return 1e6 * (time.perf_counter() - start) / count
 
 
-def evaluation_table(count):
-    rows = ["| robot | n | controller | µs per evaluation | ratio to IDC |",
-            "|---|---|---|---|---|"]
+def evaluation_table(count, measured):
+    table = _Table("One controller evaluation",
+                   ["robot", "n", "controller", "µs per evaluation",
+                    "ratio to IDC"])
     for robot, (setup, params) in _cases().items():
         nominal = load_plant(setup.robot.nominal_url)
         n = nominal.num_velocities()
-        table = NominalFeedforwardTable.from_trajectory(
+        feedforward = NominalFeedforwardTable.from_trajectory(
             nominal, setup.trajectory, np.linspace(0.0, 1.0, 1001))
         systems = {
             "rdac": RobustAdaptiveController(nominal, params),
             "rdac_table": RobustAdaptiveController(nominal, params,
-                                                   feedforward=table),
+                                                   feedforward=feedforward),
             "idc": make_idc(nominal, params, setup.trajectory.eval(0.0)[0]),
         }
         rng = np.random.default_rng(0)
@@ -166,29 +346,30 @@ def evaluation_table(count):
             costs[kind] = _time_evaluations(system, context, set_inputs,
                                             count) - overhead
         for kind, cost in costs.items():
-            rows.append(f"| {robot} | {n} | {kind} | {cost:.1f} | "
-                        f"{cost / costs['idc']:.2f} |")
-    return "\n".join(rows)
+            table.row(robot, n, kind, f"{cost:.1f}",
+                      f"{cost / costs['idc']:.2f}")
+            measured[f"{robot} eval {kind} / idc"] = cost / costs["idc"]
+    return table
 
 
 def duration_table(reps, durations):
     setup, params = _cases()["iiwa14"]
     nominal = load_plant(setup.robot.nominal_url)
-    rows = ["| simulated s | controller | wall (s, median) | wall per "
-            "simulated s | ratio to IDC |", "|---|---|---|---|---|"]
+    table = _Table("Cost against simulated duration (iiwa 14, continuous)",
+                   ["simulated s", "controller", "wall (s, median)",
+                    "wall per simulated s", "ratio to IDC loop"])
     for duration in durations:
         walls = {kind: [] for kind in CONTROLLERS}
         for _ in range(reps):
             for kind in CONTROLLERS:
                 walls[kind].append(_run(kind, setup, params, nominal,
-                                        duration, 0.0)[0])
+                                        duration, 0.0).wall)
         idc = statistics.median(walls["idc"])
         for kind in CONTROLLERS:
             wall = statistics.median(walls[kind])
-            rows.append(f"| {duration:g} | {kind} | {wall:.3f} | "
-                        f"{wall / duration:.3f} | {wall / idc:.2f} |")
-        print(rows[-1], file=sys.stderr, flush=True)
-    return "\n".join(rows)
+            table.row(f"{duration:g}", kind, f"{wall:.3f}",
+                      f"{wall / duration:.3f}", f"{wall / idc:.2f}")
+    return table
 
 
 def sampled_table(reps, durations):
@@ -201,8 +382,10 @@ def sampled_table(reps, durations):
         "boundary layer (α = 0.1, β = 0)": dict(xi_alpha=0.1, xi_beta=0.0),
         "continuous (α = 0.1, β = 0.5)": dict(xi_alpha=0.1, xi_beta=0.5),
     }
-    rows = ["| ξ mode | simulated s | wall (s, median) | wall per simulated "
-            "s | steps per simulated s |", "|---|---|---|---|---|"]
+    table = _Table("Sampled RDAC (1 kHz) per ξ mode (two-link, continuous "
+                   "plant)", ["ξ mode", "simulated s", "wall (s, median)",
+                              "wall per simulated s",
+                              "steps per simulated s"])
     for mode, changes in modes.items():
         params = dataclasses.replace(base, **changes)
         for duration in durations:
@@ -213,14 +396,44 @@ def sampled_table(reps, durations):
                 log = simulate_closed_loop(
                     setup.robot.true_url, controller, setup.trajectory,
                     duration=duration, uncertainty=setup.make_uncertainty(),
-                    initial_error=setup.initial_error, log_period=0.01)
+                    initial_error=setup.initial_error, log_period=LOG_PERIOD)
                 walls.append(log.wall_time)
                 steps = log.num_steps
             wall = statistics.median(walls)
-            rows.append(f"| {mode} | {duration:g} | {wall:.3f} | "
-                        f"{wall / duration:.3f} | {steps / duration:.0f} |")
-            print(rows[-1], file=sys.stderr, flush=True)
-    return "\n".join(rows)
+            table.row(mode, f"{duration:g}", f"{wall:.3f}",
+                      f"{wall / duration:.3f}", f"{steps / duration:.0f}")
+    return table
+
+
+def targets_table(measured):
+    """The issue's targets against this run's ratios (rows for what was
+    measured)."""
+    table = _Table("Against the targets (iiwa 14, boundary-layer ξ)",
+                   ["target", "measured", "met"])
+    checks = (
+        ("project's IDC loop ≤ 1.3 × floor (logs every 10 ms)",
+         "harness: IDC loop, logs every 10 ms", TARGETS["harness"]),
+        ("project's IDC loop ≤ 1.3 × floor (no logs)",
+         "harness: IDC loop, no logs (log period > duration)",
+         TARGETS["harness"]),
+        ("RDAC loop, table ≤ 2.3 × floor",
+         "iiwa14 continuous rdac_table / floor", TARGETS["rdac_table_loop"]),
+        ("RDAC loop, online ≤ 2.8 × floor",
+         "iiwa14 continuous rdac / floor", TARGETS["rdac_loop"]),
+        ("sampled RDAC ≤ 1.0 × IDC loop, 1 kHz discrete plant",
+         "iiwa14 discrete 1 kHz rdac_1khz / idc",
+         TARGETS["rdac_1khz_discrete"]),
+        ("controller alone, table ≤ 2.0 × IDC (7 joints)",
+         "iiwa14 eval rdac_table / idc", TARGETS["rdac_table_eval"]),
+        ("controller alone, online ≤ 3.0 × IDC (7 joints)",
+         "iiwa14 eval rdac / idc", TARGETS["rdac_eval"]),
+    )
+    for label, key, target in checks:
+        if key in measured:
+            value = measured[key]
+            table.row(label, f"{value:.2f}",
+                      "yes" if value <= target else "no")
+    return table
 
 
 def main(argv=None) -> int:
@@ -237,17 +450,17 @@ def main(argv=None) -> int:
     from importlib.metadata import version
     print(f"drake {version('drake')}, Python {platform.python_version()}, "
           f"{platform.machine()}, {os.cpu_count()} cores; {reps} "
-          f"repetitions, {duration:g} s simulated\n")
-    print("## Closed loop (RK3, accuracy 1e-4, logs every 10 ms)\n")
-    print(closed_loop_table(reps, duration, robots))
-    print("\n## One controller evaluation\n")
-    print(evaluation_table(2000 if not args.quick else 500))
-    print("\n## Cost against simulated duration (iiwa 14, continuous)\n")
-    print(duration_table(reps, durations))
-    print("\n## Sampled RDAC (1 kHz) per ξ mode (two-link, continuous "
-          "plant)\n")
-    print(sampled_table(reps, (2.0, 8.0) if args.quick else
-                        (2.0, 8.0, 32.0)))
+          f"repetitions, {duration:g} s simulated", flush=True)
+    start = time.perf_counter()
+    measured = {}
+    harness_table(reps, duration, measured)
+    closed_loop_table(reps, duration, robots, measured)
+    evaluation_table(2000 if not args.quick else 500, measured)
+    duration_table(reps, durations)
+    sampled_table(reps, (2.0, 8.0) if args.quick else (2.0, 8.0, 32.0))
+    targets_table(measured)
+    print(f"\n(benchmark took {time.perf_counter() - start:.0f} s of wall "
+          "time)")
     return 0
 
 

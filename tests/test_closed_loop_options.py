@@ -186,3 +186,17 @@ def test_bad_initial_error(setup, nominal, bad):
             setup.robot.true_url,
             RobustAdaptiveController(nominal, RdacParams()),
             setup.trajectory, duration=0.1, initial_error=bad)
+
+
+def test_divergence_is_checked_at_the_end_of_a_short_run(setup):
+    """A run of fewer steps than closed_loop.MONITOR_STEPS still has its
+    divergence checked (once, at the end), and progress reaches the end."""
+    from rsdac_drake.closed_loop import MONITOR_STEPS
+    times = []
+    log = simulate_closed_loop(
+        setup.robot.true_url, _FallingController(2), setup.trajectory,
+        duration=0.004, initial_error=[0.3, 0.0], error_cap=0.1,
+        progress=times.append)
+    assert log.num_steps < MONITOR_STEPS
+    assert log.diverged and "exceeded the cap 0.1" in log.divergence_reason
+    assert times == [pytest.approx(0.004)]

@@ -93,7 +93,9 @@ class ClosedLoopLog:
     output of the T_u block (the true plant's joint damping D q̇, also part
     of the paper's T_u, is not included: see ``certificate.joint_damping``);
     ``diagnostics`` holds RDAC's diagnostic outputs by port name (empty for
-    other controllers).
+    other controllers). ``wall_time`` and ``cpu_time`` (this process's CPU
+    seconds, which another program's load on the machine affects less) are
+    measured around the simulation itself, not the diagram's construction.
     """
 
     name: str
@@ -111,6 +113,7 @@ class ClosedLoopLog:
     num_derivative_evaluations: int = 0
     diverged: bool = False
     divergence_reason: str = ""
+    cpu_time: float = 0.0
 
     @property
     def e(self) -> np.ndarray:
@@ -320,6 +323,7 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
     if visualizer is not None and record_meshcat:
         visualizer.StartRecording()
     start = _time.perf_counter()
+    cpu_start = _time.process_time()
     try:
         simulator.Initialize()
         simulator.AdvanceTo(duration)
@@ -332,6 +336,7 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
                                    or progress is not None):
         check(context)  # the last steps since the last check
     wall_time = _time.perf_counter() - start
+    cpu_time = _time.process_time() - cpu_start
     if visualizer is not None and record_meshcat:
         visualizer.StopRecording()
         visualizer.PublishRecording()
@@ -347,7 +352,7 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         a_d=data("a_d"),
         tau=data("tau"), tau_u=data("tau_u"),
         diagnostics={k: data(k) for k in diagnostics},
-        wall_time=wall_time,
+        wall_time=wall_time, cpu_time=cpu_time,
         num_steps=simulator.get_num_steps_taken(),
         num_derivative_evaluations=(
             simulator.get_integrator().get_num_derivative_evaluations()),

@@ -8,9 +8,9 @@ it goes (each table's header first, then its rows as they are measured):
 
 1. the harness (iiwa 14, continuous plant): the *floor* against the
    project's own IDC loop (``simulate_closed_loop``) with and without its
-   logs and its monitor, and with the Python trajectory source and T_u the
-   C++ ones replaced;
-2. closed-loop wall time (median over repetitions) against the floor and
+   logs and its monitor, with the Python trajectory source and T_u the
+   C++ ones replaced, and the RDAC loops without logs;
+2. closed-loop CPU time (median over repetitions) against the floor and
    against the project's IDC loop in the same run, steps, evaluations and
    µs per evaluation, for the continuous plant and a discrete plant at
    1 kHz;
@@ -31,7 +31,9 @@ logger.
 Controllers: ``rdac`` (online nominal model), ``rdac_table`` (the off-line
 feedforward table, paper feature ii), ``rdac_1khz`` (sampled at 1 kHz),
 ``idc`` (Drake's InverseDynamicsController, C++, in the project's harness).
-Wall times of one run share the machine's load; compare ratios.
+Times are this process's CPU seconds of the simulation alone (the
+diagram's construction excluded), medians over the repetitions; the
+machine's load still moves them, so compare ratios within one run.
 """
 
 from __future__ import annotations
@@ -105,7 +107,7 @@ def _rms_second_half(log, duration):
 # The floor: no project system, no Python, no logger
 # ---------------------------------------------------------------------------
 def _floor(setup, params, nominal, duration, time_step):
-    """Wall time, steps and evaluations of the floor diagram."""
+    """CPU time, steps and evaluations of the floor diagram."""
     builder = DiagramBuilder()
     plant, _ = add_plant(builder, setup.robot.true_url, time_step)
     n = plant.num_velocities()
@@ -137,18 +139,18 @@ def _floor(setup, params, nominal, duration, time_step):
     q_d0, v_d0, _ = trajectory.eval(0.0)
     plant.SetPositions(plant_context, q_d0 + setup.initial_error)
     plant.SetVelocities(plant_context, v_d0)
-    start = time.perf_counter()
+    start = time.process_time()
     simulator.Initialize()
     simulator.AdvanceTo(duration)
-    wall = time.perf_counter() - start
-    return _Result(wall, simulator.get_num_steps_taken(),
+    cpu = time.process_time() - start
+    return _Result(cpu, simulator.get_num_steps_taken(),
                    simulator.get_integrator()
                    .get_num_derivative_evaluations(), float("nan"))
 
 
 @dataclasses.dataclass
 class _Result:
-    wall: float
+    cpu: float  # CPU seconds of the simulation (process time)
     steps: int
     derivative_evaluations: int
     rms: float
@@ -187,7 +189,7 @@ def _run(kind, setup, params, nominal, duration, time_step, **options):
         duration=duration, uncertainty=uncertainty,
         initial_error=setup.initial_error, time_step=time_step,
         **{"log_period": LOG_PERIOD, **options})
-    return _Result(log.wall_time, log.num_steps,
+    return _Result(log.cpu_time, log.num_steps,
                    log.num_derivative_evaluations,
                    _rms_second_half(log, duration))
 
@@ -239,6 +241,10 @@ def harness_table(reps, duration, measured):
             "idc", {"error_cap": 3.0, "progress": lambda t: None}),
         "IDC loop, Python source and T_u (before)": (
             "idc", {"python": True}),
+        "RDAC loop (table), no logs": (
+            "rdac_table", {"log_period": 10.0 * duration}),
+        "RDAC loop (online), no logs": (
+            "rdac", {"log_period": 10.0 * duration}),
     }
     results = {name: [] for name in variants}
     for _ in range(reps):
@@ -249,24 +255,24 @@ def harness_table(reps, duration, measured):
                 options["uncertainty"] = _PythonUncertainty(setup)
             results[name].append(_run(kind, setup, params, nominal, duration,
                                       0.0, **options))
-    table = _Table("The harness (iiwa 14, continuous plant, IDC)",
-                   ["diagram", "wall (s, median)", "ratio to floor", "steps",
+    table = _Table("The harness (iiwa 14, continuous plant)",
+                   ["diagram", "CPU (s, median)", "ratio to floor", "steps",
                     "derivative evals", "µs per eval"])
-    floor = statistics.median(r.wall for r in
+    floor = statistics.median(r.cpu for r in
                               results["floor (C++ only, no T_u, no logs)"])
     for name, runs in results.items():
-        wall = statistics.median(r.wall for r in runs)
+        cpu = statistics.median(r.cpu for r in runs)
         first = runs[0]
-        table.row(name, f"{wall:.3f}", f"{wall / floor:.2f}", first.steps,
-                  first.evaluations, f"{1e6 * wall / first.evaluations:.0f}")
-        measured[f"harness: {name}"] = wall / floor
+        table.row(name, f"{cpu:.3f}", f"{cpu / floor:.2f}", first.steps,
+                  first.evaluations, f"{1e6 * cpu / first.evaluations:.0f}")
+        measured[f"harness: {name}"] = cpu / floor
     return table
 
 
 def closed_loop_table(reps, duration, robots, measured):
     table = _Table(
         "Closed loop (RK3, accuracy 1e-4, logs every 10 ms)",
-        ["robot", "plant", "controller", "wall (s, median)",
+        ["robot", "plant", "controller", "CPU (s, median)",
          "ratio to floor", "ratio to IDC loop", "steps", "evals",
          "µs per eval", "RMS ‖e‖, 2nd half (rad)"])
     kinds = ("floor",) + CONTROLLERS
@@ -280,30 +286,30 @@ def closed_loop_table(reps, duration, robots, measured):
                 for kind in kinds:  # interleaved
                     results[kind].append(_run(kind, setup, params, nominal,
                                               duration, time_step))
-            floor = statistics.median(r.wall for r in results["floor"])
-            idc = statistics.median(r.wall for r in results["idc"])
+            floor = statistics.median(r.cpu for r in results["floor"])
+            idc = statistics.median(r.cpu for r in results["idc"])
             for kind in kinds:
-                wall = statistics.median(r.wall for r in results[kind])
+                cpu = statistics.median(r.cpu for r in results[kind])
                 first = results[kind][0]
                 rms = "–" if kind == "floor" else f"{first.rms:.2e}"
-                table.row(robot, plant_name, kind, f"{wall:.3f}",
-                          f"{wall / floor:.2f}", f"{wall / idc:.2f}",
+                table.row(robot, plant_name, kind, f"{cpu:.3f}",
+                          f"{cpu / floor:.2f}", f"{cpu / idc:.2f}",
                           first.steps, first.evaluations,
-                          f"{1e6 * wall / first.evaluations:.0f}", rms)
+                          f"{1e6 * cpu / first.evaluations:.0f}", rms)
                 measured[f"{robot} {plant_name} {kind} / floor"] = \
-                    wall / floor
-                measured[f"{robot} {plant_name} {kind} / idc"] = wall / idc
+                    cpu / floor
+                measured[f"{robot} {plant_name} {kind} / idc"] = cpu / idc
     return table
 
 
 def _time_evaluations(system, context, set_inputs, count):
     """µs per output evaluation, inputs changed before every call."""
     port = system.GetOutputPort("generalized_force")
-    start = time.perf_counter()
+    start = time.process_time()
     for k in range(count):
         set_inputs(k)
         port.Eval(context)
-    return 1e6 * (time.perf_counter() - start) / count
+    return 1e6 * (time.process_time() - start) / count
 
 
 def evaluation_table(count, measured):
@@ -339,10 +345,10 @@ def evaluation_table(count, measured):
                 inputs[2].FixValue(context, a_d)
 
             # Cost of the input changes alone, subtracted below.
-            start = time.perf_counter()
+            start = time.process_time()
             for k in range(count):
                 set_inputs(k)
-            overhead = 1e6 * (time.perf_counter() - start) / count
+            overhead = 1e6 * (time.process_time() - start) / count
             costs[kind] = _time_evaluations(system, context, set_inputs,
                                             count) - overhead
         for kind, cost in costs.items():
@@ -356,19 +362,19 @@ def duration_table(reps, durations):
     setup, params = _cases()["iiwa14"]
     nominal = load_plant(setup.robot.nominal_url)
     table = _Table("Cost against simulated duration (iiwa 14, continuous)",
-                   ["simulated s", "controller", "wall (s, median)",
-                    "wall per simulated s", "ratio to IDC loop"])
+                   ["simulated s", "controller", "CPU (s, median)",
+                    "CPU per simulated s", "ratio to IDC loop"])
     for duration in durations:
-        walls = {kind: [] for kind in CONTROLLERS}
+        cpus = {kind: [] for kind in CONTROLLERS}
         for _ in range(reps):
             for kind in CONTROLLERS:
-                walls[kind].append(_run(kind, setup, params, nominal,
-                                        duration, 0.0).wall)
-        idc = statistics.median(walls["idc"])
+                cpus[kind].append(_run(kind, setup, params, nominal,
+                                        duration, 0.0).cpu)
+        idc = statistics.median(cpus["idc"])
         for kind in CONTROLLERS:
-            wall = statistics.median(walls[kind])
-            table.row(f"{duration:g}", kind, f"{wall:.3f}",
-                      f"{wall / duration:.3f}", f"{wall / idc:.2f}")
+            cpu = statistics.median(cpus[kind])
+            table.row(f"{duration:g}", kind, f"{cpu:.3f}",
+                      f"{cpu / duration:.3f}", f"{cpu / idc:.2f}")
     return table
 
 
@@ -383,13 +389,13 @@ def sampled_table(reps, durations):
         "continuous (α = 0.1, β = 0.5)": dict(xi_alpha=0.1, xi_beta=0.5),
     }
     table = _Table("Sampled RDAC (1 kHz) per ξ mode (two-link, continuous "
-                   "plant)", ["ξ mode", "simulated s", "wall (s, median)",
-                              "wall per simulated s",
+                   "plant)", ["ξ mode", "simulated s", "CPU (s, median)",
+                              "CPU per simulated s",
                               "steps per simulated s"])
     for mode, changes in modes.items():
         params = dataclasses.replace(base, **changes)
         for duration in durations:
-            walls, steps = [], 0
+            cpus, steps = [], 0
             for _ in range(reps):
                 controller = RobustAdaptiveController(nominal, params,
                                                       sample_period=1e-3)
@@ -397,11 +403,11 @@ def sampled_table(reps, durations):
                     setup.robot.true_url, controller, setup.trajectory,
                     duration=duration, uncertainty=setup.make_uncertainty(),
                     initial_error=setup.initial_error, log_period=LOG_PERIOD)
-                walls.append(log.wall_time)
+                cpus.append(log.cpu_time)
                 steps = log.num_steps
-            wall = statistics.median(walls)
-            table.row(mode, f"{duration:g}", f"{wall:.3f}",
-                      f"{wall / duration:.3f}", f"{steps / duration:.0f}")
+            cpu = statistics.median(cpus)
+            table.row(mode, f"{duration:g}", f"{cpu:.3f}",
+                      f"{cpu / duration:.3f}", f"{steps / duration:.0f}")
     return table
 
 
@@ -416,10 +422,14 @@ def targets_table(measured):
         ("project's IDC loop ≤ 1.3 × floor (no logs)",
          "harness: IDC loop, no logs (log period > duration)",
          TARGETS["harness"]),
-        ("RDAC loop, table ≤ 2.3 × floor",
+        ("RDAC loop, table ≤ 2.3 × floor (logs every 10 ms)",
          "iiwa14 continuous rdac_table / floor", TARGETS["rdac_table_loop"]),
-        ("RDAC loop, online ≤ 2.8 × floor",
+        ("RDAC loop, table ≤ 2.3 × floor (no logs)",
+         "harness: RDAC loop (table), no logs", TARGETS["rdac_table_loop"]),
+        ("RDAC loop, online ≤ 2.8 × floor (logs every 10 ms)",
          "iiwa14 continuous rdac / floor", TARGETS["rdac_loop"]),
+        ("RDAC loop, online ≤ 2.8 × floor (no logs)",
+         "harness: RDAC loop (online), no logs", TARGETS["rdac_loop"]),
         ("sampled RDAC ≤ 1.0 × IDC loop, 1 kHz discrete plant",
          "iiwa14 discrete 1 kHz rdac_1khz / idc",
          TARGETS["rdac_1khz_discrete"]),
@@ -451,7 +461,7 @@ def main(argv=None) -> int:
     print(f"drake {version('drake')}, Python {platform.python_version()}, "
           f"{platform.machine()}, {os.cpu_count()} cores; {reps} "
           f"repetitions, {duration:g} s simulated", flush=True)
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     measured = {}
     harness_table(reps, duration, measured)
     closed_loop_table(reps, duration, robots, measured)
@@ -460,7 +470,7 @@ def main(argv=None) -> int:
     sampled_table(reps, (2.0, 8.0) if args.quick else (2.0, 8.0, 32.0))
     targets_table(measured)
     print(f"\n(benchmark took {time.perf_counter() - start:.0f} s of wall "
-          "time)")
+          f"time, {time.process_time() - cpu_start:.0f} s of CPU)")
     return 0
 
 

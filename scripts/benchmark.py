@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import gc
 import os
 import platform
 import statistics
@@ -179,6 +180,8 @@ def _make(kind, nominal, params, setup, duration):
 
 
 def _run(kind, setup, params, nominal, duration, time_step, **options):
+    # Free the previous runs' diagrams now, not inside the timed window.
+    gc.collect()
     if kind == "floor":
         return _floor(setup, params, nominal, duration, time_step)
     controller = _make(kind, nominal, params, setup, duration)
@@ -397,6 +400,7 @@ def sampled_table(reps, durations):
         for duration in durations:
             cpus, steps = [], 0
             for _ in range(reps):
+                gc.collect()
                 controller = RobustAdaptiveController(nominal, params,
                                                       sample_period=1e-3)
                 log = simulate_closed_loop(

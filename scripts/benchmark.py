@@ -6,10 +6,10 @@ mismatched two-link arm and the mismatched iiwa 14, boundary-layer ξ) with
 each controller, interleaved, several times, and prints Markdown tables as
 it goes (each table's header first, then its rows as they are measured):
 
-1. the harness (iiwa 14, continuous plant): the *floor* against the
-   project's own IDC loop (``simulate_closed_loop``) with and without its
-   logs and its monitor, with the Python trajectory source and T_u the
-   C++ ones replaced, and the RDAC loops without logs;
+1. the harness (iiwa 14, continuous plant, 5 × the repetitions): the
+   *floor* against the project's own IDC loop (``simulate_closed_loop``)
+   with and without its logs and its monitor, with the Python trajectory
+   source and T_u the C++ ones replaced, and the RDAC loops without logs;
 2. closed-loop CPU time (median over repetitions) against the floor and
    against the project's IDC loop in the same run, steps, evaluations and
    µs per evaluation, for the continuous plant and a discrete plant at
@@ -250,7 +250,9 @@ def harness_table(reps, duration, measured):
             "rdac", {"log_period": 10.0 * duration}),
     }
     results = {name: [] for name in variants}
-    for _ in range(reps):
+    # These runs are short: five times the repetitions, for steadier
+    # medians of the small differences this table is about.
+    for _ in range(5 * reps):
         for name, (kind, options) in variants.items():  # interleaved
             options = dict(options)
             if options.pop("python", False):

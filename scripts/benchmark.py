@@ -27,6 +27,7 @@ InverseDynamicsController, the same trajectory as a C++ ``TrajectorySource``
 logger.
 
     python scripts/benchmark.py [--reps 3] [--duration 4] [--quick]
+                                [--tables harness closed_loop ...]
 
 Controllers: ``rdac`` (online nominal model), ``rdac_table`` (the off-line
 feedforward table, paper feature ii), ``rdac_1khz`` (sampled at 1 kHz),
@@ -63,6 +64,7 @@ from rsdac_drake.params import RdacParams
 from rsdac_drake.robots import add_plant
 
 CONTROLLERS = ("rdac", "rdac_table", "rdac_1khz", "idc")
+TABLES = ("harness", "closed_loop", "evaluation", "duration", "sampled")
 LOG_PERIOD = 0.01
 TARGETS = {
     "harness": 1.3,          # project's IDC loop / floor
@@ -334,7 +336,7 @@ def evaluation_table(count, measured):
         }
         rng = np.random.default_rng(0)
         states = rng.normal(0.0, 0.3, (count, 2 * n))
-        costs = {}
+        setters = {}
         for kind, system in systems.items():
             context = system.CreateDefaultContext()
             inputs = [system.GetInputPort(name) for name in (
@@ -349,13 +351,22 @@ def evaluation_table(count, measured):
                 inputs[1].FixValue(context, np.concatenate([q_d, v_d]))
                 inputs[2].FixValue(context, a_d)
 
-            # Cost of the input changes alone, subtracted below.
-            start = time.process_time()
-            for k in range(count):
-                set_inputs(k)
-            overhead = 1e6 * (time.process_time() - start) / count
-            costs[kind] = _time_evaluations(system, context, set_inputs,
-                                            count) - overhead
+            setters[kind] = (system, context, set_inputs)
+        # Blocks of calls, the kinds interleaved: each block's cost with
+        # the output evaluated minus the same block's input changes alone;
+        # the median over blocks.
+        blocks = {kind: [] for kind in systems}
+        for _ in range(9):
+            for kind, (system, context, set_inputs) in setters.items():
+                gc.collect()
+                start = time.process_time()
+                for k in range(count):
+                    set_inputs(k)
+                overhead = 1e6 * (time.process_time() - start) / count
+                blocks[kind].append(_time_evaluations(
+                    system, context, set_inputs, count) - overhead)
+        costs = {kind: statistics.median(values)
+                 for kind, values in blocks.items()}
         for kind, cost in costs.items():
             table.row(robot, n, kind, f"{cost:.1f}",
                       f"{cost / costs['idc']:.2f}")
@@ -458,6 +469,10 @@ def main(argv=None) -> int:
     parser.add_argument("--duration", type=float, default=4.0)
     parser.add_argument("--quick", action="store_true",
                         help="one repetition, 2 s, iiwa only")
+    parser.add_argument("--tables", nargs="+", choices=TABLES,
+                        default=list(TABLES),
+                        help="the tables to measure (default: all); the "
+                        "targets table follows from them")
     args = parser.parse_args(argv)
     reps, duration, robots = args.reps, args.duration, ("two_link", "iiwa14")
     durations = (2.0, 4.0, 8.0)
@@ -469,11 +484,16 @@ def main(argv=None) -> int:
           f"repetitions, {duration:g} s simulated", flush=True)
     start, cpu_start = time.perf_counter(), time.process_time()
     measured = {}
-    harness_table(reps, duration, measured)
-    closed_loop_table(reps, duration, robots, measured)
-    evaluation_table(2000 if not args.quick else 500, measured)
-    duration_table(reps, durations)
-    sampled_table(reps, (2.0, 8.0) if args.quick else (2.0, 8.0, 32.0))
+    if "harness" in args.tables:
+        harness_table(reps, duration, measured)
+    if "closed_loop" in args.tables:
+        closed_loop_table(reps, duration, robots, measured)
+    if "evaluation" in args.tables:
+        evaluation_table(500 if not args.quick else 200, measured)
+    if "duration" in args.tables:
+        duration_table(reps, durations)
+    if "sampled" in args.tables:
+        sampled_table(reps, (2.0, 8.0) if args.quick else (2.0, 8.0, 32.0))
     targets_table(measured)
     print(f"\n(benchmark took {time.perf_counter() - start:.0f} s of wall "
           f"time, {time.process_time() - cpu_start:.0f} s of CPU)")

@@ -41,12 +41,12 @@ from .uncertainty import SensorNoise, TorqueLimiter, UnstructuredUncertainty
 CONTROLLERS = ("rdac", "rdac_nominal", "idc")
 """Controller kinds :func:`make_controller` builds."""
 
-MONITOR_PERIOD = 0.1
-"""Simulated seconds between two checks of the divergence cap and the
-progress callback of :func:`simulate_closed_loop` (rounded to a whole
-number of log periods, at least one). The run advances in chunks of that
-length, ending on log sample times, so the checks add no step and no
-Python call per step (docs/performance.md, "The monitor")."""
+MONITOR_STEPS = 16
+"""The divergence cap and the progress callback of
+:func:`simulate_closed_loop` are checked every this many simulator steps
+and once at the end of the run. The simulator's monitor (a Python call
+after every step) only counts between checks (docs/performance.md, "The
+monitor")."""
 
 _DIAGNOSTICS = ("sliding_variable", "nominal_torque", "robust_torque",
                 "bound_estimates", "adaptive_state")
@@ -165,15 +165,16 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
             is clipped to them before it reaches the plant. ``tau`` logs the
             commanded torque, ``diagnostics["saturated"]`` where it clipped.
         error_cap: stop the run, marked diverged, once ‖e‖ exceeds this (rad)
-            or the state is not finite. Checked every :data:`MONITOR_PERIOD`
-            simulated seconds (a whole number of log periods) and at the
-            end of the run, so a run stops at most that long after ‖e‖
-            first exceeds the cap (a run that ends above the cap is always
-            marked). A controller that raises on a non-finite input, or an
-            integrator that fails, also ends the run as diverged. The logs
-            up to that point are returned.
-        progress: called with the simulated time at each check, the last
-            call with the final time.
+            or the state is not finite. Checked every :data:`MONITOR_STEPS`
+            simulator steps and at the end of the run, so a run stops at
+            most that many steps after ‖e‖ first exceeds the cap (a run
+            that ends above the cap is always marked). A controller that
+            raises on a non-finite input, or an integrator that fails, also
+            ends the run as diverged. The logs up to that point are
+            returned.
+        progress: called with the simulated time every
+            :data:`MONITOR_STEPS` simulator steps, the last call with the
+            final time.
         meshcat: a ``pydrake.geometry.Meshcat`` to draw the true robot in.
         record_meshcat: with ``meshcat``, record the run and publish the
             recording at the end (``meshcat.StaticHtml()`` then saves a
@@ -305,16 +306,23 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         return True
 
     monitored = error_cap is not None or progress is not None
-    # Chunk ends on log sample times (k m h, computed as Drake computes a
-    # periodic event's times), where the loggers end a step anyway.
-    chunk = max(1, round(MONITOR_PERIOD / log_period))
-    stops = []
     if monitored:
-        k = chunk
-        while k * log_period < duration:
-            stops.append(k * log_period)
-            k += chunk
-    stops.append(duration)
+        did_nothing = EventStatus.DidNothing()
+        steps = [0]
+
+        def monitor(root_context):
+            # Counting is all a step pays for; the check runs every
+            # MONITOR_STEPS steps, so a run that blows up (steps shrinking
+            # in a stiff divergence) still stops soon after the cap.
+            steps[0] += 1
+            if steps[0] < MONITOR_STEPS:
+                return did_nothing
+            steps[0] = 0
+            if check(root_context):
+                return EventStatus.ReachedTermination(diagram,
+                                                      status["reason"])
+            return did_nothing
+        simulator.set_monitor(monitor)
 
     if visualizer is not None and record_meshcat:
         visualizer.StartRecording()
@@ -322,10 +330,9 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
     cpu_start = _time.process_time()
     try:
         simulator.Initialize()
-        for stop in stops:
-            simulator.AdvanceTo(stop)
-            if monitored and check(context):
-                break
+        simulator.AdvanceTo(duration)
+        if monitored and not status["diverged"]:
+            check(context)  # the steps since the last check
     except RuntimeError as error:
         if error_cap is None:
             raise

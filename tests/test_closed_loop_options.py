@@ -189,31 +189,29 @@ def test_bad_initial_error(setup, nominal, bad):
 
 
 def test_divergence_is_checked_at_the_end_of_a_short_run(setup):
-    """A run shorter than closed_loop.MONITOR_PERIOD still has its
+    """A run of fewer steps than closed_loop.MONITOR_STEPS still has its
     divergence checked (once, at the end), and progress reaches the end."""
-    from rsdac_drake.closed_loop import MONITOR_PERIOD
+    from rsdac_drake.closed_loop import MONITOR_STEPS
     times = []
     log = simulate_closed_loop(
         setup.robot.true_url, _FallingController(2), setup.trajectory,
-        duration=0.25 * MONITOR_PERIOD, initial_error=[0.3, 0.0],
-        error_cap=0.1, progress=times.append)
+        duration=0.004, initial_error=[0.3, 0.0], error_cap=0.1,
+        progress=times.append)
+    assert log.num_steps < MONITOR_STEPS
     assert log.diverged and "exceeded the cap 0.1" in log.divergence_reason
-    assert times == [pytest.approx(0.25 * MONITOR_PERIOD)]
+    assert times == [pytest.approx(0.004)]
 
 
-@pytest.mark.parametrize("log_period", [2e-3, 7e-3])
-def test_monitoring_does_not_change_the_run(setup, nominal, log_period):
-    """The cap and progress checks run between chunks that end on log
-    sample times: the same steps and bit-identical logs as a run without
-    them; progress is reported every MONITOR_PERIOD (rounded to log
-    periods) up to the end."""
-    from rsdac_drake.closed_loop import MONITOR_PERIOD
+def test_monitoring_does_not_change_the_run(setup, nominal):
+    """The cap and progress checks only read the context: the same steps
+    and bit-identical logs as a run without them; progress is reported in
+    order up to the end."""
     logs, times = [], []
     for options in ({}, dict(error_cap=3.0, progress=times.append)):
         logs.append(simulate_closed_loop(
             setup.robot.true_url,
             RobustAdaptiveController(nominal, RdacParams()),
-            setup.trajectory, duration=0.5, log_period=log_period,
+            setup.trajectory, duration=0.5, log_period=7e-3,
             initial_error=setup.initial_error, **options))
     plain, monitored = logs
     assert not monitored.diverged
@@ -221,6 +219,5 @@ def test_monitoring_does_not_change_the_run(setup, nominal, log_period):
     np.testing.assert_array_equal(plain.t, monitored.t)
     np.testing.assert_array_equal(plain.q, monitored.q)
     np.testing.assert_array_equal(plain.tau, monitored.tau)
-    chunk = round(MONITOR_PERIOD / log_period) * log_period
-    np.testing.assert_allclose(np.diff(times[:-1]), chunk, rtol=1e-9)
+    assert len(times) >= 2
     assert times[-1] == pytest.approx(0.5) and times == sorted(times)

@@ -1,0 +1,734 @@
+"""Campaigns: a scenario run over many draws of its uncertain parameters and
+gains, on a Dask cluster (docs/campaigns.md).
+
+A campaign file (YAML, loaded strictly with Drake's ``yaml_load_typed`` into
+:class:`Campaign`) names a base scenario, ``draws`` and ``seed``, a sampler
+(``sobol`` or ``lhs`` from ``scipy.stats.qmc``, or ``random``), the
+dimensions to vary (each a ``range`` or a list of ``choices``) and the
+controllers to run on every draw. :func:`run_campaign` ships one task per
+(draw, controller) as plain data to Dask workers
+(:func:`rsdac_drake.campaign_worker.run_task` builds the diagrams there) and
+writes the results folder:
+
+- ``runs.parquet`` and ``runs.csv``: one row per (draw, controller), written
+  atomically after every batch;
+- ``campaign.yaml`` and ``scenario.yaml``: the campaign as resolved (it runs
+  again as ``rsdac-drake campaign DIR/campaign.yaml``);
+- ``summary.md`` and plots (:mod:`rsdac_drake.campaign_report`);
+- ``campaign-manifest.json``: the marker that makes the folder a campaign
+  results folder (``--force`` replaces nothing else; ``--resume`` checks the
+  campaign is the same).
+
+Draw i's values depend only on (seed, i) (and, for ``lhs``, on ``draws``,
+which a Latin hypercube stratifies over), so a table does not depend on how
+many workers ran it or in which order.
+"""
+
+
+import copy
+import dataclasses
+import hashlib
+import json
+import logging
+import math
+import os
+import shutil
+import sys
+import tempfile
+import time
+import uuid
+import warnings
+from pathlib import Path
+from typing import List
+
+import numpy as np
+import yaml
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.multibody.tree import BodyIndex
+
+from .campaign_worker import (is_context_dimension, parse_path, run_task,
+                              set_value)
+from .metrics import METRIC_KEYS
+from .robots import Mismatch, load_plant
+from .scenarios import (CsvTable, ScenarioError, Scenario, _check_keys,
+                        _schema_fields, _TagLoader, load_scenario,
+                        scenarios_path, validate_scenario)
+
+
+class CampaignError(ScenarioError):
+    """A campaign file or results folder that cannot be used; the message
+    says why and what is valid."""
+
+
+SAMPLERS = ("sobol", "lhs", "random")
+MANIFEST = "campaign-manifest.json"
+VOLATILE_COLUMNS = ("wall_time", "task_time", "worker_pid")
+"""Columns that differ from one run of a campaign to the next (timings,
+which process ran the row); every other column is bit-identical."""
+
+
+# ---- the schema ---------------------------------------------------------------
+@dataclasses.dataclass
+class Dimension:
+    """One varied quantity. ``name`` is a scenario key path (e.g.
+    ``gains.mu``, ``uncertainty.friction.viscous[1]``,
+    ``robot.mismatch.mass_scale[iiwa_link_3]``); give either ``range: [lo,
+    hi]`` (``log: true`` samples it log-uniformly) or ``choices: [...]``."""
+
+    name: str = ""
+    range: List[float] = dataclasses.field(default_factory=list)
+    choices: List[float] = dataclasses.field(default_factory=list)
+    log: bool = False
+
+
+@dataclasses.dataclass
+class Campaign:
+    """A Monte Carlo campaign over a base scenario (docs/campaigns.md)."""
+
+    description: str = ""
+    scenario: str = ""
+    draws: int = 0
+    seed: int = 0
+    sampler: str = "sobol"
+    dimensions: List[Dimension] = dataclasses.field(default_factory=list)
+    controllers: List[str] = dataclasses.field(default_factory=list)
+    duration: float = 0.0
+    draw_time_limit: float = 600.0
+    certify: bool = True
+
+    @property
+    def folder(self) -> str:
+        return getattr(self, "_folder", "")
+
+
+def campaigns_path() -> Path:
+    """The folder of the shipped campaigns."""
+    return scenarios_path().parent / "campaigns"
+
+
+# ---- loading -------------------------------------------------------------------
+def load_campaign(source) -> tuple[Campaign, Scenario]:
+    """Loads a campaign file (a path, or a shipped campaign's name) and its
+    resolved base scenario: (campaign, scenario).
+
+    Raises :class:`CampaignError` naming the key and what is valid on an
+    unknown key, a wrong type, a bad value (``draws`` ≤ 0, lo > hi, an
+    unknown sampler or controller), or a dimension the base scenario cannot
+    vary, before anything runs.
+    """
+    path = Path(source)
+    if not path.suffix and not path.exists():
+        shipped = campaigns_path() / f"{source}.yaml"
+        if not shipped.is_file():
+            names = ", ".join(p.stem for p in
+                              sorted(campaigns_path().glob("*.yaml")))
+            raise CampaignError(f"no campaign named '{source}'; shipped "
+                                f"campaigns: {names} (or give a .yaml path)")
+        path = shipped
+    if not path.is_file():
+        raise CampaignError(f"campaign file not found: {path}")
+    text = path.read_text(encoding="utf-8")
+    try:
+        raw = yaml.load(text, Loader=_TagLoader) or {}
+    except yaml.YAMLError as error:
+        raise CampaignError(f"{path}: not valid YAML: {error}") from None
+    if not isinstance(raw, dict):
+        raise CampaignError(f"{path}: the top level must be a mapping; valid "
+                            f"keys: {', '.join(_schema_fields(Campaign))}")
+    try:
+        _check_keys(raw, Campaign, "")
+        campaign = yaml_load_typed(schema=Campaign, data=text)
+    except (RuntimeError, ValueError, TypeError) as error:
+        raise CampaignError(f"{path}: {error}") from None
+    campaign._folder = str(path.parent.resolve())
+    try:
+        scenario = resolve(campaign)
+    except CampaignError as error:
+        raise CampaignError(f"{path}: {error}") from None
+    except ValueError as error:
+        raise CampaignError(f"{path}: {error}") from None
+    return campaign, scenario
+
+
+def _base_scenario(campaign: Campaign) -> Scenario:
+    if not campaign.scenario:
+        raise CampaignError("'scenario' must name the base scenario (a "
+                            "shipped scenario's name or a .yaml path)")
+    source = Path(campaign.scenario)
+    if source.suffix and not source.is_absolute():
+        source = Path(campaign.folder or ".") / source
+    try:
+        return load_scenario(source if source.suffix else campaign.scenario)
+    except ScenarioError as error:
+        raise CampaignError(f"'scenario': {error}") from None
+
+
+def resolve(campaign: Campaign) -> Scenario:
+    """Checks ``campaign`` and returns its base scenario as the campaign
+    runs it (duration override, the campaign's controllers, per-joint lists
+    expanded where a dimension names one joint, CSV paths absolute)."""
+    def fail(key, message):
+        raise CampaignError(f"'{key}' {message}")
+    if not isinstance(campaign.draws, int) or campaign.draws <= 0:
+        fail("draws", f"must be a whole number > 0; got {campaign.draws}")
+    if campaign.sampler not in SAMPLERS:
+        fail("sampler", f"must be one of {', '.join(SAMPLERS)}; got "
+             f"'{campaign.sampler}'")
+    if not (math.isfinite(campaign.draw_time_limit)
+            and campaign.draw_time_limit > 0):
+        fail("draw_time_limit", f"must be > 0 (s of wall time per run); got "
+             f"{campaign.draw_time_limit}")
+    if campaign.duration < 0 or not math.isfinite(campaign.duration):
+        fail("duration", f"must be >= 0 (0: the scenario's); got "
+             f"{campaign.duration}")
+    if not campaign.dimensions:
+        fail("dimensions", "must list at least one dimension to vary")
+    scenario = _base_scenario(campaign)
+    if campaign.duration:
+        scenario.duration = campaign.duration
+    labels = [c.label for c in scenario.controllers]
+    if campaign.controllers:
+        unknown = [c for c in campaign.controllers if c not in labels]
+        if unknown:
+            fail("controllers", f"names {', '.join(unknown)}, not in the "
+                 f"base scenario; its controllers: {', '.join(labels)}")
+        if len(set(campaign.controllers)) != len(campaign.controllers):
+            fail("controllers", "lists a controller twice")
+        scenario.controllers = [c for c in scenario.controllers
+                                if c.label in campaign.controllers]
+        scenario.controllers.sort(
+            key=lambda c: campaign.controllers.index(c.label))
+    if isinstance(scenario.trajectory, CsvTable):
+        path = Path(scenario.trajectory.path)
+        if not path.is_absolute():
+            scenario.trajectory.path = str(Path(scenario.folder) / path)
+    nominal = load_plant(scenario.robot.nominal_model)
+    true_url = scenario.robot.true_model or scenario.robot.nominal_model
+    true_plant = nominal if true_url == scenario.robot.nominal_model else \
+        load_plant(true_url)
+    names = [d.name for d in campaign.dimensions]
+    for index, dim in enumerate(campaign.dimensions):
+        key = f"dimensions[{index}]"
+        if names.count(dim.name) > 1:
+            fail(f"{key}.name", f"'{dim.name}' is varied twice")
+        check_dimension(scenario, dim, key, nominal.num_velocities(),
+                        true_plant)
+        _check_extremes(scenario, dim, key)
+    return scenario
+
+
+def _check_extremes(scenario: Scenario, dim: Dimension, key: str) -> None:
+    """The scenario's own rules (RdacParams, Mismatch, ...) at the ends of
+    the range and at every choice."""
+    tokens = parse_path(dim.name)
+    if tokens[:2] == ["robot", "mismatch"] and len(tokens) > 3 and \
+            isinstance(tokens[3], str):
+        return  # per-link values: checked by check_dimension
+    for value in (dim.range or dim.choices):
+        trial = copy.deepcopy(scenario)
+        trial._folder = scenario.folder
+        try:
+            set_value(trial, dim.name, value)
+            validate_scenario(trial)
+        except (ValueError, KeyError, IndexError, TypeError) as error:
+            raise CampaignError(f"'{key}' ({dim.name}): the value {value:g} "
+                                f"is not valid for the scenario: {error}"
+                                ) from None
+
+
+def _link_names(plant) -> list[str]:
+    bodies = [plant.get_body(BodyIndex(i)) for i in range(plant.num_bodies())]
+    return [body.name() for body in bodies if not plant.IsAnchored(body)]
+
+
+def check_dimension(scenario: Scenario, dim: Dimension, key: str, n: int,
+                    true_plant) -> None:
+    """Raises CampaignError if ``dim`` is malformed or names something the
+    scenario cannot vary; expands a one-value per-joint list of the
+    scenario to n values when ``dim`` names one joint of it."""
+    def fail(message):
+        raise CampaignError(f"'{key}' ({dim.name or 'no name'}): {message}")
+    if bool(dim.range) == bool(dim.choices):
+        fail("give either 'range: [lo, hi]' or 'choices: [...]'")
+    if dim.range:
+        if len(dim.range) != 2 or not all(map(math.isfinite, dim.range)):
+            fail(f"'range' must be two finite numbers [lo, hi]; got "
+                 f"{dim.range}")
+        lo, hi = dim.range
+        if lo > hi:
+            fail(f"lo > hi in range {dim.range}; write [lo, hi] with lo <= "
+                 "hi")
+        if dim.log and lo <= 0:
+            fail(f"a log range needs lo > 0; got {dim.range}")
+    elif not all(map(math.isfinite, dim.choices)):
+        fail(f"'choices' must be finite numbers; got {dim.choices}")
+    try:
+        tokens = parse_path(dim.name)
+    except ValueError as error:
+        fail(str(error))
+    if tokens[:2] == ["robot", "mismatch"]:
+        _check_mismatch(tokens, dim, n, true_plant, fail)
+        return
+    if tokens[0] == "initial_error":
+        if len(tokens) > 2 or (len(tokens) == 2 and not (
+                isinstance(tokens[1], int) and tokens[1] < n)):
+            fail(f"name one joint as initial_error[k], k < {n}, or all as "
+                 "initial_error")
+        if len(tokens) == 2:
+            scenario.initial_error = list(_expand(scenario.initial_error or
+                                                  [0.0], n, fail))
+        return
+    # Any other numeric scenario field.
+    target = scenario
+    where = ""
+    for i, token in enumerate(tokens):
+        last = i == len(tokens) - 1
+        if isinstance(target, list):
+            if isinstance(token, int):
+                if last and all(isinstance(v, (int, float)) for v in target):
+                    if len(target) == 1 and n > 1 and token < n:
+                        target[:] = _expand(target, n, fail)
+                    if token >= len(target):
+                        fail(f"{where} has {len(target)} values; index "
+                             f"{token} is out of range")
+                    return
+                if token >= len(target):
+                    fail(f"{where} has {len(target)} entries; the base "
+                         f"scenario cannot vary [{token}]")
+                target = target[token]
+            else:
+                found = [c for c in target if getattr(c, "label", None)
+                         == token]
+                if not found:
+                    fail(f"{where} has no entry labelled '{token}'")
+                target = found[0]
+            where += f"[{token}]"
+            continue
+        if isinstance(token, int) or not dataclasses.is_dataclass(target):
+            fail(f"'{where}' has no part [{token}]")
+        fields = [f.name for f in dataclasses.fields(target)]
+        if token not in fields:
+            fail(f"unknown dimension: '{where + '.' if where else ''}{token}'"
+                 f" is not a key of {type(target).__name__}; valid keys: "
+                 f"{', '.join(fields)}")
+        value = getattr(target, token)
+        where += ("." if where else "") + token
+        if value is None:
+            fail(f"the base scenario has no '{where}' to vary (it is not "
+                 "set); set it in the scenario first")
+        if last:
+            if isinstance(value, bool) or not (
+                    isinstance(value, (int, float)) or (
+                        isinstance(value, list) and value and all(
+                            isinstance(v, (int, float)) for v in value))):
+                fail(f"'{where}' is not a number or a list of numbers; the "
+                     "base scenario cannot vary it")
+            return
+        target = value
+    fail("names nothing")  # pragma: no cover
+
+
+def _expand(values, n, fail):
+    if len(values) == 1:
+        return [float(values[0])] * n
+    if len(values) != n:
+        fail(f"the scenario's list has {len(values)} values, not 1 or {n}")
+    return [float(v) for v in values]
+
+
+def _check_mismatch(tokens, dim, n, plant, fail):
+    fields = [f.name for f in dataclasses.fields(Mismatch)]
+    if len(tokens) < 3 or tokens[2] not in fields:
+        fail(f"unknown dimension: robot.mismatch has the keys "
+             f"{', '.join(fields)}")
+    field, rest = tokens[2], tokens[3:]
+    links = _link_names(plant)
+    if field == "mass_scale":
+        if len(rest) > 1 or (rest and rest[0] not in links):
+            fail(f"robot.mismatch.mass_scale takes no index or one link name"
+                 f" of the true model: {', '.join(links)}")
+        if dim.range and dim.range[0] <= 0 or dim.choices and min(
+                dim.choices) <= 0:
+            fail("a mass scale must be > 0")
+    elif field == "com_offset":
+        ok = (len(rest) == 1 and rest[0] in (0, 1, 2)) or (
+            len(rest) == 2 and rest[0] in links and rest[1] in (0, 1, 2))
+        if not ok:
+            fail(f"robot.mismatch.com_offset is a 3-vector: name an axis, "
+                 f"com_offset[k] with k in 0, 1, 2 (every link), or "
+                 f"com_offset[LINK][k] with LINK one of {', '.join(links)}")
+    elif field in ("payload_mass", "payload_radius", "joint_damping"):
+        if rest:
+            fail(f"robot.mismatch.{field} takes no index")
+        lo = dim.range[0] if dim.range else min(dim.choices)
+        if lo < 0 or (field == "payload_radius" and lo <= 0):
+            fail(f"robot.mismatch.{field} must be "
+                 f"{'> 0' if field == 'payload_radius' else '>= 0'}")
+    elif field == "payload_offset":
+        if len(rest) != 1 or rest[0] not in (0, 1, 2):
+            fail("robot.mismatch.payload_offset is a 3-vector: name an axis"
+                 " k in 0, 1, 2")
+    else:
+        fail(f"robot.mismatch.{field} is not a number the campaign can "
+             "vary")
+
+
+# ---- sampling ------------------------------------------------------------------
+def unit_samples(campaign: Campaign) -> np.ndarray:
+    """(draws, dimensions) points in [0, 1): row i depends only on (seed,
+    i) for ``sobol`` (a scrambled Sobol sequence, a prefix of the same
+    sequence for any ``draws``) and ``random`` (numpy's generator seeded
+    with [seed, i]); ``lhs`` stratifies over all ``draws`` rows."""
+    from scipy.stats import qmc
+    d, n = len(campaign.dimensions), campaign.draws
+    if campaign.sampler == "random":
+        return np.array([np.random.default_rng([campaign.seed, i]).random(d)
+                         for i in range(n)])
+    if campaign.sampler == "lhs":
+        return qmc.LatinHypercube(d, rng=campaign.seed).random(n)
+    with warnings.catch_warnings():
+        # Sobol's balance needs a power of 2; other counts still work.
+        warnings.simplefilter("ignore", UserWarning)
+        return qmc.Sobol(d, scramble=True, rng=campaign.seed).random(n)
+
+
+def dimension_value(dim: Dimension, u: float) -> float:
+    """The value of ``dim`` at the unit coordinate u ∈ [0, 1)."""
+    if dim.choices:
+        k = len(dim.choices)
+        return float(dim.choices[min(int(u * k), k - 1)])
+    lo, hi = dim.range
+    if dim.log:
+        return float(lo * (hi / lo) ** u)
+    return float(lo + u * (hi - lo))
+
+
+def draw_values(campaign: Campaign) -> list[dict]:
+    """Every draw's {dimension name: value}, in draw order."""
+    units = unit_samples(campaign)
+    return [{dim.name: dimension_value(dim, u) for dim, u in
+             zip(campaign.dimensions, row)} for row in units]
+
+
+# ---- the results folder ---------------------------------------------------------
+def _resolved_texts(campaign: Campaign, scenario: Scenario) -> tuple[str, str]:
+    plain = dataclasses.replace(campaign, scenario="scenario.yaml",
+                                duration=0.0,
+                                controllers=[c.label for c in
+                                             scenario.controllers])
+    return yaml_dump_typed(plain), yaml_dump_typed(scenario)
+
+
+def _fingerprint(texts) -> str:
+    return hashlib.sha256("\n---\n".join(texts).encode()).hexdigest()
+
+
+def _atomic_write(path: Path, write) -> None:
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _atomic_text(path: Path, text: str) -> None:
+    _atomic_write(path, lambda tmp: Path(tmp).write_text(text,
+                                                         encoding="utf-8"))
+
+
+def prepare_folder(out, texts, *, resume: bool, force: bool) -> Path:
+    """Creates or checks the results folder; raises CampaignError (before
+    anything runs) when it exists and neither ``--resume`` nor ``--force``
+    applies, when ``--force`` points at something that is not a campaign
+    results folder, or when ``--resume`` finds another campaign there."""
+    out = Path(out)
+    if resume and force:
+        raise CampaignError("--resume and --force exclude each other")
+    fingerprint = _fingerprint(texts)
+    manifest = out / MANIFEST
+    if out.exists():
+        if not out.is_dir():
+            raise CampaignError(f"{out} is a file, not a results folder; "
+                                "choose another --out")
+        if not manifest.is_file():
+            if any(out.iterdir()):
+                raise CampaignError(
+                    f"{out} exists and is not a campaign results folder (no "
+                    f"{MANIFEST}); --force and --resume touch only those. "
+                    "Choose another --out")
+        elif resume:
+            stored = json.loads(manifest.read_text(encoding="utf-8"))
+            if stored.get("fingerprint") != fingerprint:
+                raise CampaignError(
+                    f"{out} holds a different campaign (its campaign.yaml or"
+                    " scenario.yaml differ from this one); --resume needs "
+                    "the same campaign. Use another --out, or --force to "
+                    "start over")
+            return out
+        elif force:
+            shutil.rmtree(out)
+        else:
+            raise CampaignError(
+                f"campaign results folder {out} exists; pass --resume to "
+                "finish it, --force to start over, or choose another --out")
+    out.mkdir(parents=True, exist_ok=True)
+    _atomic_text(out / "campaign.yaml", texts[0])
+    _atomic_text(out / "scenario.yaml", texts[1])
+    _atomic_text(manifest, json.dumps(
+        {"kind": "rsdac-drake campaign results", "version": 1,
+         "fingerprint": fingerprint}, indent=2) + "\n")
+    return out
+
+
+def table_columns(campaign: Campaign) -> list[str]:
+    """The columns of runs.parquet / runs.csv, in order."""
+    return (["draw"] + [d.name for d in campaign.dimensions]
+            + ["controller", "status", "reason", "diverged"]
+            + [k for k in METRIC_KEYS if k != "diverged"]
+            + ["certificate_holds", "certificate_max_ratio",
+               "certificate_e_ball", "steps", "simulated_time", "wall_time",
+               "task_time", "worker_pid", "error"])
+
+
+def make_table(campaign: Campaign, rows: list[dict], order: list[str]):
+    """A pandas DataFrame of ``rows``, sorted by draw then controller
+    order, with fixed columns and dtypes."""
+    import pandas as pd
+    columns = table_columns(campaign)
+    frame = pd.DataFrame([{c: row.get(c) for c in columns} for row in rows],
+                         columns=columns)
+    rank = {label: i for i, label in enumerate(order)}
+    frame["_rank"] = frame["controller"].map(rank)
+    frame = frame.sort_values(["draw", "_rank"], kind="stable").drop(
+        columns="_rank").reset_index(drop=True)
+    text = ("controller", "status", "reason", "error")
+    for column in columns:
+        if column in text:
+            frame[column] = frame[column].fillna("").astype(str)
+        elif column in ("draw", "steps", "worker_pid"):
+            frame[column] = frame[column].astype("Int64")
+        elif column in ("diverged", "certificate_holds"):
+            frame[column] = frame[column].astype("boolean")
+        else:
+            frame[column] = frame[column].astype("float64")
+    return frame
+
+
+def write_table(out: Path, frame) -> None:
+    """runs.parquet then runs.csv, each replaced atomically."""
+    _atomic_write(out / "runs.parquet",
+                  lambda tmp: frame.to_parquet(tmp, index=False))
+    _atomic_write(out / "runs.csv",
+                  lambda tmp: frame.to_csv(tmp, index=False))
+
+
+def read_table(out: Path):
+    """The rows already in ``out/runs.parquet`` (None if there are none)."""
+    import pandas as pd
+    path = Path(out) / "runs.parquet"
+    return pd.read_parquet(path) if path.is_file() else None
+
+
+# ---- running ----------------------------------------------------------------------
+class CampaignProgress:
+    """A one-line progress bar on stderr: draws done (all their controllers
+    finished), draws per second, ETA; silent when stderr is not a terminal
+    unless ``always``."""
+
+    def __init__(self, stream=sys.stderr, always: bool = False):
+        self._stream = stream
+        self._enabled = always or stream.isatty()
+        self._last = 0.0
+
+    def __call__(self, done: int, total: int, elapsed: float,
+                 new: int) -> None:
+        if not self._enabled:
+            return
+        now = time.monotonic()
+        if now - self._last < 0.2 and done < total:
+            return
+        self._last = now
+        rate = new / elapsed if elapsed > 0 else 0.0
+        eta = (total - done) / rate if rate > 0 else float("nan")
+        filled = int(30 * done / total) if total else 30
+        eta_text = (time.strftime("%H:%M:%S", time.gmtime(eta))
+                    if math.isfinite(eta) else "--:--:--")
+        self._stream.write(f"\rcampaign [{'#' * filled}{'.' * (30 - filled)}]"
+                           f" {done}/{total} draws  {rate:5.2f} draws/s  "
+                           f"ETA {eta_text}")
+        if done >= total:
+            self._stream.write("\n")
+        self._stream.flush()
+
+
+def make_tasks(campaign: Campaign, scenario: Scenario,
+               values: list[dict]) -> list[dict]:
+    """One plain-data task per (draw, controller), in draw order."""
+    text = yaml_dump_typed(scenario)
+    context = [d.name for d in campaign.dimensions
+               if is_context_dimension(d.name)]
+    return [{"scenario": text, "folder": scenario.folder, "draw": i,
+             "values": draw, "context_dimensions": context,
+             "controller": config.label, "certify": campaign.certify,
+             "time_limit": campaign.draw_time_limit}
+            for i, draw in enumerate(values)
+            for config in scenario.controllers]
+
+
+def start_client(workers: int | None = None, scheduler: str | None = None):
+    """A Dask client: on the cluster at ``scheduler``, else on a new
+    LocalCluster of ``workers`` processes (default: the number of cores),
+    one thread each, on 127.0.0.1. Returns (client, cluster or None)."""
+    from dask.distributed import Client, LocalCluster
+    if scheduler:
+        try:
+            return Client(scheduler, timeout="20s"), None
+        except OSError as error:
+            raise CampaignError(f"--scheduler {scheduler}: cannot connect "
+                                f"({error}); is `dask scheduler` running "
+                                "there?") from None
+    workers = workers or os.cpu_count() or 1
+    if workers < 1:
+        raise CampaignError(f"--workers must be >= 1; got {workers}")
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                           processes=True, host="127.0.0.1",
+                           dashboard_address=None,
+                           silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+def run_campaign(campaign: Campaign, scenario: Scenario, out, *,
+                 client=None, workers: int | None = None,
+                 scheduler: str | None = None, resume: bool = False,
+                 force: bool = False, progress=None, on_row=None,
+                 batch_seconds: float = 5.0, timeout: float | None = None,
+                 report: bool = True):
+    """Runs the campaign on Dask and writes the results folder ``out``.
+
+    Args:
+        client: a ``dask.distributed.Client`` to use (else one is started,
+            see :func:`start_client`, and closed at the end).
+        resume: finish the campaign already in ``out`` (its finished rows
+            are kept, only the missing (draw, controller) runs are sent).
+        force: replace ``out`` if it is a campaign results folder.
+        progress: ``progress(draws_done, draws, seconds, draws_done_now)``.
+        on_row: called with each row as it arrives (tests use it to
+            interrupt or to kill a worker).
+        batch_seconds: the table is rewritten (atomically) at most this
+            often while rows arrive, and at the end or on an interruption.
+        timeout: seconds without a finished run after which the campaign
+            stops (TimeoutError), its rows so far written.
+        report: write summary.md and the plots at the end.
+
+    Returns the table (a pandas DataFrame). An interruption (Ctrl-C, an
+    exception from ``on_row``) writes the rows so far and re-raises.
+    """
+    from dask.distributed import as_completed
+    texts = _resolved_texts(campaign, scenario)
+    out = prepare_folder(out, texts, resume=resume, force=force)
+    order = [c.label for c in scenario.controllers]
+    tasks = make_tasks(campaign, scenario, draw_values(campaign))
+    previous = read_table(out) if resume else None
+    rows = [] if previous is None else _frame_rows(previous)
+    done = {(int(r["draw"]), r["controller"]) for r in rows}
+    todo = [t for t in tasks if (t["draw"], t["controller"]) not in done]
+    per_draw = {}
+    for row in rows:
+        per_draw[row["draw"]] = per_draw.get(row["draw"], 0) + 1
+    complete = sum(1 for count in per_draw.values() if count == len(order))
+    initial_complete = complete
+    own = client is None
+    cluster = None
+    if own and todo:
+        client, cluster = start_client(workers, scheduler)
+    start = time.perf_counter()
+    last_write = start
+    dirty = False
+    futures = []
+    try:
+        if todo:
+            token = uuid.uuid4().hex[:10]
+            futures = [client.submit(
+                run_task, task, pure=False, retries=0,
+                key=f"rsdac-campaign-{token}-{task['draw']}-"
+                f"{task['controller']}") for task in todo]
+            task_of = {f.key: t for f, t in zip(futures, todo)}
+            for future in as_completed(futures, timeout=timeout):
+                key = (future.key if isinstance(future.key, str)
+                       else str(future.key))
+                try:
+                    row = future.result()
+                except Exception as error:  # e.g. KilledWorker
+                    task = task_of[future.key]
+                    row = {"draw": task["draw"],
+                           "controller": task["controller"],
+                           **task["values"], "status": "error",
+                           "reason": f"{type(error).__name__}: {error}"}
+                del key
+                pair = (int(row["draw"]), row["controller"])
+                if pair in done:  # never twice, whatever Dask does
+                    continue
+                done.add(pair)
+                rows.append(row)
+                dirty = True
+                per_draw[pair[0]] = per_draw.get(pair[0], 0) + 1
+                if per_draw[pair[0]] == len(order):
+                    complete += 1
+                if progress is not None:
+                    progress(complete, campaign.draws,
+                             time.perf_counter() - start,
+                             complete - initial_complete)
+                if on_row is not None:
+                    on_row(row)
+                if time.perf_counter() - last_write >= batch_seconds:
+                    write_table(out, make_table(campaign, rows, order))
+                    last_write, dirty = time.perf_counter(), False
+    finally:
+        if dirty or not (out / "runs.parquet").is_file():
+            write_table(out, make_table(campaign, rows, order))
+        for future in futures:
+            if not future.done():
+                future.cancel()
+        if own and client is not None:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    frame = make_table(campaign, rows, order)
+    if report:
+        from .campaign_report import write_report
+        write_report(out, campaign, scenario, frame)
+    return frame
+
+
+def _frame_rows(frame) -> list[dict]:
+    rows = []
+    for record in frame.to_dict("records"):
+        rows.append({k: (None if _is_missing(v) else v)
+                     for k, v in record.items()})
+    return rows
+
+
+def _is_missing(value) -> bool:
+    import pandas as pd
+    try:
+        return bool(pd.isna(value))
+    except (TypeError, ValueError):
+        return False
+
+
+def main(args) -> int:
+    """The ``rsdac-drake campaign`` verb (``args`` from :mod:`argparse`)."""
+    campaign, scenario = load_campaign(args.campaign)
+    name = Path(args.campaign).stem
+    out = Path(args.out) if args.out else Path("results") / name
+    if args.workers is not None and args.workers < 1:
+        raise CampaignError(f"--workers must be >= 1; got {args.workers}")
+    frame = run_campaign(campaign, scenario, out, workers=args.workers,
+                         scheduler=args.scheduler, resume=args.resume,
+                         force=args.force, progress=CampaignProgress())
+    print((out / "summary.md").read_text(encoding="utf-8"))
+    print(f"wrote {out}/ ({len(frame)} runs)")
+    return 0

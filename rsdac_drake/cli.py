@@ -1,10 +1,12 @@
-"""The command line: ``rsdac-drake list | run | compare`` (also
+"""The command line: ``rsdac-drake list | run | compare | campaign`` (also
 ``python -m rsdac_drake``).
 
     rsdac-drake list
     rsdac-drake run SCENARIO [--controller NAME ...] [--out DIR] [--force]
                              [--duration S] [--meshcat] [--html FILE]
     rsdac-drake compare SCENARIO [--out DIR] [--force] [--duration S]
+    rsdac-drake campaign FILE [--out DIR] [--workers N | --scheduler ADDR]
+                              [--resume | --force]
 
 SCENARIO is a shipped scenario's name (``rsdac-drake list``) or the path of
 a YAML file (docs/scenarios.md). ``run`` runs one controller or all of them;
@@ -176,6 +178,24 @@ def _run(args, compare: bool) -> int:
     return 0
 
 
+def _add_campaign_verb(verbs) -> None:
+    sub = verbs.add_parser("campaign", help="run a campaign: many draws of "
+                           "a scenario's uncertainty and gains, on Dask "
+                           "(docs/campaigns.md)")
+    sub.add_argument("campaign", help="a campaign YAML file or a shipped "
+                     "campaign's name")
+    sub.add_argument("--out", help="results folder (default "
+                     "results/CAMPAIGN)")
+    sub.add_argument("--workers", type=int, help="local worker processes "
+                     "(default: the number of cores)")
+    sub.add_argument("--scheduler", help="the address of an existing Dask "
+                     "scheduler (tcp://host:8786) instead of local workers")
+    sub.add_argument("--resume", action="store_true", help="finish the "
+                     "campaign in --out without redoing finished draws")
+    sub.add_argument("--force", action="store_true", help="replace --out if "
+                     "it is a campaign results folder")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
         prog="rsdac-drake",
@@ -203,12 +223,16 @@ def main(argv=None) -> int:
                              "you press Enter)")
             sub.add_argument("--html", help="save a self-contained Meshcat "
                              "replay to this HTML file")
+    _add_campaign_verb(verbs)
     args = parser.parse_args(argv)
     try:
         if args.verb == "list":
             for scenario_name, description in list_scenarios():
                 print(f"{scenario_name:32} {description}")
             return 0
+        if args.verb == "campaign":
+            from .campaign import main as campaign_main
+            return campaign_main(args)
         return _run(args, compare=args.verb == "compare")
     except (ScenarioError, FileExistsError, FileNotFoundError) as error:
         print(f"rsdac-drake: error: {error}", file=sys.stderr)

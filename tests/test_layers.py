@@ -11,7 +11,8 @@ FLOORS = {
     "controller": 2, "feedforward": 2, "baselines": 2, "sampling": 2,
     "certificate": 2,
     "closed_loop": 3, "plots": 3,
-    "scenarios": 4, "results": 4, "demo": 4,
+    "scenarios": 4, "results": 4, "demo": 4, "campaign": 4,
+    "campaign_worker": 4, "campaign_report": 4,
     "cli": 5, "__main__": 5, "__init__": 5,
 }
 

@@ -1,0 +1,22 @@
+description: "iiwa 14 over the uncertainty box: every link's mass ±30 %, centres of mass ±1 cm, payload 0-3 kg, friction and disturbance ranges; RDAC and IDC on every draw"
+scenario: scenarios/iiwa14_box.yaml
+draws: 1024
+seed: 14
+sampler: sobol
+dimensions:
+  - {name: "robot.mismatch.mass_scale[iiwa_link_1]", range: [0.7, 1.3]}
+  - {name: "robot.mismatch.mass_scale[iiwa_link_2]", range: [0.7, 1.3]}
+  - {name: "robot.mismatch.mass_scale[iiwa_link_3]", range: [0.7, 1.3]}
+  - {name: "robot.mismatch.mass_scale[iiwa_link_4]", range: [0.7, 1.3]}
+  - {name: "robot.mismatch.mass_scale[iiwa_link_5]", range: [0.7, 1.3]}
+  - {name: "robot.mismatch.mass_scale[iiwa_link_6]", range: [0.7, 1.3]}
+  - {name: "robot.mismatch.mass_scale[iiwa_link_7]", range: [0.7, 1.3]}
+  - {name: "robot.mismatch.com_offset[0]", range: [-0.01, 0.01]}
+  - {name: "robot.mismatch.com_offset[1]", range: [-0.01, 0.01]}
+  - {name: "robot.mismatch.com_offset[2]", range: [-0.01, 0.01]}
+  - {name: robot.mismatch.payload_mass, range: [0.0, 3.0]}
+  - {name: uncertainty.friction.viscous, range: [0.0, 2.0]}
+  - {name: uncertainty.friction.coulomb, range: [0.0, 4.0]}
+  - {name: "uncertainty.sinusoids[0].amplitude", range: [0.0, 4.0]}
+controllers: [rdac, idc]
+draw_time_limit: 300.0

@@ -657,8 +657,6 @@ def run_campaign(campaign: Campaign, scenario: Scenario, out, *,
                 f"{task['controller']}") for task in todo]
             task_of = {f.key: t for f, t in zip(futures, todo)}
             for future in as_completed(futures, timeout=timeout):
-                key = (future.key if isinstance(future.key, str)
-                       else str(future.key))
                 try:
                     row = future.result()
                 except Exception as error:  # e.g. KilledWorker
@@ -667,7 +665,6 @@ def run_campaign(campaign: Campaign, scenario: Scenario, out, *,
                            "controller": task["controller"],
                            **task["values"], "status": "error",
                            "reason": f"{type(error).__name__}: {error}"}
-                del key
                 pair = (int(row["draw"]), row["controller"])
                 if pair in done:  # never twice, whatever Dask does
                     continue
@@ -726,9 +723,16 @@ def main(args) -> int:
     out = Path(args.out) if args.out else Path("results") / name
     if args.workers is not None and args.workers < 1:
         raise CampaignError(f"--workers must be >= 1; got {args.workers}")
-    frame = run_campaign(campaign, scenario, out, workers=args.workers,
-                         scheduler=args.scheduler, resume=args.resume,
-                         force=args.force, progress=CampaignProgress())
+    try:
+        frame = run_campaign(campaign, scenario, out, workers=args.workers,
+                             scheduler=args.scheduler, resume=args.resume,
+                             force=args.force, progress=CampaignProgress())
+    except KeyboardInterrupt:
+        done = read_table(out)
+        print(f"\ninterrupted: {0 if done is None else len(done)} runs are "
+              f"in {out}/runs.parquet; run the same command with --resume "
+              "to finish", file=sys.stderr)
+        return 130
     print((out / "summary.md").read_text(encoding="utf-8"))
     print(f"wrote {out}/ ({len(frame)} runs)")
     return 0

@@ -193,11 +193,6 @@ class TrueRobotDraw:
                 else:
                     self.com_offset[rest[0]] = float(value)
 
-    @property
-    def varies_payload(self) -> bool:
-        return self.base is not None and self.payload_mass != \
-            self.base.payload_mass
-
     def structural_mismatch(self, payload_varies: bool) -> Mismatch | None:
         """The mismatch a diagram is built with (its payload a placeholder
         when the payload mass is a context value)."""

@@ -12,7 +12,7 @@ each controller, interleaved, several times, and prints Markdown tables:
    every call), for 2 and 7 joints;
 3. how the cost grows with simulated duration.
 
-    python scripts/benchmark.py [--reps 3] [--duration 4] [--quick]
+    python scripts/benchmark.py [--reps 3] [--duration 4] [--quick] [--campaign]
 
 Controllers: ``rdac`` (online nominal model), ``rdac_table`` (the off-line
 feedforward table, paper feature ii), ``rdac_1khz`` (sampled at 1 kHz),
@@ -223,12 +223,22 @@ def sampled_table(reps, durations):
     return "\n".join(rows)
 
 
+def campaign_section(quick: bool) -> str:
+    """The campaign benchmark (scripts/benchmark_campaign.py)."""
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from benchmark_campaign import section
+    return section(quick)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--reps", type=int, default=3)
     parser.add_argument("--duration", type=float, default=4.0)
     parser.add_argument("--quick", action="store_true",
                         help="one repetition, 2 s, iiwa only")
+    parser.add_argument("--campaign", action="store_true",
+                        help="also run the campaign section "
+                        "(scripts/benchmark_campaign.py)")
     args = parser.parse_args(argv)
     reps, duration, robots = args.reps, args.duration, ("two_link", "iiwa14")
     durations = (2.0, 4.0, 8.0)
@@ -248,6 +258,9 @@ def main(argv=None) -> int:
           "plant)\n")
     print(sampled_table(reps, (2.0, 8.0) if args.quick else
                         (2.0, 8.0, 32.0)))
+    if args.campaign:
+        print("\n## Campaigns\n")
+        print(campaign_section(args.quick))
     return 0
 
 

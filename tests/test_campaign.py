@@ -254,6 +254,27 @@ def test_faults_are_rows_with_reasons(tmp_path):
     broken = run_task(dict(tasks[0], controller="nobody"))
     assert broken["status"] == "error" and broken["reason"]
     assert broken["draw"] == tasks[0]["draw"]
+    # The summary counts them and leaves them out of the ratios.
+    from rsdac_drake.campaign_report import ratios, summary_markdown
+    frame = cp.make_table(campaign, rows, ["rdac", "idc"])
+    summary = summary_markdown(campaign, scenario, frame)
+    n_div = sum(1 for r in rows if r["controller"] == "rdac"
+                and r["status"] == "diverged")
+    assert f"| rdac | {campaign.draws} | {campaign.draws - n_div} | " \
+        f"{n_div} | 0 | 0 |" in summary
+    assert set(ratios(frame, "rdac", "idc").index) == {
+        r["draw"] for r in rows if r["error_cap"] == 3.0}
+
+
+def test_progress_bar_shows_draws_rate_and_eta():
+    import io
+    stream = io.StringIO()
+    bar = cp.CampaignProgress(stream, always=True)
+    bar(5, 20, 10.0, 5)
+    bar(20, 20, 40.0, 20)
+    text = stream.getvalue()
+    assert "5/20 draws" in text and "0.50 draws/s" in text
+    assert "ETA 00:00:30" in text and text.endswith("\n")
 
 
 # ---- on the cluster ---------------------------------------------------------------

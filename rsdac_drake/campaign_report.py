@@ -142,6 +142,16 @@ def summary_markdown(campaign, scenario, frame) -> str:
     return "\n".join(lines)
 
 
+def _log_axis(axis, set_scale) -> None:
+    """A log axis for a log-sampled dimension, plain numbers, no minor
+    labels."""
+    from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
+    set_scale("log")
+    axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    axis.set_major_formatter(ScalarFormatter())
+    axis.set_minor_formatter(NullFormatter())
+
+
 def write_plots(out: Path, campaign, scenario, frame) -> list[Path]:
     """The campaign's PNGs in ``out``; returns their paths."""
     import matplotlib
@@ -180,9 +190,12 @@ def write_plots(out: Path, campaign, scenario, frame) -> list[Path]:
     rows = int(np.ceil(len(dims) / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows),
                              squeeze=False)
+    log = {d.name: d.log for d in campaign.dimensions}
     for ax, name in zip(axes.flat, dims):
         ax.scatter(values.loc[r.index, name], r["rms_ratio"], s=10,
                    alpha=0.7)
+        if log[name]:
+            _log_axis(ax.xaxis, ax.set_xscale)
         ax.axhline(1.0, color="k", lw=0.8, ls="--")
         ax.set_yscale("log")
         ax.set_xlabel(name, fontsize=8)
@@ -207,6 +220,10 @@ def write_plots(out: Path, campaign, scenario, frame) -> list[Path]:
         bar.set_label(f"log10 RMS ratio {rdac} / {idc} (blue: {rdac} wins)")
         ax.set_xlabel(dims[0])
         ax.set_ylabel(dims[1])
+        if log[dims[0]]:
+            _log_axis(ax.xaxis, ax.set_xscale)
+        if log[dims[1]]:
+            _log_axis(ax.yaxis, ax.set_yscale)
         ax.set_title(f"where {rdac} wins, and by how much")
         fig.tight_layout()
         written.append(out / "win_map.png")

@@ -93,6 +93,7 @@ class Campaign:
     dimensions: List[Dimension] = dataclasses.field(default_factory=list)
     controllers: List[str] = dataclasses.field(default_factory=list)
     duration: float = 0.0
+    log_period: float = 0.0
     draw_time_limit: float = 600.0
     certify: bool = True
 
@@ -178,14 +179,17 @@ def resolve(campaign: Campaign) -> Scenario:
             and campaign.draw_time_limit > 0):
         fail("draw_time_limit", f"must be > 0 (s of wall time per run); got "
              f"{campaign.draw_time_limit}")
-    if campaign.duration < 0 or not math.isfinite(campaign.duration):
-        fail("duration", f"must be >= 0 (0: the scenario's); got "
-             f"{campaign.duration}")
+    for key in ("duration", "log_period"):
+        value = getattr(campaign, key)
+        if value < 0 or not math.isfinite(value):
+            fail(key, f"must be >= 0 (0: the scenario's); got {value}")
     if not campaign.dimensions:
         fail("dimensions", "must list at least one dimension to vary")
     scenario = _base_scenario(campaign)
     if campaign.duration:
         scenario.duration = campaign.duration
+    if campaign.log_period:
+        scenario.log_period = campaign.log_period
     labels = [c.label for c in scenario.controllers]
     if campaign.controllers:
         unknown = [c for c in campaign.controllers if c not in labels]
@@ -413,7 +417,7 @@ def draw_values(campaign: Campaign) -> list[dict]:
 # ---- the results folder ---------------------------------------------------------
 def _resolved_texts(campaign: Campaign, scenario: Scenario) -> tuple[str, str]:
     plain = dataclasses.replace(campaign, scenario="scenario.yaml",
-                                duration=0.0,
+                                duration=0.0, log_period=0.0,
                                 controllers=[c.label for c in
                                              scenario.controllers])
     return yaml_dump_typed(plain), yaml_dump_typed(scenario)

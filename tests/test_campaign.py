@@ -105,6 +105,7 @@ BAD = [
     ("controllers: [rdac, pd]", "'controllers' names pd, not in the base"),
     ("scenario: nowhere_scenario", "no scenario named 'nowhere_scenario'"),
     ("drwas: 3", "unknown key 'drwas' (Campaign)"),
+    ("log_period: -0.01", "'log_period' must be >= 0"),
 ]
 
 
@@ -127,6 +128,7 @@ def test_shipped_campaigns_load():
     for name in names:
         campaign, scenario = cp.load_campaign(name)
         assert campaign.draws > 0 and scenario.controllers
+        assert scenario.log_period == campaign.log_period == 0.01
 
 
 # ---- sampling --------------------------------------------------------------------

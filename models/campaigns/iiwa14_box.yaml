@@ -19,4 +19,5 @@ dimensions:
   - {name: uncertainty.friction.coulomb, range: [0.0, 4.0]}
   - {name: "uncertainty.sinusoids[0].amplitude", range: [0.0, 4.0]}
 controllers: [rdac, idc]
+log_period: 0.01
 draw_time_limit: 300.0

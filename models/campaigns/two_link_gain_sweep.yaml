@@ -8,3 +8,4 @@ dimensions:
   - {name: gains.k_a, range: [5.0, 60.0], log: true}
 controllers: [rdac, idc]
 duration: 6.0
+log_period: 0.01

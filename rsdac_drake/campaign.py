@@ -623,8 +623,8 @@ def run_campaign(campaign: Campaign, scenario: Scenario, out, *,
             interrupt or to kill a worker).
         batch_seconds: the table is rewritten (atomically) at most this
             often while rows arrive, and at the end or on an interruption.
-        timeout: seconds without a finished run after which the campaign
-            stops (TimeoutError), its rows so far written.
+        timeout: seconds after which an unfinished campaign stops
+            (TimeoutError), its rows so far written (None: no limit).
         report: write summary.md and the plots at the end.
 
     Returns the table (a pandas DataFrame). An interruption (Ctrl-C, an

@@ -24,7 +24,7 @@ from rsdac_drake.scenarios import (make_scenario_controller, make_trajectory,
 
 distributed = pytest.importorskip("dask.distributed")
 
-TIMEOUT = 120.0  # s without a finished run: a hung cluster fails the test
+TIMEOUT = 300.0  # s per campaign: a hung cluster fails the test
 
 TINY = """\
 description: tiny test campaign

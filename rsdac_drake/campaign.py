@@ -62,7 +62,7 @@ class CampaignError(ScenarioError):
 
 SAMPLERS = ("sobol", "lhs", "random")
 MANIFEST = "campaign-manifest.json"
-VOLATILE_COLUMNS = ("wall_time", "task_time", "worker_pid")
+VOLATILE_COLUMNS = ("wall_time", "task_time", "cpu_time", "worker_pid")
 """Columns that differ from one run of a campaign to the next (timings,
 which process ran the row); every other column is bit-identical."""
 
@@ -494,7 +494,7 @@ def table_columns(campaign: Campaign) -> list[str]:
             + [k for k in METRIC_KEYS if k != "diverged"]
             + ["certificate_holds", "certificate_max_ratio",
                "certificate_e_ball", "steps", "simulated_time", "wall_time",
-               "task_time", "worker_pid", "error"])
+               "task_time", "cpu_time", "worker_pid", "error"])
 
 
 def make_table(campaign: Campaign, rows: list[dict], order: list[str]):

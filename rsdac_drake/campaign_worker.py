@@ -501,7 +501,7 @@ def run_task(task: dict) -> dict:
     """
     row = {"draw": task["draw"], "controller": task["controller"]}
     row.update(task["values"])
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     try:
         loop, draw = _loop(task)
         row.update(loop.run(draw, task["time_limit"]))
@@ -509,5 +509,6 @@ def run_task(task: dict) -> dict:
         row.update(status="error", reason=f"{type(error).__name__}: {error}",
                    error=traceback.format_exc(limit=3))
     row["task_time"] = time.perf_counter() - start
+    row["cpu_time"] = time.process_time() - cpu
     row["worker_pid"] = os.getpid()
     return row

@@ -124,13 +124,18 @@ def iiwa_table(folder, draws: int) -> str:
     by = frame.groupby("controller")
     sim = by["wall_time"].median()
     task = by["task_time"].median()
+    cpu = by["cpu_time"].median()
+    per_draw = float(frame["cpu_time"].sum()) / draws
     rows = ["| draws | wall (s) | draws per s | 1000 draws (min, "
-            "extrapolated) | RDAC simulation / task (s, median) | IDC "
-            "simulation / task (s, median) | finished runs |",
-            "|---|---|---|---|---|---|---|"]
+            "extrapolated) | RDAC simulation / task / CPU (s, median) | IDC "
+            "simulation / task / CPU (s, median) | CPU s per draw | 1000 "
+            "draws on 2 idle cores (min, from CPU time) | finished runs |",
+            "|---|---|---|---|---|---|---|---|---|"]
     rows.append(f"| {draws} | {wall:.1f} | {draws / wall:.3f} | "
                 f"{1000 * wall / draws / 60:.1f} | {sim['rdac']:.2f} / "
-                f"{task['rdac']:.2f} | {sim['idc']:.2f} / {task['idc']:.2f} |"
+                f"{task['rdac']:.2f} / {cpu['rdac']:.2f} | {sim['idc']:.2f} /"
+                f" {task['idc']:.2f} / {cpu['idc']:.2f} | {per_draw:.2f} | "
+                f"{1000 * per_draw / 2 / 60:.1f} |"
                 f" {int((frame['status'] == 'ok').sum())} / {len(frame)} |")
     return "\n".join(rows)
 

@@ -308,9 +308,15 @@ def check_dimension(scenario: Scenario, dim: Dimension, key: str, n: int,
                 target = found[0]
             where += f"[{token}]"
             continue
-        if isinstance(token, int) or not dataclasses.is_dataclass(target):
-            fail(f"'{where}' has no part [{token}]")
-        fields = [f.name for f in dataclasses.fields(target)]
+        if dataclasses.is_dataclass(target):
+            fields = [f.name for f in dataclasses.fields(target)]
+        elif hasattr(type(target), "__fields__"):  # a Drake config struct
+            fields = [f.name for f in type(target).__fields__]
+        else:
+            fields = []
+        if isinstance(token, int) or not fields:
+            fail(f"'{where}' has no part "
+                 f"{f'[{token}]' if isinstance(token, int) else token}")
         if token not in fields:
             fail(f"unknown dimension: '{where + '.' if where else ''}{token}'"
                  f" is not a key of {type(target).__name__}; valid keys: "

@@ -106,6 +106,11 @@ BAD = [
     ("scenario: nowhere_scenario", "no scenario named 'nowhere_scenario'"),
     ("drwas: 3", "unknown key 'drwas' (Campaign)"),
     ("log_period: -0.01", "'log_period' must be >= 0"),
+    ("dimensions:\n  - {name: simulator.acuracy, range: [1e-5, 1e-3]}",
+     "'simulator.acuracy' is not a key of SimulatorConfig; valid keys: "
+     "integration_scheme, max_step_size, accuracy"),
+    ("dimensions:\n  - {name: simulator.integration_scheme, choices: [1]}",
+     "'simulator.integration_scheme' is not a number"),
 ]
 
 

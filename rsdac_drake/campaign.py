@@ -32,6 +32,7 @@ import json
 import logging
 import math
 import os
+import re
 import shutil
 import sys
 import tempfile
@@ -50,9 +51,21 @@ from .campaign_worker import (is_context_dimension, parse_path, run_task,
                               set_value)
 from .metrics import METRIC_KEYS
 from .robots import Mismatch, load_plant
-from .scenarios import (CsvTable, ScenarioError, Scenario, _check_keys,
-                        _schema_fields, _TagLoader, load_scenario,
-                        scenarios_path, validate_scenario)
+from .scenarios import (CsvTable, ScenarioError, Scenario,
+                        _normalize_mapping, _schema_fields, _TagLoader,
+                        load_scenario, model_location, scenarios_path,
+                        validate_scenario)
+
+
+class _CampaignLoader(_TagLoader):
+    """The scenario loader's YAML reader, also reading 1e-5 (no dot) as a
+    number, as Drake's own YAML reader does."""
+
+
+_CampaignLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"))
 
 
 class CampaignError(ScenarioError):
@@ -130,15 +143,19 @@ def load_campaign(source) -> tuple[Campaign, Scenario]:
         raise CampaignError(f"campaign file not found: {path}")
     text = path.read_text(encoding="utf-8")
     try:
-        raw = yaml.load(text, Loader=_TagLoader) or {}
+        raw = yaml.load(text, Loader=_CampaignLoader) or {}
     except yaml.YAMLError as error:
         raise CampaignError(f"{path}: not valid YAML: {error}") from None
     if not isinstance(raw, dict):
         raise CampaignError(f"{path}: the top level must be a mapping; valid "
                             f"keys: {', '.join(_schema_fields(Campaign))}")
     try:
-        _check_keys(raw, Campaign, "")
-        campaign = yaml_load_typed(schema=Campaign, data=text)
+        # The scenario loader's checks: unknown keys, types (a number
+        # where a list of numbers is expected becomes a list of one).
+        normalized = _normalize_mapping(raw, _schema_fields(Campaign),
+                                        "Campaign", "")
+        campaign = yaml_load_typed(schema=Campaign,
+                                   data=yaml.safe_dump(normalized))
     except (RuntimeError, ValueError, TypeError) as error:
         raise CampaignError(f"{path}: {error}") from None
     campaign._folder = str(path.parent.resolve())
@@ -206,10 +223,9 @@ def resolve(campaign: Campaign) -> Scenario:
         path = Path(scenario.trajectory.path)
         if not path.is_absolute():
             scenario.trajectory.path = str(Path(scenario.folder) / path)
-    nominal = load_plant(scenario.robot.nominal_model)
-    true_url = scenario.robot.true_model or scenario.robot.nominal_model
-    true_plant = nominal if true_url == scenario.robot.nominal_model else \
-        load_plant(true_url)
+    nominal = load_plant(model_location(scenario))
+    true_plant = load_plant(model_location(scenario, "true_model")) \
+        if scenario.robot.true_model else nominal
     names = [d.name for d in campaign.dimensions]
     for index, dim in enumerate(campaign.dimensions):
         key = f"dimensions[{index}]"

@@ -21,6 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .results import markdown_cell, markdown_rows
+
 QUANTILES = (0.05, 0.5, 0.95)
 SUMMARY_METRICS = (
     ("rms_error", "RMS ‖e‖ after settling (rad)"),
@@ -33,24 +35,23 @@ SUMMARY_METRICS = (
 )
 
 
+def _text(value) -> str:
+    if value is None or (isinstance(value, float) and np.isnan(value)):
+        return "n/a"
+    if isinstance(value, float):
+        return f"{value:.3g}"
+    return str(value)
+
+
 def md_cell(value) -> str:
     """A value as a Markdown table cell (pipes escaped, no line breaks)."""
-    if value is None or (isinstance(value, float) and np.isnan(value)):
-        text = "n/a"
-    elif isinstance(value, float):
-        text = f"{value:.3g}"
-    else:
-        text = str(value)
-    return text.replace("\\", "\\\\").replace("|", "\\|").replace(
-        "\n", " ")
+    return markdown_cell(_text(value))
 
 
 def md_table(header, rows) -> str:
-    lines = ["| " + " | ".join(md_cell(h) for h in header) + " |",
-             "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(md_cell(v) for v in row) + " |"
-              for row in rows]
-    return "\n".join(lines)
+    """A valid Markdown table (:func:`rsdac_drake.results.markdown_rows`)."""
+    return markdown_rows([_text(h) for h in header],
+                         [[_text(v) for v in row] for row in rows])
 
 
 def _pair(scenario, frame):

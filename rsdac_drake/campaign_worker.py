@@ -50,7 +50,7 @@ from .closed_loop import ClosedLoopLog
 from .metrics import METRIC_KEYS, all_metrics
 from .robots import Mismatch, add_plant, load_plant, load_true_plant
 from .scenarios import (Scenario, _per_joint, make_scenario_controller,
-                        make_trajectory, make_uncertainty)
+                        make_trajectory, make_uncertainty, model_location)
 from .trajectories import DesiredTrajectorySource
 from .uncertainty import SensorNoise, TorqueLimiter, effort_limits_of
 
@@ -256,7 +256,7 @@ class ReusableLoop:
         config = next(c for c in scenario.controllers if c.label == label)
         self.config = config
         self.scenario = scenario
-        self.nominal = load_plant(scenario.robot.nominal_model)
+        self.nominal = load_plant(model_location(scenario))
         n = self.nominal.num_velocities()
         self.n = n
         self.trajectory = make_trajectory(scenario, n)
@@ -269,8 +269,7 @@ class ReusableLoop:
         controller = make_scenario_controller(
             config, self.nominal, self.params, self.trajectory, q_ref,
             scenario.duration)
-        self.true_url = (scenario.robot.true_model
-                         or scenario.robot.nominal_model)
+        self.true_url = model_location(scenario, "true_model")
         self.mismatch = mismatch
         builder = DiagramBuilder()
         plant, _ = add_plant(builder, self.true_url,

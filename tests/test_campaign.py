@@ -7,13 +7,13 @@ file stays cheap; every wait on the cluster is bounded."""
 
 import dataclasses
 import os
-import re
 import signal
 import textwrap
 
 import numpy as np
 import pytest
 
+from markdown_tables import check_table, tables
 from rsdac_drake import campaign as cp
 from rsdac_drake.campaign_worker import STATS, run_task
 from rsdac_drake.closed_loop import simulate_closed_loop
@@ -301,13 +301,13 @@ def test_reference_folder_and_summary(reference):
         assert (out / name).is_file(), name
     assert not (out / "win_map.png").exists()  # three dimensions vary
     assert cp.read_table(out).equals(frame)
-    # Every Markdown table row has as many unescaped pipes as its header.
+    # Every Markdown table is valid (the reader of test_markdown_tables).
     summary = (out / "summary.md").read_text(encoding="utf-8")
     assert "peak \\|T\\|" in summary
-    for block in re.findall(r"(?:^\|.*\|\n)+", summary, re.M):
-        counts = {len(re.findall(r"(?<!\\)\|", line))
-                  for line in block.splitlines()}
-        assert len(counts) == 1, block
+    found = tables(summary)
+    assert len(found) == 4
+    for table in found:
+        check_table(table)
     # Runs again from its own folder, and the resolved files match.
     again, scenario_again = cp.load_campaign(out / "campaign.yaml")
     assert cp._resolved_texts(again, scenario_again) == \

@@ -50,7 +50,9 @@ def _cluster(n):
     cluster = distributed.LocalCluster(
         n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
         dashboard_address=None, silence_logs=50)
-    return cluster, distributed.Client(cluster, timeout="60s")
+    client = distributed.Client(cluster, timeout="60s")
+    client.wait_for_workers(n, timeout=60)
+    return cluster, client
 
 
 @pytest.fixture(scope="module")

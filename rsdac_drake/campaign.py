@@ -564,7 +564,8 @@ class CampaignProgress:
     finished), draws per second, ETA; silent when stderr is not a terminal
     unless ``always``."""
 
-    def __init__(self, stream=sys.stderr, always: bool = False):
+    def __init__(self, stream=None, always: bool = False):
+        stream = sys.stderr if stream is None else stream
         self._stream = stream
         self._enabled = always or stream.isatty()
         self._last = 0.0

@@ -38,7 +38,9 @@ class ProgressBar:
     """A one-line progress bar on stderr, redrawn at most 10 times a
     second; silent when stderr is not a terminal unless ``always``."""
 
-    def __init__(self, stream=sys.stderr, always: bool = False):
+    def __init__(self, stream=None, always: bool = False):
+        # sys.stderr as it is now, not as it was when this module loaded.
+        stream = sys.stderr if stream is None else stream
         self._stream = stream
         self._enabled = always or stream.isatty()
         self._last = 0.0

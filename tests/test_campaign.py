@@ -322,14 +322,12 @@ def test_reference_folder_and_summary(reference):
 
 def test_one_and_two_workers_give_identical_tables(reference, tmp_path):
     campaign, scenario, frame, _ = reference
-    cluster, client = _cluster(1)
-    try:
-        one = cp.run_campaign(campaign, scenario, tmp_path / "one",
-                              client=client, timeout=TIMEOUT, report=False)
-    finally:
-        client.close(timeout=30)
-        cluster.close(timeout=30)
+    # The CLI's default path: run_campaign starts its own LocalCluster (one
+    # worker process here, on 127.0.0.1) and shuts it down when done.
+    one = cp.run_campaign(campaign, scenario, tmp_path / "one", workers=1,
+                          timeout=TIMEOUT, report=False)
     assert len(set(one["worker_pid"])) == 1
+    assert os.getpid() not in set(one["worker_pid"])
     assert len(set(frame["worker_pid"])) == 2
     assert _stable(one).equals(_stable(frame))
 

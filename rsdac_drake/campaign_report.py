@@ -6,7 +6,8 @@ controller)):
 - per controller, the 5 / 50 / 95 % quantiles of each metric over the runs
   that finished without diverging;
 - the per-draw ratio RDAC / IDC of the RMS error and of ∫‖T‖² dt (over the
-  draws where both finished), its quantiles and how often RDAC wins;
+  draws where both finished), its quantiles and how often RDAC wins (the
+  ratios themselves in ``ratios.csv``);
 - per controller, the runs that diverged, raised or hit the wall-time limit,
   and the rate at which Theorem 1's certificate holds;
 - ``rms_distribution.png``: the empirical CDF of the RMS error per
@@ -238,5 +239,13 @@ def write_report(out, campaign, scenario, frame) -> str:
     out = Path(out)
     text = summary_markdown(campaign, scenario, frame)
     (out / "summary.md").write_text(text, encoding="utf-8")
+    rdac, idc = _pair(scenario, frame)
+    if rdac is not None and idc is not None:
+        per_draw = ratios(frame, rdac, idc)
+        values = frame[frame["controller"] == rdac].set_index("draw")
+        table = values.loc[per_draw.index,
+                           [d.name for d in campaign.dimensions]]
+        table = table.join(per_draw).reset_index()
+        table.to_csv(out / "ratios.csv", index=False)
     write_plots(out, campaign, scenario, frame)
     return text

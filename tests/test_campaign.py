@@ -302,6 +302,12 @@ def test_reference_folder_and_summary(reference):
                  "rms_distribution.png", "ratio_vs_dimensions.png"):
         assert (out / name).is_file(), name
     assert not (out / "win_map.png").exists()  # three dimensions vary
+    import pandas as pd
+    per_draw = pd.read_csv(out / "ratios.csv")
+    rms = frame.pivot(index="draw", columns="controller",
+                      values="rms_error")
+    assert np.allclose(per_draw["rms_ratio"],
+                       (rms["rdac"] / rms["idc"]).to_numpy(), rtol=1e-12)
     assert cp.read_table(out).equals(frame)
     # Every Markdown table is valid (the reader of test_markdown_tables).
     summary = (out / "summary.md").read_text(encoding="utf-8")

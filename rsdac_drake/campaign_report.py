@@ -161,14 +161,21 @@ def write_plots(out: Path, campaign, scenario, frame) -> list[Path]:
     import matplotlib.pyplot as plt
     written = []
     order = list(dict.fromkeys(frame["controller"]))
+    from .plots import kind_colour
+    kinds = {c.label: c.kind for c in scenario.controllers}
+    seen = {}
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     for label in order:
+        kind = kinds.get(label, label)
+        seen[kind] = seen.get(kind, -1) + 1  # same kind: another dash
         values = np.sort(frame[(frame["controller"] == label)
                                & (frame["status"] == "ok")]["rms_error"]
                          .dropna().to_numpy(dtype=float))
         if values.size:
             ax.step(values, np.arange(1, values.size + 1) / values.size,
-                    where="post", label=f"{label} ({values.size} runs)")
+                    where="post", label=f"{label} ({values.size} runs)",
+                    color=kind_colour(kind),
+                    linestyle=("-", "--", "-.", ":")[seen[kind] % 4])
     ax.set_xscale("log")
     ax.set_xlabel("RMS ‖e‖ after settling (rad)")
     ax.set_ylabel("fraction of draws")

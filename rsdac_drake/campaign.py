@@ -14,7 +14,8 @@ writes the results folder:
   atomically after every batch;
 - ``campaign.yaml`` and ``scenario.yaml``: the campaign as resolved (it runs
   again as ``rsdac-drake campaign DIR/campaign.yaml``);
-- ``summary.md`` and plots (:mod:`rsdac_drake.campaign_report`);
+- ``summary.md``, ``ratios.csv`` and plots
+  (:mod:`rsdac_drake.campaign_report`);
 - ``campaign-manifest.json``: the marker that makes the folder a campaign
   results folder (``--force`` replaces nothing else; ``--resume`` checks the
   campaign is the same).

@@ -515,7 +515,8 @@ def table_columns(campaign: Campaign) -> list[str]:
     return (["draw"] + [d.name for d in campaign.dimensions]
             + ["controller", "status", "reason", "diverged"]
             + [k for k in METRIC_KEYS if k != "diverged"]
-            + ["certificate_holds", "certificate_max_ratio",
+            + ["certificate_verdict", "certificate_holds",
+               "certificate_max_ratio",
                "certificate_e_ball", "steps", "simulated_time", "wall_time",
                "task_time", "cpu_time", "worker_pid", "error"])
 
@@ -531,7 +532,8 @@ def make_table(campaign: Campaign, rows: list[dict], order: list[str]):
     frame["_rank"] = frame["controller"].map(rank)
     frame = frame.sort_values(["draw", "_rank"], kind="stable").drop(
         columns="_rank").reset_index(drop=True)
-    text = ("controller", "status", "reason", "error")
+    text = ("controller", "status", "reason", "error",
+            "certificate_verdict")
     for column in columns:
         if column in text:
             frame[column] = frame[column].fillna("").astype(str)

@@ -100,13 +100,17 @@ def summary_markdown(campaign, scenario, frame) -> str:
     rows = []
     for label in order:
         runs = frame[frame["controller"] == label]
-        cert = runs["certificate_holds"].dropna()
+        verdicts = runs["certificate_verdict"]
+        verdicts = verdicts[verdicts != ""]
+        held = int((verdicts == "holds").sum())
+        other = int((verdicts == "not applicable").sum())
         rows.append([label, len(runs), int((runs["status"] == "ok").sum()),
                      int((runs["status"] == "diverged").sum()),
                      int((runs["status"] == "timeout").sum()),
                      int((runs["status"] == "error").sum()),
-                     f"{int(cert.sum())} / {len(cert)}" if len(cert)
-                     else "n/a"])
+                     (f"{held} / {len(verdicts)} ({held / len(verdicts):.0%})"
+                      + (f", {other} not applicable" if other else ""))
+                     if len(verdicts) else "n/a"])
     lines.append(md_table(["controller", "runs", "finished", "diverged",
                            "wall-time limit", "raised",
                            "Theorem 1 holds"], rows))

@@ -329,6 +329,10 @@ class ReusableLoop:
             "tau_u": LogVectorOutput(uncertainty.GetOutputPort("uncertainty"),
                                      builder, period),
         }
+        # Theorem 1 is for the continuous law: a sampled RDAC run is "not
+        # applicable" without computing anything (as certify_run says).
+        self.not_applicable = (certify and config.kind == "rdac"
+                               and bool(config.sample_period))
         self.certify = (certify and config.kind == "rdac"
                         and not config.sample_period
                         and controller.HasOutputPort("adaptive_state"))
@@ -413,13 +417,23 @@ class ReusableLoop:
             row["reason"] = "a metric crossed the divergence cap"
         elif row["status"] == "diverged":
             row["diverged"] = True
+        if self.not_applicable:
+            row["certificate_verdict"] = "not applicable"
+            row["certificate_holds"] = False
         if self.certify and row["status"] == "ok" and t.size >= 3:
             true_context = self.true_plant.CreateDefaultContext()
             draw.apply(self.true_plant, true_context,
                        ModelInstanceIndex(
                            self.true_plant.num_model_instances() - 1))
+            noise = scenario.uncertainty.sensor_noise
+            noisy = noise is not None and (noise.position_std > 0.0
+                                           or noise.velocity_std > 0.0)
             cert = certify_run(log, self.true_plant, self.nominal,
-                               self.params, true_context=true_context)
+                               self.params, true_context=true_context,
+                               torque_limits=self.limits,
+                               sensor_noise=noisy,
+                               plant_time_step=scenario.robot.time_step)
+            row["certificate_verdict"] = cert.verdict
             row["certificate_holds"] = bool(cert.holds)
             row["certificate_max_ratio"] = float(cert.max_ratio)
             row["certificate_e_ball"] = float(cert.e_ball)

@@ -323,6 +323,10 @@ def test_reference_folder_and_summary(reference):
     # Certified RDAC rows carry the verdict and the bound.
     rdac = frame[frame["controller"] == "rdac"]
     assert rdac["certificate_holds"].notna().all()
+    assert set(rdac["certificate_verdict"]) <= {"holds", "fails",
+                                                "not applicable"}
+    assert (frame[frame["controller"] == "idc"]["certificate_verdict"]
+            == "").all()
     assert (rdac["certificate_e_ball"] > 0).all()
 
 

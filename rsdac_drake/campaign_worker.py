@@ -46,7 +46,7 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource, \
     LogVectorOutput
 
 from .certificate import certify_run
-from .closed_loop import ClosedLoopLog
+from .closed_loop import MONITOR_STEPS, ClosedLoopLog
 from .metrics import METRIC_KEYS, all_metrics
 from .robots import Mismatch, add_plant, load_plant, load_true_plant
 from .scenarios import (Scenario, _per_joint, make_scenario_controller,
@@ -361,12 +361,16 @@ class ReusableLoop:
         source = self.source
         start = time.perf_counter()
 
-        def monitor(root_context):
+        source_port = source.GetOutputPort("desired_state")
+
+        def check(root_context) -> bool:
+            """The divergence cap and the wall-time limit, as
+            simulate_closed_loop checks the cap (True: stop)."""
             t = root_context.get_time()
-            x = plant.GetOutputPort("state").Eval(
+            # The state read from the context (cheaper than its port).
+            x = plant.GetPositionsAndVelocities(
                 plant.GetMyContextFromRoot(root_context))
-            x_d = source.GetOutputPort("desired_state").Eval(
-                source.GetMyContextFromRoot(root_context))
+            x_d = source_port.Eval(source.GetMyContextFromRoot(root_context))
             e_norm = float(np.linalg.norm(x[:n] - x_d[:n]))
             if not (np.all(np.isfinite(x)) and e_norm <= cap):
                 status["status"] = "diverged"
@@ -374,20 +378,34 @@ class ReusableLoop:
                     f"‖e‖ = {e_norm:.3g} rad exceeded the cap {cap:g} at "
                     f"t = {t:.4g} s" if np.isfinite(e_norm) else
                     f"non-finite state at t = {t:.4g} s")
-                return EventStatus.ReachedTermination(diagram,
-                                                      status["reason"])
+                return True
             if time.perf_counter() - start > time_limit:
                 status["status"] = "timeout"
                 status["reason"] = (f"wall time passed the draw_time_limit "
                                     f"{time_limit:g} s at t = {t:.4g} s")
+                return True
+            return False
+
+        steps = [0]
+        did_nothing = EventStatus.DidNothing()
+
+        def monitor(root_context):
+            # Checked every MONITOR_STEPS steps, as simulate_closed_loop.
+            steps[0] += 1
+            if steps[0] < MONITOR_STEPS:
+                return did_nothing
+            steps[0] = 0
+            if check(root_context):
                 return EventStatus.ReachedTermination(diagram,
                                                       status["reason"])
-            return EventStatus.DidNothing()
+            return did_nothing
 
         simulator.set_monitor(monitor)
         try:
             simulator.Initialize()
             simulator.AdvanceTo(scenario.duration)
+            if status["status"] == "ok":
+                check(context)  # the steps since the last check
         except RuntimeError as error:
             status["status"] = "diverged"
             status["reason"] = f"simulation stopped: {error}"

@@ -28,6 +28,7 @@ logger.
 
     python scripts/benchmark.py [--reps 3] [--duration 4] [--quick]
                                 [--tables harness closed_loop ...]
+                                [--campaign]
 
 Controllers: ``rdac`` (online nominal model), ``rdac_table`` (the off-line
 feedforward table, paper feature ii), ``rdac_1khz`` (sampled at 1 kHz),
@@ -463,6 +464,13 @@ def targets_table(measured):
     return table
 
 
+def campaign_section(quick: bool) -> str:
+    """The campaign benchmark (scripts/benchmark_campaign.py)."""
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from benchmark_campaign import section
+    return section(quick)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--reps", type=int, default=3)
@@ -473,6 +481,9 @@ def main(argv=None) -> int:
                         default=list(TABLES),
                         help="the tables to measure (default: all); the "
                         "targets table follows from them")
+    parser.add_argument("--campaign", action="store_true",
+                        help="also run the campaign section "
+                        "(scripts/benchmark_campaign.py)")
     args = parser.parse_args(argv)
     reps, duration, robots = args.reps, args.duration, ("two_link", "iiwa14")
     durations = (2.0, 4.0, 8.0)
@@ -495,6 +506,9 @@ def main(argv=None) -> int:
     if "sampled" in args.tables:
         sampled_table(reps, (2.0, 8.0) if args.quick else (2.0, 8.0, 32.0))
     targets_table(measured)
+    if args.campaign:
+        print("\n## Campaigns\n")
+        print(campaign_section(args.quick))
     print(f"\n(benchmark took {time.perf_counter() - start:.0f} s of wall "
           f"time, {time.process_time() - cpu_start:.0f} s of CPU)")
     return 0

@@ -1,4 +1,11 @@
-"""The robust decentralized adaptive controller (RDAC) as a Drake LeafSystem."""
+"""The robust decentralized adaptive controller (RDAC) as a Drake Diagram.
+
+Like Drake's own ``InverseDynamicsController``, the controller is a Diagram
+of C++ blocks (the error signals, the nominal torque T^n) around one lean
+Python system, :class:`~rsdac_drake.robust_term.RobustTerm`, for the robust
+adaptive term T^r and its adaptive state. docs/theory.md ("Where the law is
+evaluated") draws the diagram.
+"""
 
 from __future__ import annotations
 
@@ -7,13 +14,17 @@ import math
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.multibody.tree import (ForceElementIndex,
+                                    UniformGravityFieldElement)
+from pydrake.systems.controllers import InverseDynamics
+from pydrake.systems.framework import (BasicVector, Diagram, DiagramBuilder,
+                                       LeafSystem, ValueProducer)
+from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
 
 from .dynamics import ManipulatorDynamics
 from .feedforward import NominalFeedforwardTable
-from .law import (adaptation_rate, regressor_powers, robust_term,
-                  tracking_signals)
 from .params import RdacParams
+from .robust_term import CHECKED_INPUTS, INPUTS, SIGNALS, RobustTerm
 
 
 def check_nominal_plant(plant, who: str) -> None:
@@ -93,26 +104,67 @@ class ControllerPorts:
         return self._actuation
 
 
-class _Solution:
-    """Everything the law computes at one context (the cache entry value).
-    Context.Clone() deep-copies it; its ManipulatorDynamics then clones the
-    nominal plant context, so each controller context has its own."""
+def undamped_context(plant: MultibodyPlant):
+    """A default context of ``plant`` with every joint's damping set to 0.
 
-    def __init__(self, plant: MultibodyPlant | None, n: int, m: int):
-        # The nominal plant's own context, one per controller context.
-        self.dynamics = (ManipulatorDynamics(plant) if plant is not None
-                         else None)
-        self.generalized_force = np.zeros(n)
-        self.actuation = np.zeros(n)
-        self.e_s = np.zeros(n)
-        self.T_n = np.zeros(n)
-        self.T_r = np.zeros(n)
-        self.phi_hat = np.zeros(2)
-        self.R_e_s = np.zeros(m)
-        self.state_rate = np.zeros(m)
+    Drake's ``InverseDynamics`` adds the plant's force elements, joint
+    damping included (+D v); the paper's T^n has no damping term, so the
+    controller's inverse dynamics run in this context."""
+    context = plant.CreateDefaultContext()
+    for index in plant.GetJointIndices():
+        joint = plant.get_joint(index)
+        if joint.num_velocities() > 0:
+            joint.SetDampingVector(context, np.zeros(joint.num_velocities()))
+    return context
 
 
-class RobustAdaptiveController(ControllerPorts, LeafSystem):
+def only_gravity_force_elements(plant: MultibodyPlant) -> bool:
+    """True if the plant's only force element is its uniform gravity field,
+    so that ``InverseDynamics`` in :func:`undamped_context` computes exactly
+    M(q) a + C(q, v) v + G(q)."""
+    return plant.num_force_elements() == 1 and isinstance(
+        plant.get_force_element(ForceElementIndex(0)),
+        UniformGravityFieldElement)
+
+
+class _ModelTorque(LeafSystem):
+    """M₀(q_d) ë_r + C₀(q_d, q̇_d) ė_r + G₀(q_d) from ManipulatorDynamics
+    (Python), for a nominal plant with force elements other than gravity
+    (springs, bushings, ...), which Drake's ``InverseDynamics`` would add
+    and the paper's model does not have. Input [q_d, q̇_d, ë_r, ė_r]."""
+
+    def __init__(self, plant: MultibodyPlant):
+        super().__init__()
+        self.set_name("nominal_model_torque")
+        n = plant.num_velocities()
+        self._n = n
+        self._input = self.DeclareVectorInputPort("u", BasicVector(4 * n))
+        # One plant context per controller context (deep-copied on Clone).
+        self._dynamics = self.DeclareCacheEntry(
+            description="the nominal plant's context",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(
+                    ManipulatorDynamics(plant)),
+                calc=lambda context, value: None),
+            prerequisites_of_calc={self.nothing_ticket()})
+        self.DeclareVectorOutputPort("y", BasicVector(n), self._calc)
+
+    def _calc(self, context, output):
+        n = self._n
+        u = self._input.Eval(context)
+        dynamics = self._dynamics.Eval(context)
+        output.SetFromVector(dynamics.manipulator_torque(
+            u[:n], u[n:2 * n], u[3 * n:], u[2 * n:3 * n]))
+
+
+# The polarization identity of docs/theory.md: with ID(q, w, a) = M(q) a +
+# C(q, w) w + G(q), M a + C(q, v) y + G = c₁ ID(q, v + s y, a) + c₂ ID(q,
+# r v + u y, a) for r = 2: c₁ = 4/3, c₂ = -1/3, s = 3/16, u = -3/8.
+_C1, _C2, _S, _U = 4.0 / 3.0, -1.0 / 3.0, 3.0 / 16.0, -3.0 / 8.0
+_R = 2.0
+
+
+class RobustAdaptiveController(ControllerPorts, Diagram):
     r"""Robust decentralized adaptive controller (RDAC), eqs. (2), (7)-(9).
 
     @system
@@ -149,23 +201,45 @@ class RobustAdaptiveController(ControllerPorts, LeafSystem):
     M₀, C₀, G₀ come from ``nominal_plant`` and are evaluated on the desired
     trajectory (q_d, q̇_d), never on the measured state. C₀ is the
     Christoffel-symbol Coriolis matrix (Property 2), so C₀(q_d, q̇_d) ė_r is
-    unique; it is computed by polarization of the plant's bias term. A robust
-    term whose denominator is exactly 0 contributes 0. ``generalized_force``
-    has the meaning of the output of that name of Drake's
-    InverseDynamicsController: connect it to the true plant's
+    unique. A robust term whose denominator is exactly 0 contributes 0.
+    ``generalized_force`` has the meaning of the output of that name of
+    Drake's InverseDynamicsController: connect it to the true plant's
     ``applied_generalized_force`` input, or connect ``actuation`` to its
     ``actuation`` input.
+
+    Where it is evaluated (a Diagram, like Drake's
+    InverseDynamicsController; docs/theory.md draws it):
+
+    - the error signals e, ė, e_s, ė_r, ë_r: C++ ``Multiplexer`` →
+      ``MatrixGain`` → ``Demultiplexer``;
+    - T^n online: two C++ ``InverseDynamics`` systems on the nominal plant,
+      by the polarization identity (ID(q, w, a) = M a + C(q, w) w + G)
+
+          M₀ ë_r + C₀ ė_r + G₀ = 4/3 ID(q_d, q̇_d + 3 ė_r / 16, ë_r)
+                               - 1/3 ID(q_d, 2 q̇_d - 3 ė_r / 8, ë_r),
+
+      in a context of the nominal plant with its joint damping set to 0
+      (``InverseDynamics`` would add D w). A nominal plant with other force
+      elements than gravity (springs, bushings: ``InverseDynamics`` would
+      add them too) gets this term from ``ManipulatorDynamics`` in a small
+      Python system instead;
+    - T^n with ``feedforward``: a C++ ``TrajectoryAffineSystem``
+      (:meth:`NominalFeedforwardTable.affine_system`);
+    - T^r, T = T^n + T^r and [â, b̂]: one Python LeafSystem,
+      :class:`~rsdac_drake.robust_term.RobustTerm`, which checks every
+      value before a torque leaves the controller.
 
     Args:
         nominal_plant: a finalized, fully actuated float MultibodyPlant with
             nq == nv == number of actuators: the model the controller
-            believes in (M₀, C₀, G₀). It is not owned; keep it alive. The
-            controller keeps one context for it per controller context (in a
-            cache entry), so one controller serves many simulator contexts.
+            believes in (M₀, C₀, G₀). It is not owned; keep it alive. Its
+            default parameters are used (the inverse-dynamics blocks copy a
+            context of it when the controller is built).
         params: the design parameters (:class:`RdacParams`).
         feedforward: optional :class:`NominalFeedforwardTable` along the
             desired trajectory (paper feature ii). When given, M₀, C₀, G₀ are
-            read from it at the context time instead of being computed online.
+            read from it at the context time instead of being computed
+            online; a time outside its span raises RuntimeError.
         use_robust_term: if False, T^r ≡ 0 (the "nominal only" baseline);
             [â, b̂] still follow (7), (8) as a diagnostic.
         sample_period: None (default) for the continuous-time law above.
@@ -175,17 +249,19 @@ class RobustAdaptiveController(ControllerPorts, LeafSystem):
             discrete state, updated by the exact solution of (7), (8) over
             one period with the sample's R ‖e_s‖ held:
             ĝ_{k+1} = e^{-λωh} ĝ_k + (1 - e^{-λωh}) R_kᵀ ‖e_s,k‖ / ω.
-            All outputs are then held sample values (no direct feedthrough).
+            All outputs are then held sample values (no direct feedthrough),
+            and T^n is evaluated at the samples only.
         computation_delay: with ``sample_period``, apply the torque computed
             at sample k only from sample k + 1 on (one-sample delay, as a
             real control loop has). ``generalized_force`` and ``actuation``
             are delayed; the diagnostic outputs show sample k's values.
 
-    State: continuous [â (3), b̂ (p + 1)] by default. Sampled: discrete group
-    0 = [â, b̂]; group 1 = the held sample [T, T^n, T^r, e_s, φ̂_r, φ̂_u]
-    (4n + 2); with ``computation_delay``, group 2 = the applied torque (n).
-    An initialization event fills the held values with the sample at the
-    initial state (and, with a delay, the applied torque too).
+    State (all in the RobustTerm): continuous [â (3), b̂ (p + 1)] by
+    default. Sampled: discrete group 0 = [â, b̂]; group 1 = the held sample
+    [T, T^n, T^r, e_s, φ̂_r, φ̂_u] (4n + 2); with ``computation_delay``,
+    group 2 = the applied torque (n). An initialization event fills the
+    held values with the sample at the initial state (and, with a delay,
+    the applied torque too).
 
     Raises:
         ValueError: bad ``params`` or an unsuitable ``nominal_plant`` (the
@@ -200,7 +276,7 @@ class RobustAdaptiveController(ControllerPorts, LeafSystem):
                  use_robust_term: bool = True,
                  sample_period: float | None = None,
                  computation_delay: bool = False):
-        super().__init__()
+        Diagram.__init__(self)
         who = "RobustAdaptiveController"
         if not isinstance(params, RdacParams):
             raise ValueError(f"{who}: params must be an RdacParams; got "
@@ -229,108 +305,124 @@ class RobustAdaptiveController(ControllerPorts, LeafSystem):
             raise ValueError(
                 f"{who}: computation_delay=True needs a sample_period (a "
                 "one-sample delay is defined for the sampled controller)")
+        mu = params.per_joint("mu", n)
+        k_a = params.per_joint("k_a", n)
         self._sample_period = sample_period
-        self._computation_delay = bool(computation_delay)
         self._plant = nominal_plant
         self._params = params
         self._table = feedforward
-        self._use_robust_term = bool(use_robust_term)
         self._n = n
         self._p = int(params.p)
-        self._mu = params.per_joint("mu", n)
-        self._k_a = params.per_joint("k_a", n)
-        self._gamma_r = params.gamma_r()
-        self._gamma_u = params.gamma_u()
-        self._omega_r = float(params.omega_r)
-        self._omega_u = float(params.omega_u)
-        m = 3 + self._p + 1
-        # Γ and ω of eqs. (7), (8) over the whole state [â, b̂].
-        self._gamma = np.concatenate([self._gamma_r, self._gamma_u])
-        self._omega = np.concatenate([np.full(3, self._omega_r),
-                                      np.full(self._p + 1, self._omega_u)])
-        self._powers = np.concatenate([np.arange(3.0),
-                                       np.arange(self._p + 1.0)])
-        self._B_inv = actuation_inverse(nominal_plant)
-        self._num_states = m
 
-        initial_state = np.concatenate([params.a_hat_initial,
-                                        params.b_hat_initial])
-        if sample_period is None:
-            self.DeclareContinuousState(BasicVector(initial_state))
-            state_ticket = self.xc_ticket()
+        builder = DiagramBuilder()
+        leaf = builder.AddSystem(RobustTerm(
+            n, params, use_robust_term=use_robust_term,
+            sample_period=sample_period, computation_delay=computation_delay,
+            B_inv=actuation_inverse(nominal_plant),
+            time_span=None if feedforward is None else feedforward.time_span,
+            # The table's affine system is safe on NaN; inverse dynamics
+            # abort the process on a non-finite state: check before them.
+            check_inputs_first=feedforward is None))
+        self._leaf = leaf
+
+        # The inputs, stacked: u = [q, q̇, q_d, q̇_d, q̈_d] (5n).
+        inputs = builder.AddSystem(Multiplexer([2 * n, 2 * n, n]))
+        inputs.set_name("inputs")
+        for i, name in enumerate(CHECKED_INPUTS):
+            builder.ExportInput(inputs.get_input_port(i), name)
+        builder.Connect(inputs.get_output_port(), leaf.GetInputPort(INPUTS))
+
+        # The differences first, exactly (as a subtraction rounds them):
+        # d = [e, ė, q_d, q̇_d, q̈_d] = D u. So x = x_d gives e = ė = 0 and
+        # e_s exactly 0, as the law's ξ = 0 case needs.
+        I, Z, Mu, Ka = np.eye(n), np.zeros((n, n)), np.diag(mu), np.diag(k_a)
+        D = np.eye(5 * n)
+        D[:2 * n, 2 * n:4 * n] = -np.eye(2 * n)
+        differences = builder.AddSystem(MatrixGain(D))
+        differences.set_name("differences")
+        builder.Connect(inputs.get_output_port(),
+                        differences.get_input_port())
+
+        # The linear signals as rows over the blocks of d.
+        e = np.hstack([I, Z, Z, Z, Z])
+        e_dot = np.hstack([Z, I, Z, Z, Z])
+        e_s = e_dot + Mu @ e
+        q_d = np.hstack([Z, Z, I, Z, Z])
+        v_d = np.hstack([Z, Z, Z, I, Z])
+        a_d = np.hstack([Z, Z, Z, Z, I])
+        e_r_dot = v_d - Mu @ e
+        e_r_ddot = a_d - Mu @ e_dot
+        rest = np.vstack([e_s, e, e_dot])  # [e_s, e, ė] (3n)
+
+        if feedforward is not None:
+            model = builder.AddSystem(feedforward.affine_system())
+            model.set_name("nominal_feedforward_table")
+            model_inputs = [model.get_input_port()]
+            rows = [np.vstack([e_r_ddot, e_r_dot])]
+        elif only_gravity_force_elements(nominal_plant):
+            # T_model = c₁ ID(q_d, w₁, ë_r) + c₂ ID(q_d, w₂, ë_r).
+            context = undamped_context(nominal_plant)
+            ids = [builder.AddSystem(InverseDynamics(
+                nominal_plant, plant_context=context)) for _ in range(2)]
+            for i, system in enumerate(ids):
+                system.set_name(f"inverse_dynamics_{i + 1}")
+            rows = [np.vstack([q_d, v_d + _S * e_r_dot]),
+                    np.vstack([q_d, _R * v_d + _U * e_r_dot]),
+                    e_r_ddot]
+            model_inputs = [ids[0].get_input_port_estimated_state(),
+                            ids[1].get_input_port_estimated_state(),
+                            [ids[0].get_input_port_desired_acceleration(),
+                             ids[1].get_input_port_desired_acceleration()]]
+            model = ids
         else:
-            self.DeclareDiscreteState(BasicVector(initial_state))
-            self.DeclareDiscreteState(BasicVector(np.zeros(4 * n + 2)))
-            if self._computation_delay:
-                self.DeclareDiscreteState(BasicVector(np.zeros(n)))
-            self.DeclarePeriodicDiscreteUpdateEvent(
-                sample_period, 0.0, self._sample)
-            self.DeclareInitializationDiscreteUpdateEvent(
-                self._initialize_held)
-            state_ticket = self.xd_ticket()
-        # The leakage factors e^{-λωh} of the exact discretization.
-        if sample_period is not None:
-            self._decay = np.exp(-self._gamma * self._omega * sample_period)
+            model = builder.AddSystem(_ModelTorque(nominal_plant))
+            model_inputs = [model.get_input_port()]
+            rows = [np.vstack([q_d, v_d, e_r_ddot, e_r_dot])]
 
-        self._estimated_state = self.DeclareVectorInputPort(
-            "estimated_state", BasicVector(2 * n))
-        self._desired_state = self.DeclareVectorInputPort(
-            "desired_state", BasicVector(2 * n))
-        self._desired_acceleration = self.DeclareVectorInputPort(
-            "desired_acceleration", BasicVector(n))
+        signals = builder.AddSystem(MatrixGain(np.vstack(rows + [rest])))
+        signals.set_name("error_signals")
+        builder.Connect(differences.get_output_port(),
+                        signals.get_input_port())
+        split = builder.AddSystem(Demultiplexer(
+            [block.shape[0] for block in rows] + [3 * n]))
+        split.set_name("split")
+        builder.Connect(signals.get_output_port(), split.get_input_port())
+        for i, ports in enumerate(model_inputs):
+            for port in (ports if isinstance(ports, list) else [ports]):
+                builder.Connect(split.get_output_port(i), port)
 
-        plant_for_cache = None if feedforward is not None else nominal_plant
-        self._solution = self.DeclareCacheEntry(
-            description="RDAC solution (torques, e_s, φ̂, state rate)",
-            value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make(
-                    _Solution(plant_for_cache, n, m)),
-                calc=self._calc_solution),
-            prerequisites_of_calc={self.all_input_ports_ticket(),
-                                   state_ticket, self.time_ticket()})
+        # [T^n, e_s, e, ė] = gain · [model outputs..., e_s, e, ė].
+        models = model if isinstance(model, list) else [model]
+        weights = [_C1, _C2] if len(models) == 2 else [1.0]
+        stack = builder.AddSystem(Multiplexer([n] * len(models) + [3 * n]))
+        stack.set_name("stack")
+        for i, system in enumerate(models):
+            builder.Connect(system.get_output_port(0), stack.get_input_port(i))
+        builder.Connect(split.get_output_port(len(rows)),
+                        stack.get_input_port(len(models)))
+        k = len(models)
+        gain = np.zeros((4 * n, (k + 3) * n))
+        for i, w in enumerate(weights):
+            gain[:n, i * n:(i + 1) * n] = w * I
+        gain[:n, k * n:(k + 1) * n] = -Ka
+        gain[n:, k * n:] = np.eye(3 * n)
+        law_inputs = builder.AddSystem(MatrixGain(gain))
+        law_inputs.set_name("nominal_torque_and_signals")
+        builder.Connect(stack.get_output_port(), law_inputs.get_input_port())
+        builder.Connect(law_inputs.get_output_port(),
+                        leaf.GetInputPort(SIGNALS))
 
-        if sample_period is None:
-            def declare(name, size, field):
-                def calc(context, output):
-                    output.SetFromVector(
-                        getattr(self._solution.Eval(context), field))
-                return self.DeclareVectorOutputPort(
-                    name, BasicVector(size), calc,
-                    prerequisites_of_calc={self._solution.ticket()})
-        else:
-            held = {"generalized_force": (1, slice(0, n)),
-                    "actuation": (1, slice(0, n)),
-                    "T_n": (1, slice(n, 2 * n)),
-                    "T_r": (1, slice(2 * n, 3 * n)),
-                    "e_s": (1, slice(3 * n, 4 * n)),
-                    "phi_hat": (1, slice(4 * n, 4 * n + 2))}
-            if self._computation_delay:
-                held["generalized_force"] = held["actuation"] = (
-                    2, slice(0, n))
+        for i in range(leaf.num_output_ports()):
+            port = leaf.get_output_port(i)
+            builder.ExportOutput(port, port.get_name())
+        builder.BuildInto(self)
 
-            def declare(name, size, field):
-                group, rows = held[field]
-                B_inv = self._B_inv if field == "actuation" else None
-                # (None also when B = I: then actuation is T itself.)
-
-                def calc(context, output):
-                    value = context.get_discrete_state(group).value()[rows]
-                    output.SetFromVector(
-                        value if B_inv is None else B_inv @ value)
-                return self.DeclareVectorOutputPort(
-                    name, BasicVector(size), calc,
-                    prerequisites_of_calc={self.xd_ticket()})
-
-        self._generalized_force = declare("generalized_force", n,
-                                          "generalized_force")
-        self._actuation = declare("actuation", n, "actuation")
-        declare("sliding_variable", n, "e_s")
-        declare("nominal_torque", n, "T_n")
-        declare("robust_torque", n, "T_r")
-        declare("bound_estimates", 2, "phi_hat")
-        self.DeclareVectorOutputPort(
-            "adaptive_state", BasicVector(m), self._calc_adaptive_state,
-            prerequisites_of_calc={state_ticket})
+        self._estimated_state = self.GetInputPort("estimated_state")
+        self._desired_state = self.GetInputPort("desired_state")
+        self._desired_acceleration = self.GetInputPort(
+            "desired_acceleration")
+        self._generalized_force = self.GetOutputPort("generalized_force")
+        self._actuation = self.GetOutputPort("actuation")
 
     # ---- accessors ----------------------------------------------------------
     @property
@@ -346,19 +438,23 @@ class RobustAdaptiveController(ControllerPorts, LeafSystem):
         """The sampling period h, or None for the continuous law."""
         return self._sample_period
 
-    def _adaptive_state(self, context) -> np.ndarray:
-        if self._sample_period is None:
-            return context.get_continuous_state_vector().CopyToVector()
-        return context.get_discrete_state(0).CopyToVector()
+    @property
+    def robust_term(self) -> RobustTerm:
+        """The Python system inside (T^r and [â, b̂]); its context is
+        ``controller.GetSubsystemContext(controller.robust_term, context)``.
+        """
+        return self._leaf
 
     def get_adaptive_state(self, context):
-        """(â, b̂) in ``context`` (this system's context)."""
-        x = self._adaptive_state(context)
+        """(â, b̂) in ``context`` (this controller's context)."""
+        x = self._leaf.adaptive_state(
+            self.GetSubsystemContext(self._leaf, context))
         return x[:3].copy(), x[3:].copy()
 
     def set_adaptive_state(self, context, a_hat, b_hat) -> None:
-        """Sets (â, b̂) in ``context``, after checking sizes and values (a
-        wrong-size state would abort the process inside Drake)."""
+        """Sets (â, b̂) in ``context`` (this controller's context), after
+        checking sizes and values (a wrong-size state would abort the
+        process inside Drake)."""
         a_hat = np.asarray(a_hat, dtype=float).reshape(-1)
         b_hat = np.asarray(b_hat, dtype=float).reshape(-1)
         if a_hat.size != 3 or b_hat.size != self._p + 1:
@@ -371,100 +467,5 @@ class RobustAdaptiveController(ControllerPorts, LeafSystem):
             raise ValueError(
                 "RobustAdaptiveController.set_adaptive_state: â and b̂ must "
                 f"be finite and >= 0; got â = {a_hat}, b̂ = {b_hat}")
-        if self._sample_period is None:
-            context.get_mutable_continuous_state_vector().SetFromVector(x)
-        else:
-            context.get_mutable_discrete_state(0).SetFromVector(x)
-
-    # ---- computation ------------------------------------------------------
-    def _calc_solution(self, context, abstract_value):
-        sol = abstract_value.get_mutable_value()
-        n = self._n
-        x, x_d, a_d = eval_finite_inputs(
-            "RobustAdaptiveController", context,
-            (self._estimated_state, self._desired_state,
-             self._desired_acceleration))
-        state = self._adaptive_state(context)
-        if not math.isfinite(state.sum()):
-            raise RuntimeError(
-                "RobustAdaptiveController: the adaptive state [â, b̂] has a "
-                f"non-finite value {state}; the integration diverged")
-        a_hat, b_hat = state[:3], state[3:]
-        q, v = x[:n], x[n:]
-        q_d, v_d = x_d[:n], x_d[n:]
-        t = context.get_time()
-
-        s = tracking_signals(q, v, q_d, v_d, a_d, self._mu)
-        if self._table is not None:
-            M0, C0, G0 = self._table.eval(t)
-            T_model = M0 @ s.e_r_ddot + C0 @ s.e_r_dot + G0
-        else:
-            # M₀(q_d) ë_r + C₀(q_d, q̇_d) ė_r + G₀(q_d), in one pass.
-            T_model = sol.dynamics.manipulator_torque(q_d, v_d, s.e_r_dot,
-                                                      s.e_r_ddot)
-        T_n = T_model - self._k_a * s.e_s
-
-        e_s_norm = math.sqrt(s.e_s @ s.e_s)
-        # [R_r, R_u] = ‖x_e‖^[0, 1, 2, 0, 1, ..., p], in one call.
-        R = regressor_powers(s.x_e_norm, self._powers)
-        phi_r = float(R[:3] @ a_hat)
-        phi_u = float(R[3:] @ b_hat)
-        if self._use_robust_term:
-            xi = self._params.xi(t)
-            T_r = (robust_term(phi_r, s.e_s, e_s_norm, xi)
-                   + robust_term(phi_u, s.e_s, e_s_norm, xi))
-        else:
-            T_r = np.zeros(n)
-        T = T_n + T_r
-        if not math.isfinite(T.sum()):
-            raise RuntimeError(
-                f"RobustAdaptiveController: the torque is not finite at t = "
-                f"{t} (T^n = {T_n}, T^r = {T_r}); the state or the gains "
-                "overflowed")
-
-        sol.generalized_force = T
-        sol.actuation = T if self._B_inv is None else self._B_inv @ T
-        sol.e_s = s.e_s
-        sol.T_n = T_n
-        sol.T_r = T_r
-        sol.phi_hat = np.array([phi_r, phi_u])
-        sol.R_e_s = R * e_s_norm
-        # Eqs. (7), (8) side by side: Γ (Rᵀ ‖e_s‖ − ω ĝ) for ĝ = [â, b̂].
-        sol.state_rate = adaptation_rate(self._gamma, R, e_s_norm,
-                                         self._omega, state)
-
-    def _calc_adaptive_state(self, context, output):
-        output.SetFromVector(self._adaptive_state(context))
-
-    def DoCalcTimeDerivatives(self, context, derivatives):
-        if self._sample_period is None:
-            derivatives.get_mutable_vector().SetFromVector(
-                self._solution.Eval(context).state_rate)
-
-    def _held_values(self, sol) -> np.ndarray:
-        return np.concatenate([sol.generalized_force, sol.T_n, sol.T_r,
-                               sol.e_s, sol.phi_hat])
-
-    def _initialize_held(self, context, discrete_state):
-        """At initialization, hold T(0) (and apply it, with a delay) so the
-        robot never sees a zero torque the loop did not compute."""
-        sol = self._solution.Eval(context)
-        discrete_state.get_mutable_vector(1).SetFromVector(
-            self._held_values(sol))
-        if self._computation_delay:
-            discrete_state.get_mutable_vector(2).SetFromVector(
-                sol.generalized_force)
-
-    def _sample(self, context, discrete_state):
-        """One sample: compute T_k, hold it, advance [â, b̂] by one period."""
-        sol = self._solution.Eval(context)
-        a_hat, b_hat = self.get_adaptive_state(context)
-        state = np.concatenate([a_hat, b_hat])
-        discrete_state.get_mutable_vector(0).SetFromVector(
-            self._decay * state
-            + (1.0 - self._decay) * sol.R_e_s / self._omega)
-        if self._computation_delay:
-            discrete_state.get_mutable_vector(2).SetFromVector(
-                context.get_discrete_state(1).value()[:self._n])
-        discrete_state.get_mutable_vector(1).SetFromVector(
-            self._held_values(sol))
+        self._leaf.set_adaptive_state(
+            self.GetMutableSubsystemContext(self._leaf, context), x)

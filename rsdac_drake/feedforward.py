@@ -13,12 +13,27 @@ knots, exact at the knots) instead of calling the nominal plant online.
 The table must cover every time the controller is evaluated at, and it must
 be built from the same desired trajectory that drives the controller's
 ``desired_state`` input.
+
+Inside the controller the table is a C++ ``TrajectoryAffineSystem``
+(:meth:`NominalFeedforwardTable.affine_system`): its output
+
+    y(t) = D(t) u + y0(t),  D(t) = [M₀(t), C₀(t)],  y0(t) = G₀(t),
+    u = [ë_r, ė_r],
+
+with D and y0 first-order B-splines whose control points are the knot
+values, which is the same linear interpolation as :meth:`eval`. It stores
+(2n² + n) doubles per knot: 840 bytes for the 7-joint iiwa, so a 10 s table
+with knots every millisecond (10 001 knots) takes 8.4 MB in the system, on
+top of the 9.5 MB of this object's arrays (q_d, v_d, M₀, C₀, G₀).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from pydrake.math import BsplineBasis
 from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.primitives import TrajectoryAffineSystem
+from pydrake.trajectories import BsplineTrajectory, PiecewisePolynomial
 
 from .dynamics import ManipulatorDynamics
 
@@ -99,17 +114,51 @@ class NominalFeedforwardTable:
         v_d = np.array([s[1] for s in samples])
         return cls.from_samples(nominal_plant, times, q_d, v_d)
 
+    @property
+    def time_span(self) -> tuple[float, float]:
+        """(times[0], times[-1]): the times the table may be evaluated at."""
+        return float(self.times[0]), float(self.times[-1])
+
+    def check_time(self, t: float) -> None:
+        """Raises RuntimeError if t is outside [times[0], times[-1]] (the
+        table never extrapolates)."""
+        first, last = self.time_span
+        if not (first <= t <= last):
+            raise RuntimeError(
+                f"NominalFeedforwardTable: time t = {t} is outside the "
+                f"table's span [{first}, {last}]; build the table over the "
+                "whole run")
+
+    def affine_system(self) -> TrajectoryAffineSystem:
+        """A stateless C++ ``TrajectoryAffineSystem`` with input
+        u = [ë_r, ė_r] (2n) and output M₀(t) ë_r + C₀(t) ė_r + G₀(t) (n),
+        interpolated in time as :meth:`eval` does (see the module
+        docstring for its memory).
+
+        Outside the table's span the B-splines hold their end values
+        (Drake clamps t); the controller checks the time itself, with
+        :meth:`check_time`, before it reads this system's output.
+        """
+        n, times = self.num_joints, self.times
+        basis = BsplineBasis(2, np.concatenate([times[:1], times,
+                                                times[-1:]]))
+        D = BsplineTrajectory(basis, [np.hstack([M, C]) for M, C in
+                                      zip(self.M0, self.C0)])
+        y0 = BsplineTrajectory(basis, [G.reshape(n, 1) for G in self.G0])
+
+        def empty(rows, cols):
+            return PiecewisePolynomial(np.zeros((rows, cols)))
+
+        return TrajectoryAffineSystem(empty(0, 0), empty(0, 2 * n),
+                                      empty(0, 1), empty(n, 0), D, y0)
+
     def eval(self, t: float):
         """(M₀, C₀, G₀) at time t: exact at a knot, linear between knots.
 
         Raises RuntimeError if t is outside [times[0], times[-1]].
         """
+        self.check_time(t)
         times = self.times
-        if not (times[0] <= t <= times[-1]):
-            raise RuntimeError(
-                f"NominalFeedforwardTable: time t = {t} is outside the "
-                f"table's span [{times[0]}, {times[-1]}]; build the table "
-                "over the whole run")
         k = int(np.searchsorted(times, t, side="right")) - 1
         k = min(k, times.size - 2)
         w = (t - times[k]) / (times[k + 1] - times[k])

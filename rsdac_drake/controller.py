@@ -19,12 +19,14 @@ from pydrake.multibody.tree import (ForceElementIndex,
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import (BasicVector, Diagram, DiagramBuilder,
                                        LeafSystem, ValueProducer)
-from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
+from pydrake.systems.primitives import (Demultiplexer, LinearSystem,
+                                        MatrixGain, Multiplexer)
 
 from .dynamics import ManipulatorDynamics
 from .feedforward import NominalFeedforwardTable
 from .params import RdacParams
-from .robust_term import CHECKED_INPUTS, INPUTS, SIGNALS, RobustTerm
+from .robust_term import (CHECKED, CHECKED_INPUTS, DIAGNOSTICS, SIGNALS,
+                          TORQUE_AND_DRIVE, RobustTerm)
 
 
 def check_nominal_plant(plant, who: str) -> None:
@@ -162,6 +164,9 @@ class _ModelTorque(LeafSystem):
 # r v + u y, a) for r = 2: c₁ = 4/3, c₂ = -1/3, s = 3/16, u = -3/8.
 _C1, _C2, _S, _U = 4.0 / 3.0, -1.0 / 3.0, 3.0 / 16.0, -3.0 / 8.0
 _R = 2.0
+
+OUTPUTS = ("generalized_force", "actuation") + DIAGNOSTICS + (
+    "adaptive_state",)
 
 
 class RobustAdaptiveController(ControllerPorts, Diagram):
@@ -315,27 +320,45 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
         self._p = int(params.p)
 
         builder = DiagramBuilder()
+        sampled = sample_period is not None
+        B_inv = actuation_inverse(nominal_plant)
         leaf = builder.AddSystem(RobustTerm(
             n, params, use_robust_term=use_robust_term,
             sample_period=sample_period, computation_delay=computation_delay,
-            B_inv=actuation_inverse(nominal_plant),
+            B_inv=B_inv,
             time_span=None if feedforward is None else feedforward.time_span,
-            # The table's affine system is safe on NaN; inverse dynamics
-            # abort the process on a non-finite state: check before them.
+            # The table's affine system computes NaN from NaN; inverse
+            # dynamics abort the process on it: check the inputs first.
             check_inputs_first=feedforward is None))
         self._leaf = leaf
+        m = leaf.num_adaptive_states
+        I, Z, Mu, Ka = np.eye(n), np.zeros((n, n)), np.diag(mu), np.diag(k_a)
 
-        # The inputs, stacked: u = [q, q̇, q_d, q̇_d, q̈_d] (5n).
+        # The continuous law's ĝ = [â, b̂]: a C++ LinearSystem,
+        # dĝ/dt = -Γω ĝ + Γ (R ‖e_s‖) (eqs. 7, 8), driven by the leaf.
+        self._adaptation = None
+        if not sampled:
+            gamma = np.concatenate([params.gamma_r(), params.gamma_u()])
+            omega = np.concatenate([np.full(3, float(params.omega_r)),
+                                    np.full(m - 3, float(params.omega_u))])
+            adaptation = builder.AddSystem(LinearSystem(
+                A=np.diag(-gamma * omega), B=np.diag(gamma), C=np.eye(m),
+                D=np.zeros((m, m))))
+            adaptation.set_name("adaptation")
+            adaptation.configure_default_state(leaf.initial_state)
+            self._adaptation = adaptation
+
+        # The inputs, stacked: u = [q, q̇, q_d, q̇_d, q̈_d] (5n), which the
+        # leaf checks.
         inputs = builder.AddSystem(Multiplexer([2 * n, 2 * n, n]))
         inputs.set_name("inputs")
         for i, name in enumerate(CHECKED_INPUTS):
             builder.ExportInput(inputs.get_input_port(i), name)
-        builder.Connect(inputs.get_output_port(), leaf.GetInputPort(INPUTS))
+        builder.Connect(inputs.get_output_port(), leaf.GetInputPort(CHECKED))
 
         # The differences first, exactly (as a subtraction rounds them):
-        # d = [e, ė, q_d, q̇_d, q̈_d] = D u. So x = x_d gives e = ė = 0 and
-        # e_s exactly 0, as the law's ξ = 0 case needs.
-        I, Z, Mu, Ka = np.eye(n), np.zeros((n, n)), np.diag(mu), np.diag(k_a)
+        # d = [e, ė, q_d, q̇_d, q̈_d]. So x = x_d gives e = ė = 0 and e_s
+        # exactly 0, as the law's ξ = 0 case needs.
         D = np.eye(5 * n)
         D[:2 * n, 2 * n:4 * n] = -np.eye(2 * n)
         differences = builder.AddSystem(MatrixGain(D))
@@ -355,28 +378,27 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
         rest = np.vstack([e_s, e, e_dot])  # [e_s, e, ė] (3n)
 
         if feedforward is not None:
-            model = builder.AddSystem(feedforward.affine_system())
-            model.set_name("nominal_feedforward_table")
-            model_inputs = [model.get_input_port()]
+            model = [builder.AddSystem(feedforward.affine_system())]
+            model[0].set_name("nominal_feedforward_table")
+            model_inputs = [[model[0].get_input_port()]]
             rows = [np.vstack([e_r_ddot, e_r_dot])]
         elif only_gravity_force_elements(nominal_plant):
             # T_model = c₁ ID(q_d, w₁, ë_r) + c₂ ID(q_d, w₂, ë_r).
             context = undamped_context(nominal_plant)
-            ids = [builder.AddSystem(InverseDynamics(
+            model = [builder.AddSystem(InverseDynamics(
                 nominal_plant, plant_context=context)) for _ in range(2)]
-            for i, system in enumerate(ids):
+            for i, system in enumerate(model):
                 system.set_name(f"inverse_dynamics_{i + 1}")
             rows = [np.vstack([q_d, v_d + _S * e_r_dot]),
                     np.vstack([q_d, _R * v_d + _U * e_r_dot]),
                     e_r_ddot]
-            model_inputs = [ids[0].get_input_port_estimated_state(),
-                            ids[1].get_input_port_estimated_state(),
-                            [ids[0].get_input_port_desired_acceleration(),
-                             ids[1].get_input_port_desired_acceleration()]]
-            model = ids
+            model_inputs = [[model[0].get_input_port_estimated_state()],
+                            [model[1].get_input_port_estimated_state()],
+                            [model[0].get_input_port_desired_acceleration(),
+                             model[1].get_input_port_desired_acceleration()]]
         else:
-            model = builder.AddSystem(_ModelTorque(nominal_plant))
-            model_inputs = [model.get_input_port()]
+            model = [builder.AddSystem(_ModelTorque(nominal_plant))]
+            model_inputs = [[model[0].get_input_port()]]
             rows = [np.vstack([q_d, v_d, e_r_ddot, e_r_dot])]
 
         signals = builder.AddSystem(MatrixGain(np.vstack(rows + [rest])))
@@ -388,33 +410,58 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
         split.set_name("split")
         builder.Connect(signals.get_output_port(), split.get_input_port())
         for i, ports in enumerate(model_inputs):
-            for port in (ports if isinstance(ports, list) else [ports]):
+            for port in ports:
                 builder.Connect(split.get_output_port(i), port)
 
-        # [T^n, e_s, e, ė] = gain · [model outputs..., e_s, e, ė].
-        models = model if isinstance(model, list) else [model]
-        weights = [_C1, _C2] if len(models) == 2 else [1.0]
-        stack = builder.AddSystem(Multiplexer([n] * len(models) + [3 * n]))
+        # [T^n, e_s, e, ė, (ĝ)] = gain · [model outputs..., e_s, e, ė, (ĝ)].
+        weights = [_C1, _C2] if len(model) == 2 else [1.0]
+        k = len(model)
+        g = 0 if sampled else m
+        stack = builder.AddSystem(Multiplexer(
+            [n] * k + [3 * n] + ([g] if g else [])))
         stack.set_name("stack")
-        for i, system in enumerate(models):
+        for i, system in enumerate(model):
             builder.Connect(system.get_output_port(0), stack.get_input_port(i))
         builder.Connect(split.get_output_port(len(rows)),
-                        stack.get_input_port(len(models)))
-        k = len(models)
-        gain = np.zeros((4 * n, (k + 3) * n))
+                        stack.get_input_port(k))
+        if g:
+            builder.Connect(self._adaptation.get_output_port(),
+                            stack.get_input_port(k + 1))
+        gain = np.zeros((4 * n + g, (k + 3) * n + g))
         for i, w in enumerate(weights):
             gain[:n, i * n:(i + 1) * n] = w * I
         gain[:n, k * n:(k + 1) * n] = -Ka
-        gain[n:, k * n:] = np.eye(3 * n)
+        gain[n:, k * n:] = np.eye(3 * n + g)
         law_inputs = builder.AddSystem(MatrixGain(gain))
         law_inputs.set_name("nominal_torque_and_signals")
         builder.Connect(stack.get_output_port(), law_inputs.get_input_port())
         builder.Connect(law_inputs.get_output_port(),
                         leaf.GetInputPort(SIGNALS))
 
-        for i in range(leaf.num_output_ports()):
-            port = leaf.get_output_port(i)
-            builder.ExportOutput(port, port.get_name())
+        if sampled:
+            for name in OUTPUTS:
+                builder.ExportOutput(leaf.GetOutputPort(name), name)
+        else:
+            torque = builder.AddSystem(Demultiplexer([n, m]))
+            torque.set_name("torque_and_drive")
+            builder.Connect(leaf.GetOutputPort(TORQUE_AND_DRIVE),
+                            torque.get_input_port())
+            builder.Connect(torque.get_output_port(1),
+                            self._adaptation.get_input_port())
+            T = torque.get_output_port(0)
+            builder.ExportOutput(T, "generalized_force")
+            if B_inv is None:
+                builder.ExportOutput(T, "actuation")
+            else:
+                actuation = builder.AddSystem(MatrixGain(B_inv))
+                actuation.set_name("actuation")
+                builder.Connect(T, actuation.get_input_port())
+                builder.ExportOutput(actuation.get_output_port(),
+                                     "actuation")
+            for name in DIAGNOSTICS:
+                builder.ExportOutput(leaf.GetOutputPort(name), name)
+            builder.ExportOutput(self._adaptation.get_output_port(),
+                                 "adaptive_state")
         builder.BuildInto(self)
 
         self._estimated_state = self.GetInputPort("estimated_state")
@@ -440,15 +487,21 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
 
     @property
     def robust_term(self) -> RobustTerm:
-        """The Python system inside (T^r and [â, b̂]); its context is
-        ``controller.GetSubsystemContext(controller.robust_term, context)``.
-        """
+        """The Python system inside (T^r, T and the checks)."""
         return self._leaf
+
+    def _adaptive_state_system(self):
+        # Continuous law: the C++ integrator; sampled: the leaf's group 0.
+        return self._adaptation or self._leaf
 
     def get_adaptive_state(self, context):
         """(â, b̂) in ``context`` (this controller's context)."""
-        x = self._leaf.adaptive_state(
-            self.GetSubsystemContext(self._leaf, context))
+        system = self._adaptive_state_system()
+        sub = self.GetSubsystemContext(system, context)
+        if self._sample_period is None:
+            x = sub.get_continuous_state_vector().CopyToVector()
+        else:
+            x = sub.get_discrete_state(0).CopyToVector()
         return x[:3].copy(), x[3:].copy()
 
     def set_adaptive_state(self, context, a_hat, b_hat) -> None:
@@ -467,5 +520,9 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
             raise ValueError(
                 "RobustAdaptiveController.set_adaptive_state: â and b̂ must "
                 f"be finite and >= 0; got â = {a_hat}, b̂ = {b_hat}")
-        self._leaf.set_adaptive_state(
-            self.GetMutableSubsystemContext(self._leaf, context), x)
+        system = self._adaptive_state_system()
+        sub = self.GetMutableSubsystemContext(system, context)
+        if self._sample_period is None:
+            sub.get_mutable_continuous_state_vector().SetFromVector(x)
+        else:
+            sub.get_mutable_discrete_state(0).SetFromVector(x)

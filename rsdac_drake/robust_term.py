@@ -255,9 +255,9 @@ class RobustTerm(LeafSystem):
         return signals[4 * self._n:]
 
     def _law(self, context, xi: float | None = None) -> tuple:
-        """The law at ``context``: (T, gain, signals, φ̂_r, φ̂_u, drive, ĝ)
-        with T^r = -gain e_s, signals = [T^n, e_s, e, ė, ...] and drive =
-        [R_r, R_u] ‖e_s‖ (a list of m floats). ``xi`` overrides ξ(t) (a
+        """The law at ``context``: (y, gain, signals, φ̂_r, φ̂_u, drive, ĝ)
+        with y = [T, drive], T^r = -gain e_s, signals = [T^n, e_s, e, ė,
+        ...] and drive = [R_r, R_u] ‖e_s‖ (a list of m floats). ``xi`` overrides ξ(t) (a
         sampled law may use its own). Raises RuntimeError, naming the
         culprit, unless every input, ĝ, T and the drive are finite.
 
@@ -314,21 +314,21 @@ class RobustTerm(LeafSystem):
             T = signals[:n]
         # T carries T^n (all inputs) and e_s; the drive carries ‖x_e‖; φ̂
         # carries ĝ: a non-finite value anywhere makes this sum non-finite.
-        if not math.isfinite(T.sum() + sum(drive) + phi_r + phi_u):
+        y = np.concatenate((T, drive))
+        if not math.isfinite(y.sum() + phi_r + phi_u):
             self._fail(context, signals)
-        return T, gain, signals, phi_r, phi_u, drive, state
+        return y, gain, signals, phi_r, phi_u, drive, state
 
     def _diagnostics(self, law: tuple) -> tuple:
         """(T, T^n, T^r, e_s, [φ̂_r, φ̂_u]) of a :meth:`_law` result."""
-        T, gain, signals, phi_r, phi_u = law[:5]
+        y, gain, signals, phi_r, phi_u = law[:5]
         n = self._n
         e_s = signals[n:2 * n]
         T_r = -gain * e_s if self._use_robust_term else np.zeros(n)
-        return T, signals[:n], T_r, e_s, np.array([phi_r, phi_u])
+        return y[:n], signals[:n], T_r, e_s, np.array([phi_r, phi_u])
 
     def _calc_torque_and_drive(self, context, output):
-        law = self._law(context)
-        output.SetFromVector(np.concatenate((law[0], law[5])))
+        output.SetFromVector(self._law(context)[0])
 
     # ---- sampled mode -----------------------------------------------------
     def _sample_law(self, context) -> tuple:
@@ -351,7 +351,7 @@ class RobustTerm(LeafSystem):
             self._held_values(law))
         if self._computation_delay:
             discrete_state.get_mutable_vector(2).SetFromVector(
-                np.asarray(law[0]))
+                law[0][:self._n])
 
     def _sample(self, context, discrete_state):
         """One sample: compute T_k, hold it, advance [â, b̂] by one period."""

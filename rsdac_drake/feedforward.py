@@ -23,8 +23,9 @@ Inside the controller the table is a C++ ``TrajectoryAffineSystem``
 with D and y0 first-order B-splines whose control points are the knot
 values, which is the same linear interpolation as :meth:`eval`. It stores
 (2n² + n) doubles per knot: 840 bytes for the 7-joint iiwa, so a 10 s table
-with knots every millisecond (10 001 knots) takes 8.4 MB in the system, on
-top of the 9.5 MB of this object's arrays (q_d, v_d, M₀, C₀, G₀).
+with knots every millisecond (10 001 knots) takes 8.4 MB of values (9.3 to
+9.8 MB measured) in each controller's system, on top of the 9.6 MB of this
+object's arrays (times, q_d, v_d, M₀, C₀, G₀).
 """
 
 from __future__ import annotations

@@ -257,13 +257,13 @@ class RobustTerm(LeafSystem):
     def _law(self, context, xi: float | None = None) -> tuple:
         """The law at ``context``: (y, gain, signals, φ̂_r, φ̂_u, drive, ĝ)
         with y = [T, drive], T^r = -gain e_s, signals = [T^n, e_s, e, ė,
-        ...] and drive = [R_r, R_u] ‖e_s‖ (a list of m floats). ``xi`` overrides ξ(t) (a
-        sampled law may use its own). Raises RuntimeError, naming the
+        ...] and drive = [R_r, R_u] ‖e_s‖ (a list of m floats). ``xi``
+        overrides ξ(t) (a sampled law may use its own). Raises RuntimeError, naming the
         culprit, unless every input, ĝ, T and the drive are finite.
 
         This runs once per evaluation of the controller, so it does the
-        least numpy work it can (docs/performance.md): the norms, φ̂ and
-        the gain in Python floats, two vector operations for T, one sum to
+        least numpy work it can: the norms (``math.hypot``), φ̂ and the
+        gain in Python floats, two vector operations for T, one sum to
         check everything (a NaN anywhere upstream reaches T, the drive or
         φ̂).
         """
@@ -281,12 +281,16 @@ class RobustTerm(LeafSystem):
                 self._fail_inputs(checked)
         signals = self._signals.Eval(context)
         n = self._n
-        state = self._adaptive_state(context, signals)
-        g = state.tolist()
+        values = signals.tolist()
+        if self._sampled:
+            state = context.get_discrete_state(0).value()
+            g = state.tolist()
+        else:
+            state = signals[4 * n:]
+            g = values[4 * n:]
         e_s = signals[n:2 * n]
-        x_e = signals[2 * n:4 * n]
-        e_s_norm = math.sqrt(e_s.dot(e_s))
-        x = math.sqrt(x_e.dot(x_e))  # ‖x_e‖
+        e_s_norm = math.hypot(*values[n:2 * n])
+        x = math.hypot(*values[2 * n:4 * n])  # ‖x_e‖
         # ‖e_s‖ ‖x_e‖^k for k = 0 .. max(2, p): the drive R ‖e_s‖ of (7), (8).
         powers = [e_s_norm]
         for _ in range(self._max_power):

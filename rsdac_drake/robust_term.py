@@ -11,10 +11,11 @@ Where [â, b̂] lives:
 
 - continuous law: in a C++ ``LinearSystem`` next to this system,
   dĝ/dt = -Γω ĝ + Γ (R ‖e_s‖) for ĝ = [â, b̂] (eqs. 7, 8 exactly), fed by
-  this system's ``torque_and_drive`` output and read back through its
-  ``checked`` input. So one evaluation of the controller runs one Python
-  callback (the torque and the drive together) and no Python derivative
-  callback (docs/performance.md measures why that matters);
+  this system's ``torque_and_drive`` output and read back at the end of
+  its ``signals`` input. So one evaluation of the controller runs one
+  Python callback (the torque and the drive together) and no Python
+  derivative callback (which costs 2 to 4 µs more per evaluation on
+  pydrake 1.51, about as much as the whole law's numpy work);
 - sampled law: here, as discrete state, with the held sample (below).
 """
 

@@ -260,6 +260,21 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
             at sample k only from sample k + 1 on (one-sample delay, as a
             real control loop has). ``generalized_force`` and ``actuation``
             are delayed; the diagnostic outputs show sample k's values.
+        sampling_remedy: with ``sample_period`` (default True), the
+            sampling-aware boundary layer, a deviation from the paper made
+            for sampling (docs/sampled.md): along each eigen-direction m_i
+            of M₀(q_d,k) = V diag(m_i) Vᵀ, ξ is raised to
+            ξ_i = max(ξ(t_k), h (φ̂_r² + φ̂_u²) / max(ρ m_i − h k_a,
+            ρ m_i/2)) (k_a its largest value; ρ = 1, ½ with
+            ``computation_delay``), and
+            T^r = −V diag(g_i) Vᵀ e_s, g_i = Σ φ̂² / (‖e_s‖ φ̂ + ξ_i).
+            The sampled loop's discrete gain h (k_a + φ̂²/ξ)/m then stays
+            ≤ ρ: it does not chatter, and the bounds cannot feed on their
+            own chattering and run away. The raise is O(h) and vanishes
+            as h → 0 (then T^r is eq. (9) bit for bit). False: the paper's
+            law sampled as is. Ignored by the continuous law. M₀(q_d,k)
+            comes from the table, or from ``ManipulatorDynamics`` (Python)
+            at the samples.
 
     State (all in the RobustTerm): continuous [â (3), b̂ (p + 1)] by
     default. Sampled: discrete group 0 = [â, b̂]; group 1 = the held sample
@@ -280,7 +295,8 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
                  feedforward: NominalFeedforwardTable | None = None,
                  use_robust_term: bool = True,
                  sample_period: float | None = None,
-                 computation_delay: bool = False):
+                 computation_delay: bool = False,
+                 sampling_remedy: bool = True):
         Diagram.__init__(self)
         who = "RobustAdaptiveController"
         if not isinstance(params, RdacParams):
@@ -313,6 +329,9 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
         mu = params.per_joint("mu", n)
         k_a = params.per_joint("k_a", n)
         self._sample_period = sample_period
+        # The sampling-aware boundary layer (docs/sampled.md): sampled only.
+        self._sampling_remedy = (sample_period is not None
+                                 and bool(sampling_remedy))
         self._plant = nominal_plant
         self._params = params
         self._table = feedforward
@@ -329,7 +348,11 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
             time_span=None if feedforward is None else feedforward.time_span,
             # The table's affine system computes NaN from NaN; inverse
             # dynamics abort the process on it: check the inputs first.
-            check_inputs_first=feedforward is None))
+            check_inputs_first=feedforward is None,
+            sampling_remedy=self._sampling_remedy,
+            k_a_max=float(np.max(k_a)), nominal_plant=nominal_plant,
+            inertia_table=(None if feedforward is None
+                           else (lambda t: feedforward.eval(t)[0]))))
         self._leaf = leaf
         m = leaf.num_adaptive_states
         I, Z, Mu, Ka = np.eye(n), np.zeros((n, n)), np.diag(mu), np.diag(k_a)
@@ -484,6 +507,12 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
     def sample_period(self) -> float | None:
         """The sampling period h, or None for the continuous law."""
         return self._sample_period
+
+    @property
+    def sampling_remedy(self) -> bool:
+        """True if the sampled law raises ξ to its sampling-aware boundary
+        layer (docs/sampled.md); always False for the continuous law."""
+        return self._sampling_remedy
 
     @property
     def robust_term(self) -> RobustTerm:

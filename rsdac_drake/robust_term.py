@@ -27,6 +27,8 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
+from .dynamics import ManipulatorDynamics
+from .law import sampled_loop_gain, sampled_robust_torque
 from .params import RdacParams
 
 WHO = "RobustAdaptiveController"
@@ -110,6 +112,13 @@ class RobustTerm(LeafSystem):
         B_inv: B⁻¹ for the sampled ``actuation`` output, None when B = I.
         time_span: (t_first, t_last) of a feedforward table, or None.
         check_inputs_first: check ``checked`` before reading ``signals``.
+        sampling_remedy: sampled law only: the sampling-aware boundary
+            layer of :func:`rsdac_drake.law.sampled_robust_torque` (a
+            deviation from the paper made for sampling, docs/sampled.md),
+            which needs M₀(q_d,k) at each sample: from ``inertia_table``
+            (a function t ↦ M₀) if given, else from ``nominal_plant``
+            (ManipulatorDynamics, one plant context per system context).
+        k_a_max: the largest per-joint k_a (for the remedy).
     """
 
     def __init__(self, n: int, params: RdacParams, *,
@@ -118,7 +127,11 @@ class RobustTerm(LeafSystem):
                  computation_delay: bool = False,
                  B_inv: np.ndarray | None = None,
                  time_span: tuple[float, float] | None = None,
-                 check_inputs_first: bool = True):
+                 check_inputs_first: bool = True,
+                 sampling_remedy: bool = False,
+                 k_a_max: float = 0.0,
+                 nominal_plant=None,
+                 inertia_table=None):
         super().__init__()
         self.set_name("robust_term")
         self._n = n
@@ -131,6 +144,11 @@ class RobustTerm(LeafSystem):
         self._B_inv = B_inv
         self._time_span = time_span
         self._check_inputs_first = bool(check_inputs_first)
+        self._sampling_remedy = (sample_period is not None
+                                 and bool(sampling_remedy))
+        self._k_a_max = float(k_a_max)
+        self._loop_gain = sampled_loop_gain(computation_delay)
+        self._inertia_table = inertia_table
         # ξ constant and no table: the law never needs the time.
         self._needs_time = time_span is not None or params.xi_beta != 0.0
         self._xi_alpha = float(params.xi_alpha)
@@ -184,6 +202,16 @@ class RobustTerm(LeafSystem):
                 declare(name, 2 if name == "bound_estimates" else n)
             return
 
+        if self._sampling_remedy and inertia_table is None:
+            # M₀(q_d,k) online: the nominal plant's own context, one per
+            # system context (deep-copied on Clone), used at samples only.
+            self._dynamics = self.DeclareCacheEntry(
+                description="the nominal plant's context (M₀ at samples)",
+                value_producer=ValueProducer(
+                    allocate=lambda: AbstractValue.Make(
+                        ManipulatorDynamics(nominal_plant)),
+                    calc=lambda context, value: None),
+                prerequisites_of_calc={self.nothing_ticket()})
         self.DeclareDiscreteState(BasicVector(self.initial_state))
         self.DeclareDiscreteState(BasicVector(np.zeros(4 * n + 2)))
         if self._computation_delay:
@@ -329,7 +357,10 @@ class RobustTerm(LeafSystem):
         y, gain, signals, phi_r, phi_u = law[:5]
         n = self._n
         e_s = signals[n:2 * n]
-        T_r = -gain * e_s if self._use_robust_term else np.zeros(n)
+        if len(law) > 7:  # the sampled remedy's T^r
+            T_r = law[7]
+        else:
+            T_r = -gain * e_s if self._use_robust_term else np.zeros(n)
         return y[:n], signals[:n], T_r, e_s, np.array([phi_r, phi_u])
 
     def _calc_torque_and_drive(self, context, output):
@@ -337,8 +368,29 @@ class RobustTerm(LeafSystem):
 
     # ---- sampled mode -----------------------------------------------------
     def _sample_law(self, context) -> tuple:
-        """The law at a sample instant t_k (see :meth:`_law`)."""
-        return self._law(context)
+        """The law at a sample instant t_k (see :meth:`_law`); with the
+        sampling remedy, T^r of :func:`~rsdac_drake.law.
+        sampled_robust_torque` (eq. 9 with ξ raised along the light
+        inertia directions of M₀(q_d,k)) as an eighth element."""
+        law = self._law(context)
+        if not (self._sampling_remedy and self._use_robust_term):
+            return law
+        y, gain, signals, phi_r, phi_u, drive, state = law
+        n = self._n
+        t = context.get_time()
+        if self._inertia_table is not None:
+            M0 = self._inertia_table(t)
+        else:
+            q_d = self._checked.Eval(context)[2 * n:3 * n]
+            M0 = self._dynamics.Eval(context).mass_matrix(q_d)
+        e_s = signals[n:2 * n]
+        T_r = sampled_robust_torque(phi_r, phi_u, e_s, drive[0],
+                                    self.xi(t), self._sample_period,
+                                    self._k_a_max, M0, self._loop_gain)
+        y = np.concatenate((signals[:n] + T_r, drive))
+        if not math.isfinite(y.sum()):
+            self._fail(context, signals)
+        return y, gain, signals, phi_r, phi_u, drive, state, T_r
 
     def _next_adaptive_state(self, law: tuple) -> np.ndarray:
         """ĝ_{k+1}: the exact solution of (7), (8) over one period."""

@@ -1,6 +1,7 @@
 """Today's RobustAdaptiveController before it became a Diagram (issue 12),
-kept verbatim as the reference: one Python LeafSystem evaluating the whole
-law with ManipulatorDynamics and the rsdac_drake.law functions. Tests pin
+kept verbatim as the reference (with issue 10's sampling-aware boundary
+layer): one Python LeafSystem evaluating the whole law with
+ManipulatorDynamics and the rsdac_drake.law functions. Tests pin
 the Diagram to it (tests/test_controller_diagram.py). Not part of the
 package."""
 
@@ -18,6 +19,7 @@ from rsdac_drake.controller import (ControllerPorts, actuation_inverse,
 from rsdac_drake.dynamics import ManipulatorDynamics
 from rsdac_drake.feedforward import NominalFeedforwardTable
 from rsdac_drake.law import (adaptation_rate, regressor_powers, robust_term,
+                             sampled_loop_gain, sampled_robust_torque,
                              tracking_signals)
 from rsdac_drake.params import RdacParams
 
@@ -109,6 +111,19 @@ class ReferenceRdac(ControllerPorts, LeafSystem):
             at sample k only from sample k + 1 on (one-sample delay, as a
             real control loop has). ``generalized_force`` and ``actuation``
             are delayed; the diagnostic outputs show sample k's values.
+        sampling_remedy: with ``sample_period`` (default True), the
+            sampling-aware boundary layer, a deviation from the paper made
+            for sampling (docs/sampled.md): along each eigen-direction m_i
+            of M₀(q_d,k) = V diag(m_i) Vᵀ, ξ is raised to
+            ξ_i = max(ξ(t_k), h (φ̂_r² + φ̂_u²) / max(ρ m_i − h k_a,
+            ρ m_i/2)) (k_a its largest value; ρ = 1, ½ with
+            ``computation_delay``), and
+            T^r = −V diag(g_i) Vᵀ e_s, g_i = Σ φ̂² / (‖e_s‖ φ̂ + ξ_i).
+            The sampled loop's discrete gain h (k_a + φ̂²/ξ)/m then stays
+            ≤ ρ: it does not chatter, and the bounds cannot feed on their
+            own chattering and run away. The raise is O(h) and vanishes
+            as h → 0 (then T^r is eq. (9) bit for bit). False: the paper's
+            law sampled as is. Ignored by the continuous law.
 
     State: continuous [â (3), b̂ (p + 1)] by default. Sampled: discrete group
     0 = [â, b̂]; group 1 = the held sample [T, T^n, T^r, e_s, φ̂_r, φ̂_u]
@@ -128,7 +143,8 @@ class ReferenceRdac(ControllerPorts, LeafSystem):
                  feedforward: NominalFeedforwardTable | None = None,
                  use_robust_term: bool = True,
                  sample_period: float | None = None,
-                 computation_delay: bool = False):
+                 computation_delay: bool = False,
+                 sampling_remedy: bool = True):
         super().__init__()
         who = "RobustAdaptiveController"
         if not isinstance(params, RdacParams):
@@ -159,6 +175,10 @@ class ReferenceRdac(ControllerPorts, LeafSystem):
                 f"{who}: computation_delay=True needs a sample_period (a "
                 "one-sample delay is defined for the sampled controller)")
         self._sample_period = sample_period
+        # The sampling-aware boundary layer (docs/sampled.md): sampled only.
+        self._sampling_remedy = (sample_period is not None
+                                 and bool(sampling_remedy))
+        self._loop_gain = sampled_loop_gain(computation_delay)
         self._computation_delay = bool(computation_delay)
         self._plant = nominal_plant
         self._params = params
@@ -168,6 +188,7 @@ class ReferenceRdac(ControllerPorts, LeafSystem):
         self._p = int(params.p)
         self._mu = params.per_joint("mu", n)
         self._k_a = params.per_joint("k_a", n)
+        self._k_a_max = float(np.max(self._k_a))
         self._gamma_r = params.gamma_r()
         self._gamma_u = params.gamma_u()
         self._omega_r = float(params.omega_r)
@@ -275,6 +296,12 @@ class ReferenceRdac(ControllerPorts, LeafSystem):
         """The sampling period h, or None for the continuous law."""
         return self._sample_period
 
+    @property
+    def sampling_remedy(self) -> bool:
+        """True if the sampled law raises ξ to its sampling-aware boundary
+        layer (docs/sampled.md); always False for the continuous law."""
+        return self._sampling_remedy
+
     def _adaptive_state(self, context) -> np.ndarray:
         if self._sample_period is None:
             return context.get_continuous_state_vector().CopyToVector()
@@ -324,6 +351,7 @@ class ReferenceRdac(ControllerPorts, LeafSystem):
         t = context.get_time()
 
         s = tracking_signals(q, v, q_d, v_d, a_d, self._mu)
+        M0 = None
         if self._table is not None:
             M0, C0, G0 = self._table.eval(t)
             T_model = M0 @ s.e_r_ddot + C0 @ s.e_r_dot + G0
@@ -340,8 +368,17 @@ class ReferenceRdac(ControllerPorts, LeafSystem):
         phi_u = float(R[3:] @ b_hat)
         if self._use_robust_term:
             xi = self._params.xi(t)
-            T_r = (robust_term(phi_r, s.e_s, e_s_norm, xi)
-                   + robust_term(phi_u, s.e_s, e_s_norm, xi))
+            if self._sampling_remedy:
+                # Eq. (9) with ξ_i = max(ξ, h Φ̂² / max(ρ m_i − h k_a,
+                # ρ m_i / 2)) along each eigen-direction m_i of M₀(q_d,k).
+                if M0 is None:
+                    M0 = sol.dynamics.mass_matrix(q_d)
+                T_r = sampled_robust_torque(
+                    phi_r, phi_u, s.e_s, e_s_norm, xi, self._sample_period,
+                    self._k_a_max, M0, self._loop_gain)
+            else:
+                T_r = (robust_term(phi_r, s.e_s, e_s_norm, xi)
+                       + robust_term(phi_u, s.e_s, e_s_norm, xi))
         else:
             T_r = np.zeros(n)
         T = T_n + T_r

@@ -199,12 +199,14 @@ def test_table_pinned_to_reference(robot, mode, two_link, iiwa):
                        f"{robot} {mode} t={t}")
 
 
+@pytest.mark.parametrize("remedy", [True, False], ids=["remedy", "paper"])
 @pytest.mark.parametrize("delay", [False, True])
 @pytest.mark.parametrize("robot", ["two_link", "iiwa"])
-def test_sampled_pinned_to_reference(robot, delay, two_link, iiwa):
+def test_sampled_pinned_to_reference(robot, delay, remedy, two_link, iiwa):
     """The initialization event's held values and three periodic updates
     (exact discrete [â, b̂], the held sample, the delayed torque), online
-    and with the table."""
+    and with the table, with the sampling-aware boundary layer (the
+    default) and without it (the paper's law sampled as is)."""
     plant = {"two_link": two_link, "iiwa": iiwa}[robot]
     n = plant.num_velocities()
     traj = _sinusoid(n)
@@ -216,11 +218,24 @@ def test_sampled_pinned_to_reference(robot, delay, two_link, iiwa):
         params = _params(n, mode)
         new, c_new, old, c_old = _pair(
             plant, params, feedforward=feedforward, sample_period=2e-3,
-            computation_delay=delay)
+            computation_delay=delay, sampling_remedy=remedy)
+        assert new.sampling_remedy == remedy
         case = _random_case(rng, n, 2, traj, 0.25)
+        # Large bounds, so that the remedy raises ξ along light directions.
+        case = case[:4] + (30.0 * case[4], 30.0 * case[5])
         for system, context in ((new, c_new), (old, c_old)):
             _fix(system, context, *case)
             system.ExecuteInitializationEvents(context)
+        if remedy:  # it did: the paper's sampled law differs
+            paper = RobustAdaptiveController(
+                plant, params, feedforward=feedforward, sample_period=2e-3,
+                computation_delay=delay, sampling_remedy=False)
+            c_paper = paper.CreateDefaultContext()
+            _fix(paper, c_paper, *case)
+            paper.ExecuteInitializationEvents(c_paper)
+            assert not np.allclose(
+                paper.GetOutputPort("robust_torque").Eval(c_paper),
+                new.GetOutputPort("robust_torque").Eval(c_new), rtol=1e-3)
         for step in range(3):
             _assert_pinned(_outputs(new, c_new, derivatives=False),
                            _outputs(old, c_old, derivatives=False),

@@ -17,6 +17,7 @@ InverseDynamicsController ``generalized_force``.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time as _time
 from typing import Callable
 
@@ -39,6 +40,13 @@ from .uncertainty import SensorNoise, TorqueLimiter, UnstructuredUncertainty
 
 CONTROLLERS = ("rdac", "rdac_nominal", "idc")
 """Controller kinds :func:`make_controller` builds."""
+
+MONITOR_STEPS = 16
+"""The divergence cap and the progress callback of
+:func:`simulate_closed_loop` are checked every this many simulator steps
+and once at the end of the run. The simulator's monitor (a Python call
+after every step) only counts between checks (docs/performance.md, "The
+monitor")."""
 
 _DIAGNOSTICS = ("sliding_variable", "nominal_torque", "robust_torque",
                 "bound_estimates", "adaptive_state")
@@ -89,7 +97,9 @@ class ClosedLoopLog:
     output of the T_u block (the true plant's joint damping D q̇, also part
     of the paper's T_u, is not included: see ``certificate.joint_damping``);
     ``diagnostics`` holds RDAC's diagnostic outputs by port name (empty for
-    other controllers).
+    other controllers). ``wall_time`` and ``cpu_time`` (this process's CPU
+    seconds, which another program's load on the machine affects less) are
+    measured around the simulation itself, not the diagram's construction.
     """
 
     name: str
@@ -107,6 +117,7 @@ class ClosedLoopLog:
     num_derivative_evaluations: int = 0
     diverged: bool = False
     divergence_reason: str = ""
+    cpu_time: float = 0.0
 
     @property
     def e(self) -> np.ndarray:
@@ -157,10 +168,16 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
             is clipped to them before it reaches the plant. ``tau`` logs the
             commanded torque, ``diagnostics["saturated"]`` where it clipped.
         error_cap: stop the run, marked diverged, once ‖e‖ exceeds this (rad)
-            or the state is not finite. A controller that raises on a
-            non-finite input also ends the run as diverged. The logs up to
-            that point are returned.
-        progress: called with the simulated time after every step.
+            or the state is not finite. Checked every :data:`MONITOR_STEPS`
+            simulator steps and at the end of the run, so a run stops at
+            most that many steps after ‖e‖ first exceeds the cap (a run
+            that ends above the cap is always marked). A controller that
+            raises on a non-finite input, or an integrator that fails, also
+            ends the run as diverged. The logs up to that point are
+            returned.
+        progress: called with the simulated time every
+            :data:`MONITOR_STEPS` simulator steps, the last call with the
+            final time.
         meshcat: a ``pydrake.geometry.Meshcat`` to draw the true robot in.
         record_meshcat: with ``meshcat``, record the run and publish the
             recording at the end (``meshcat.StaticHtml()`` then saves a
@@ -260,42 +277,72 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
     plant.SetVelocities(plant_context, v_d0)
 
     status = {"diverged": False, "reason": ""}
-    if error_cap is not None or progress is not None:
+    source_port = source.GetOutputPort("desired_state")
+    plant_sub = plant.GetMyContextFromRoot
+    source_sub = source.GetMyContextFromRoot
+    reported = [None]
+
+    def check(root_context):
+        """The monitor's work: progress, then the divergence test (True
+        when the run must stop)."""
+        t = root_context.get_time()
+        if progress is not None and t != reported[0]:
+            reported[0] = t
+            progress(t)
+        if error_cap is None:
+            return False
+        # The plant's state read from the context (its state output port
+        # costs far more here: measured 300 µs against 9 µs).
+        x = plant.GetPositionsAndVelocities(plant_sub(root_context))
+        x_d = source_port.Eval(source_sub(root_context))
+        e = x[:n] - x_d[:n]
+        e_norm = math.sqrt(float(e @ e))
+        # A NaN or inf anywhere in x makes the sum non-finite.
+        if math.isfinite(float(x.sum())) and e_norm <= error_cap:
+            return False
+        e_norm = float(np.linalg.norm(e))
+        status["diverged"] = True
+        status["reason"] = (
+            f"‖e‖ = {e_norm:.3g} rad exceeded the cap {error_cap:g} at "
+            f"t = {t:.4g} s" if np.isfinite(e_norm) else
+            f"non-finite state at t = {t:.4g} s")
+        return True
+
+    monitored = error_cap is not None or progress is not None
+    if monitored:
+        did_nothing = EventStatus.DidNothing()
+        steps = [0]
+
         def monitor(root_context):
-            t = root_context.get_time()
-            if progress is not None:
-                progress(t)
-            if error_cap is not None:
-                x = plant.GetOutputPort("state").Eval(
-                    plant.GetMyContextFromRoot(root_context))
-                # The source's cached output: no second trajectory evaluation.
-                x_d = source.GetOutputPort("desired_state").Eval(
-                    source.GetMyContextFromRoot(root_context))
-                e_norm = float(np.linalg.norm(x[:n] - x_d[:n]))
-                if not (np.all(np.isfinite(x)) and e_norm <= error_cap):
-                    status["diverged"] = True
-                    status["reason"] = (
-                        f"‖e‖ = {e_norm:.3g} rad exceeded the cap "
-                        f"{error_cap:g} at t = {t:.4g} s"
-                        if np.isfinite(e_norm) else
-                        f"non-finite state at t = {t:.4g} s")
-                    return EventStatus.ReachedTermination(
-                        diagram, status["reason"])
-            return EventStatus.DidNothing()
+            # Counting is all a step pays for; the check runs every
+            # MONITOR_STEPS steps, so a run that blows up (steps shrinking
+            # in a stiff divergence) still stops soon after the cap.
+            steps[0] += 1
+            if steps[0] < MONITOR_STEPS:
+                return did_nothing
+            steps[0] = 0
+            if check(root_context):
+                return EventStatus.ReachedTermination(diagram,
+                                                      status["reason"])
+            return did_nothing
         simulator.set_monitor(monitor)
 
     if visualizer is not None and record_meshcat:
         visualizer.StartRecording()
     start = _time.perf_counter()
+    cpu_start = _time.process_time()
     try:
         simulator.Initialize()
         simulator.AdvanceTo(duration)
+        if monitored and not status["diverged"]:
+            check(context)  # the steps since the last check
     except RuntimeError as error:
         if error_cap is None:
             raise
         status["diverged"] = True
         status["reason"] = f"simulation stopped: {error}"
     wall_time = _time.perf_counter() - start
+    cpu_time = _time.process_time() - cpu_start
     if visualizer is not None and record_meshcat:
         visualizer.StopRecording()
         visualizer.PublishRecording()
@@ -311,7 +358,7 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         a_d=data("a_d"),
         tau=data("tau"), tau_u=data("tau_u"),
         diagnostics={k: data(k) for k in diagnostics},
-        wall_time=wall_time,
+        wall_time=wall_time, cpu_time=cpu_time,
         num_steps=simulator.get_num_steps_taken(),
         num_derivative_evaluations=(
             simulator.get_integrator().get_num_derivative_evaluations()),

@@ -32,10 +32,12 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource, \
 
 from .baselines import make_idc
 from .controller import RobustAdaptiveController
+from .events import EventSchedule
 from .params import RdacParams
 from .robots import Mismatch, add_plant
 from .trajectories import DesiredTrajectorySource
-from .uncertainty import SensorNoise, TorqueLimiter, UnstructuredUncertainty
+from .uncertainty import (SensorNoise, TorqueLimiter, UnstructuredUncertainty,
+                          effort_limits_of)
 
 CONTROLLERS = ("rdac", "rdac_nominal", "idc")
 """Controller kinds :func:`make_controller` builds."""
@@ -104,6 +106,8 @@ class ClosedLoopLog:
     num_derivative_evaluations: int = 0
     diverged: bool = False
     divergence_reason: str = ""
+    events: list = dataclasses.field(default_factory=list)
+    fault: str = ""
 
     @property
     def e(self) -> np.ndarray:
@@ -128,7 +132,8 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
                          error_cap: float | None = None,
                          progress: Callable[[float], None] | None = None,
                          meshcat=None,
-                         record_meshcat: bool = False) -> ClosedLoopLog:
+                         record_meshcat: bool = False,
+                         events=None) -> ClosedLoopLog:
     """Simulates ``controller`` on the true plant at ``true_url``.
 
     Args:
@@ -162,6 +167,10 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         record_meshcat: with ``meshcat``, record the run and publish the
             recording at the end (``meshcat.StaticHtml()`` then saves a
             self-contained replay).
+        events: events mid-run (:mod:`rsdac_drake.events`); the run is
+            simulated in segments between them. A controller that refuses a
+            NaN from a ``mode: nan`` dropout ends the run as a ``fault``
+            (logs kept up to it). ``diagnostics["impact"]`` logs the pulses.
     """
     if not (np.isfinite(duration) and duration > 0.0):
         raise ValueError(f"duration must be finite and > 0; got {duration!r}")
@@ -172,9 +181,13 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
                                       and error_cap > 0.0):
         raise ValueError(f"error_cap must be finite and > 0, or None; got "
                          f"{error_cap!r}")
+    schedule = None if not events else EventSchedule(events, duration)
     builder = DiagramBuilder()
     plant, scene_graph = add_plant(builder, true_url, time_step, mismatch)
     n = plant.num_velocities()
+    if schedule is not None:
+        schedule.check_plant(
+            plant, ModelInstanceIndex(plant.num_model_instances() - 1))
     if trajectory.num_joints != n:
         raise ValueError(f"the trajectory has {trajectory.num_joints} joints,"
                          f" the plant at {true_url} has {n}")
@@ -193,6 +206,9 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         builder.AddSystem(sensor_noise)
         builder.Connect(state, sensor_noise.GetInputPort("state"))
         measured = sensor_noise.GetOutputPort("noisy_state")
+    if schedule is not None:
+        measured = schedule.add_sensor_path(builder, measured,
+                                            controller)
     builder.Connect(measured, controller.GetInputPort("estimated_state"))
     builder.Connect(source.GetOutputPort("desired_state"),
                     controller.GetInputPort("desired_state"))
@@ -206,6 +222,10 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         limiter = builder.AddSystem(TorqueLimiter(torque_limits))
         builder.Connect(torque, limiter.GetInputPort("generalized_force"))
         applied = limiter.GetOutputPort("generalized_force")
+    if schedule is not None:
+        applied, impact = schedule.add_torque_path(
+            builder, applied, effort_limits_of(plant)
+            if torque_limits is None else torque_limits)
     builder.Connect(applied, adder.get_input_port(0))
     builder.Connect(uncertainty.GetOutputPort("generalized_force"),
                     adder.get_input_port(1))
@@ -235,6 +255,9 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         loggers["saturated"] = LogVectorOutput(
             limiter.GetOutputPort("saturated"), builder, log_period)
         diagnostics.append("saturated")
+    if schedule is not None:
+        loggers["impact"] = LogVectorOutput(impact, builder, log_period)
+        diagnostics.append("impact")
     diagram = builder.Build()
 
     simulator = Simulator(diagram)
@@ -256,7 +279,7 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
     plant.SetPositions(plant_context, q0)
     plant.SetVelocities(plant_context, v_d0)
 
-    status = {"diverged": False, "reason": ""}
+    status = {"diverged": False, "reason": "", "fault": ""}
     if error_cap is not None or progress is not None:
         def monitor(root_context):
             t = root_context.get_time()
@@ -286,12 +309,20 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
     start = _time.perf_counter()
     try:
         simulator.Initialize()
-        simulator.AdvanceTo(duration)
+        if schedule is None:
+            simulator.AdvanceTo(duration)
+        else:
+            schedule.advance(simulator, plant, controller, duration)
     except RuntimeError as error:
-        if error_cap is None:
+        if schedule is not None and schedule.nan_dropout_active(
+                context.get_time()):
+            status["fault"] = (f"fault at t = {context.get_time():.6g} s "
+                               f"(a NaN sensor dropout): {error}")
+        elif error_cap is None:
             raise
-        status["diverged"] = True
-        status["reason"] = f"simulation stopped: {error}"
+        else:
+            status["diverged"] = True
+            status["reason"] = f"simulation stopped: {error}"
     wall_time = _time.perf_counter() - start
     if visualizer is not None and record_meshcat:
         visualizer.StopRecording()
@@ -312,4 +343,5 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         num_steps=simulator.get_num_steps_taken(),
         num_derivative_evaluations=(
             simulator.get_integrator().get_num_derivative_evaluations()),
-        diverged=status["diverged"], divergence_reason=status["reason"])
+        diverged=status["diverged"], divergence_reason=status["reason"],
+        events=list(events or []), fault=status["fault"])

@@ -27,6 +27,8 @@ from pydrake.systems.analysis import SimulatorConfig
 
 from .baselines import (PdGravityController, SlidingModeController,
                         matched_pd_gains)
+from .events import (Derate, Impact, Payload, Restart,
+                     SensorDropout, validate_events)
 from .closed_loop import (ClosedLoopLog, default_simulator_config,
                           make_controller, simulate_closed_loop)
 from .feedforward import NominalFeedforwardTable
@@ -231,6 +233,8 @@ class Scenario:
     seed: int = 0
     simulator: SimulatorConfig = dataclasses.field(
         default_factory=default_simulator_config)
+    events: List[Union[Payload, SensorDropout, Derate, Impact, Restart]] = (
+        dataclasses.field(default_factory=list))
 
     @property
     def folder(self) -> str:
@@ -320,6 +324,21 @@ def _check_keys(data, schema, where: str) -> None:
             _check_keys(item, chosen, sub + ".")
 
 
+def _check_event_tags(events) -> None:
+    """Every ``events`` entry must carry its tag (!Payload, ...)."""
+    if events is None:
+        return
+    if not isinstance(events, list):
+        raise ScenarioError("'events' must be a list of tagged events "
+                            "(!Payload, !SensorDropout, !Derate, !Impact, "
+                            "!Restart)")
+    for index, item in enumerate(events):
+        if not (isinstance(item, dict) and "__tag__" in item):
+            raise ScenarioError(
+                f"'events[{index}]' needs a type tag: !Payload, "
+                "!SensorDropout, !Derate, !Impact or !Restart")
+
+
 def load_scenario(source) -> Scenario:
     """Loads a scenario from a file path, or a shipped scenario by name.
 
@@ -348,6 +367,7 @@ def load_scenario(source) -> Scenario:
                             f"{', '.join(_schema_fields(Scenario))}")
     try:
         _check_keys(raw, Scenario, "")
+        _check_event_tags(raw.get("events"))
         scenario = yaml_load_typed(schema=Scenario, data=text)
     except ScenarioError as error:
         raise ScenarioError(f"{path}: {error}") from None
@@ -398,6 +418,7 @@ def validate_scenario(scenario: Scenario) -> None:
                  "unique name")
         if config.sample_period < 0:
             fail(f"controllers[{index}].sample_period", "must be >= 0")
+    validate_events(scenario.events, scenario.duration)
 
 
 # ---- building ---------------------------------------------------------------
@@ -543,5 +564,5 @@ def run_scenario(scenario: Scenario, controllers=None, *, progress=None,
                 scenario.seed),
             torque_limits=limits, error_cap=scenario.error_cap,
             progress=callback, meshcat=meshcat,
-            record_meshcat=record_meshcat)
+            record_meshcat=record_meshcat, events=scenario.events)
     return logs

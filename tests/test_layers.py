@@ -9,7 +9,7 @@ FLOORS = {
     "params": 1, "law": 1, "dynamics": 1, "trajectories": 1,
     "uncertainty": 1, "robots": 1, "metrics": 1,
     "controller": 2, "feedforward": 2, "baselines": 2, "sampling": 2,
-    "certificate": 2,
+    "certificate": 2, "events": 2,
     "closed_loop": 3, "plots": 3,
     "scenarios": 4, "results": 4, "demo": 4,
     "cli": 5, "__main__": 5, "__init__": 5,

@@ -1,0 +1,692 @@
+"""Events mid-run: payload pick-up and drop, sensor dropout, actuator
+derating, impacts and controller restarts.
+
+A run with events is simulated in segments between the event times. At
+each boundary the simulator stops exactly there (``AdvanceTo``), the
+change is made in the context (the true plant's parameters, a held sensor
+value, an effort limit, a torque pulse, the controller's state), and the
+simulator is re-initialized (without initialization events) so the
+integrator never steps across a discontinuity. Up to an event's ``at`` a
+run is bit for bit the run without the event.
+
+- :class:`Payload`: from ``at`` on, ``link`` of the true robot carries a
+  solid sphere of ``mass`` kg (radius ``radius``) at ``offset`` (link
+  frame); it replaces what that link carried before, and ``mass: 0`` drops
+  it. The controller is not told.
+- :class:`SensorDropout`: for ``duration`` s the controller's
+  ``estimated_state`` holds its last value on ``joints`` (default all), both
+  q_i and q̇_i; ``mode: zero`` or ``mode: nan`` send zeros or NaN instead.
+  A controller refuses a NaN: the run ends as a reported fault, with its
+  logs up to the fault.
+- :class:`Derate`: from ``at`` on, the effort limits of ``joints`` (default
+  all) are ``factor`` times the rated ones (the scenario's torque limits,
+  or the true URDF's effort limits when the scenario has none).
+- :class:`Impact`: a torque pulse ``torque`` (N m per joint, one value or
+  one per joint) on the true robot's joints for ``duration`` s, like a
+  collision; it is part of T_u.
+- :class:`Restart`: the controller's state goes back to its initial value,
+  as after a reboot: [â, b̂] for RDAC (``set_adaptive_state``), and every
+  other state of the controller (an integrator, θ̂) to its default; held
+  torques of zero-order holds are kept.
+
+Joints are numbered 1 to n, as in the plots (q_1 ... q_n).
+"""
+
+
+import copy
+import dataclasses
+import math
+from typing import List
+
+import numpy as np
+from pydrake.multibody.tree import SpatialInertia
+from pydrake.systems.analysis import InitializeParams
+from pydrake.systems.framework import BasicVector, Diagram, LeafSystem
+from pydrake.systems.primitives import ZeroOrderHold
+
+from .certificate import certify_run
+from .controller import ControllerPorts
+from .metrics import peak_torque, settling_time, torque_energy
+
+
+# ---- the events (also the scenario schema: the YAML tags) -------------------
+@dataclasses.dataclass
+class Payload:
+    """From ``at`` (s) on, ``link`` (default: the robot's last link) carries
+    a solid sphere of ``mass`` kg and ``radius`` m at ``offset`` (m, link
+    frame), replacing what it carried; ``mass: 0`` drops the load."""
+
+    at: float = 0.0
+    mass: float = 0.0
+    radius: float = 0.05
+    offset: List[float] = dataclasses.field(
+        default_factory=lambda: [0.0, 0.0, 0.0])
+    link: str = ""
+
+
+@dataclasses.dataclass
+class SensorDropout:
+    """For ``duration`` s from ``at``, the controller's ``estimated_state``
+    holds its last value on ``joints`` (1..n; empty: all). ``mode``:
+    ``hold`` (default), ``zero`` or ``nan``."""
+
+    at: float = 0.0
+    duration: float = 0.0
+    joints: List[int] = dataclasses.field(default_factory=list)
+    mode: str = "hold"
+
+
+@dataclasses.dataclass
+class Derate:
+    """From ``at`` on, the effort limits of ``joints`` (1..n; empty: all)
+    are ``factor`` (0 < factor <= 1) times the rated ones."""
+
+    at: float = 0.0
+    factor: float = 1.0
+    joints: List[int] = dataclasses.field(default_factory=list)
+
+
+@dataclasses.dataclass
+class Impact:
+    """A torque pulse ``torque`` (N m; one value for every joint or one per
+    joint) on the true robot for ``duration`` s from ``at``."""
+
+    at: float = 0.0
+    torque: List[float] = dataclasses.field(default_factory=list)
+    duration: float = 0.01
+
+
+@dataclasses.dataclass
+class Restart:
+    """At ``at`` the controller's state is reset to its initial value."""
+
+    at: float = 0.0
+
+
+EVENT_TYPES = (Payload, SensorDropout, Derate, Impact, Restart)
+"""The event classes (their names are the scenario tags)."""
+
+DROPOUT_MODES = ("hold", "zero", "nan")
+
+
+class EventError(ValueError):
+    """An event that cannot be used; the message names it."""
+
+
+def event_label(index: int, event) -> str:
+    """``events[i] (!Kind at T s)``, how errors and tables name an event."""
+    return f"events[{index}] (!{type(event).__name__} at {event.at:g} s)"
+
+
+def event_title(event) -> str:
+    """A short description of an event, for tables and plots."""
+    kind = type(event).__name__
+    if isinstance(event, Payload):
+        what = (f"{event.mass:g} kg on {event.link or 'last link'}"
+                if event.mass > 0 else f"drop ({event.link or 'last link'})")
+    elif isinstance(event, SensorDropout):
+        what = (f"{event.duration:g} s, {event.mode}, joints "
+                f"{_joints_text(event.joints)}")
+    elif isinstance(event, Derate):
+        what = f"x{event.factor:g}, joints {_joints_text(event.joints)}"
+    elif isinstance(event, Impact):
+        what = f"{list(event.torque)} N m for {event.duration:g} s"
+    else:
+        what = "controller state reset"
+    return f"{kind} at {event.at:g} s: {what}"
+
+
+def _joints_text(joints) -> str:
+    return "all" if not joints else ",".join(str(j) for j in joints)
+
+
+def _finite(value) -> bool:
+    try:
+        return (not isinstance(value, bool)) and math.isfinite(float(value))
+    except (TypeError, ValueError):
+        return False
+
+
+def validate_events(events, duration: float) -> None:
+    """Checks what needs no plant: types, times inside the run, values, and
+    that no two dropouts overlap on one joint. EventError names the event.
+    """
+    dropouts = []
+    for index, event in enumerate(events):
+        if not isinstance(event, EVENT_TYPES):
+            raise EventError(
+                f"events[{index}] is a {type(event).__name__}; valid events:"
+                f" {', '.join('!' + t.__name__ for t in EVENT_TYPES)}")
+        label = event_label(index, event) if _finite(event.at) else (
+            f"events[{index}] (!{type(event).__name__})")
+
+        def fail(rule):
+            raise EventError(f"{label}: {rule}")
+        if not (_finite(event.at) and 0.0 < event.at < duration):
+            fail(f"'at' must be inside the run, 0 < at < {duration:g} s "
+                 f"(the duration); got {event.at!r}")
+        if isinstance(event, Payload):
+            if not (_finite(event.mass) and event.mass >= 0.0):
+                fail(f"mass must be finite and >= 0 kg (0 drops the load); "
+                     f"got {event.mass!r}")
+            if not (_finite(event.radius) and event.radius > 0.0):
+                fail(f"radius must be finite and > 0 m; got {event.radius!r}")
+            offset = np.asarray(event.offset, dtype=float)
+            if offset.shape != (3,) or not np.all(np.isfinite(offset)):
+                fail(f"offset must be 3 finite numbers (x, y, z in m, link "
+                     f"frame); got {event.offset!r}")
+        if isinstance(event, (SensorDropout, Impact)):
+            if not (_finite(event.duration) and event.duration > 0.0):
+                fail(f"duration must be finite and > 0 s; got "
+                     f"{event.duration!r}")
+        if isinstance(event, (SensorDropout, Derate)):
+            joints = list(event.joints)
+            if any(isinstance(j, bool) or not isinstance(j, int) or j < 1
+                   for j in joints) or len(set(joints)) != len(joints):
+                fail(f"joints must be distinct joint numbers 1..n (empty: "
+                     f"all joints); got {joints!r}")
+        if isinstance(event, SensorDropout):
+            if event.mode not in DROPOUT_MODES:
+                fail(f"mode must be one of {', '.join(DROPOUT_MODES)}; got "
+                     f"{event.mode!r}")
+            for other_index, other in dropouts:
+                overlap_in_time = (event.at < other.at + other.duration
+                                   and other.at < event.at + event.duration)
+                shared = (not event.joints or not other.joints
+                          or set(event.joints) & set(other.joints))
+                if overlap_in_time and shared:
+                    fail(f"overlaps {event_label(other_index, other)} on "
+                         f"joint(s) "
+                         f"{_joints_text(sorted(set(event.joints) & set(other.joints)) if event.joints and other.joints else (event.joints or other.joints))};"
+                         " one joint's sensor drops out once at a time: "
+                         "merge them or move one")
+            dropouts.append((index, event))
+        if isinstance(event, Derate):
+            if not (_finite(event.factor) and 0.0 < event.factor <= 1.0):
+                fail(f"factor must be in (0, 1] (a fraction of the rated "
+                     f"effort limits); got {event.factor!r}")
+        if isinstance(event, Impact):
+            torque = np.asarray(event.torque, dtype=float).reshape(-1)
+            if torque.size == 0 or not np.all(np.isfinite(torque)):
+                fail(f"torque must be one finite value (every joint) or one "
+                     f"per joint (N m); got {event.torque!r}")
+
+
+def _default_link(plant, model_instance):
+    """The robot's last moving link (skipping a mismatch payload)."""
+    bodies = [plant.get_body(i) for i in plant.GetBodyIndices(model_instance)]
+    bodies = [b for b in bodies if not plant.IsAnchored(b)
+              and b.name() != "mismatch_payload"]
+    return bodies[-1]
+
+
+# ---- systems in the loop ------------------------------------------------------
+class SensorHold(LeafSystem):
+    """Between the measured state and the controller: passes the state
+    through, except on the joints a dropout holds.
+
+    @system
+    name: SensorHold
+    input_ports:
+    - state       (q, q̇; 2n)
+    output_ports:
+    - held_state  (q, q̇ with held entries; 2n)
+    @endsystem
+
+    Numeric parameters: 0 = the mask (1 where held, 2n), 1 = the held values
+    (2n). The output is exactly the input where the mask is 0. With
+    ``refuse_nan`` a NaN output raises RuntimeError instead (for controllers
+    that do not check their input: Drake's C++ systems abort the process on
+    a NaN state)."""
+
+    def __init__(self, num_joints: int, refuse_nan: bool = False):
+        super().__init__()
+        n = int(num_joints)
+        self._n = n
+        self._refuse_nan = bool(refuse_nan)
+        self._input = self.DeclareVectorInputPort("state", BasicVector(2 * n))
+        self._mask = self.DeclareNumericParameter(BasicVector(np.zeros(2 * n)))
+        self._value = self.DeclareNumericParameter(
+            BasicVector(np.zeros(2 * n)))
+        self.DeclareVectorOutputPort("held_state", BasicVector(2 * n),
+                                     self._calc)
+
+    def _calc(self, context, output):
+        x = self._input.Eval(context)
+        mask = context.get_numeric_parameter(self._mask).value()
+        if not mask.any():
+            output.SetFromVector(x)
+            return
+        value = context.get_numeric_parameter(self._value).value()
+        held = np.where(mask > 0.5, value, x)
+        if self._refuse_nan and not math.isfinite(held.sum()):
+            raise RuntimeError(
+                f"SensorHold: the controller's estimated_state would be "
+                f"{held} at t = {context.get_time():.6g} s (a NaN sensor "
+                "dropout); refused before it reaches a controller that does "
+                "not check its input")
+        output.SetFromVector(held)
+
+    def hold(self, context, joints, mode: str) -> None:
+        """Holds ``joints`` (0-based) from now: their last input value, or
+        zeros or NaN."""
+        n = self._n
+        rows = np.concatenate([joints, np.asarray(joints) + n])
+        x = self._input.Eval(context)
+        mask = context.get_mutable_numeric_parameter(self._mask)
+        value = context.get_mutable_numeric_parameter(self._value)
+        held = value.CopyToVector()
+        held[rows] = {"hold": x[rows], "zero": 0.0, "nan": np.nan}[mode]
+        value.SetFromVector(held)
+        m = mask.CopyToVector()
+        m[rows] = 1.0
+        mask.SetFromVector(m)
+
+    def release(self, context, joints) -> None:
+        rows = np.concatenate([joints, np.asarray(joints) + self._n])
+        mask = context.get_mutable_numeric_parameter(self._mask)
+        m = mask.CopyToVector()
+        m[rows] = 0.0
+        mask.SetFromVector(m)
+
+
+class EventTorque(LeafSystem):
+    """Between the controller's torque and the plant: refuses a non-finite
+    torque, clips it at the (derated) effort limits and adds the impact
+    pulses.
+
+    @system
+    name: EventTorque
+    input_ports:
+    - generalized_force  (T; n)
+    output_ports:
+    - generalized_force  (clip(T, ±T̄_derated) + τ_impact; n)
+    - impact             (τ_impact; n)
+    @endsystem
+
+    Numeric parameters: 0 = the effort limits now (n, +inf: none), 1 = the
+    impact torque now (n). With no limit and no impact the output is exactly
+    the input."""
+
+    def __init__(self, num_joints: int):
+        super().__init__()
+        n = int(num_joints)
+        self._input = self.DeclareVectorInputPort("generalized_force",
+                                                  BasicVector(n))
+        self._limits = self.DeclareNumericParameter(
+            BasicVector(np.full(n, np.inf)))
+        self._impact = self.DeclareNumericParameter(BasicVector(np.zeros(n)))
+        self.DeclareVectorOutputPort("generalized_force", BasicVector(n),
+                                     self._calc)
+        self.DeclareVectorOutputPort(
+            "impact", BasicVector(n),
+            lambda context, output: output.SetFromVector(
+                context.get_numeric_parameter(self._impact).value()),
+            prerequisites_of_calc={self.all_parameters_ticket()})
+
+    def _calc(self, context, output):
+        tau = self._input.Eval(context)
+        if not math.isfinite(tau.sum()):
+            raise RuntimeError(
+                f"EventTorque: the controller's torque {tau} is not finite "
+                "at t = {:.6g} s; it is refused (a NaN never becomes a "
+                "torque)".format(context.get_time()))
+        limits = context.get_numeric_parameter(self._limits).value()
+        impact = context.get_numeric_parameter(self._impact).value()
+        if np.all(np.isinf(limits)):
+            out = tau
+        else:
+            out = np.clip(tau, -limits, limits)
+        if impact.any():
+            out = out + impact
+        output.SetFromVector(out)
+
+    def set_limits(self, context, limits) -> None:
+        context.get_mutable_numeric_parameter(self._limits).SetFromVector(
+            limits)
+
+    def set_impact(self, context, torque) -> None:
+        context.get_mutable_numeric_parameter(self._impact).SetFromVector(
+            torque)
+
+
+# ---- controller restart --------------------------------------------------------
+def reset_controller(controller, root_context) -> None:
+    """Resets ``controller``'s state in ``root_context`` to its initial
+    value: [â, b̂] = (â(0), b̂(0)) through ``set_adaptive_state`` for RDAC,
+    the default continuous and discrete state for any other leaf system;
+    zero-order holds keep their held torque."""
+    context = controller.GetMyMutableContextFromRoot(root_context)
+    if hasattr(controller, "set_adaptive_state") and hasattr(controller,
+                                                             "params"):
+        params = controller.params
+        controller.set_adaptive_state(context, params.a_hat_initial,
+                                      params.b_hat_initial)
+        return
+    if isinstance(controller, Diagram):
+        for system in controller.GetSystems():
+            reset_controller(system, root_context)
+        return
+    if isinstance(controller, ZeroOrderHold):
+        return
+    if context.num_continuous_states() + context.num_discrete_state_groups():
+        fresh = controller.CreateDefaultContext()
+        if context.num_continuous_states():
+            context.get_mutable_continuous_state_vector().SetFromVector(
+                fresh.get_continuous_state_vector().CopyToVector())
+        for group in range(context.num_discrete_state_groups()):
+            context.get_mutable_discrete_state(group).SetFromVector(
+                fresh.get_discrete_state(group).value())
+
+
+# ---- the schedule ---------------------------------------------------------------
+class EventSchedule:
+    """The events of one run, checked, and the machinery that applies them.
+
+    ``simulate_closed_loop(events=...)`` builds one: it calls
+    :meth:`check_plant`, :meth:`add_sensor_path`, :meth:`add_torque_path`
+    while building the diagram and :meth:`advance` instead of one
+    ``AdvanceTo``."""
+
+    def __init__(self, events, duration: float):
+        self.events = list(events)
+        validate_events(self.events, duration)
+        self.duration = float(duration)
+        self._hold = None
+        self._torque = None
+        self._plant = None
+        self._n = None
+
+    # -- checks against the robot
+    def check_plant(self, plant, model_instance) -> None:
+        """Checks links, joint numbers and torque sizes against the true
+        plant (EventError names the event)."""
+        n = plant.num_velocities()
+        self._n = n
+        self._plant = plant
+        self._links = {}
+        for index, event in enumerate(self.events):
+            label = event_label(index, event)
+            if isinstance(event, Payload):
+                if event.link:
+                    if not plant.HasBodyNamed(event.link, model_instance):
+                        names = [plant.get_body(i).name() for i in
+                                 plant.GetBodyIndices(model_instance)]
+                        raise EventError(
+                            f"{label}: the robot has no link "
+                            f"{event.link!r}; its links: {', '.join(names)}")
+                    body = plant.GetBodyByName(event.link, model_instance)
+                    if plant.IsAnchored(body):
+                        raise EventError(
+                            f"{label}: link {event.link!r} is welded to the "
+                            "world; a payload there changes nothing")
+                else:
+                    body = _default_link(plant, model_instance)
+                self._links[index] = body
+            joints = getattr(event, "joints", None)
+            if joints and max(joints) > n:
+                raise EventError(
+                    f"{label}: joint {max(joints)} does not exist; the robot "
+                    f"has joints 1..{n}")
+            if isinstance(event, Impact):
+                torque = np.asarray(event.torque, dtype=float).reshape(-1)
+                if torque.size not in (1, n):
+                    raise EventError(
+                        f"{label}: torque needs 1 or {n} values (N m); got "
+                        f"{list(event.torque)}")
+
+    def _joints(self, event) -> np.ndarray:
+        return (np.arange(self._n) if not event.joints
+                else np.asarray(event.joints, dtype=int) - 1)
+
+    @property
+    def has_dropouts(self) -> bool:
+        return any(isinstance(e, SensorDropout) for e in self.events)
+
+    # -- wiring
+    def add_sensor_path(self, builder, measured_port, controller):
+        """Inserts a :class:`SensorHold` after ``measured_port`` when there
+        are dropouts; returns the port the controller should read. A NaN
+        reaches only a controller that refuses it itself (this package's
+        leaf systems); for others the hold refuses it."""
+        if not self.has_dropouts:
+            return measured_port
+        checks = (isinstance(controller, LeafSystem)
+                  and isinstance(controller, ControllerPorts))
+        self._hold = builder.AddSystem(SensorHold(self._n,
+                                                  refuse_nan=not checks))
+        self._hold.set_name("event_sensor_hold")
+        builder.Connect(measured_port, self._hold.get_input_port())
+        return self._hold.GetOutputPort("held_state")
+
+    def add_torque_path(self, builder, torque_port, rated_limits):
+        """Inserts an :class:`EventTorque` after ``torque_port``; returns
+        (the port for the plant, the impact port to log). ``rated_limits``
+        are the limits a Derate scales."""
+        self._torque = builder.AddSystem(EventTorque(self._n))
+        self._torque.set_name("event_torque")
+        self._rated = np.asarray(rated_limits, dtype=float)
+        for index, event in enumerate(self.events):
+            if isinstance(event, Derate):
+                unlimited = [j + 1 for j in self._joints(event)
+                             if not np.isfinite(self._rated[j])]
+                if unlimited:
+                    raise EventError(
+                        f"{event_label(index, event)}: joint(s) "
+                        f"{_joints_text(unlimited)} have no effort limit to "
+                        "derate (the URDF gives none); set one or name other"
+                        " joints")
+        builder.Connect(torque_port, self._torque.get_input_port())
+        return (self._torque.GetOutputPort("generalized_force"),
+                self._torque.GetOutputPort("impact"))
+
+    # -- running
+    def boundaries(self) -> list[float]:
+        """The segment boundaries inside the run: every ``at`` and the end
+        of every dropout and impact (those ending after the run are
+        dropped), sorted."""
+        times = set()
+        for event in self.events:
+            times.add(float(event.at))
+            if isinstance(event, (SensorDropout, Impact)):
+                end = float(event.at) + float(event.duration)
+                if end < self.duration:
+                    times.add(end)
+        return sorted(times)
+
+    def nan_dropout_active(self, t: float) -> bool:
+        return any(isinstance(e, SensorDropout) and e.mode == "nan"
+                   and e.at <= t for e in self.events)
+
+    def advance(self, simulator, plant, controller, duration: float) -> None:
+        """Advances ``simulator`` (already initialized) to ``duration``,
+        applying the events at their boundaries."""
+        root = simulator.get_mutable_context()
+        plant_context = plant.GetMyMutableContextFromRoot(root)
+        base = {body.index(): body.CalcSpatialInertiaInBodyFrame(
+            plant_context) for body in self._links.values()}
+        hold_context = (None if self._hold is None else
+                        self._hold.GetMyMutableContextFromRoot(root))
+        torque_context = self._torque.GetMyMutableContextFromRoot(root)
+        factors = np.ones(self._n)
+        impacts = {}
+        for tb in self.boundaries():
+            simulator.AdvanceTo(tb)
+            # Ends first: a dropout or pulse ending at tb is over from tb.
+            for index, event in enumerate(self.events):
+                if (isinstance(event, (SensorDropout, Impact))
+                        and float(event.at) + float(event.duration) == tb):
+                    if isinstance(event, SensorDropout):
+                        self._hold.release(hold_context, self._joints(event))
+                    else:
+                        impacts.pop(index, None)
+            for index, event in enumerate(self.events):
+                if event.at != tb:
+                    continue
+                if isinstance(event, Payload):
+                    body = self._links[index]
+                    inertia = copy.copy(base[body.index()])
+                    if event.mass > 0.0:
+                        inertia += SpatialInertia.SolidSphereWithMass(
+                            event.mass, event.radius).Shift(
+                                -np.asarray(event.offset, dtype=float))
+                    body.SetSpatialInertiaInBodyFrame(plant_context, inertia)
+                elif isinstance(event, SensorDropout):
+                    self._hold.hold(hold_context, self._joints(event),
+                                    event.mode)
+                elif isinstance(event, Derate):
+                    factors[self._joints(event)] = event.factor
+                elif isinstance(event, Impact):
+                    impacts[index] = np.broadcast_to(
+                        np.asarray(event.torque, dtype=float).reshape(-1),
+                        (self._n,))
+                else:
+                    reset_controller(controller, root)
+            # A derated joint is limited at factor x rated; the others keep
+            # what they had (the scenario's TorqueLimiter, if any).
+            self._torque.set_limits(torque_context, np.where(
+                factors < 1.0, self._rated * factors, np.inf))
+            self._torque.set_impact(
+                torque_context,
+                sum(impacts.values()) if impacts else np.zeros(self._n))
+            # Re-initialize at the discontinuity: the integrator restarts
+            # from the new context; initialization events do not run again.
+            simulator.Initialize(InitializeParams(
+                suppress_initialization_events=True))
+        simulator.AdvanceTo(duration)
+
+
+# ---- per-event metrics ----------------------------------------------------------
+def event_windows(events, t_end: float) -> list:
+    """(index, event, t0, t1) per event, in time order: its recovery window
+    runs from its ``at`` to the next later event's ``at`` (or ``t_end``)."""
+    order = sorted(range(len(events)), key=lambda i: events[i].at)
+    starts = sorted({float(e.at) for e in events})
+    windows = []
+    for index in order:
+        t0 = float(events[index].at)
+        later = [s for s in starts if s > t0]
+        windows.append((index, events[index], t0,
+                        later[0] if later else float(t_end)))
+    return windows
+
+
+def event_metrics(log, ball_radius: float) -> list[dict]:
+    """Per event of ``log.events`` (docs/metrics.md, Events), over its
+    recovery window [at, next event) of the logged samples:
+
+    - ``peak_error``: max ‖e‖;
+    - ``time_to_ball``: the time after ``at`` from which ‖e‖ ≤
+      ``ball_radius`` to the window's end (0 if it never left), or "never";
+    - ``torque_energy``: ∫‖T‖² dt; ``peak_torque``: max |T_i|;
+    - ``peak_phi_hat``: max (φ̂_r + φ̂_u) for RDAC runs, else None.
+
+    A window the run did not reach (a fault before it) has None values.
+    """
+    t = np.asarray(log.t, dtype=float)
+    e_norm = np.linalg.norm(log.e, axis=1) if t.size else np.zeros(0)
+    phi = log.diagnostics.get("bound_estimates")
+    out = []
+    windows = event_windows(log.events, float(t[-1]) if t.size else 0.0)
+    for position, (index, event, t0, t1) in enumerate(windows):
+        last = position == len(windows) - 1 or t1 >= t[-1]
+        inside = (t >= t0) & ((t <= t1) if last else (t < t1))
+        row = {"event": index, "kind": type(event).__name__,
+               "title": event_title(event), "at": t0, "window_end": t1,
+               "peak_error": None, "time_to_ball": None,
+               "torque_energy": None, "peak_torque": None,
+               "peak_phi_hat": None}
+        if np.count_nonzero(inside) >= 2:
+            tw, tau = t[inside], log.tau[inside]
+            row["peak_error"] = float(e_norm[inside].max())
+            settle = settling_time(tw, log.e[inside], ball_radius)
+            row["time_to_ball"] = ("never" if settle is None
+                                   else float(settle - t0) if settle > t0
+                                   else 0.0)
+            row["torque_energy"] = torque_energy(tw, tau)
+            row["peak_torque"] = peak_torque(tau)
+            if phi is not None:
+                row["peak_phi_hat"] = float(phi[inside].sum(axis=1).max())
+        out.append(row)
+    return out
+
+
+# ---- certificates per segment -----------------------------------------------------
+def apply_payloads(events, plant, context, until: float,
+                   model_instance=None) -> None:
+    """Applies every :class:`Payload` with ``at <= until`` to ``context`` of
+    ``plant`` (a standalone true plant, e.g. from ``load_true_plant``), as
+    the run did: what the true robot was from ``until`` on."""
+    if model_instance is None:
+        from pydrake.multibody.tree import ModelInstanceIndex
+        model_instance = ModelInstanceIndex(plant.num_model_instances() - 1)
+    base = {}
+    for event in sorted((e for e in events if isinstance(e, Payload)),
+                        key=lambda e: e.at):
+        if event.at > until:
+            break
+        body = (plant.GetBodyByName(event.link, model_instance) if event.link
+                else _default_link(plant, model_instance))
+        if body.index() not in base:
+            base[body.index()] = body.CalcSpatialInertiaInBodyFrame(context)
+        inertia = copy.copy(base[body.index()])
+        if event.mass > 0.0:
+            inertia += SpatialInertia.SolidSphereWithMass(
+                event.mass, event.radius).Shift(
+                    -np.asarray(event.offset, dtype=float))
+        body.SetSpatialInertiaInBodyFrame(context, inertia)
+
+
+def segment_boundaries(events, t_end: float) -> list[float]:
+    """0, every event boundary inside (0, t_end), t_end."""
+    times = {0.0, float(t_end)}
+    for event in events:
+        for tb in (event.at, event.at + getattr(event, "duration", 0.0)):
+            if 0.0 < tb < t_end:
+                times.add(float(tb))
+    return sorted(times)
+
+
+def certify_segments(log, true_plant, nominal_plant, params, *,
+                     true_context=None) -> list[dict]:
+    """Theorem 1 assumes fixed parameters: each segment between events is
+    certified on its own with :func:`~rsdac_drake.certificate.certify_run`,
+    on the true plant as it was in that segment (payloads applied) and with
+    the impact pulses counted in T_u. A segment during a sensor dropout is
+    skipped (the controller did not see the state the theorem is about), as
+    is one with fewer than 3 samples.
+
+    Returns one dict per segment: ``t0``, ``t1``, ``certificate`` (a
+    RunCertificate or None) and ``skipped`` (the reason, or "")."""
+    t = np.asarray(log.t, dtype=float)
+    if t.size == 0:
+        return []
+    base_context = (true_context if true_context is not None
+                    else true_plant.CreateDefaultContext())
+    impact = log.diagnostics.get("impact")
+    out = []
+    bounds = segment_boundaries(log.events, float(t[-1]))
+    for t0, t1 in zip(bounds[:-1], bounds[1:]):
+        entry = {"t0": t0, "t1": t1, "certificate": None, "skipped": ""}
+        out.append(entry)
+        dropping = [e for e in log.events if isinstance(e, SensorDropout)
+                    and e.at <= t0 < e.at + e.duration]
+        if dropping:
+            entry["skipped"] = "sensor dropout (the controller saw held values)"
+            continue
+        rows = (t > t0) & (t <= t1) if t0 > 0.0 else (t <= t1)
+        if np.count_nonzero(rows) < 3:
+            entry["skipped"] = "fewer than 3 logged samples"
+            continue
+        part = copy.copy(log)
+        for key in ("t", "q", "v", "q_d", "v_d", "a_d", "tau", "tau_u"):
+            setattr(part, key, getattr(log, key)[rows])
+        part.diagnostics = {k: v[rows] for k, v in log.diagnostics.items()}
+        if impact is not None:
+            # The pulse adds to the plant as a disturbance d: T_u - τ_impact.
+            part.tau_u = part.tau_u - impact[rows]
+        context = base_context.Clone()
+        apply_payloads(log.events, true_plant, context, t0)
+        entry["certificate"] = certify_run(part, true_plant, nominal_plant,
+                                           params, true_context=context)
+    return out

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .certificate import certify_run
+from .events import EventError, certify_segments, event_metrics
 from .metrics import all_metrics
 from .plots import (plot_adaptive_gains, plot_bound_estimates,
                     plot_certificate, plot_error_norms, plot_torques,
@@ -89,6 +90,9 @@ def collect_metrics(name, scenario, logs, certificates, limits) -> dict:
             "num_steps": log.num_steps,
             "simulated_time": float(log.t[-1]),
         }
+        if log.events:
+            entry["fault"] = log.fault
+            entry["events"] = event_metrics(log, scenario.ball_radius)
         entry["metrics"]["diverged"] = bool(
             entry["metrics"]["diverged"] or log.diverged)
         entry["diverged"] = entry["metrics"]["diverged"]
@@ -115,12 +119,39 @@ def _drake_version():
         return None
 
 
+def _certify_segments(scenario, logs, metrics, true_plant, true_context,
+                      nominal):
+    """With events, Theorem 1 (fixed parameters) is checked per segment
+    between events (:func:`~rsdac_drake.events.certify_segments`), for the
+    continuous RDAC runs; the verdicts go in metrics.json."""
+    for config in scenario.controllers:
+        log = logs.get(config.label)
+        if (log is None or config.kind != "rdac" or config.sample_period
+                or log.diverged or len(log.t) < 3):
+            continue
+        params = (config.gains or scenario.gains).to_params()
+        segments = certify_segments(log, true_plant, nominal, params,
+                                    true_context=true_context)
+        entry = metrics["controllers"][config.label]
+        entry["segment_certificates"] = [
+            {"t0": s["t0"], "t1": s["t1"], "skipped": s["skipped"],
+             "certificate": None if s["certificate"] is None
+             else certificate_summary(s["certificate"])}
+            for s in segments]
+        for row in entry.get("events", []):
+            for s in entry["segment_certificates"]:
+                if s["t0"] == row["at"] and s["certificate"] is not None:
+                    row["certificate"] = s["certificate"]["holds"]
+
+
 def _figures(logs, certificates, limits):
     def write(folder: Path):
         runs = list(logs.values())
         plot_tracking(runs, folder / "tracking.png")
         plot_error_norms(runs, folder / "error_norm.png",
-                         {k: c.e_ball for k, c in certificates.items()})
+                         {k: c.e_ball for k, c in certificates.items()},
+                         events=next((log.events for log in runs
+                                      if log.events), None))
         plot_torques(runs, folder / "torques.png", limits)
         plot_adaptive_gains(runs, folder / "adaptive_gains.png")
         plot_bound_estimates(runs, certificates,
@@ -163,15 +194,24 @@ def _run(args, compare: bool) -> int:
     true_plant, true_context = load_true_plant(true_url,
                                                scenario.robot.mismatch)
     limits = effort_limits_of(true_plant)
-    certificates = _certify(scenario, logs, true_plant, true_context,
-                            nominal)
+    if scenario.events:
+        # Theorem 1 assumes fixed parameters: certified per segment instead.
+        certificates = {}
+    else:
+        certificates = _certify(scenario, logs, true_plant, true_context,
+                                nominal)
     metrics = collect_metrics(name, scenario, logs, certificates, limits)
+    if scenario.events:
+        _certify_segments(scenario, logs, metrics, true_plant, true_context,
+                          nominal)
     write_results(out, scenario, logs, metrics,
                   _figures(logs, certificates, limits), force=args.force)
     print(markdown_table(metrics))
     for label, entry in metrics["controllers"].items():
         if entry["diverged"]:
             print(f"{label} diverged: {entry['divergence_reason']}")
+        if entry.get("fault"):
+            print(f"{label} fault: {entry['fault']}")
     print(f"\nwrote {out}/")
     return 0
 
@@ -210,7 +250,8 @@ def main(argv=None) -> int:
                 print(f"{scenario_name:32} {description}")
             return 0
         return _run(args, compare=args.verb == "compare")
-    except (ScenarioError, FileExistsError, FileNotFoundError) as error:
+    except (ScenarioError, EventError, FileExistsError,
+            FileNotFoundError) as error:
         print(f"rsdac-drake: error: {error}", file=sys.stderr)
         return 2
 

@@ -328,10 +328,15 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         visualizer.StopRecording()
         visualizer.PublishRecording()
 
-    def data(key):
-        return loggers[key].FindLog(context).data().T.copy()
-
     t = loggers["state"].FindLog(context).sample_times().copy()
+    # Re-initializing at an event boundary on the log grid logs that time
+    # twice; keep the later sample (after the event's change).
+    keep = np.append(np.diff(t) > 0.0, True) if t.size else slice(None)
+    t = t[keep]
+
+    def data(key):
+        return loggers[key].FindLog(context).data().T[keep].copy()
+
     x, x_d = data("state"), data("desired")
     return ClosedLoopLog(
         name=name or type(controller).__name__, t=t,
@@ -340,8 +345,10 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         tau=data("tau"), tau_u=data("tau_u"),
         diagnostics={k: data(k) for k in diagnostics},
         wall_time=wall_time,
-        num_steps=simulator.get_num_steps_taken(),
+        num_steps=simulator.get_num_steps_taken() + (
+            0 if schedule is None else schedule.steps_before),
         num_derivative_evaluations=(
-            simulator.get_integrator().get_num_derivative_evaluations()),
+            simulator.get_integrator().get_num_derivative_evaluations() + (
+                0 if schedule is None else schedule.evaluations_before)),
         diverged=status["diverged"], divergence_reason=status["reason"],
         events=list(events or []), fault=status["fault"])

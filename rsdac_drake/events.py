@@ -396,6 +396,8 @@ class EventSchedule:
         self._torque = None
         self._plant = None
         self._n = None
+        # Steps and derivative evaluations of the segments before the last.
+        self.steps_before = self.evaluations_before = 0
 
     # -- checks against the robot
     def check_plant(self, plant, model_instance) -> None:
@@ -510,6 +512,7 @@ class EventSchedule:
         torque_context = self._torque.GetMyMutableContextFromRoot(root)
         factors = np.ones(self._n)
         impacts = {}
+        self.steps_before = self.evaluations_before = 0
         for tb in self.boundaries():
             simulator.AdvanceTo(tb)
             # Ends first: a dropout or pulse ending at tb is over from tb.
@@ -551,6 +554,10 @@ class EventSchedule:
                 sum(impacts.values()) if impacts else np.zeros(self._n))
             # Re-initialize at the discontinuity: the integrator restarts
             # from the new context; initialization events do not run again.
+            # (Initialize resets the statistics: keep the counts.)
+            self.steps_before += simulator.get_num_steps_taken()
+            self.evaluations_before += (
+                simulator.get_integrator().get_num_derivative_evaluations())
             simulator.Initialize(InitializeParams(
                 suppress_initialization_events=True))
         simulator.AdvanceTo(duration)
@@ -674,7 +681,9 @@ def certify_segments(log, true_plant, nominal_plant, params, *,
         if dropping:
             entry["skipped"] = "sensor dropout (the controller saw held values)"
             continue
-        rows = (t > t0) & (t <= t1) if t0 > 0.0 else (t <= t1)
+        # The sample at a boundary is the one after the change (the log keeps
+        # the later of the two): it starts the next segment.
+        rows = (t >= t0) & ((t < t1) if t1 < t[-1] else (t <= t1))
         if np.count_nonzero(rows) < 3:
             entry["skipped"] = "fewer than 3 logged samples"
             continue

@@ -127,10 +127,16 @@ def plot_tracking(logs, path) -> Path:
     return _save(fig, path)
 
 
-def plot_error_norms(logs, path, ultimate_bounds=None) -> Path:
+def plot_error_norms(logs, path, ultimate_bounds=None, events=None) -> Path:
     """‖e(t)‖ on a log scale for every run; dashed, the paper's ultimate
-    bound on ‖e‖ where known (``ultimate_bounds``: {run name: radius})."""
+    bound on ‖e‖ where known (``ultimate_bounds``: {run name: radius});
+    dotted vertical lines at the ``events`` (rsdac_drake.events)."""
     fig, ax = plt.subplots(figsize=(9, 4.2), constrained_layout=True)
+    for event in events or []:
+        ax.axvline(event.at, color="0.4", ls=":", lw=1.0)
+        ax.text(event.at, 1.0, f" {type(event).__name__}", rotation=90,
+                va="top", ha="left", fontsize="x-small", color="0.3",
+                transform=ax.get_xaxis_transform())
     for log in logs:
         line, = ax.semilogy(log.t, np.maximum(np.linalg.norm(log.e, axis=1),
                                               1e-12), label=log.name)

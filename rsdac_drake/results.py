@@ -153,9 +153,11 @@ def write_results(out, scenario, logs: dict, metrics: dict, figures,
             json.dumps(_json_value(metrics), indent=2, allow_nan=False),
             encoding="utf-8")
         table = markdown_table(metrics)
+        events = events_markdown(metrics)
         (staging / "summary.md").write_text(
             f"# {metrics['scenario']}\n\n{metrics['description']}\n\n"
-            f"{table}\n", encoding="utf-8")
+            f"{table}\n" + (f"\n{events}\n" if events else ""),
+            encoding="utf-8")
         with open(staging / "summary.csv", "w", newline="",
                   encoding="utf-8") as f:
             writer = csv.writer(f)
@@ -174,3 +176,45 @@ def write_results(out, scenario, logs: dict, metrics: dict, figures,
         shutil.rmtree(staging, ignore_errors=True)
         raise
     return out
+
+
+# ---- events (rsdac_drake.events) ----------------------------------------------
+EVENT_COLUMNS = (
+    ("controller", "controller"), ("title", "event"),
+    ("peak_error", "peak ‖e‖ after (rad)"),
+    ("time_to_ball", "back in the ball after (s)"),
+    ("torque_energy", "∫‖T‖² dt in the window"),
+    ("peak_torque", "peak |T| in the window (N m)"),
+    ("peak_phi_hat", "peak φ̂_r + φ̂_u"),
+    ("certificate", "Theorem 1 on the segment after"),
+)
+
+
+def _cell(value) -> str:
+    """A Markdown table cell: formatted, pipes escaped, no newlines."""
+    if value is True or value is False:
+        text = "holds" if value else "VIOLATED"
+    else:
+        text = _format(value)
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
+def events_markdown(metrics: dict) -> str:
+    """The per-event table (one row per controller and event) and the
+    faults, or "" when the scenario has no events."""
+    rows, faults = [], []
+    for label, entry in metrics["controllers"].items():
+        for event in entry.get("events", []):
+            rows.append([_cell(label)] + [_cell(event.get(key))
+                                           for key, _ in EVENT_COLUMNS[1:]])
+        if entry.get("fault"):
+            faults.append(f"- {label}: {entry['fault']}")
+    if not rows:
+        return ""
+    header = [_cell(title) for _, title in EVENT_COLUMNS]
+    lines = ["## Events", "",
+             "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    if faults:
+        lines += ["", "Faults:", ""] + faults
+    return "\n".join(lines)

@@ -332,8 +332,12 @@ def _check_event_tags(events) -> None:
         raise ScenarioError("'events' must be a list of tagged events "
                             "(!Payload, !SensorDropout, !Derate, !Impact, "
                             "!Restart)")
+    payload_keys = set(_schema_fields(Payload))
     for index, item in enumerate(events):
-        if not (isinstance(item, dict) and "__tag__" in item):
+        # Untagged reads as !Payload (the first option, as Drake writes it
+        # back in scenario.yaml); anything else needs its tag.
+        if not (isinstance(item, dict) and (
+                "__tag__" in item or set(item) <= payload_keys)):
             raise ScenarioError(
                 f"'events[{index}]' needs a type tag: !Payload, "
                 "!SensorDropout, !Derate, !Impact or !Restart")

@@ -169,6 +169,7 @@ def test_every_shipped_scenario_runs_briefly(name):
     # logs, nothing diverged.
     scenario = load_scenario(name)
     scenario.duration = 0.2
+    scenario.events = [e for e in scenario.events if e.at < 0.2]
     logs = run_scenario(scenario)
     assert list(logs) == [c.label for c in scenario.controllers]
     for label, log in logs.items():

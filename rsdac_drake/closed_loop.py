@@ -170,7 +170,9 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         events: events mid-run (:mod:`rsdac_drake.events`); the run is
             simulated in segments between them. A controller that refuses a
             NaN from a ``mode: nan`` dropout ends the run as a ``fault``
-            (logs kept up to it). ``diagnostics["impact"]`` logs the pulses.
+            (logs kept up to it). ``diagnostics["impact"]`` logs the pulses,
+            ``diagnostics["applied_torque"]`` the torque after the derated
+            limits and the pulses.
     """
     if not (np.isfinite(duration) and duration > 0.0):
         raise ValueError(f"duration must be finite and > 0; got {duration!r}")
@@ -257,7 +259,9 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         diagnostics.append("saturated")
     if schedule is not None:
         loggers["impact"] = LogVectorOutput(impact, builder, log_period)
-        diagnostics.append("impact")
+        loggers["applied_torque"] = LogVectorOutput(applied, builder,
+                                                    log_period)
+        diagnostics += ["impact", "applied_torque"]
     diagram = builder.Build()
 
     simulator = Simulator(diagram)

@@ -332,14 +332,19 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         visualizer.StopRecording()
         visualizer.PublishRecording()
 
-    t = loggers["state"].FindLog(context).sample_times().copy()
+    # A run stopped inside a publish (a refused NaN) has one logger a
+    # sample ahead: keep the samples every logger has.
+    num_samples = min(logger.FindLog(context).num_samples()
+                      for logger in loggers.values())
+    t = loggers["state"].FindLog(context).sample_times()[:num_samples].copy()
     # Re-initializing at an event boundary on the log grid logs that time
     # twice; keep the later sample (after the event's change).
     keep = np.append(np.diff(t) > 0.0, True) if t.size else slice(None)
     t = t[keep]
 
     def data(key):
-        return loggers[key].FindLog(context).data().T[keep].copy()
+        return loggers[key].FindLog(context).data().T[:num_samples][
+            keep].copy()
 
     x, x_d = data("state"), data("desired")
     return ClosedLoopLog(

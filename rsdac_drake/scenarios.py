@@ -370,8 +370,8 @@ def load_scenario(source) -> Scenario:
                             f"keys; valid keys: "
                             f"{', '.join(_schema_fields(Scenario))}")
     try:
-        _check_keys(raw, Scenario, "")
         _check_event_tags(raw.get("events"))
+        _check_keys(raw, Scenario, "")
         scenario = yaml_load_typed(schema=Scenario, data=text)
     except ScenarioError as error:
         raise ScenarioError(f"{path}: {error}") from None

@@ -8,7 +8,8 @@ repeats the cycle's events for ``--duration`` seconds, runs it, and reports:
 
 - max ‖â‖ and max ‖b̂‖ over the last and the first ``--window`` seconds
   (10 minutes; a sixth of the run if shorter): σ-leakage must keep the
-  last no larger than the first;
+  last no larger than the first (to 1 %: the cycles repeat, their peaks
+  differ by the phase of the disturbance; the ratio is reported);
 - the error between events: after each event ‖e‖ re-enters the scenario's
   ``ball_radius`` and stays there until the next event;
 - the process's resident memory, sampled as the run goes, against the size
@@ -34,6 +35,11 @@ import numpy as np
 
 from rsdac_drake.events import event_metrics
 from rsdac_drake.scenarios import load_scenario, run_scenario
+
+
+GAIN_TOLERANCE = 0.01
+"""How much larger the last window's max ‖â‖, ‖b̂‖ may be than the first's
+(a drift of 1 % per run is not a runaway; the exact ratio is reported)."""
 
 
 def resident_mb() -> float:
@@ -126,6 +132,9 @@ def run_soak(scenario, window: float | None = None,
         "max_a_hat_last": float(a_norm[last].max()),
         "max_b_hat_first": float(b_norm[first].max()),
         "max_b_hat_last": float(b_norm[last].max()),
+        "gain_ratio_last_over_first": float(
+            max(a_norm[last].max() / max(a_norm[first].max(), 1e-300),
+                b_norm[last].max() / max(b_norm[first].max(), 1e-300))),
         "ball_radius": scenario.ball_radius,
         "events_never_back_in_ball": never,
         "max_time_to_ball": max(recover) if recover else None,
@@ -149,12 +158,14 @@ def check(report: dict) -> list[str]:
     failures = []
     if report["diverged"] or report["fault"]:
         failures.append("the run diverged or faulted")
+    # The cycles repeat, so their peaks are equal up to the disturbance's
+    # and the trajectory's phase: "no larger" to GAIN_TOLERANCE.
     for name in ("a_hat", "b_hat"):
-        if report[f"max_{name}_last"] > report[f"max_{name}_first"]:
+        last, first = report[f"max_{name}_last"], report[f"max_{name}_first"]
+        if last > first * (1.0 + GAIN_TOLERANCE):
             failures.append(
-                f"max ‖{name}‖ over the last window "
-                f"({report[f'max_{name}_last']:.4g}) exceeds the first "
-                f"({report[f'max_{name}_first']:.4g})")
+                f"max ‖{name}‖ over the last window ({last:.6g}) exceeds the"
+                f" first ({first:.6g}) by more than {GAIN_TOLERANCE:.0%}")
     if report["events_never_back_in_ball"]:
         failures.append("not back in the ball after: "
                         + "; ".join(report["events_never_back_in_ball"]))

@@ -19,17 +19,17 @@ from pathlib import Path
 
 import numpy as np
 
-from .certificate import certify_run
+from .certificate import RunCertificate, certify_run
 from .events import EventError, certify_segments, event_metrics
 from .metrics import all_metrics
 from .plots import (plot_adaptive_gains, plot_bound_estimates,
                     plot_certificate, plot_error_norms, plot_torques,
-                    plot_tracking)
+                    plot_tracking, plot_tracking_errors)
 from .results import (certificate_summary, check_output_folder,
                       markdown_table, write_results)
 from .robots import load_plant, load_true_plant
 from .scenarios import (ScenarioError, list_scenarios, load_scenario,
-                        run_scenario)
+                        model_location, run_scenario)
 from .uncertainty import effort_limits_of
 
 
@@ -60,18 +60,49 @@ class ProgressBar:
 
 
 def _certify(scenario, logs, true_plant, true_context, nominal):
-    """Theorem 1 certificates of the continuous RDAC runs (the theorem is
-    for the continuous law)."""
+    """Theorem 1 certificates of the RDAC runs: {label: RunCertificate}, or
+    {label: {"verdict": "not applicable", "cause", "reason"}} for a run
+    that cannot be certified at all (too short, non-finite log).
+
+    The theorem is about the continuous-time law on a continuous plant
+    seeing the true state: sampled runs, runs with sensor noise and a
+    discrete plant get "not applicable" with the reason (certify_run). A
+    run with torque limits is certified with T − sat(T) inside T_u."""
     certificates = {}
+    limits = (effort_limits_of(true_plant)
+              if scenario.uncertainty.torque_limits else None)
+    noise = scenario.uncertainty.sensor_noise
+    noisy = noise is not None and bool(
+        np.any(np.asarray(noise.position_std, dtype=float) > 0.0)
+        or np.any(np.asarray(noise.velocity_std, dtype=float) > 0.0))
     for config in scenario.controllers:
         log = logs.get(config.label)
-        if (log is None or config.kind != "rdac" or config.sample_period
-                or log.diverged or len(log.t) < 3):
+        if log is None or config.kind != "rdac":
+            continue
+        if len(log.t) < 3:
+            certificates[config.label] = {
+                "verdict": "not applicable", "cause": "run too short",
+                "reason": f"the log has {len(log.t)} samples; the "
+                "certificate needs at least 3", "where": None}
             continue
         params = (config.gains or scenario.gains).to_params()
-        certificates[config.label] = certify_run(
-            log, true_plant, nominal, params, true_context=true_context)
+        try:
+            certificates[config.label] = certify_run(
+                log, true_plant, nominal, params, true_context=true_context,
+                torque_limits=limits, sensor_noise=noisy,
+                sample_period=config.sample_period or None,
+                plant_time_step=scenario.robot.time_step)
+        except ValueError as error:
+            certificates[config.label] = {
+                "verdict": "not applicable", "cause": "log not usable",
+                "reason": str(error), "where": None}
     return certificates
+
+
+def _certified(certificates) -> dict:
+    """The entries of _certify that are RunCertificates."""
+    return {label: cert for label, cert in certificates.items()
+            if isinstance(cert, RunCertificate)}
 
 
 def collect_metrics(name, scenario, logs, certificates, limits) -> dict:
@@ -97,7 +128,10 @@ def collect_metrics(name, scenario, logs, certificates, limits) -> dict:
             entry["metrics"]["diverged"] or log.diverged)
         entry["diverged"] = entry["metrics"]["diverged"]
         if label in certificates:
-            entry["certificate"] = certificate_summary(certificates[label])
+            cert = certificates[label]
+            entry["certificate"] = (certificate_summary(cert)
+                                    if isinstance(cert, RunCertificate)
+                                    else dict(cert))
         controllers[label] = entry
     return {
         "scenario": name,
@@ -141,24 +175,44 @@ def _certify_segments(scenario, logs, metrics, true_plant, true_context,
         for row in entry.get("events", []):
             for s in entry["segment_certificates"]:
                 if s["t0"] == row["at"] and s["certificate"] is not None:
-                    row["certificate"] = s["certificate"]["holds"]
+                    row["certificate"] = s["certificate"]["verdict"]
 
 
-def _figures(logs, certificates, limits):
+def _figures(logs, certificates, limits, kinds=None):
     def write(folder: Path):
         runs = list(logs.values())
-        plot_tracking(runs, folder / "tracking.png")
+        plot_tracking(runs, folder / "tracking.png", kinds)
+        plot_tracking_errors(runs, folder / "tracking_error.png", kinds)
+        certified = _certified(certificates)
         plot_error_norms(runs, folder / "error_norm.png",
-                         {k: c.e_ball for k, c in certificates.items()},
+                         {k: c.e_ball for k, c in certified.items()
+                          if c.holds},
+                         kinds=kinds,
                          events=next((log.events for log in runs
                                       if log.events), None))
-        plot_torques(runs, folder / "torques.png", limits)
-        plot_adaptive_gains(runs, folder / "adaptive_gains.png")
-        plot_bound_estimates(runs, certificates,
-                             folder / "bound_estimates.png")
-        for label, cert in certificates.items():
+        plot_torques(runs, folder / "torques.png", limits, kinds)
+        plot_adaptive_gains(runs, folder / "adaptive_gains.png", kinds)
+        plot_bound_estimates(runs, certified,
+                             folder / "bound_estimates.png", kinds)
+        for label, cert in certified.items():
             plot_certificate(cert, folder / f"certificate_{label}.png")
     return write
+
+
+def _start_meshcat(quiet: bool):
+    """A Meshcat server; ``quiet`` (for an offline --html replay only)
+    keeps Drake from announcing the localhost URL nobody needs to open."""
+    import logging
+    from pydrake.geometry import Meshcat, StartMeshcat
+    if not quiet:
+        return StartMeshcat()
+    logger = logging.getLogger("drake")
+    level = logger.level
+    logger.setLevel(logging.WARNING)
+    try:
+        return Meshcat()
+    finally:
+        logger.setLevel(level)
 
 
 def _run(args, compare: bool) -> int:
@@ -175,8 +229,7 @@ def _run(args, compare: bool) -> int:
     meshcat = None
     live = not compare and args.meshcat
     if not compare and (args.meshcat or args.html):
-        from pydrake.geometry import StartMeshcat
-        meshcat = StartMeshcat()
+        meshcat = _start_meshcat(quiet=not live)
         if live:
             # Watchable: simulate no faster than real time.
             scenario.simulator.target_realtime_rate = 1.0
@@ -189,8 +242,8 @@ def _run(args, compare: bool) -> int:
     if live and sys.stdin.isatty():
         input(f"The recording can be replayed in Meshcat ({meshcat.web_url()},"
               " Animation controls); press Enter to finish ... ")
-    nominal = load_plant(scenario.robot.nominal_model)
-    true_url = scenario.robot.true_model or scenario.robot.nominal_model
+    nominal = load_plant(model_location(scenario))
+    true_url = model_location(scenario, "true_model")
     true_plant, true_context = load_true_plant(true_url,
                                                scenario.robot.mismatch)
     limits = effort_limits_of(true_plant)
@@ -205,13 +258,20 @@ def _run(args, compare: bool) -> int:
         _certify_segments(scenario, logs, metrics, true_plant, true_context,
                           nominal)
     write_results(out, scenario, logs, metrics,
-                  _figures(logs, certificates, limits), force=args.force)
+                  _figures(logs, certificates, limits,
+                           {c.label: c.kind for c in scenario.controllers}),
+                  force=args.force)
     print(markdown_table(metrics))
     for label, entry in metrics["controllers"].items():
         if entry["diverged"]:
             print(f"{label} diverged: {entry['divergence_reason']}")
         if entry.get("fault"):
             print(f"{label} fault: {entry['fault']}")
+    for label, cert in certificates.items():
+        if isinstance(cert, RunCertificate):
+            print(f"{label}: Theorem 1 {cert.verdict_text}: {cert.reason}")
+        else:
+            print(f"{label}: Theorem 1 not applicable: {cert['reason']}")
     print(f"\nwrote {out}/")
     return 0
 

@@ -659,7 +659,8 @@ def certify_segments(log, true_plant, nominal_plant, params, *,
     """Theorem 1 assumes fixed parameters: each segment between events is
     certified on its own with :func:`~rsdac_drake.certificate.certify_run`,
     on the true plant as it was in that segment (payloads applied) and with
-    the impact pulses counted in T_u. A segment during a sensor dropout is
+    what the plant got instead of T (impact pulses, derated or saturated
+    torque) counted in T_u. A segment during a sensor dropout is
     skipped (the controller did not see the state the theorem is about), as
     is one with fewer than 3 samples.
 
@@ -670,7 +671,7 @@ def certify_segments(log, true_plant, nominal_plant, params, *,
         return []
     base_context = (true_context if true_context is not None
                     else true_plant.CreateDefaultContext())
-    impact = log.diagnostics.get("impact")
+    applied = log.diagnostics.get("applied_torque")
     out = []
     bounds = segment_boundaries(log.events, float(t[-1]))
     for t0, t1 in zip(bounds[:-1], bounds[1:]):
@@ -691,9 +692,10 @@ def certify_segments(log, true_plant, nominal_plant, params, *,
         for key in ("t", "q", "v", "q_d", "v_d", "a_d", "tau", "tau_u"):
             setattr(part, key, getattr(log, key)[rows])
         part.diagnostics = {k: v[rows] for k, v in log.diagnostics.items()}
-        if impact is not None:
-            # The pulse adds to the plant as a disturbance d: T_u - τ_impact.
-            part.tau_u = part.tau_u - impact[rows]
+        if applied is not None:
+            # The plant got the applied torque (clipped, plus the pulses), not
+            # T: the difference is a disturbance, T_u' = T_u + T - applied.
+            part.tau_u = part.tau_u + part.tau - applied[rows]
         context = base_context.Clone()
         apply_payloads(log.events, true_plant, context, t0)
         entry["certificate"] = certify_run(part, true_plant, nominal_plant,

@@ -706,6 +706,7 @@ def test_v_under_the_sharpened_envelope_on_every_continuous_scenario():
                 or scenario.robot.time_step):
             continue
         scenario.duration = 0.5
+        scenario.events = [e for e in scenario.events if e.at < 0.5]
         logs = run_scenario(scenario, [c.label for c in configs])
         nominal = load_plant(scenario.robot.nominal_model)
         true_plant, true_context = load_true_plant(

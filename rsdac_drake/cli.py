@@ -199,6 +199,11 @@ def _figures(logs, certificates, limits, kinds=None):
     return write
 
 
+def _print_warning(message: str) -> None:
+    """A design-rule warning (scenarios.design_warnings), before the run."""
+    print(f"rsdac-drake: warning: {message}", file=sys.stderr)
+
+
 def _start_meshcat(quiet: bool):
     """A Meshcat server; ``quiet`` (for an offline --html replay only)
     keeps Drake from announcing the localhost URL nobody needs to open."""
@@ -235,7 +240,8 @@ def _run(args, compare: bool) -> int:
             scenario.simulator.target_realtime_rate = 1.0
             print(f"Meshcat: open {meshcat.web_url()} to watch the run")
     logs = run_scenario(scenario, controllers, progress=ProgressBar(),
-                        meshcat=meshcat, record_meshcat=meshcat is not None)
+                        meshcat=meshcat, record_meshcat=meshcat is not None,
+                        warn=_print_warning)
     if not compare and args.html:
         Path(args.html).write_text(meshcat.StaticHtml(), encoding="utf-8")
         print(f"wrote the Meshcat replay {args.html}")

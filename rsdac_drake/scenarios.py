@@ -17,6 +17,7 @@ lists what is valid, before anything runs.
 import dataclasses
 import functools
 import typing
+import warnings
 from pathlib import Path
 from typing import List, Optional, Union
 
@@ -34,8 +35,9 @@ from .closed_loop import (ClosedLoopLog, default_simulator_config,
 from .feedforward import NominalFeedforwardTable
 from .params import RdacParams
 from .robots import (Mismatch, ModelNotFoundError, load_plant,
-                     models_path, resolve_model)
+                     load_true_plant, models_path, resolve_model)
 from .sampling import sample_and_hold
+from .sampling_check import check_sampling, check_stiffness
 from .trajectories import (MinimumJerkTrajectory, SinusoidalTrajectory,
                            TabulatedTrajectory)
 from .uncertainty import (RandomDisturbance, SensorNoise,
@@ -198,6 +200,7 @@ class ControllerConfig:
     gains: Optional[Gains] = None
     sample_period: float = 0.0
     computation_delay: bool = False
+    sampling_remedy: bool = True
     feedforward_table: bool = False
     sliding_bound: List[float] = dataclasses.field(
         default_factory=lambda: [30.0])
@@ -673,7 +676,8 @@ def make_scenario_controller(config: ControllerConfig, nominal, params,
         return make_controller(
             config.kind, nominal, params, feedforward=table,
             sample_period=config.sample_period or None,
-            computation_delay=config.computation_delay)
+            computation_delay=config.computation_delay,
+            sampling_remedy=config.sampling_remedy)
     if config.kind == "idc":
         controller = make_controller("idc", nominal, params, q_ref)
     elif config.kind == "pd_gravity":
@@ -688,18 +692,57 @@ def make_scenario_controller(config: ControllerConfig, nominal, params,
     return controller
 
 
+def design_warnings(scenario: Scenario, controllers=None) -> list[str]:
+    """The design rules before the run (docs/sampled.md, docs/scenarios.md)
+    for the scenario's RDAC controllers (or those labelled in
+    ``controllers``): :func:`~rsdac_drake.sampling_check.check_sampling` for
+    a sampled one, :func:`~rsdac_drake.sampling_check.check_stiffness` for
+    a continuous one, with the true robot and its T_u known. Returns one
+    message per controller outside its safe region, each naming the
+    controller and the remedy."""
+    configs = [c for c in scenario.controllers if c.kind == "rdac"
+               and (not controllers or c.label in controllers)]
+    if not configs:
+        return []
+    nominal = load_plant(model_location(scenario))
+    n = nominal.num_velocities()
+    trajectory = make_trajectory(scenario, n)
+    true_plant, true_context = load_true_plant(
+        model_location(scenario, "true_model"), scenario.robot.mismatch)
+    if trajectory.num_joints != n or true_plant.num_velocities() != n:
+        return []  # run_scenario names the mismatch
+    common = dict(duration=scenario.duration, true_plant=true_plant,
+                  true_context=true_context,
+                  uncertainty=make_uncertainty(scenario, n))
+    messages = []
+    for config in configs:
+        params = (config.gains or scenario.gains).to_params()
+        if config.sample_period > 0.0:
+            result = check_sampling(
+                nominal, params, config.sample_period, trajectory,
+                computation_delay=config.computation_delay,
+                sampling_remedy=config.sampling_remedy, **common)
+        else:
+            result = check_stiffness(nominal, params, trajectory, **common)
+        if result.warning:
+            messages.append(f"{config.label}: {result.warning}")
+    return messages
+
+
 def _report(progress, label, duration, t):
     progress(label, t, duration)
 
 
 def run_scenario(scenario: Scenario, controllers=None, *, progress=None,
-                 meshcat=None, record_meshcat: bool = False
-                 ) -> dict[str, ClosedLoopLog]:
+                 meshcat=None, record_meshcat: bool = False,
+                 warn=None) -> dict[str, ClosedLoopLog]:
     """Runs the scenario's controllers (or those labelled in
     ``controllers``); returns their logs by label. A diverged run is marked
     in its log (``diverged``) and the others still run.
 
     ``progress(label, t, duration)`` is called as each run advances.
+    Before the runs, each message of :func:`design_warnings` goes to
+    ``warn(message)`` (default: a Python ``RuntimeWarning``).
     """
     configs = scenario.controllers
     if controllers:
@@ -711,6 +754,11 @@ def run_scenario(scenario: Scenario, controllers=None, *, progress=None,
                 f" its controllers: {', '.join(labels)}")
         configs = [c for c in configs if c.label in controllers]
     check_joint_counts(scenario)
+    for message in design_warnings(scenario, [c.label for c in configs]):
+        if warn is None:
+            warnings.warn(message, RuntimeWarning, stacklevel=2)
+        else:
+            warn(message)
     nominal = load_plant(model_location(scenario))
     n = nominal.num_velocities()
     trajectory = make_trajectory(scenario, n)

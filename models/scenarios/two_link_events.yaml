@@ -16,7 +16,7 @@ controllers:
   - {kind: idc}
 duration: 9.5
 initial_error: [0.05, -0.05]
-ball_radius: 0.02
+ball_radius: 0.03
 events:
   - !Payload {at: 2.0, mass: 2.0, radius: 0.05}
   - !SensorDropout {at: 3.5, duration: 0.02, joints: [1]}

@@ -1,0 +1,422 @@
+"""The robust adaptive term T^r of the RDAC law, as a lean Python LeafSystem.
+
+:class:`RobustTerm` is the one Python system inside
+:class:`~rsdac_drake.controller.RobustAdaptiveController` (a Diagram). The
+Diagram's C++ blocks compute the nominal torque T^n and the error signals;
+this system computes the robust term (eq. 9), the drive R ‖e_s‖ of the
+adaptation (eqs. 7, 8), adds T^n, and checks every value before a torque
+leaves the controller. It needs no robot model.
+
+Where [â, b̂] lives:
+
+- continuous law: in a C++ ``LinearSystem`` next to this system,
+  dĝ/dt = -Γω ĝ + Γ (R ‖e_s‖) for ĝ = [â, b̂] (eqs. 7, 8 exactly), fed by
+  this system's ``torque_and_drive`` output and read back at the end of
+  its ``signals`` input. So one evaluation of the controller runs one
+  Python callback (the torque and the drive together) and no Python
+  derivative callback (which costs 2 to 4 µs more per evaluation on
+  pydrake 1.51, about as much as the whole law's numpy work);
+- sampled law: here, as discrete state, with the held sample (below).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+
+from .dynamics import ManipulatorDynamics
+from .law import sampled_loop_gain, sampled_robust_torque
+from .params import RdacParams
+
+WHO = "RobustAdaptiveController"
+
+CHECKED = "checked"
+"""Name of the input port with the controller's own inputs stacked,
+[q, q̇, q_d, q̇_d, q̈_d] (5n). With ``check_inputs_first`` it is read and
+checked before ``signals`` (whose blocks may abort the process on a NaN:
+Drake's inverse dynamics do); otherwise it is read only to name the culprit
+once something is not finite."""
+
+SIGNALS = "signals"
+"""Name of the law's input port: [T^n (n), e_s (n), e (n), ė (n)], then,
+for the continuous law, ĝ = [â, b̂] (m) from the C++ integrator."""
+
+TORQUE_AND_DRIVE = "torque_and_drive"
+"""Name of the continuous law's main output: [T (n), R ‖e_s‖ (m)]."""
+
+CHECKED_INPUTS = ("estimated_state", "desired_state", "desired_acceleration")
+
+DIAGNOSTICS = ("sliding_variable", "nominal_torque", "robust_torque",
+               "bound_estimates")
+
+
+class RobustTerm(LeafSystem):
+    r"""The robust adaptive term T^r and the total torque T = T^n + T^r.
+
+    @system
+    name: RobustTerm
+    input_ports:
+    - checked               ([q, q̇, q_d, q̇_d, q̈_d]; 5n)
+    - signals               ([T^n, e_s, e, ė (, ĝ)]; 4n (+ m))
+    output_ports:
+    - torque_and_drive      ([T, R ‖e_s‖]; n + m; continuous law only)
+    - generalized_force     (T; n; sampled law only)
+    - actuation             (B⁻¹ T; n; sampled law only)
+    - sliding_variable      (e_s; n)
+    - nominal_torque        (T^n; n)
+    - robust_torque         (T^r; n)
+    - bound_estimates       ([φ̂_r, φ̂_u]; 2)
+    - adaptive_state        ([â, b̂]; m = 3 + p + 1; sampled law only)
+    @endsystem
+
+    With ‖x_e‖ = ‖(e, ė)‖ and ĝ = [â, b̂],
+
+        T^r = -φ̂_r² e_s / (‖e_s‖ φ̂_r + ξ) - φ̂_u² e_s / (‖e_s‖ φ̂_u + ξ)    (9)
+        φ̂_r = R_r â,  φ̂_u = R_u b̂,
+        R_r = [1, ‖x_e‖, ‖x_e‖²],  R_u = [1, ‖x_e‖, ..., ‖x_e‖^p],
+        ξ(t) = α exp(-β t),
+        dâ/dt = Γ_r (R_rᵀ ‖e_s‖ - ω_r â)                                  (7)
+        db̂/dt = Γ_u (R_uᵀ ‖e_s‖ - ω_u b̂)                                  (8)
+
+    A term of (9) whose denominator is exactly 0 contributes 0 (so e_s
+    exactly 0 gives T^r exactly 0 when ξ = 0). T^n and e_s arrive computed
+    (by the Diagram's C++ blocks); this system adds T^n to T^r, so the
+    torque leaves the controller only through its checks: a non-finite
+    value in the inputs, ĝ, T or the drive raises RuntimeError naming the
+    controller input (or the adaptive state) that has it, before any output
+    is set; with ``check_inputs_first``, ``checked`` is checked before
+    ``signals`` is even read; with a feedforward table, a time outside
+    ``time_span`` raises before T^n is read. No NaN becomes a torque.
+
+    Sampled (``sample_period`` = h): at t_k = k h it reads its inputs once,
+    holds [T, T^n, T^r, e_s, φ̂_r, φ̂_u] (discrete group 1) and advances
+    ĝ (group 0) by the exact solution of (7), (8) over one period with
+    R_k ‖e_s,k‖ held:
+
+        ĝ_{k+1} = e^{-λωh} ĝ_k + (1 - e^{-λωh}) R_kᵀ ‖e_s,k‖ / ω.
+
+    An initialization event fills the held values with the sample at the
+    initial state. With ``computation_delay``, group 2 is the applied torque
+    (sample k's torque applied from t_{k+1} on). Outputs are then held
+    values only (no direct feedthrough), so the Diagram's C++ blocks feeding
+    ``signals`` are evaluated at the samples only.
+
+    Args:
+        n: number of joints.
+        params: the design parameters (validated).
+        use_robust_term: if False, T^r ≡ 0; ĝ still adapts.
+        sample_period, computation_delay: as in RobustAdaptiveController.
+        B_inv: B⁻¹ for the sampled ``actuation`` output, None when B = I.
+        time_span: (t_first, t_last) of a feedforward table, or None.
+        check_inputs_first: check ``checked`` before reading ``signals``.
+        sampling_remedy: sampled law only: the sampling-aware boundary
+            layer of :func:`rsdac_drake.law.sampled_robust_torque` (a
+            deviation from the paper made for sampling, docs/sampled.md),
+            which needs M₀(q_d,k) at each sample: from ``inertia_table``
+            (a function t ↦ M₀) if given, else from ``nominal_plant``
+            (ManipulatorDynamics, one plant context per system context).
+        k_a_max: the largest per-joint k_a (for the remedy).
+    """
+
+    def __init__(self, n: int, params: RdacParams, *,
+                 use_robust_term: bool = True,
+                 sample_period: float | None = None,
+                 computation_delay: bool = False,
+                 B_inv: np.ndarray | None = None,
+                 time_span: tuple[float, float] | None = None,
+                 check_inputs_first: bool = True,
+                 sampling_remedy: bool = False,
+                 k_a_max: float = 0.0,
+                 nominal_plant=None,
+                 inertia_table=None):
+        super().__init__()
+        self.set_name("robust_term")
+        self._n = n
+        self._p = p = int(params.p)
+        self._m = m = 3 + p + 1
+        self._use_robust_term = bool(use_robust_term)
+        self._sample_period = sample_period
+        self._sampled = sample_period is not None
+        self._computation_delay = bool(computation_delay)
+        self._B_inv = B_inv
+        self._time_span = time_span
+        self._check_inputs_first = bool(check_inputs_first)
+        self._sampling_remedy = (sample_period is not None
+                                 and bool(sampling_remedy))
+        self._k_a_max = float(k_a_max)
+        self._loop_gain = sampled_loop_gain(computation_delay)
+        self._inertia_table = inertia_table
+        # ξ constant and no table: the law never needs the time.
+        self._needs_time = time_span is not None or params.xi_beta != 0.0
+        self._xi_alpha = float(params.xi_alpha)
+        self._xi_beta = float(params.xi_beta)
+        # Γ and ω of eqs. (7), (8) over the whole state ĝ = [â, b̂].
+        self._gamma = np.concatenate([params.gamma_r(), params.gamma_u()])
+        self._omega = np.concatenate([np.full(3, float(params.omega_r)),
+                                      np.full(p + 1, float(params.omega_u))])
+        self._max_power = max(2, p)
+        self.initial_state = np.concatenate([params.a_hat_initial,
+                                             params.b_hat_initial])
+        # Where each controller input sits in the ``checked`` vector.
+        self._input_blocks = tuple(
+            (name, slice(a, b)) for name, (a, b) in zip(
+                CHECKED_INPUTS, ((0, 2 * n), (2 * n, 4 * n), (4 * n, 5 * n))))
+
+        self._checked = self.DeclareVectorInputPort(CHECKED,
+                                                    BasicVector(5 * n))
+        self._signals = self.DeclareVectorInputPort(
+            SIGNALS, BasicVector(4 * n + (0 if self._sampled else m)))
+
+        if not self._sampled:
+            self.DeclareVectorOutputPort(
+                TORQUE_AND_DRIVE, BasicVector(n + m),
+                self._calc_torque_and_drive,
+                prerequisites_of_calc={self.all_input_ports_ticket(),
+                                       self.time_ticket()})
+            # The diagnostics, computed only when one is evaluated (by a
+            # logger, at its period), once per context for all four.
+            solution = self.DeclareCacheEntry(
+                description="T, T^n, T^r, e_s, φ̂ for the diagnostics",
+                value_producer=ValueProducer(
+                    allocate=lambda: AbstractValue.Make(()),
+                    calc=lambda context, value: value.set_value(
+                        self._diagnostics(self._law(context)))),
+                prerequisites_of_calc={self.all_input_ports_ticket(),
+                                       self.time_ticket()})
+            fields = {"sliding_variable": 3, "nominal_torque": 1,
+                      "robust_torque": 2, "bound_estimates": 4}
+
+            def declare(name, size):
+                field = fields[name]
+
+                def calc(context, output):
+                    output.SetFromVector(solution.Eval(context)[field])
+                self.DeclareVectorOutputPort(
+                    name, BasicVector(size), calc,
+                    prerequisites_of_calc={solution.ticket()})
+
+            for name in DIAGNOSTICS:
+                declare(name, 2 if name == "bound_estimates" else n)
+            return
+
+        if self._sampling_remedy and inertia_table is None:
+            # M₀(q_d,k) online: the nominal plant's own context, one per
+            # system context (deep-copied on Clone), used at samples only.
+            self._dynamics = self.DeclareCacheEntry(
+                description="the nominal plant's context (M₀ at samples)",
+                value_producer=ValueProducer(
+                    allocate=lambda: AbstractValue.Make(
+                        ManipulatorDynamics(nominal_plant)),
+                    calc=lambda context, value: None),
+                prerequisites_of_calc={self.nothing_ticket()})
+        self.DeclareDiscreteState(BasicVector(self.initial_state))
+        self.DeclareDiscreteState(BasicVector(np.zeros(4 * n + 2)))
+        if self._computation_delay:
+            self.DeclareDiscreteState(BasicVector(np.zeros(n)))
+        self.DeclarePeriodicDiscreteUpdateEvent(sample_period, 0.0,
+                                                self._sample)
+        self.DeclareInitializationDiscreteUpdateEvent(self._initialize_held)
+        # The leakage factors e^{-λωh} of the exact discretization.
+        self._decay = np.exp(-self._gamma * self._omega * sample_period)
+        held = {"generalized_force": (1, slice(0, n)),
+                "actuation": (1, slice(0, n)),
+                "nominal_torque": (1, slice(n, 2 * n)),
+                "robust_torque": (1, slice(2 * n, 3 * n)),
+                "sliding_variable": (1, slice(3 * n, 4 * n)),
+                "bound_estimates": (1, slice(4 * n, 4 * n + 2)),
+                "adaptive_state": (0, slice(0, m))}
+        if self._computation_delay:
+            held["generalized_force"] = held["actuation"] = (2, slice(0, n))
+        for name in ("generalized_force", "actuation") + DIAGNOSTICS + (
+                "adaptive_state",):
+            group, rows = held[name]
+            B = self._B_inv if name == "actuation" else None
+
+            def calc(context, output, group=group, rows=rows, B=B):
+                value = context.get_discrete_state(group).value()[rows]
+                output.SetFromVector(value if B is None else B @ value)
+            self.DeclareVectorOutputPort(
+                name, BasicVector(rows.stop - rows.start), calc,
+                prerequisites_of_calc={self.xd_ticket()})
+
+    # ---- the law ----------------------------------------------------------
+    @property
+    def num_adaptive_states(self) -> int:
+        return self._m
+
+    def xi(self, t: float) -> float:
+        """ξ(t) = α exp(-β t)."""
+        if self._xi_beta == 0.0:
+            return self._xi_alpha
+        return self._xi_alpha * math.exp(-self._xi_beta * t)
+
+    def _fail_inputs(self, checked):
+        """Raises RuntimeError naming the first non-finite controller input
+        in ``checked``, if any."""
+        for name, rows in self._input_blocks:
+            value = checked[rows]
+            if not np.all(np.isfinite(value)):
+                raise RuntimeError(
+                    f"{WHO}: input port '{name}' has a non-finite value "
+                    f"{value}; check the system that drives it (no torque "
+                    "is computed from NaN or inf)")
+
+    def _fail(self, context, signals):
+        """Raises RuntimeError naming what is not finite (slow path)."""
+        self._fail_inputs(self._checked.Eval(context))
+        state = self._adaptive_state(context, signals)
+        if not np.all(np.isfinite(state)):
+            raise RuntimeError(
+                f"{WHO}: the adaptive state [â, b̂] has a non-finite value "
+                f"{state}; the integration diverged")
+        n = self._n
+        raise RuntimeError(
+            f"{WHO}: the torque is not finite at t = {context.get_time()} "
+            f"(T^n = {signals[:n]}, e_s = {signals[n:2 * n]}); the state or "
+            "the gains overflowed")
+
+    def _adaptive_state(self, context, signals) -> np.ndarray:
+        if self._sampled:
+            return context.get_discrete_state(0).value()
+        return signals[4 * self._n:]
+
+    def _law(self, context, xi: float | None = None) -> tuple:
+        """The law at ``context``: (y, gain, signals, φ̂_r, φ̂_u, drive, ĝ)
+        with y = [T, drive], T^r = -gain e_s, signals = [T^n, e_s, e, ė,
+        ...] and drive = [R_r, R_u] ‖e_s‖ (a list of m floats). ``xi``
+        overrides ξ(t) (a sampled law may use its own). Raises RuntimeError, naming the
+        culprit, unless every input, ĝ, T and the drive are finite.
+
+        This runs once per evaluation of the controller, so it does the
+        least numpy work it can: the norms (``math.hypot``), φ̂ and the
+        gain in Python floats, two vector operations for T, one sum to
+        check everything (a NaN anywhere upstream reaches T, the drive or
+        φ̂).
+        """
+        if self._needs_time:
+            t = context.get_time()
+            span = self._time_span
+            if span is not None and not (span[0] <= t <= span[1]):
+                raise RuntimeError(
+                    f"NominalFeedforwardTable: time t = {t} is outside the "
+                    f"table's span [{span[0]}, {span[1]}]; build the table "
+                    "over the whole run")
+        if self._check_inputs_first:
+            checked = self._checked.Eval(context)
+            if not math.isfinite(checked.sum()):
+                self._fail_inputs(checked)
+        signals = self._signals.Eval(context)
+        n = self._n
+        values = signals.tolist()
+        if self._sampled:
+            state = context.get_discrete_state(0).value()
+            g = state.tolist()
+        else:
+            state = signals[4 * n:]
+            g = values[4 * n:]
+        e_s = signals[n:2 * n]
+        e_s_norm = math.hypot(*values[n:2 * n])
+        x = math.hypot(*values[2 * n:4 * n])  # ‖x_e‖
+        # ‖e_s‖ ‖x_e‖^k for k = 0 .. max(2, p): the drive R ‖e_s‖ of (7), (8).
+        powers = [e_s_norm]
+        for _ in range(self._max_power):
+            powers.append(powers[-1] * x)
+        drive = powers[:3] + powers[:self._p + 1]
+        # φ̂_r = R_r â and φ̂_u = R_u b̂ (Horner's rule in ‖x_e‖).
+        phi_r = g[0] + x * (g[1] + x * g[2])
+        phi_u = 0.0
+        for b in reversed(g[3:]):
+            phi_u = phi_u * x + b
+        gain = 0.0
+        if self._use_robust_term:
+            if xi is None:
+                xi = (self._xi_alpha if self._xi_beta == 0.0
+                      else self.xi(context.get_time()))
+            # One term of (9) per bound; an exactly zero denominator gives 0.
+            denominator = e_s_norm * phi_r + xi
+            if denominator != 0.0:
+                gain = phi_r * phi_r / denominator
+            denominator = e_s_norm * phi_u + xi
+            if denominator != 0.0:
+                gain += phi_u * phi_u / denominator
+            T = signals[:n] - gain * e_s
+        else:
+            T = signals[:n]
+        # T carries T^n (all inputs) and e_s; the drive carries ‖x_e‖; φ̂
+        # carries ĝ: a non-finite value anywhere makes this sum non-finite.
+        y = np.concatenate((T, drive))
+        if not math.isfinite(y.sum() + phi_r + phi_u):
+            self._fail(context, signals)
+        return y, gain, signals, phi_r, phi_u, drive, state
+
+    def _diagnostics(self, law: tuple) -> tuple:
+        """(T, T^n, T^r, e_s, [φ̂_r, φ̂_u]) of a :meth:`_law` result."""
+        y, gain, signals, phi_r, phi_u = law[:5]
+        n = self._n
+        e_s = signals[n:2 * n]
+        if len(law) > 7:  # the sampled remedy's T^r
+            T_r = law[7]
+        else:
+            T_r = -gain * e_s if self._use_robust_term else np.zeros(n)
+        return y[:n], signals[:n], T_r, e_s, np.array([phi_r, phi_u])
+
+    def _calc_torque_and_drive(self, context, output):
+        output.SetFromVector(self._law(context)[0])
+
+    # ---- sampled mode -----------------------------------------------------
+    def _sample_law(self, context) -> tuple:
+        """The law at a sample instant t_k (see :meth:`_law`); with the
+        sampling remedy, T^r of :func:`~rsdac_drake.law.
+        sampled_robust_torque` (eq. 9 with ξ raised along the light
+        inertia directions of M₀(q_d,k)) as an eighth element."""
+        law = self._law(context)
+        if not (self._sampling_remedy and self._use_robust_term):
+            return law
+        y, gain, signals, phi_r, phi_u, drive, state = law
+        n = self._n
+        t = context.get_time()
+        if self._inertia_table is not None:
+            M0 = self._inertia_table(t)
+        else:
+            q_d = self._checked.Eval(context)[2 * n:3 * n]
+            M0 = self._dynamics.Eval(context).mass_matrix(q_d)
+        e_s = signals[n:2 * n]
+        T_r = sampled_robust_torque(phi_r, phi_u, e_s, drive[0],
+                                    self.xi(t), self._sample_period,
+                                    self._k_a_max, M0, self._loop_gain)
+        y = np.concatenate((signals[:n] + T_r, drive))
+        if not math.isfinite(y.sum()):
+            self._fail(context, signals)
+        return y, gain, signals, phi_r, phi_u, drive, state, T_r
+
+    def _next_adaptive_state(self, law: tuple) -> np.ndarray:
+        """ĝ_{k+1}: the exact solution of (7), (8) over one period."""
+        drive, state = np.array(law[5]), law[6]
+        return self._decay * state + (1.0 - self._decay) * drive / self._omega
+
+    def _held_values(self, law: tuple) -> np.ndarray:
+        return np.concatenate(self._diagnostics(law))
+
+    def _initialize_held(self, context, discrete_state):
+        """At initialization, hold T(0) (and apply it, with a delay) so the
+        robot never sees a zero torque the loop did not compute."""
+        law = self._sample_law(context)
+        discrete_state.get_mutable_vector(1).SetFromVector(
+            self._held_values(law))
+        if self._computation_delay:
+            discrete_state.get_mutable_vector(2).SetFromVector(
+                law[0][:self._n])
+
+    def _sample(self, context, discrete_state):
+        """One sample: compute T_k, hold it, advance [â, b̂] by one period."""
+        law = self._sample_law(context)
+        discrete_state.get_mutable_vector(0).SetFromVector(
+            self._next_adaptive_state(law))
+        if self._computation_delay:
+            discrete_state.get_mutable_vector(2).SetFromVector(
+                context.get_discrete_state(1).value()[:self._n])
+        discrete_state.get_mutable_vector(1).SetFromVector(
+            self._held_values(law))

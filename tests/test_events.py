@@ -313,8 +313,11 @@ def test_nan_dropout_is_a_reported_fault_with_partial_logs(tmp_path):
         logs = np.load(out / "logs" / f"{label}.npz")
         assert np.all(np.isfinite(logs["q"])) and np.all(
             np.isfinite(logs["tau"]))
-    assert "RobustAdaptiveController" in metrics["controllers"]["rdac"][
-        "fault"]
+    # The controller refuses it, or, for one that does not check its input
+    # in Python (a Diagram of C++ blocks, which may abort), the hold does.
+    for label in ("rdac", "rdac_1khz"):
+        fault = metrics["controllers"][label]["fault"]
+        assert "RobustAdaptiveController" in fault or "SensorHold" in fault
     assert "SensorHold" in metrics["controllers"]["idc"]["fault"]
     summary = (out / "summary.md").read_text(encoding="utf-8")
     assert "## Events" in summary and "Faults:" in summary

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .certificate import RunCertificate, certify_run
+from .events import EventError, certify_segments, event_metrics
 from .metrics import all_metrics
 from .plots import (parameter_relative_error, plot_adaptive_gains,
                     plot_bound_estimates, plot_certificate, plot_error_norms,
@@ -142,6 +143,9 @@ def collect_metrics(name, scenario, logs, certificates, limits,
             "num_steps": log.num_steps,
             "simulated_time": float(log.t[-1]),
         }
+        if log.events:
+            entry["fault"] = log.fault
+            entry["events"] = event_metrics(log, scenario.ball_radius)
         entry["metrics"]["diverged"] = bool(
             entry["metrics"]["diverged"] or log.diverged)
         entry["diverged"] = entry["metrics"]["diverged"]
@@ -177,6 +181,31 @@ def _drake_version():
         return None
 
 
+def _certify_segments(scenario, logs, metrics, true_plant, true_context,
+                      nominal):
+    """With events, Theorem 1 (fixed parameters) is checked per segment
+    between events (:func:`~rsdac_drake.events.certify_segments`), for the
+    continuous RDAC runs; the verdicts go in metrics.json."""
+    for config in scenario.controllers:
+        log = logs.get(config.label)
+        if (log is None or config.kind != "rdac" or config.sample_period
+                or log.diverged or len(log.t) < 3):
+            continue
+        params = (config.gains or scenario.gains).to_params()
+        segments = certify_segments(log, true_plant, nominal, params,
+                                    true_context=true_context)
+        entry = metrics["controllers"][config.label]
+        entry["segment_certificates"] = [
+            {"t0": s["t0"], "t1": s["t1"], "skipped": s["skipped"],
+             "certificate": None if s["certificate"] is None
+             else certificate_summary(s["certificate"])}
+            for s in segments]
+        for row in entry.get("events", []):
+            for s in entry["segment_certificates"]:
+                if s["t0"] == row["at"] and s["certificate"] is not None:
+                    row["certificate"] = s["certificate"]["verdict"]
+
+
 def _figures(logs, certificates, limits, kinds=None, true_parameters=None):
     def write(folder: Path):
         runs = list(logs.values())
@@ -186,7 +215,9 @@ def _figures(logs, certificates, limits, kinds=None, true_parameters=None):
         plot_error_norms(runs, folder / "error_norm.png",
                          {k: c.e_ball for k, c in certified.items()
                           if c.holds},
-                         kinds=kinds)
+                         kinds=kinds,
+                         events=next((log.events for log in runs
+                                      if log.events), None))
         plot_torques(runs, folder / "torques.png", limits, kinds)
         plot_adaptive_gains(runs, folder / "adaptive_gains.png", kinds)
         plot_bound_estimates(runs, certified,
@@ -252,12 +283,19 @@ def _run(args, compare: bool) -> int:
     true_plant, true_context = load_true_plant(true_url,
                                                scenario.robot.mismatch)
     limits = effort_limits_of(true_plant)
-    certificates = _certify(scenario, logs, true_plant, true_context,
-                            nominal)
+    if scenario.events:
+        # Theorem 1 assumes fixed parameters: certified per segment instead.
+        certificates = {}
+    else:
+        certificates = _certify(scenario, logs, true_plant, true_context,
+                                nominal)
     theta = _true_parameters(scenario, logs, true_plant, true_context,
                              nominal)
     metrics = collect_metrics(name, scenario, logs, certificates, limits,
                               theta)
+    if scenario.events:
+        _certify_segments(scenario, logs, metrics, true_plant, true_context,
+                          nominal)
     write_results(out, scenario, logs, metrics,
                   _figures(logs, certificates, limits,
                            {c.label: c.kind for c in scenario.controllers},
@@ -267,6 +305,8 @@ def _run(args, compare: bool) -> int:
     for label, entry in metrics["controllers"].items():
         if entry["diverged"]:
             print(f"{label} diverged: {entry['divergence_reason']}")
+        if entry.get("fault"):
+            print(f"{label} fault: {entry['fault']}")
     for label, cert in certificates.items():
         if isinstance(cert, RunCertificate):
             print(f"{label}: Theorem 1 {cert.verdict_text}: {cert.reason}")
@@ -332,7 +372,8 @@ def main(argv=None) -> int:
             from .campaign import main as campaign_main
             return campaign_main(args)
         return _run(args, compare=args.verb == "compare")
-    except (ScenarioError, FileExistsError, FileNotFoundError) as error:
+    except (ScenarioError, EventError, FileExistsError,
+            FileNotFoundError) as error:
         print(f"rsdac-drake: error: {error}", file=sys.stderr)
         return 2
 

@@ -296,14 +296,21 @@ def plot_tracking_errors(logs, path, kinds=None) -> Path:
     return _save(fig, path)
 
 
-def plot_error_norms(logs, path, ultimate_bounds=None, kinds=None) -> Path:
+def plot_error_norms(logs, path, ultimate_bounds=None, kinds=None,
+                     events=None) -> Path:
     """‖e(t)‖ on a log scale for every run, and the ultimate ‖e‖ bound of
     Theorem 1 + Lemma 1 where a certificate gives one (``ultimate_bounds``:
     {run name: radius}): dashed if near the data, else an arrow at the top
-    with the value (the axis stays on the data)."""
+    with the value (the axis stays on the data). Dotted vertical lines mark
+    the ``events`` (rsdac_drake.events)."""
     logs = list(logs)
     styles = run_styles(logs, kinds)
     fig, ax = plt.subplots(figsize=(9, 4.6), layout="constrained")
+    for event in events or []:
+        ax.axvline(event.at, color="0.4", ls=":", lw=1.0)
+        ax.text(event.at, 1.0, f" {type(event).__name__}", rotation=90,
+                va="top", ha="left", fontsize="x-small", color="0.3",
+                transform=ax.get_xaxis_transform())
     lines = {}
     top = 0.0
     for log in logs:

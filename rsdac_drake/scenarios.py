@@ -28,6 +28,8 @@ from pydrake.systems.analysis import SimulatorConfig
 
 from .baselines import (PdGravityController, SlidingModeController,
                         matched_pd_gains)
+from .events import (Derate, Impact, Payload, Restart,
+                     SensorDropout, validate_events)
 from .closed_loop import (ClosedLoopLog, default_simulator_config,
                           make_controller, simulate_closed_loop)
 from .feedforward import NominalFeedforwardTable
@@ -260,6 +262,8 @@ class Scenario:
     seed: int = 0
     simulator: SimulatorConfig = dataclasses.field(
         default_factory=default_simulator_config)
+    events: List[Union[Payload, SensorDropout, Derate, Impact, Restart]] = (
+        dataclasses.field(default_factory=list))
 
     @property
     def folder(self) -> str:
@@ -439,6 +443,25 @@ def _retag(value):
     return value
 
 
+def _check_event_tags(events) -> None:
+    """Every ``events`` entry must carry its tag (!Payload, ...)."""
+    if events is None:
+        return
+    if not isinstance(events, list):
+        raise ScenarioError("'events' must be a list of tagged events "
+                            "(!Payload, !SensorDropout, !Derate, !Impact, "
+                            "!Restart)")
+    payload_keys = set(_schema_fields(Payload))
+    for index, item in enumerate(events):
+        # Untagged reads as !Payload (the first option, as Drake writes it
+        # back in scenario.yaml); anything else needs its tag.
+        if not (isinstance(item, dict) and (
+                "__tag__" in item or set(item) <= payload_keys)):
+            raise ScenarioError(
+                f"'events[{index}]' needs a type tag: !Payload, "
+                "!SensorDropout, !Derate, !Impact or !Restart")
+
+
 def load_scenario(source) -> Scenario:
     """Loads a scenario from a file path, or a shipped scenario by name.
 
@@ -466,6 +489,7 @@ def load_scenario(source) -> Scenario:
                             f"keys; valid keys: "
                             f"{', '.join(_schema_fields(Scenario))}")
     try:
+        _check_event_tags(raw.get("events"))
         normalized = _normalize_mapping(raw, _schema_fields(Scenario),
                                         "Scenario", "")
         text = yaml.dump(_retag(normalized), Dumper=_TagDumper,
@@ -558,6 +582,7 @@ def validate_scenario(scenario: Scenario) -> None:
                 fail(f"controllers[{index}].slotine_li.{key}",
                      f"must be finite and {'>' if positive else '>='} 0; "
                      f"got {value}")
+    validate_events(scenario.events, scenario.duration)
 
 
 # ---- building ---------------------------------------------------------------
@@ -805,5 +830,5 @@ def run_scenario(scenario: Scenario, controllers=None, *, progress=None,
                 scenario.seed),
             torque_limits=limits, error_cap=scenario.error_cap,
             progress=callback, meshcat=meshcat,
-            record_meshcat=record_meshcat)
+            record_meshcat=record_meshcat, events=scenario.events)
     return logs

@@ -77,7 +77,10 @@ def test_the_results_folder_and_printed_tables_are_valid(tmp_path, capsys):
 
 @pytest.mark.parametrize("path", sorted(
     str(p.relative_to(ROOT)) for p in ROOT.glob("**/*.md")
-    if ".git" not in p.parts and "egg-info" not in str(p)))
+    # The project's own files: not .git, virtual environments (.venv*) or
+    # other hidden folders, nor build metadata.
+    if not any(part.startswith(".") for part in p.relative_to(ROOT).parts)
+    and "egg-info" not in str(p)))
 def test_every_table_in_the_docs_is_valid(path):
     for table in tables((ROOT / path).read_text(encoding="utf-8")):
         check_table(table)

@@ -41,12 +41,12 @@ from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.tree import ModelInstanceIndex, SpatialInertia, \
     UnitInertia
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import DiagramBuilder, EventStatus
+from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource, \
     LogVectorOutput
 
 from .certificate import certify_run
-from .closed_loop import MONITOR_STEPS, ClosedLoopLog
+from .closed_loop import ClosedLoopLog, step_counting_monitor
 from .metrics import METRIC_KEYS, all_metrics
 from .robots import Mismatch, add_plant, load_plant, load_true_plant
 from .scenarios import (Scenario, _per_joint, make_scenario_controller,
@@ -386,21 +386,9 @@ class ReusableLoop:
                 return True
             return False
 
-        steps = [0]
-        did_nothing = EventStatus.DidNothing()
-
-        def monitor(root_context):
-            # Checked every MONITOR_STEPS steps, as simulate_closed_loop.
-            steps[0] += 1
-            if steps[0] < MONITOR_STEPS:
-                return did_nothing
-            steps[0] = 0
-            if check(root_context):
-                return EventStatus.ReachedTermination(diagram,
-                                                      status["reason"])
-            return did_nothing
-
-        simulator.set_monitor(monitor)
+        # Checked every MONITOR_STEPS steps, as simulate_closed_loop.
+        simulator.set_monitor(
+            step_counting_monitor(diagram, check, lambda: status["reason"]))
         try:
             simulator.Initialize()
             simulator.AdvanceTo(scenario.duration)

@@ -52,6 +52,27 @@ and once at the end of the run. The simulator's monitor (a Python call
 after every step) only counts between checks (docs/performance.md, "The
 monitor")."""
 
+
+def step_counting_monitor(diagram, check, reason):
+    """A Simulator monitor that calls ``check(root_context)`` every
+    :data:`MONITOR_STEPS` steps and ends the run with ``reason()`` when it
+    returns True. Counting is all a step pays for, so a run that blows up
+    (steps shrinking in a stiff divergence) still stops soon after the
+    check first fails. Call ``check`` once more after the run for the steps
+    since the last check."""
+    did_nothing = EventStatus.DidNothing()
+    steps = [0]
+
+    def monitor(root_context):
+        steps[0] += 1
+        if steps[0] < MONITOR_STEPS:
+            return did_nothing
+        steps[0] = 0
+        if check(root_context):
+            return EventStatus.ReachedTermination(diagram, reason())
+        return did_nothing
+    return monitor
+
 _DIAGNOSTICS = ("sliding_variable", "nominal_torque", "robust_torque",
                 "bound_estimates", "adaptive_state", "parameter_estimates")
 
@@ -352,22 +373,8 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
 
     monitored = error_cap is not None or progress is not None
     if monitored:
-        did_nothing = EventStatus.DidNothing()
-        steps = [0]
-
-        def monitor(root_context):
-            # Counting is all a step pays for; the check runs every
-            # MONITOR_STEPS steps, so a run that blows up (steps shrinking
-            # in a stiff divergence) still stops soon after the cap.
-            steps[0] += 1
-            if steps[0] < MONITOR_STEPS:
-                return did_nothing
-            steps[0] = 0
-            if check(root_context):
-                return EventStatus.ReachedTermination(diagram,
-                                                      status["reason"])
-            return did_nothing
-        simulator.set_monitor(monitor)
+        simulator.set_monitor(
+            step_counting_monitor(diagram, check, lambda: status["reason"]))
 
     if visualizer is not None and record_meshcat:
         visualizer.StartRecording()

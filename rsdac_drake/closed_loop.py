@@ -253,6 +253,15 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
     source = builder.AddSystem(DesiredTrajectorySource(trajectory))
     if uncertainty is None:
         uncertainty = UnstructuredUncertainty(n)
+    elif (isinstance(uncertainty, UnstructuredUncertainty)
+          and plant.num_continuous_states() == 0
+          and controller.num_continuous_states() == 0):
+        # A discrete plant under a sampled controller: the Coulomb block's
+        # constant state would be the diagram's only continuous state, and
+        # the simulator would integrate it (3 derivative evaluations per
+        # step, docs/performance.md "Sampled controller"). The same T_u
+        # without it.
+        uncertainty = uncertainty.without_coulomb_state()
     builder.AddSystem(uncertainty)
     adder = builder.AddSystem(Adder(2, n))
     zero = builder.AddSystem(ConstantVectorSource(np.zeros(

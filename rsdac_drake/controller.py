@@ -25,8 +25,9 @@ from pydrake.systems.primitives import (Demultiplexer, LinearSystem,
 from .dynamics import ManipulatorDynamics
 from .feedforward import NominalFeedforwardTable
 from .params import RdacParams
-from .robust_term import (CHECKED, CHECKED_INPUTS, DIAGNOSTICS, SIGNALS,
-                          TORQUE_AND_DRIVE, RobustTerm)
+from .robust_term import (APPLIED_TORQUE, CHECKED, CHECKED_INPUTS,
+                          DIAGNOSTICS, HELD_SAMPLE, SIGNALS, TORQUE_AND_DRIVE,
+                          RobustTerm, inertia_on_grid)
 
 
 def check_nominal_plant(plant, who: str) -> None:
@@ -352,7 +353,12 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
             sampling_remedy=self._sampling_remedy,
             k_a_max=float(np.max(k_a)), nominal_plant=nominal_plant,
             inertia_table=(None if feedforward is None
-                           else (lambda t: feedforward.eval(t)[0]))))
+                           else (lambda t: feedforward.eval(t)[0])),
+            # The table's q_d is known now: M₀'s eigen-decomposition at
+            # every sample instant, once, instead of one per sample.
+            inertia_grid=(inertia_on_grid(feedforward, sample_period)
+                          if feedforward is not None
+                          and self._sampling_remedy else None)))
         self._leaf = leaf
         m = leaf.num_adaptive_states
         I, Z, Mu, Ka = np.eye(n), np.zeros((n, n)), np.diag(mu), np.diag(k_a)
@@ -462,8 +468,29 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
                         leaf.GetInputPort(SIGNALS))
 
         if sampled:
-            for name in OUTPUTS:
-                builder.ExportOutput(leaf.GetOutputPort(name), name)
+            # The held group [T, T^n, T^r, e_s, φ̂] split by a C++
+            # Demultiplexer: reading an output runs no Python.
+            held = builder.AddSystem(Demultiplexer([n, n, n, n, 2]))
+            held.set_name("held_sample")
+            builder.Connect(leaf.GetOutputPort(HELD_SAMPLE),
+                            held.get_input_port())
+            T = (leaf.GetOutputPort(APPLIED_TORQUE) if computation_delay
+                 else held.get_output_port(0))
+            builder.ExportOutput(T, "generalized_force")
+            if B_inv is None:
+                builder.ExportOutput(T, "actuation")
+            else:
+                actuation = builder.AddSystem(MatrixGain(B_inv))
+                actuation.set_name("actuation")
+                builder.Connect(T, actuation.get_input_port())
+                builder.ExportOutput(actuation.get_output_port(),
+                                     "actuation")
+            rows = {"nominal_torque": 1, "robust_torque": 2,
+                    "sliding_variable": 3, "bound_estimates": 4}
+            for name in DIAGNOSTICS:
+                builder.ExportOutput(held.get_output_port(rows[name]), name)
+            builder.ExportOutput(leaf.GetOutputPort("adaptive_state"),
+                                 "adaptive_state")
         else:
             torque = builder.AddSystem(Demultiplexer([n, m]))
             torque.set_name("torque_and_drive")

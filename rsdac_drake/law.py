@@ -139,8 +139,9 @@ def sampling_boundary_layer(xi: float, phi_r: float, phi_u: float,
 
 def sampled_robust_torque(phi_r: float, phi_u: float, e_s: np.ndarray,
                           e_s_norm: float, xi: float, sample_period: float,
-                          k_a_max: float, M0: np.ndarray,
-                          loop_gain: float = 1.0) -> np.ndarray:
+                          k_a_max: float, M0: np.ndarray | None,
+                          loop_gain: float = 1.0,
+                          eigen: tuple | None = None) -> np.ndarray:
     """T^r of the sampled law with the sampling-aware boundary layer.
 
     In the eigenbasis M₀(q_d,k) = V diag(m_i) Vᵀ, the component z_i of
@@ -156,10 +157,14 @@ def sampled_robust_torque(phi_r: float, phi_u: float, e_s: np.ndarray,
     for the sample period gets a wider layer, so the heavy joints keep the
     paper's gain. ‖T^r‖ ≤ φ̂_r + φ̂_u as in eq. (9), since each g_i ≤ the
     paper's φ̂_r²/(‖e_s‖ φ̂_r + ξ) + … and ≤ (φ̂_r + φ̂_u)/‖e_s‖.
+
+    ``eigen`` = (m, V), ``np.linalg.eigh(M0)`` computed already (e.g.
+    tabulated along a known trajectory), saves the decomposition; ``M0``
+    may then be None.
     """
     paper = (robust_term(phi_r, e_s, e_s_norm, xi)
              + robust_term(phi_u, e_s, e_s_norm, xi))
-    m, V = np.linalg.eigh(M0)
+    m, V = np.linalg.eigh(M0) if eigen is None else eigen
     xi_i = sampling_boundary_layer(xi, phi_r, phi_u, sample_period, k_a_max,
                                    m, loop_gain)
     if not xi_i.max() > xi:

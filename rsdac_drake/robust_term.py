@@ -25,7 +25,8 @@ import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import (BasicVector, DiscreteStateIndex,
+                                       LeafSystem, ValueProducer)
 
 from .dynamics import ManipulatorDynamics
 from .law import sampled_loop_gain, sampled_robust_torque
@@ -47,6 +48,14 @@ for the continuous law, ĝ = [â, b̂] (m) from the C++ integrator."""
 TORQUE_AND_DRIVE = "torque_and_drive"
 """Name of the continuous law's main output: [T (n), R ‖e_s‖ (m)]."""
 
+HELD_SAMPLE = "held_sample"
+"""Name of the sampled law's output of its held sample, discrete group 1:
+[T, T^n, T^r, e_s (n each), φ̂_r, φ̂_u] (4n + 2)."""
+
+APPLIED_TORQUE = "applied_torque"
+"""Name of the sampled law's output of the applied torque with
+``computation_delay`` (discrete group 2, n)."""
+
 CHECKED_INPUTS = ("estimated_state", "desired_state", "desired_acceleration")
 
 DIAGNOSTICS = ("sliding_variable", "nominal_torque", "robust_torque",
@@ -63,12 +72,12 @@ class RobustTerm(LeafSystem):
     - signals               ([T^n, e_s, e, ė (, ĝ)]; 4n (+ m))
     output_ports:
     - torque_and_drive      ([T, R ‖e_s‖]; n + m; continuous law only)
-    - generalized_force     (T; n; sampled law only)
-    - actuation             (B⁻¹ T; n; sampled law only)
-    - sliding_variable      (e_s; n)
-    - nominal_torque        (T^n; n)
-    - robust_torque         (T^r; n)
-    - bound_estimates       ([φ̂_r, φ̂_u]; 2)
+    - sliding_variable      (e_s; n; continuous law only)
+    - nominal_torque        (T^n; n; continuous law only)
+    - robust_torque         (T^r; n; continuous law only)
+    - bound_estimates       ([φ̂_r, φ̂_u]; 2; continuous law only)
+    - held_sample           ([T, T^n, T^r, e_s, φ̂_r, φ̂_u]; 4n + 2; sampled)
+    - applied_torque        (T of the previous sample; n; sampled, delay)
     - adaptive_state        ([â, b̂]; m = 3 + p + 1; sampled law only)
     @endsystem
 
@@ -100,9 +109,11 @@ class RobustTerm(LeafSystem):
 
     An initialization event fills the held values with the sample at the
     initial state. With ``computation_delay``, group 2 is the applied torque
-    (sample k's torque applied from t_{k+1} on). Outputs are then held
-    values only (no direct feedthrough), so the Diagram's C++ blocks feeding
-    ``signals`` are evaluated at the samples only.
+    (sample k's torque applied from t_{k+1} on). Outputs are then the held
+    groups themselves (C++ state output ports: no Python runs when they are
+    read, and no direct feedthrough), so the Diagram's C++ blocks feeding
+    ``signals`` are evaluated at the samples only, and one Python call per
+    sample (the update event) is all the law costs.
 
     Args:
         n: number of joints.
@@ -119,6 +130,11 @@ class RobustTerm(LeafSystem):
             (a function t ↦ M₀) if given, else from ``nominal_plant``
             (ManipulatorDynamics, one plant context per system context).
         k_a_max: the largest per-joint k_a (for the remedy).
+        inertia_grid: with ``inertia_table``, the eigen-decomposition of
+            M₀ on the sample grid, ``(k_first, m, V)`` as
+            :func:`inertia_on_grid` gives it: a sample at
+            t = k h exactly on the grid reads them instead of decomposing
+            M₀ (any other time computes them).
     """
 
     def __init__(self, n: int, params: RdacParams, *,
@@ -131,7 +147,8 @@ class RobustTerm(LeafSystem):
                  sampling_remedy: bool = False,
                  k_a_max: float = 0.0,
                  nominal_plant=None,
-                 inertia_table=None):
+                 inertia_table=None,
+                 inertia_grid=None):
         super().__init__()
         self.set_name("robust_term")
         self._n = n
@@ -212,6 +229,9 @@ class RobustTerm(LeafSystem):
                         ManipulatorDynamics(nominal_plant)),
                     calc=lambda context, value: None),
                 prerequisites_of_calc={self.nothing_ticket()})
+        # M₀'s eigen-decomposition on the sample grid t_k = k h, tabulated
+        # when the table is known ((k_first, m, V)), else None.
+        self._inertia_grid = inertia_grid
         self.DeclareDiscreteState(BasicVector(self.initial_state))
         self.DeclareDiscreteState(BasicVector(np.zeros(4 * n + 2)))
         if self._computation_delay:
@@ -219,28 +239,20 @@ class RobustTerm(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(sample_period, 0.0,
                                                 self._sample)
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize_held)
-        # The leakage factors e^{-λωh} of the exact discretization.
-        self._decay = np.exp(-self._gamma * self._omega * sample_period)
-        held = {"generalized_force": (1, slice(0, n)),
-                "actuation": (1, slice(0, n)),
-                "nominal_torque": (1, slice(n, 2 * n)),
-                "robust_torque": (1, slice(2 * n, 3 * n)),
-                "sliding_variable": (1, slice(3 * n, 4 * n)),
-                "bound_estimates": (1, slice(4 * n, 4 * n + 2)),
-                "adaptive_state": (0, slice(0, m))}
+        # The leakage factors e^{-λωh} of the exact discretization, and
+        # (1 - e^{-λωh}) / ω, as Python floats (one sample's update is six
+        # multiply-adds: cheaper in floats than in numpy).
+        decay = np.exp(-self._gamma * self._omega * sample_period)
+        self._decay = decay
+        self._decay_list = decay.tolist()
+        self._gain_list = ((1.0 - decay) / self._omega).tolist()
+        # The held values leave through C++ state output ports (no Python
+        # runs when the plant or a logger reads them); the Diagram splits
+        # them with a Demultiplexer.
+        self.DeclareStateOutputPort(HELD_SAMPLE, DiscreteStateIndex(1))
+        self.DeclareStateOutputPort("adaptive_state", DiscreteStateIndex(0))
         if self._computation_delay:
-            held["generalized_force"] = held["actuation"] = (2, slice(0, n))
-        for name in ("generalized_force", "actuation") + DIAGNOSTICS + (
-                "adaptive_state",):
-            group, rows = held[name]
-            B = self._B_inv if name == "actuation" else None
-
-            def calc(context, output, group=group, rows=rows, B=B):
-                value = context.get_discrete_state(group).value()[rows]
-                output.SetFromVector(value if B is None else B @ value)
-            self.DeclareVectorOutputPort(
-                name, BasicVector(rows.stop - rows.start), calc,
-                prerequisites_of_calc={self.xd_ticket()})
+            self.DeclareStateOutputPort(APPLIED_TORQUE, DiscreteStateIndex(2))
 
     # ---- the law ----------------------------------------------------------
     @property
@@ -367,6 +379,27 @@ class RobustTerm(LeafSystem):
         output.SetFromVector(self._law(context)[0])
 
     # ---- sampled mode -----------------------------------------------------
+    def _inertia(self, context, t: float) -> "SampleInertia":
+        """M₀(q_d,k) at the sample instant t, as far as the law asks for it
+        (:class:`SampleInertia`): from the grid tabulated with the table
+        when t = k h is on it, else from the table at t, else online from
+        the nominal plant at q_d (``checked``, already evaluated and
+        checked by then)."""
+        grid = self._inertia_grid
+        if grid is not None:
+            h = self._sample_period
+            k = round(t / h)
+            i = k - grid[0]
+            # Drake's periodic event times are exactly k h.
+            if 0 <= i < grid[1].shape[0] and k * h == t:
+                return SampleInertia(eigen=(grid[1][i], grid[2][i]),
+                                     source=(self._inertia_table, t))
+        if self._inertia_table is not None:
+            return SampleInertia(self._inertia_table(t))
+        n = self._n
+        q_d = self._checked.Eval(context)[2 * n:3 * n]
+        return SampleInertia(self._dynamics.Eval(context).mass_matrix(q_d))
+
     def _sample_law(self, context) -> tuple:
         """The law at a sample instant t_k (see :meth:`_law`); with the
         sampling remedy, T^r of :func:`~rsdac_drake.law.
@@ -378,34 +411,53 @@ class RobustTerm(LeafSystem):
         y, gain, signals, phi_r, phi_u, drive, state = law
         n = self._n
         t = context.get_time()
-        if self._inertia_table is not None:
-            M0 = self._inertia_table(t)
-        else:
-            q_d = self._checked.Eval(context)[2 * n:3 * n]
-            M0 = self._dynamics.Eval(context).mass_matrix(q_d)
+        inertia = self._inertia(context, t)
         e_s = signals[n:2 * n]
         T_r = sampled_robust_torque(phi_r, phi_u, e_s, drive[0],
                                     self.xi(t), self._sample_period,
-                                    self._k_a_max, M0, self._loop_gain)
+                                    self._k_a_max, inertia.known_matrix,
+                                    self._loop_gain, eigen=inertia.eigen)
         y = np.concatenate((signals[:n] + T_r, drive))
         if not math.isfinite(y.sum()):
             self._fail(context, signals)
         return y, gain, signals, phi_r, phi_u, drive, state, T_r
 
-    def _next_adaptive_state(self, law: tuple) -> np.ndarray:
-        """ĝ_{k+1}: the exact solution of (7), (8) over one period."""
-        drive, state = np.array(law[5]), law[6]
-        return self._decay * state + (1.0 - self._decay) * drive / self._omega
+    def _next_adaptive_state(self, law: tuple) -> list:
+        """ĝ_{k+1}: the exact solution of (7), (8) over one period,
+        ĝ_{k+1} = e^{-λωh} ĝ_k + (1 - e^{-λωh}) / ω · R_kᵀ ‖e_s,k‖
+        (in Python floats: six multiply-adds)."""
+        return [d * g + c * r for d, g, c, r in zip(
+            self._decay_list, law[6].tolist(), self._gain_list, law[5])]
+
+    def _write_held(self, law: tuple, held: np.ndarray) -> None:
+        """Writes [T, T^n, T^r, e_s, φ̂_r, φ̂_u] of a :meth:`_sample_law`
+        result into ``held`` (the held group's own array)."""
+        y, gain, signals, phi_r, phi_u = law[:5]
+        n = self._n
+        held[:n] = y[:n]
+        held[n:2 * n] = signals[:n]
+        e_s = signals[n:2 * n]
+        if len(law) > 7:  # the sampled remedy's T^r
+            held[2 * n:3 * n] = law[7]
+        elif self._use_robust_term:
+            np.multiply(e_s, -gain, out=held[2 * n:3 * n])
+        else:
+            held[2 * n:3 * n] = 0.0
+        held[3 * n:4 * n] = e_s
+        held[4 * n] = phi_r
+        held[4 * n + 1] = phi_u
 
     def _held_values(self, law: tuple) -> np.ndarray:
-        return np.concatenate(self._diagnostics(law))
+        held = np.empty(4 * self._n + 2)
+        self._write_held(law, held)
+        return held
 
     def _initialize_held(self, context, discrete_state):
         """At initialization, hold T(0) (and apply it, with a delay) so the
         robot never sees a zero torque the loop did not compute."""
         law = self._sample_law(context)
-        discrete_state.get_mutable_vector(1).SetFromVector(
-            self._held_values(law))
+        self._write_held(law, discrete_state.get_mutable_vector(1)
+                         .get_mutable_value())
         if self._computation_delay:
             discrete_state.get_mutable_vector(2).SetFromVector(
                 law[0][:self._n])
@@ -418,5 +470,85 @@ class RobustTerm(LeafSystem):
         if self._computation_delay:
             discrete_state.get_mutable_vector(2).SetFromVector(
                 context.get_discrete_state(1).value()[:self._n])
-        discrete_state.get_mutable_vector(1).SetFromVector(
-            self._held_values(law))
+        self._write_held(law, discrete_state.get_mutable_vector(1)
+                         .get_mutable_value())
+
+
+class SampleInertia:
+    """M₀(q_d,k) at one sample of the sampled law, computed only as far as
+    the law asks for it: ``eigen`` (m, V) = ``np.linalg.eigh(M₀)``,
+    ``eigenvalues`` (ascending), ``smallest`` (λ_min) and ``matrix``.
+    Built from the matrix, or from a tabulated decomposition with
+    ``source`` = (a function t ↦ M₀, t) for the matrix if it is needed."""
+
+    __slots__ = ("_matrix", "_eigen", "_eigenvalues", "_source")
+
+    def __init__(self, matrix=None, eigen=None, source=None):
+        self._matrix = matrix
+        self._eigen = eigen
+        self._eigenvalues = None if eigen is None else eigen[0]
+        self._source = source
+
+    @property
+    def matrix(self) -> np.ndarray:
+        if self._matrix is None:
+            function, t = self._source
+            self._matrix = function(t)
+        return self._matrix
+
+    @property
+    def known_matrix(self) -> np.ndarray | None:
+        """The matrix if it was given or computed, else None (with
+        ``eigen`` tabulated, a law that has the decomposition needs no
+        matrix)."""
+        return self._matrix
+
+    @property
+    def eigen(self) -> tuple:
+        """(m, V): M₀ = V diag(m) Vᵀ, m ascending."""
+        if self._eigen is None:
+            self._eigen = np.linalg.eigh(self.matrix)
+            self._eigenvalues = self._eigen[0]
+        return self._eigen
+
+    @property
+    def eigenvalues(self) -> np.ndarray:
+        if self._eigenvalues is None:
+            self._eigenvalues = np.linalg.eigvalsh(self.matrix)
+        return self._eigenvalues
+
+    @property
+    def smallest(self) -> float:
+        """λ_min(M₀)."""
+        return float(self.eigenvalues[0])
+
+
+def inertia_on_grid(table, sample_period: float):
+    """The eigen-decomposition of a feedforward table's M₀ at every sample
+    instant t_k = k h inside its span: (k_first, m (K, n), V (K, n, n)),
+    M₀(t_k) = V_k diag(m_k) V_kᵀ with m_k ascending (``np.linalg.eigh``).
+
+    M₀(t_k) is interpolated as :meth:`NominalFeedforwardTable.eval` does
+    it (the same floating-point operations, so the same matrices), and
+    decomposed once, here, for the whole run. 8 n (n + 1) bytes per
+    sample: 448 kB per simulated second for 7 joints at 1 kHz (4.5 MB
+    for a 10 s table)."""
+    h = float(sample_period)
+    times = table.times
+    first, last = table.time_span
+    k_first = math.ceil(first / h)
+    while k_first * h < first:
+        k_first += 1
+    k_last = math.floor(last / h)
+    while k_last * h > last:
+        k_last -= 1
+    if k_last < k_first:
+        n = table.num_joints
+        return k_first, np.zeros((0, n)), np.zeros((0, n, n))
+    t = np.arange(k_first, k_last + 1) * h
+    j = np.minimum(np.searchsorted(times, t, side="right") - 1,
+                   times.size - 2)
+    w = ((t - times[j]) / (times[j + 1] - times[j]))[:, None, None]
+    M0 = (1.0 - w) * table.M0[j] + w * table.M0[j + 1]
+    m, V = np.linalg.eigh(M0)
+    return k_first, m, V

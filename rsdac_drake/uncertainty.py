@@ -89,7 +89,11 @@ class UnstructuredUncertainty(Diagram):
     - smooth Coulomb friction: a ``SymbolicVectorSystem`` of -F_c tanh(q̇ /
       v_c) (present only when some F_c > 0; it carries one constant
       continuous state, zero, because Drake's SymbolicVectorSystem needs a
-      state next to the plant's continuous state);
+      state next to the plant's continuous state; ``coulomb_state=False``
+      leaves it out, for a diagram with no other continuous state, where
+      the simulator would otherwise integrate that constant alone:
+      :func:`~rsdac_drake.closed_loop.simulate_closed_loop` does that on a
+      discrete plant under a controller with no continuous state);
     - d(t): :class:`SinusoidalDisturbance` is Drake's ``Sine`` plus a
       constant, :class:`StepDisturbance` a zero-order-hold
       ``TrajectorySource``, :class:`SumOfDisturbances` the sum of its
@@ -107,6 +111,11 @@ class UnstructuredUncertainty(Diagram):
         coulomb: F_c ≥ 0 (N m), scalar or per joint.
         coulomb_velocity: v_c > 0 (rad/s), the width of the tanh.
         disturbance: optional d(t) -> (n,) external torque on the joints.
+        coulomb_state: give the Coulomb block its constant continuous state
+            (default). False only for a diagram with no continuous state
+            anywhere else: next to other continuous state, Drake aborts the
+            process (a ``DRAKE_DEMAND`` in SymbolicVectorSystem's
+            derivatives).
 
     Raises:
         ValueError: a bad gain, or a disturbance whose size is neither 1
@@ -115,7 +124,8 @@ class UnstructuredUncertainty(Diagram):
 
     def __init__(self, num_joints: int, *, viscous=0.0, coulomb=0.0,
                  coulomb_velocity: float = 0.05,
-                 disturbance: Callable[[float], np.ndarray] | None = None):
+                 disturbance: Callable[[float], np.ndarray] | None = None,
+                 coulomb_state: bool = True):
         super().__init__()
         n = int(num_joints)
         self._n = n
@@ -126,6 +136,8 @@ class UnstructuredUncertainty(Diagram):
                              f"be finite and > 0; got {coulomb_velocity!r}")
         self.coulomb_velocity = float(coulomb_velocity)
         self.disturbance = disturbance
+        self._coulomb_state = bool(coulomb_state) and bool(
+            np.any(self.coulomb > 0.0))
         builder = DiagramBuilder()
         # -F_v q̇ (also the anchor of the exported state input).
         viscous_gain = builder.AddSystem(MatrixGain(
@@ -134,7 +146,7 @@ class UnstructuredUncertainty(Diagram):
         parts = [viscous_gain.get_output_port()]
         if np.any(self.coulomb > 0.0):
             coulomb_system = builder.AddSystem(_coulomb_friction(
-                self.coulomb, self.coulomb_velocity))
+                self.coulomb, self.coulomb_velocity, self._coulomb_state))
             builder.ConnectInput("state", coulomb_system.get_input_port())
             parts.append(coulomb_system.get_output_port())
         self._python_parts = 0
@@ -153,6 +165,24 @@ class UnstructuredUncertainty(Diagram):
         builder.ExportOutput(force, "generalized_force")
         builder.ExportOutput(negate.get_output_port(), "uncertainty")
         builder.BuildInto(self)
+
+    @property
+    def coulomb_state(self) -> bool:
+        """True if the block carries the Coulomb block's constant
+        continuous state (its only state)."""
+        return self._coulomb_state
+
+    def without_coulomb_state(self) -> "UnstructuredUncertainty":
+        """This block without the Coulomb block's constant state: a new
+        block with the same T_u (the same gains and disturbance object) for
+        a diagram with no other continuous state; ``self`` if it has no such
+        state."""
+        if not self._coulomb_state:
+            return self
+        return UnstructuredUncertainty(
+            self._n, viscous=self.viscous, coulomb=self.coulomb,
+            coulomb_velocity=self.coulomb_velocity,
+            disturbance=self.disturbance, coulomb_state=False)
 
     @property
     def python_parts(self) -> int:
@@ -175,18 +205,22 @@ class UnstructuredUncertainty(Diagram):
         return self.GetOutputPort("uncertainty").Eval(context).copy()
 
 
-def _coulomb_friction(coulomb: np.ndarray, velocity_scale: float):
+def _coulomb_friction(coulomb: np.ndarray, velocity_scale: float,
+                      state: bool = True):
     """A SymbolicVectorSystem y = -F_c ⊙ tanh(q̇ / v_c) of x = (q, q̇).
 
     Drake's SymbolicVectorSystem with no state aborts the process when a
     diagram with continuous state asks it for derivatives (a DRAKE_DEMAND
-    on its dynamics): it gets one constant state z, ż = 0, which adds
-    nothing to the integrator's error."""
+    on its dynamics): with ``state`` it gets one constant state z, ż = 0,
+    which adds nothing to the integrator's error (but makes a diagram with
+    no other continuous state integrate it)."""
     n = coulomb.size
     x = MakeVectorVariable(2 * n, "x")
     z = Variable("z")
     output = [-float(coulomb[i]) * tanh(x[n + i] / velocity_scale)
               if coulomb[i] > 0.0 else Expression(0.0) for i in range(n)]
+    if not state:
+        return SymbolicVectorSystem(input=x, output=output)
     return SymbolicVectorSystem(state=[z], dynamics=[Expression(0.0)],
                                 input=x, output=output)
 

@@ -507,20 +507,39 @@ class SampleInertia:
     def eigen(self) -> tuple:
         """(m, V): M₀ = V diag(m) Vᵀ, m ascending."""
         if self._eigen is None:
-            self._eigen = np.linalg.eigh(self.matrix)
+            self._eigen = symmetric_eigen(self.matrix)
             self._eigenvalues = self._eigen[0]
         return self._eigen
 
     @property
     def eigenvalues(self) -> np.ndarray:
         if self._eigenvalues is None:
-            self._eigenvalues = np.linalg.eigvalsh(self.matrix)
+            self._eigenvalues = symmetric_eigen(self.matrix, False)[0]
         return self._eigenvalues
 
     @property
     def smallest(self) -> float:
         """λ_min(M₀)."""
         return float(self.eigenvalues[0])
+
+
+_dsyev = None
+
+
+def symmetric_eigen(M: np.ndarray, vectors: bool = True) -> tuple:
+    """(m, V) of a symmetric matrix, m ascending, as ``np.linalg.eigh``
+    (V None without ``vectors``), by LAPACK's ``dsyev`` called directly:
+    for the 7 × 7 inertia of one sample that costs about half of numpy's
+    wrapper (docs/performance.md, "Sampled controller"). Falls back to
+    numpy if LAPACK reports a failure."""
+    global _dsyev
+    if _dsyev is None:  # scipy.linalg takes 0.3 s to import: on first use
+        from scipy.linalg.lapack import dsyev as _dsyev
+    m, V, info = _dsyev(M, compute_v=int(vectors))
+    if info != 0:
+        return np.linalg.eigh(M) if vectors else (np.linalg.eigvalsh(M),
+                                                  None)
+    return m, (V if vectors else None)
 
 
 def inertia_on_grid(table, sample_period: float):

@@ -46,7 +46,8 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource, \
     LogVectorOutput
 
 from .certificate import certify_run
-from .closed_loop import ClosedLoopLog, step_counting_monitor
+from .closed_loop import (ClosedLoopLog, step_counting_monitor,
+                          uncertainty_in_loop)
 from .metrics import METRIC_KEYS, all_metrics
 from .robots import Mismatch, add_plant, load_plant, load_true_plant
 from .scenarios import (Scenario, _per_joint, make_scenario_controller,
@@ -283,7 +284,8 @@ class ReusableLoop:
         builder.AddSystem(controller)
         source = builder.AddSystem(DesiredTrajectorySource(self.trajectory))
         self.source = source
-        uncertainty = builder.AddSystem(make_uncertainty(scenario, n))
+        uncertainty = builder.AddSystem(uncertainty_in_loop(
+            make_uncertainty(scenario, n), plant, controller))
         adder = builder.AddSystem(Adder(2, n))
         zero = builder.AddSystem(ConstantVectorSource(np.zeros(
             plant.num_actuated_dofs())))

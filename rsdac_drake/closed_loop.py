@@ -77,6 +77,22 @@ _DIAGNOSTICS = ("sliding_variable", "nominal_torque", "robust_torque",
                 "bound_estimates", "adaptive_state", "parameter_estimates")
 
 
+def uncertainty_in_loop(uncertainty, plant, controller):
+    """The T_u block to put in a closed loop of ``plant`` and
+    ``controller``: ``uncertainty`` itself, or, when neither has continuous
+    state (a discrete plant under a sampled controller), the same
+    :class:`UnstructuredUncertainty` without the Coulomb block's constant
+    state, which would otherwise be the diagram's only continuous state and
+    make the simulator integrate it (3 derivative evaluations per step,
+    about 30 µs per sample on the iiwa; docs/performance.md, "Sampled
+    controller"). Another system is returned as it is."""
+    if (isinstance(uncertainty, UnstructuredUncertainty)
+            and plant.num_continuous_states() == 0
+            and controller.num_continuous_states() == 0):
+        return uncertainty.without_coulomb_state()
+    return uncertainty
+
+
 def default_simulator_config() -> SimulatorConfig:
     """Error-controlled RK3 at accuracy 1e-4, max step 10 ms.
 
@@ -253,15 +269,7 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
     source = builder.AddSystem(DesiredTrajectorySource(trajectory))
     if uncertainty is None:
         uncertainty = UnstructuredUncertainty(n)
-    elif (isinstance(uncertainty, UnstructuredUncertainty)
-          and plant.num_continuous_states() == 0
-          and controller.num_continuous_states() == 0):
-        # A discrete plant under a sampled controller: the Coulomb block's
-        # constant state would be the diagram's only continuous state, and
-        # the simulator would integrate it (3 derivative evaluations per
-        # step, docs/performance.md "Sampled controller"). The same T_u
-        # without it.
-        uncertainty = uncertainty.without_coulomb_state()
+    uncertainty = uncertainty_in_loop(uncertainty, plant, controller)
     builder.AddSystem(uncertainty)
     adder = builder.AddSystem(Adder(2, n))
     zero = builder.AddSystem(ConstantVectorSource(np.zeros(

@@ -33,7 +33,6 @@ import json
 import logging
 import math
 import os
-import re
 import shutil
 import sys
 import tempfile
@@ -56,17 +55,6 @@ from .scenarios import (CsvTable, ScenarioError, Scenario,
                         _normalize_mapping, _schema_fields, _TagLoader,
                         load_scenario, model_location, scenarios_path,
                         validate_scenario)
-
-
-class _CampaignLoader(_TagLoader):
-    """The scenario loader's YAML reader, also reading 1e-5 (no dot) as a
-    number, as Drake's own YAML reader does."""
-
-
-_CampaignLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
-    list("-+0123456789"))
 
 
 class CampaignError(ScenarioError):
@@ -144,7 +132,7 @@ def load_campaign(source) -> tuple[Campaign, Scenario]:
         raise CampaignError(f"campaign file not found: {path}")
     text = path.read_text(encoding="utf-8")
     try:
-        raw = yaml.load(text, Loader=_CampaignLoader) or {}
+        raw = yaml.load(text, Loader=_TagLoader) or {}
     except yaml.YAMLError as error:
         raise CampaignError(f"{path}: not valid YAML: {error}") from None
     if not isinstance(raw, dict):

@@ -16,6 +16,7 @@ lists what is valid, before anything runs.
 
 import dataclasses
 import functools
+import re
 import typing
 import warnings
 from pathlib import Path
@@ -287,7 +288,9 @@ def list_scenarios() -> list[tuple[str, str]]:
 
 
 class _TagLoader(yaml.SafeLoader):
-    """Reads ``!Tag {...}`` mappings as {"__tag__": "Tag", ...}."""
+    """Reads ``!Tag {...}`` mappings as {"__tag__": "Tag", ...}, and 1e-5
+    (an exponent without a dot, a string to YAML 1.1) as a number, as
+    Drake's own YAML reader does."""
 
 
 def _tagged(loader, tag_suffix, node):
@@ -297,6 +300,10 @@ def _tagged(loader, tag_suffix, node):
 
 
 _TagLoader.add_multi_constructor("!", _tagged)
+_TagLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"))
 
 
 def _schema_fields(schema) -> dict:

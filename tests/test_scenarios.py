@@ -319,3 +319,14 @@ def test_models_by_relative_path_file_url_and_package_url(tmp_path,
         load_scenario(write(tmp_path, "robot: {true_model: package://"
                             "rsdac_drake/two_link/two_link_tru.urdf}\n",
                             "bad2.yaml"))
+
+
+def test_an_exponent_without_a_dot_is_a_number(tmp_path):
+    # YAML 1.1 reads 1e-5 as a string; users write it, and Drake reads it
+    # as a number, so the scenario loader must too.
+    dotted = load_scenario(write(tmp_path, TINY + "simulator: {accuracy: 1.0e-5}\n"
+                                 "log_period: 2.0e-3\n", "a.yaml"))
+    plain = load_scenario(write(tmp_path, TINY + "simulator: {accuracy: 1e-5}\n"
+                                "log_period: 2e-3\n", "b.yaml"))
+    assert plain.simulator.accuracy == dotted.simulator.accuracy == 1e-5
+    assert plain.log_period == dotted.log_period == 2e-3

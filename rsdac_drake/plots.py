@@ -339,9 +339,28 @@ def plot_error_norms(logs, path, ultimate_bounds=None, kinds=None,
     return _save(fig, path)
 
 
+def _mark_effort_limit(ax, limit, data) -> None:
+    """±``limit`` as dotted lines when within 2× of the torques plotted
+    (``data``), else a note at the top of the panel, so a limit far above
+    the torques (the iiwa's 320 N m against tens) does not flatten them."""
+    finite = [np.abs(v[np.isfinite(v)]) for v in data]
+    top = max((float(v.max()) for v in finite if v.size), default=0.0)
+    if top > 0.0 and limit > 2.0 * top:
+        ax.text(0.995, 0.96, f"effort limit ±{limit:.4g} N m (off scale)",
+                transform=ax.transAxes, ha="right", va="top",
+                fontsize="x-small", color="0.25",
+                bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="none",
+                          alpha=0.8))
+        return
+    for sign in (-1, 1):
+        ax.axhline(sign * limit, color="k", ls=":", lw=1,
+                   label="effort limit")
+
+
 def plot_torques(logs, path, effort_limits=None, kinds=None) -> Path:
     """Each joint's commanded torque for every run, with the effort limits
-    when given."""
+    when given: dotted lines when within 2× of the torques, else a note
+    with the value (the axis stays on the data)."""
     logs = list(logs)
     styles = run_styles(logs, kinds)
     n = logs[0].tau.shape[1]
@@ -352,9 +371,8 @@ def plot_torques(logs, path, effort_limits=None, kinds=None) -> Path:
             ax.plot(log.t, log.tau[:, i], lw=0.9, label=_label(log),
                     **styles[log.name])
         if effort_limits is not None and np.isfinite(effort_limits[i]):
-            for sign in (-1, 1):
-                ax.axhline(sign * effort_limits[i], color="k", ls=":", lw=1,
-                           label="effort limit")
+            _mark_effort_limit(ax, float(effort_limits[i]), [
+                log.tau[:, i] for log in logs if not _diverged(log)])
         _ylim_without_diverged(ax, logs, lambda log: log.tau[:, i])
         ax.set_ylabel(f"T_{i + 1} (N m)")
         ax.grid(True, alpha=0.3)

@@ -155,3 +155,25 @@ def test_a_diverged_run_does_not_flatten_the_others(tmp_path, figures):
             if ax.get_visible():
                 low, high = ax.get_ylim()
                 assert high - low < 50.0, (name, ax.get_ylabel())
+
+
+def test_an_effort_limit_far_above_the_torques_does_not_flatten_them(
+        tmp_path, figures):
+    log = _log("rdac")
+    near = 1.5 * float(np.abs(log.tau[:, 0]).max())
+    far = 100.0 * float(np.abs(log.tau).max())
+    n = log.tau.shape[1]
+    plots.plot_torques([log], tmp_path / "torques.png",
+                       [near] + [far] * (n - 1), {"rdac": "rdac"})
+    axes = figures["torques.png"].axes
+    # Near: the ± lines are drawn and the panel shows them.
+    levels = sorted(line.get_ydata()[0] for line in axes[0].get_lines()
+                    if line.get_label() == "effort limit")
+    assert levels == [-near, near]
+    assert axes[0].get_ylim()[1] >= near
+    # Far: no line, the panel stays on the data, a note gives the value.
+    for i, ax in enumerate(axes[1:n], start=1):
+        assert not [line for line in ax.get_lines()
+                    if line.get_label() == "effort limit"]
+        assert ax.get_ylim()[1] < 2.0 * float(np.abs(log.tau[:, i]).max()) + 1e-9
+        assert any(f"±{far:.4g} N m" in text.get_text() for text in ax.texts)

@@ -297,8 +297,9 @@ class RobustTerm(LeafSystem):
 
     def _law(self, context, xi: float | None = None) -> tuple:
         """The law at ``context``: (y, gain, signals, φ̂_r, φ̂_u, drive, ĝ)
-        with y = [T, drive], T^r = -gain e_s, signals = [T^n, e_s, e, ė,
-        ...] and drive = [R_r, R_u] ‖e_s‖ (a list of m floats). ``xi``
+        with y = [T, drive] (a list of n + m floats), T^r = -gain e_s,
+        signals = [T^n, e_s, e, ė, ...] (the port's array) and drive =
+        [R_r, R_u] ‖e_s‖ (a list of m floats). ``xi``
         overrides ξ(t) (a sampled law may use its own). Raises RuntimeError, naming the
         culprit, unless every input, ĝ, T and the drive are finite.
 
@@ -329,7 +330,6 @@ class RobustTerm(LeafSystem):
         else:
             state = signals[4 * n:]
             g = values[4 * n:]
-        e_s = signals[n:2 * n]
         e_s_norm = math.hypot(*values[n:2 * n])
         x = math.hypot(*values[2 * n:4 * n])  # ‖x_e‖
         # ‖e_s‖ ‖x_e‖^k for k = 0 .. max(2, p): the drive R ‖e_s‖ of (7), (8).
@@ -354,13 +354,13 @@ class RobustTerm(LeafSystem):
             denominator = e_s_norm * phi_u + xi
             if denominator != 0.0:
                 gain += phi_u * phi_u / denominator
-            T = signals[:n] - gain * e_s
+            y = [a - gain * b for a, b in zip(values[:n], values[n:2 * n])]
         else:
-            T = signals[:n]
+            y = values[:n]
+        y += drive
         # T carries T^n (all inputs) and e_s; the drive carries ‖x_e‖; φ̂
         # carries ĝ: a non-finite value anywhere makes this sum non-finite.
-        y = np.concatenate((T, drive))
-        if not math.isfinite(y.sum() + phi_r + phi_u):
+        if not math.isfinite(sum(y) + phi_r + phi_u):
             self._fail(context, signals)
         return y, gain, signals, phi_r, phi_u, drive, state
 
@@ -429,35 +429,33 @@ class RobustTerm(LeafSystem):
         return [d * g + c * r for d, g, c, r in zip(
             self._decay_list, law[6].tolist(), self._gain_list, law[5])]
 
-    def _write_held(self, law: tuple, held: np.ndarray) -> None:
-        """Writes [T, T^n, T^r, e_s, φ̂_r, φ̂_u] of a :meth:`_sample_law`
-        result into ``held`` (the held group's own array)."""
+    def _held_list(self, law: tuple) -> list:
+        """[T, T^n, T^r, e_s, φ̂_r, φ̂_u] of a :meth:`_sample_law` result,
+        as a list of 4n + 2 floats (one conversion when it is written)."""
         y, gain, signals, phi_r, phi_u = law[:5]
         n = self._n
-        held[:n] = y[:n]
-        held[n:2 * n] = signals[:n]
-        e_s = signals[n:2 * n]
+        values = signals[:2 * n].tolist()
+        T_n, e_s = values[:n], values[n:]
         if len(law) > 7:  # the sampled remedy's T^r
-            held[2 * n:3 * n] = law[7]
+            T_r = law[7].tolist()
         elif self._use_robust_term:
-            np.multiply(e_s, -gain, out=held[2 * n:3 * n])
+            T_r = [-gain * b for b in e_s]
         else:
-            held[2 * n:3 * n] = 0.0
-        held[3 * n:4 * n] = e_s
-        held[4 * n] = phi_r
-        held[4 * n + 1] = phi_u
+            T_r = [0.0] * n
+        T = y[:n]
+        if not isinstance(T, list):
+            T = T.tolist()
+        return T + T_n + T_r + e_s + [phi_r, phi_u]
 
     def _held_values(self, law: tuple) -> np.ndarray:
-        held = np.empty(4 * self._n + 2)
-        self._write_held(law, held)
-        return held
+        return np.array(self._held_list(law))
 
     def _initialize_held(self, context, discrete_state):
         """At initialization, hold T(0) (and apply it, with a delay) so the
         robot never sees a zero torque the loop did not compute."""
         law = self._sample_law(context)
-        self._write_held(law, discrete_state.get_mutable_vector(1)
-                         .get_mutable_value())
+        discrete_state.get_mutable_vector(1).SetFromVector(
+            self._held_list(law))
         if self._computation_delay:
             discrete_state.get_mutable_vector(2).SetFromVector(
                 law[0][:self._n])
@@ -470,8 +468,8 @@ class RobustTerm(LeafSystem):
         if self._computation_delay:
             discrete_state.get_mutable_vector(2).SetFromVector(
                 context.get_discrete_state(1).value()[:self._n])
-        self._write_held(law, discrete_state.get_mutable_vector(1)
-                         .get_mutable_value())
+        discrete_state.get_mutable_vector(1).SetFromVector(
+            self._held_list(law))
 
 
 class SampleInertia:

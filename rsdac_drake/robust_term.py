@@ -276,6 +276,19 @@ class RobustTerm(LeafSystem):
                     f"{value}; check the system that drives it (no torque "
                     "is computed from NaN or inf)")
 
+    def _fail_large_inputs(self, checked):
+        """Raises RuntimeError for finite inputs whose sum of squares
+        overflows (some |value| above about 1.3e154): the nominal model's
+        inputs, linear in them, could overflow too, and Drake's inverse
+        dynamics abort the process on the non-finite state that would reach
+        them. Below that, with the controller's gains, they cannot."""
+        largest = float(np.max(np.abs(checked)))
+        raise RuntimeError(
+            f"{WHO}: the inputs are finite but far too large (max |value| = "
+            f"{largest:.3g}; at most about 1e154 is accepted): the nominal "
+            "model's inputs computed from them could overflow (no torque is "
+            "computed from them)")
+
     def _fail(self, context, signals):
         """Raises RuntimeError naming what is not finite (slow path)."""
         self._fail_inputs(self._checked.Eval(context))
@@ -319,8 +332,12 @@ class RobustTerm(LeafSystem):
                     "over the whole run")
         if self._check_inputs_first:
             checked = self._checked.Eval(context)
-            if not math.isfinite(checked.sum()):
+            # Not finite for a NaN or inf, and for some |u| > 1.3e154, far
+            # below what could overflow the model's inputs (inverse
+            # dynamics abort the process on a non-finite state).
+            if not math.isfinite(checked.dot(checked)):
                 self._fail_inputs(checked)
+                self._fail_large_inputs(checked)
         signals = self._signals.Eval(context)
         n = self._n
         values = signals.tolist()

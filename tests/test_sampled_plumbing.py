@@ -225,3 +225,40 @@ def test_discrete_loop_integrates_nothing(monkeypatch):
     idc = run(make_idc(nominal, RdacParams(), setup.trajectory.eval(0.0)[0]))
     assert idc.num_derivative_evaluations > 0
     assert np.max(np.abs(lean.e[lean.t >= 0.2])) < 0.05
+
+
+def test_finite_but_huge_inputs_raise_instead_of_aborting():
+    """q = 1e308 and q_d = -1e308 are finite, but e = q - q_d is not: the
+    inverse dynamics would get a non-finite state and abort the process (a
+    DRAKE_DEMAND). The controller raises first, naming the cause. Run in a
+    child process, so that an abort fails this test instead of killing the
+    test run."""
+    import subprocess
+    import sys
+    import textwrap
+    code = textwrap.dedent("""
+        import numpy as np
+        from rsdac_drake import RdacParams, RobustAdaptiveController, load_plant
+        from rsdac_drake.demo import two_link_setup
+        plant = load_plant(two_link_setup().robot.nominal_url)
+        for kwargs in ({"sample_period": 1e-3}, {}):
+            ctrl = RobustAdaptiveController(plant, RdacParams(), **kwargs)
+            ctx = ctrl.CreateDefaultContext()
+            ctrl.GetInputPort("estimated_state").FixValue(
+                ctx, np.array([1e308, 0.0, 0.0, 0.0]))
+            ctrl.GetInputPort("desired_state").FixValue(
+                ctx, np.array([-1e308, 0.0, 0.0, 0.0]))
+            ctrl.GetInputPort("desired_acceleration").FixValue(ctx, np.zeros(2))
+            try:
+                if kwargs:
+                    ctrl.ExecuteInitializationEvents(ctx)
+                else:
+                    ctrl.GetOutputPort("generalized_force").Eval(ctx)
+            except RuntimeError as error:
+                assert "too large" in str(error), error
+                print("raised")
+    """)
+    result = subprocess.run([sys.executable, "-W", "ignore", "-c", code],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert result.stdout.split() == ["raised", "raised"]

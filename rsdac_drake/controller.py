@@ -25,8 +25,8 @@ from pydrake.systems.primitives import (Demultiplexer, LinearSystem,
 from .dynamics import ManipulatorDynamics
 from .feedforward import NominalFeedforwardTable
 from .params import RdacParams
-from .robust_term import (CHECKED, CHECKED_INPUTS, DIAGNOSTICS, SIGNALS,
-                          TORQUE_AND_DRIVE, RobustTerm)
+from .robust_term import (CHECKED, CHECKED_INPUTS, DIAGNOSTICS, GUARD,
+                          SIGNALS, TORQUE_AND_DRIVE, RobustTerm)
 
 
 def check_nominal_plant(plant, who: str) -> None:
@@ -341,55 +341,11 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
         builder = DiagramBuilder()
         sampled = sample_period is not None
         B_inv = actuation_inverse(nominal_plant)
-        leaf = builder.AddSystem(RobustTerm(
-            n, params, use_robust_term=use_robust_term,
-            sample_period=sample_period, computation_delay=computation_delay,
-            B_inv=B_inv,
-            time_span=None if feedforward is None else feedforward.time_span,
-            # The table's affine system computes NaN from NaN; inverse
-            # dynamics abort the process on it: check the inputs first.
-            check_inputs_first=feedforward is None,
-            sampling_remedy=self._sampling_remedy,
-            k_a_max=float(np.max(k_a)), nominal_plant=nominal_plant,
-            inertia_table=(None if feedforward is None
-                           else (lambda t: feedforward.eval(t)[0]))))
-        self._leaf = leaf
-        m = leaf.num_adaptive_states
+        m = 3 + self._p + 1
         I, Z, Mu, Ka = np.eye(n), np.zeros((n, n)), np.diag(mu), np.diag(k_a)
 
-        # The continuous law's ĝ = [â, b̂]: a C++ LinearSystem,
-        # dĝ/dt = -Γω ĝ + Γ (R ‖e_s‖) (eqs. 7, 8), driven by the leaf.
-        self._adaptation = None
-        if not sampled:
-            gamma = np.concatenate([params.gamma_r(), params.gamma_u()])
-            omega = np.concatenate([np.full(3, float(params.omega_r)),
-                                    np.full(m - 3, float(params.omega_u))])
-            adaptation = builder.AddSystem(LinearSystem(
-                A=np.diag(-gamma * omega), B=np.diag(gamma), C=np.eye(m),
-                D=np.zeros((m, m))))
-            adaptation.set_name("adaptation")
-            adaptation.configure_default_state(leaf.initial_state)
-            self._adaptation = adaptation
-
-        # The inputs, stacked: u = [q, q̇, q_d, q̇_d, q̈_d] (5n), which the
-        # leaf checks.
-        inputs = builder.AddSystem(Multiplexer([2 * n, 2 * n, n]))
-        inputs.set_name("inputs")
-        for i, name in enumerate(CHECKED_INPUTS):
-            builder.ExportInput(inputs.get_input_port(i), name)
-        builder.Connect(inputs.get_output_port(), leaf.GetInputPort(CHECKED))
-
-        # The differences first, exactly (as a subtraction rounds them):
-        # d = [e, ė, q_d, q̇_d, q̈_d]. So x = x_d gives e = ė = 0 and e_s
-        # exactly 0, as the law's ξ = 0 case needs.
-        D = np.eye(5 * n)
-        D[:2 * n, 2 * n:4 * n] = -np.eye(2 * n)
-        differences = builder.AddSystem(MatrixGain(D))
-        differences.set_name("differences")
-        builder.Connect(inputs.get_output_port(),
-                        differences.get_input_port())
-
-        # The linear signals as rows over the blocks of d.
+        # The linear signals as rows over the blocks of the differences
+        # d = [e, ė, q_d, q̇_d, q̈_d] (below).
         e = np.hstack([I, Z, Z, Z, Z])
         e_dot = np.hstack([Z, I, Z, Z, Z])
         e_s = e_dot + Mu @ e
@@ -423,11 +379,69 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
             model = [builder.AddSystem(_ModelTorque(nominal_plant))]
             model_inputs = [[model[0].get_input_port()]]
             rows = [np.vstack([q_d, v_d, e_r_ddot, e_r_dot])]
+        signal_rows = np.vstack(rows + [rest])
 
-        signals = builder.AddSystem(MatrixGain(np.vstack(rows + [rest])))
+        # Online, the error signals reach the nominal plant's state, where
+        # a non-finite value aborts the process (inverse dynamics,
+        # ManipulatorDynamics): the continuous law's leaf checks exactly
+        # those values first (its ``guard`` input); the sampled law checks
+        # the controller's inputs first.
+        online = feedforward is None
+        leaf = builder.AddSystem(RobustTerm(
+            n, params, use_robust_term=use_robust_term,
+            sample_period=sample_period, computation_delay=computation_delay,
+            B_inv=B_inv,
+            time_span=None if feedforward is None else feedforward.time_span,
+            check_inputs_first=online and sampled,
+            guard_size=signal_rows.shape[0] if online and not sampled else 0,
+            sampling_remedy=self._sampling_remedy,
+            k_a_max=float(np.max(k_a)), nominal_plant=nominal_plant,
+            inertia_table=(None if feedforward is None
+                           else (lambda t: feedforward.eval(t)[0]))))
+        self._leaf = leaf
+        assert leaf.num_adaptive_states == m
+
+        # The continuous law's ĝ = [â, b̂]: a C++ LinearSystem,
+        # dĝ/dt = -Γω ĝ + Γ (R ‖e_s‖) (eqs. 7, 8), driven by the leaf's
+        # [T, R ‖e_s‖] (the columns of T weighted 0).
+        self._adaptation = None
+        if not sampled:
+            gamma = np.concatenate([params.gamma_r(), params.gamma_u()])
+            omega = np.concatenate([np.full(3, float(params.omega_r)),
+                                    np.full(m - 3, float(params.omega_u))])
+            adaptation = builder.AddSystem(LinearSystem(
+                A=np.diag(-gamma * omega),
+                B=np.hstack([np.zeros((m, n)), np.diag(gamma)]),
+                C=np.eye(m), D=np.zeros((m, n + m))))
+            adaptation.set_name("adaptation")
+            adaptation.configure_default_state(leaf.initial_state)
+            self._adaptation = adaptation
+
+        # The inputs, stacked: u = [q, q̇, q_d, q̇_d, q̈_d] (5n), which the
+        # leaf checks (or, online and continuous, reads to name a culprit).
+        inputs = builder.AddSystem(Multiplexer([2 * n, 2 * n, n]))
+        inputs.set_name("inputs")
+        for i, name in enumerate(CHECKED_INPUTS):
+            builder.ExportInput(inputs.get_input_port(i), name)
+        builder.Connect(inputs.get_output_port(), leaf.GetInputPort(CHECKED))
+
+        # The differences first, exactly (as a subtraction rounds them):
+        # d = [e, ė, q_d, q̇_d, q̈_d]. So x = x_d gives e = ė = 0 and e_s
+        # exactly 0, as the law's ξ = 0 case needs.
+        D = np.eye(5 * n)
+        D[:2 * n, 2 * n:4 * n] = -np.eye(2 * n)
+        differences = builder.AddSystem(MatrixGain(D))
+        differences.set_name("differences")
+        builder.Connect(inputs.get_output_port(),
+                        differences.get_input_port())
+
+        signals = builder.AddSystem(MatrixGain(signal_rows))
         signals.set_name("error_signals")
         builder.Connect(differences.get_output_port(),
                         signals.get_input_port())
+        if online and not sampled:
+            builder.Connect(signals.get_output_port(),
+                            leaf.GetInputPort(GUARD))
         split = builder.AddSystem(Demultiplexer(
             [block.shape[0] for block in rows] + [3 * n]))
         split.set_name("split")
@@ -465,12 +479,11 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
             for name in OUTPUTS:
                 builder.ExportOutput(leaf.GetOutputPort(name), name)
         else:
+            both = leaf.GetOutputPort(TORQUE_AND_DRIVE)
+            builder.Connect(both, self._adaptation.get_input_port())
             torque = builder.AddSystem(Demultiplexer([n, m]))
             torque.set_name("torque_and_drive")
-            builder.Connect(leaf.GetOutputPort(TORQUE_AND_DRIVE),
-                            torque.get_input_port())
-            builder.Connect(torque.get_output_port(1),
-                            self._adaptation.get_input_port())
+            builder.Connect(both, torque.get_input_port())
             T = torque.get_output_port(0)
             builder.ExportOutput(T, "generalized_force")
             if B_inv is None:

@@ -15,7 +15,11 @@ Where [â, b̂] lives:
   its ``signals`` input. So one evaluation of the controller runs one
   Python callback (the torque and the drive together) and no Python
   derivative callback (which costs 2 to 4 µs more per evaluation on
-  pydrake 1.51, about as much as the whole law's numpy work);
+  pydrake 1.51, about as much as the whole law's numpy work). That
+  callback reads one input port with the table, two online (``guard``,
+  then ``signals``), and computes in Python floats
+  (:meth:`RobustTerm._continuous_law`; docs/performance.md, "The
+  controller alone and the continuous loop", measures why);
 - sampled law: here, as discrete state, with the held sample (below).
 """
 
@@ -47,6 +51,14 @@ for the continuous law, ĝ = [â, b̂] (m) from the C++ integrator."""
 TORQUE_AND_DRIVE = "torque_and_drive"
 """Name of the continuous law's main output: [T (n), R ‖e_s‖ (m)]."""
 
+GUARD = "guard"
+"""Name of the continuous law's optional input port with every value the
+Diagram hands to a C++ block that aborts the process on a non-finite value
+(the nominal plant's state in Drake's ``InverseDynamics``, which a
+``DRAKE_DEMAND`` checks). Read and checked before ``signals``; exact (a
+finite sum of the controller's inputs would not exclude an overflow in
+the error signals)."""
+
 CHECKED_INPUTS = ("estimated_state", "desired_state", "desired_acceleration")
 
 DIAGNOSTICS = ("sliding_variable", "nominal_torque", "robust_torque",
@@ -60,6 +72,7 @@ class RobustTerm(LeafSystem):
     name: RobustTerm
     input_ports:
     - checked               ([q, q̇, q_d, q̇_d, q̈_d]; 5n)
+    - guard                 (the inverse dynamics' inputs; continuous, online)
     - signals               ([T^n, e_s, e, ė (, ĝ)]; 4n (+ m))
     output_ports:
     - torque_and_drive      ([T, R ‖e_s‖]; n + m; continuous law only)
@@ -111,7 +124,10 @@ class RobustTerm(LeafSystem):
         sample_period, computation_delay: as in RobustAdaptiveController.
         B_inv: B⁻¹ for the sampled ``actuation`` output, None when B = I.
         time_span: (t_first, t_last) of a feedforward table, or None.
-        check_inputs_first: check ``checked`` before reading ``signals``.
+        check_inputs_first: check ``checked`` before reading ``signals``
+            (sampled law).
+        guard_size: continuous law: the size of the ``guard`` input (0:
+            no such port), checked before ``signals`` is read.
         sampling_remedy: sampled law only: the sampling-aware boundary
             layer of :func:`rsdac_drake.law.sampled_robust_torque` (a
             deviation from the paper made for sampling, docs/sampled.md),
@@ -128,6 +144,7 @@ class RobustTerm(LeafSystem):
                  B_inv: np.ndarray | None = None,
                  time_span: tuple[float, float] | None = None,
                  check_inputs_first: bool = True,
+                 guard_size: int = 0,
                  sampling_remedy: bool = False,
                  k_a_max: float = 0.0,
                  nominal_plant=None,
@@ -171,6 +188,12 @@ class RobustTerm(LeafSystem):
             SIGNALS, BasicVector(4 * n + (0 if self._sampled else m)))
 
         if not self._sampled:
+            self._check_inputs_first = False
+            self._guard = None
+            if guard_size:
+                self._guard = self.DeclareVectorInputPort(
+                    GUARD, BasicVector(guard_size))
+                self._guard_ones = np.ones(guard_size)
             self.DeclareVectorOutputPort(
                 TORQUE_AND_DRIVE, BasicVector(n + m),
                 self._calc_torque_and_drive,
@@ -183,7 +206,7 @@ class RobustTerm(LeafSystem):
                 value_producer=ValueProducer(
                     allocate=lambda: AbstractValue.Make(()),
                     calc=lambda context, value: value.set_value(
-                        self._diagnostics(self._law(context)))),
+                        self._continuous_diagnostics(context))),
                 prerequisites_of_calc={self.all_input_ports_ticket(),
                                        self.time_ticket()})
             fields = {"sliding_variable": 3, "nominal_torque": 1,
@@ -363,8 +386,94 @@ class RobustTerm(LeafSystem):
             T_r = -gain * e_s if self._use_robust_term else np.zeros(n)
         return y[:n], signals[:n], T_r, e_s, np.array([phi_r, phi_u])
 
+    # ---- the continuous law's hot path -----------------------------------
+    def _continuous_law(self, context) -> tuple:
+        """The continuous law at ``context``: (y, gain, values, φ̂_r, φ̂_u)
+        with y = [T, R ‖e_s‖] (a list of n + m floats), T = T^n - gain e_s
+        (T^r = -gain e_s, the two terms of eq. 9 at once) and values =
+        ``signals`` as a list [T^n, e_s, e, ė, ĝ]. Raises RuntimeError,
+        naming the culprit, unless ``guard``, every input, ĝ, T and the
+        drive are finite.
+
+        It runs once per evaluation of the controller (one Python
+        callback), so it does the least work it can: at most two port
+        evaluations (``guard`` only online, where Drake's inverse dynamics
+        would abort on a non-finite state), one ``tolist`` and Python
+        floats for everything else (numpy's per-call cost is larger than
+        the arithmetic on 7 joints), one sum to check all of y.
+        """
+        if self._needs_time:
+            t = context.get_time()
+            span = self._time_span
+            if span is not None and not (span[0] <= t <= span[1]):
+                raise RuntimeError(
+                    f"NominalFeedforwardTable: time t = {t} is outside the "
+                    f"table's span [{span[0]}, {span[1]}]; build the table "
+                    "over the whole run")
+        if self._guard is not None:
+            guard = self._guard.Eval(context)
+            if not math.isfinite(guard.dot(self._guard_ones)):
+                self._fail_guard(context, guard)
+        values = self._signals.Eval(context).tolist()
+        n = self._n
+        g = values[4 * n:]
+        e_s_norm = math.hypot(*values[n:2 * n])
+        x = math.hypot(*values[2 * n:4 * n])  # ‖x_e‖
+        # ‖e_s‖ ‖x_e‖^k for k = 0 .. max(2, p): the drive R ‖e_s‖ of (7), (8).
+        powers = [e_s_norm]
+        for _ in range(self._max_power):
+            powers.append(powers[-1] * x)
+        # φ̂_r = R_r â and φ̂_u = R_u b̂ (Horner's rule in ‖x_e‖).
+        phi_r = g[0] + x * (g[1] + x * g[2])
+        phi_u = 0.0
+        for b in reversed(g[3:]):
+            phi_u = phi_u * x + b
+        gain = 0.0
+        if self._use_robust_term:
+            xi = (self._xi_alpha if self._xi_beta == 0.0
+                  else self._xi_alpha * math.exp(-self._xi_beta * t))
+            # One term of (9) per bound; an exactly zero denominator gives 0.
+            denominator = e_s_norm * phi_r + xi
+            if denominator != 0.0:
+                gain = phi_r * phi_r / denominator
+            denominator = e_s_norm * phi_u + xi
+            if denominator != 0.0:
+                gain += phi_u * phi_u / denominator
+            y = [T_n - gain * e_s for T_n, e_s in
+                 zip(values[:n], values[n:2 * n])]
+        else:
+            y = values[:n]
+        y += powers[:3]
+        y += powers[:self._p + 1]
+        # T carries T^n (all inputs) and e_s; the drive carries ‖x_e‖; φ̂
+        # carries ĝ: a non-finite value anywhere makes this sum non-finite.
+        if not math.isfinite(sum(y) + phi_r + phi_u):
+            self._fail(context, np.array(values))
+        return y, gain, values, phi_r, phi_u
+
+    def _fail_guard(self, context, guard):
+        """``guard`` summed to a non-finite value: names the input that
+        made it so, or says the error signals overflowed; returns if every
+        value was finite after all (an overflow of the sum alone)."""
+        if np.all(np.isfinite(guard)):
+            return
+        self._fail_inputs(self._checked.Eval(context))
+        raise RuntimeError(
+            f"{WHO}: the error signals handed to the nominal plant's "
+            f"inverse dynamics are not finite at t = {context.get_time()} "
+            "(the inputs are finite, but too large: they overflowed)")
+
     def _calc_torque_and_drive(self, context, output):
-        output.SetFromVector(self._law(context)[0])
+        output.SetFromVector(self._continuous_law(context)[0])
+
+    def _continuous_diagnostics(self, context) -> tuple:
+        """(T, T^n, T^r, e_s, [φ̂_r, φ̂_u]) of the continuous law."""
+        y, gain, values, phi_r, phi_u = self._continuous_law(context)
+        n = self._n
+        e_s = np.array(values[n:2 * n])
+        T_r = -gain * e_s if self._use_robust_term else np.zeros(n)
+        return (np.array(y[:n]), np.array(values[:n]), T_r, e_s,
+                np.array([phi_r, phi_u]))
 
     # ---- sampled mode -----------------------------------------------------
     def _sample_law(self, context) -> tuple:

@@ -1,0 +1,236 @@
+#!/usr/bin/env python3
+"""Is the continuous RDAC loop's step count its stiffness? (issue 12)
+
+Simulates the iiwa demo loop (4 s, RK3 at accuracy 1e-4, no logs, the same
+diagram as ``simulate_closed_loop``: true plant, controller, trajectory
+source, T_u) for the floor's controller (Drake's IDC) and RDAC, records
+every step the integrator takes, and at instants along the run linearizes
+the whole closed loop (central differences of the diagram's time
+derivatives in every continuous state) to get the eigenvalues λ of its
+Jacobian. For each instant it prints
+
+- h_stab: the largest step for which RK3 is stable on every eigenvalue,
+  |R(h λ)| ≤ 1 with R(z) = 1 + z + z²/2 + z³/6 (every explicit 3-stage
+  third-order Runge-Kutta method, Drake's RK3 among them), searched along
+  each eigenvalue's ray;
+- the steps the integrator actually took around that instant (median).
+
+Then the step count a stability-limited integrator needs, ∫ dt / h_stab,
+against the steps taken, and the same loop at looser accuracies (an
+accuracy-limited loop takes fewer steps when the accuracy is loosened; a
+stability-limited one does not).
+
+    python scripts/stiffness.py [--duration 4] [--samples 40]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import DiagramBuilder, EventStatus
+from pydrake.systems.primitives import Adder, ConstantVectorSource
+
+from rsdac_drake import (NominalFeedforwardTable, RobustAdaptiveController,
+                         load_plant, make_idc)
+from rsdac_drake.closed_loop import default_simulator_config
+from rsdac_drake.demo import iiwa_params, iiwa_setup
+from rsdac_drake.robots import add_plant
+from rsdac_drake.trajectories import DesiredTrajectorySource
+
+
+def rk3_stability_radius(lam: complex) -> float:
+    """The largest h ≥ 0 with |R(h λ)| ≤ 1 for all steps up to h along the
+    ray of λ (inf for λ = 0 or a ray inside the region near 0 forever)."""
+    if abs(lam) < 1e-12:
+        return float("inf")
+
+    def stable(h):
+        z = h * lam
+        return abs(1 + z + z * z / 2 + z ** 3 / 6) <= 1.0 + 1e-12
+
+    lo, hi = 0.0, 1.0 / abs(lam)
+    while stable(hi):
+        hi *= 2.0
+        if hi * abs(lam) > 10.0:
+            return float("inf")  # e.g. a positive real λ: never "stable",
+            # but not the limit either (its growth is the physics)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return lo
+
+
+def build(kind, setup, params, nominal, duration):
+    builder = DiagramBuilder()
+    plant, _ = add_plant(builder, setup.robot.true_url, 0.0)
+    n = plant.num_velocities()
+    if kind == "idc":
+        controller = make_idc(nominal, params, setup.trajectory.eval(0.0)[0])
+    elif kind == "rdac":
+        controller = RobustAdaptiveController(nominal, params)
+    else:
+        table = NominalFeedforwardTable.from_trajectory(
+            nominal, setup.trajectory,
+            np.linspace(0.0, duration, int(duration * 1000) + 1))
+        controller = RobustAdaptiveController(nominal, params,
+                                              feedforward=table)
+    builder.AddSystem(controller)
+    source = builder.AddSystem(DesiredTrajectorySource(setup.trajectory))
+    uncertainty = builder.AddSystem(setup.make_uncertainty())
+    adder = builder.AddSystem(Adder(2, n))
+    zero = builder.AddSystem(ConstantVectorSource(np.zeros(n)))
+    state = plant.get_state_output_port()
+    builder.Connect(state, controller.GetInputPort("estimated_state"))
+    builder.Connect(source.GetOutputPort("desired_state"),
+                    controller.GetInputPort("desired_state"))
+    builder.Connect(source.GetOutputPort("desired_acceleration"),
+                    controller.GetInputPort("desired_acceleration"))
+    builder.Connect(state, uncertainty.GetInputPort("state"))
+    builder.Connect(controller.GetOutputPort("generalized_force"),
+                    adder.get_input_port(0))
+    builder.Connect(uncertainty.GetOutputPort("generalized_force"),
+                    adder.get_input_port(1))
+    builder.Connect(adder.get_output_port(),
+                    plant.get_applied_generalized_force_input_port())
+    builder.Connect(zero.get_output_port(), plant.get_actuation_input_port())
+    diagram = builder.Build()
+    return diagram, plant, controller
+
+
+def run(kind, setup, params, nominal, duration, accuracy=1e-4,
+        record=None):
+    """Steps (t after each step) and, if ``record`` is a list of times,
+    (t, continuous state) at the first step end past each of them."""
+    diagram, plant, controller = build(kind, setup, params, nominal,
+                                       duration)
+    simulator = Simulator(diagram)
+    config = default_simulator_config()
+    config.accuracy = accuracy
+    ApplySimulatorConfig(config, simulator)
+    context = simulator.get_mutable_context()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    q_d0, v_d0, _ = setup.trajectory.eval(0.0)
+    plant.SetPositions(plant_context, q_d0 + setup.initial_error)
+    plant.SetVelocities(plant_context, v_d0)
+    times, states = [], []
+    pending = list(record or [])
+
+    def monitor(root):
+        t = root.get_time()
+        times.append(t)
+        if pending and t >= pending[0]:
+            pending.pop(0)
+            states.append((t, root.get_continuous_state_vector()
+                           .CopyToVector()))
+        return EventStatus.Succeeded()
+    simulator.set_monitor(monitor)
+    simulator.Initialize()
+    simulator.AdvanceTo(duration)
+    return (diagram, plant, controller), context, np.array(times), states
+
+
+def jacobian(diagram, context, t, x):
+    """∂ẋ/∂x of the closed loop at (t, x), central differences."""
+    c = context.Clone()
+    c.SetTime(t)
+    J = np.zeros((x.size, x.size))
+    for j in range(x.size):
+        h = 1e-6 * max(1.0, abs(x[j]))
+        columns = []
+        for sign in (1.0, -1.0):
+            y = x.copy()
+            y[j] += sign * h
+            c.SetContinuousState(y)
+            columns.append(diagram.EvalTimeDerivatives(c).CopyToVector())
+        J[:, j] = (columns[0] - columns[1]) / (2.0 * h)
+    return J
+
+
+def predicted_pole(diagram, plant, controller, context, t, x, params):
+    """-(k_a + g) / m_min: the sliding variable's pole under the gain
+    T = -(k_a + g) e_s near the surface (M ė_s ≈ -(k_a + g) e_s), with g
+    = φ̂_r²/(‖e_s‖ φ̂_r + ξ) + φ̂_u²/(‖e_s‖ φ̂_u + ξ) the robust term's gain
+    (0 for IDC, whose k_a plays the same role) and m_min the true plant's
+    smallest inertia eigenvalue M(q)."""
+    c = context.Clone()
+    c.SetTime(t)
+    c.SetContinuousState(x)
+    M = plant.CalcMassMatrix(plant.GetMyContextFromRoot(c))
+    m_min = float(np.linalg.eigvalsh(M)[0])
+    k_a = float(np.max(params.per_joint("k_a", plant.num_velocities())))
+    if not controller.HasOutputPort("bound_estimates"):
+        return -k_a / m_min
+    sub = controller.GetMyContextFromRoot(c)
+    phi = controller.GetOutputPort("bound_estimates").Eval(sub)
+    e_s = np.linalg.norm(controller.GetOutputPort("sliding_variable")
+                         .Eval(sub))
+    xi = float(params.xi_alpha) * np.exp(-float(params.xi_beta) * t)
+    g = sum(f * f / (e_s * f + xi) for f in phi)
+    return -(k_a + g) / m_min
+
+
+def analyse(kind, setup, params, nominal, duration, samples):
+    instants = list(np.linspace(0.05, duration - 0.05, samples))
+    (diagram, plant, controller), context, times, states = run(
+        kind, setup, params, nominal, duration, record=instants)
+    steps = np.diff(np.concatenate([[0.0], times]))
+    rows = []
+    for t, x in states:
+        eig = np.linalg.eigvals(jacobian(diagram, context, t, x))
+        radii = [rk3_stability_radius(lam) for lam in eig]
+        i = int(np.argmin(radii))
+        near = (times > t - 0.05) & (times <= t + 0.05)
+        rows.append((t, eig[i], radii[i], float(np.median(steps[near])),
+                     predicted_pole(diagram, plant, controller, context, t,
+                                    x, params)))
+    # Steps a stability-limited integrator needs: ∫ dt / h_stab, h_stab
+    # interpolated between the instants (held at the ends).
+    grid = np.linspace(0.0, duration, 4001)
+    h_stab = np.interp(grid, [r[0] for r in rows], [r[2] for r in rows])
+    trapezoid = getattr(np, "trapezoid", None) or np.trapz
+    needed = float(trapezoid(1.0 / h_stab, grid))
+    return rows, times.size, needed
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=4.0)
+    parser.add_argument("--samples", type=int, default=40)
+    parser.add_argument("--kinds", nargs="+", default=["idc", "rdac_table",
+                                                       "rdac"])
+    parser.add_argument("--verbose", action="store_true")
+    args = parser.parse_args(argv)
+    setup, params = iiwa_setup(), iiwa_params()
+    nominal = load_plant(setup.robot.nominal_url)
+    print("| loop | steps taken | steps RK3's stability needs (∫ dt / "
+          "h_stab) | taken / needed | median h taken / h_stab | stiffest λ "
+          "(1/s, median) | -(k_a + g)/m_min over λ (median) | steps at "
+          "accuracy 1e-3 | at 1e-2 |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for kind in args.kinds:
+        rows, taken, needed = analyse(kind, setup, params, nominal,
+                                      args.duration, args.samples)
+        ratio = statistics.median(r[3] / r[2] for r in rows)
+        lam = statistics.median(abs(r[1]) for r in rows)
+        predicted = statistics.median(r[4].real / r[1].real for r in rows)
+        looser = [run(kind, setup, params, nominal, args.duration,
+                      accuracy)[2].size for accuracy in (1e-3, 1e-2)]
+        print(f"| {kind} | {taken} | {needed:.0f} | {taken / needed:.2f} | "
+              f"{ratio:.2f} | {lam:.0f} | {predicted:.2f} | {looser[0]} | "
+              f"{looser[1]} |",
+              flush=True)
+        if args.verbose:
+            for t, lam_i, h, h_taken, pole in rows:
+                print(f"    t = {t:.2f}: stiffest λ = {lam_i:.1f}, "
+                      f"h_stab = {1e3 * h:.2f} ms, h taken = "
+                      f"{1e3 * h_taken:.2f} ms, -(k_a + g)/m_min = "
+                      f"{pole:.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

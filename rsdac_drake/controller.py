@@ -354,7 +354,6 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
         a_d = np.hstack([Z, Z, Z, Z, I])
         e_r_dot = v_d - Mu @ e
         e_r_ddot = a_d - Mu @ e_dot
-        rest = np.vstack([e_s, e, e_dot])  # [e_s, e, ė] (3n)
 
         if feedforward is not None:
             model = [builder.AddSystem(feedforward.affine_system())]
@@ -379,10 +378,10 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
             model = [builder.AddSystem(_ModelTorque(nominal_plant))]
             model_inputs = [[model[0].get_input_port()]]
             rows = [np.vstack([q_d, v_d, e_r_ddot, e_r_dot])]
-        signal_rows = np.vstack(rows + [rest])
+        model_rows = np.vstack(rows)
 
-        # Online, the error signals reach the nominal plant's state, where
-        # a non-finite value aborts the process (inverse dynamics,
+        # Online, the model's inputs include the nominal plant's state,
+        # where a non-finite value aborts the process (inverse dynamics,
         # ManipulatorDynamics): the continuous law's leaf checks exactly
         # those values first (its ``guard`` input); the sampled law checks
         # the controller's inputs first.
@@ -393,7 +392,7 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
             B_inv=B_inv,
             time_span=None if feedforward is None else feedforward.time_span,
             check_inputs_first=online and sampled,
-            guard_size=signal_rows.shape[0] if online and not sampled else 0,
+            guard_size=model_rows.shape[0] if online and not sampled else 0,
             sampling_remedy=self._sampling_remedy,
             k_a_max=float(np.max(k_a)), nominal_plant=nominal_plant,
             inertia_table=(None if feedforward is None
@@ -435,40 +434,48 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
         builder.Connect(inputs.get_output_port(),
                         differences.get_input_port())
 
-        signals = builder.AddSystem(MatrixGain(signal_rows))
-        signals.set_name("error_signals")
+        # The model's inputs from d: one MatrixGain, split only when the
+        # model has several input ports (the two inverse dynamics).
+        model_signals = builder.AddSystem(MatrixGain(model_rows))
+        model_signals.set_name("model_inputs")
         builder.Connect(differences.get_output_port(),
-                        signals.get_input_port())
+                        model_signals.get_input_port())
         if online and not sampled:
-            builder.Connect(signals.get_output_port(),
+            builder.Connect(model_signals.get_output_port(),
                             leaf.GetInputPort(GUARD))
-        split = builder.AddSystem(Demultiplexer(
-            [block.shape[0] for block in rows] + [3 * n]))
-        split.set_name("split")
-        builder.Connect(signals.get_output_port(), split.get_input_port())
-        for i, ports in enumerate(model_inputs):
+        if len(rows) == 1:
+            sources = [model_signals.get_output_port()]
+        else:
+            split = builder.AddSystem(Demultiplexer(
+                [block.shape[0] for block in rows]))
+            split.set_name("split")
+            builder.Connect(model_signals.get_output_port(),
+                            split.get_input_port())
+            sources = [split.get_output_port(i) for i in range(len(rows))]
+        for source, ports in zip(sources, model_inputs):
             for port in ports:
-                builder.Connect(split.get_output_port(i), port)
+                builder.Connect(source, port)
 
-        # [T^n, e_s, e, ė, (ĝ)] = gain · [model outputs..., e_s, e, ė, (ĝ)].
+        # [T^n, e_s, e, ė, (ĝ)] = gain · [model outputs..., d, (ĝ)].
         weights = [_C1, _C2] if len(model) == 2 else [1.0]
         k = len(model)
         g = 0 if sampled else m
         stack = builder.AddSystem(Multiplexer(
-            [n] * k + [3 * n] + ([g] if g else [])))
+            [n] * k + [5 * n] + ([g] if g else [])))
         stack.set_name("stack")
         for i, system in enumerate(model):
             builder.Connect(system.get_output_port(0), stack.get_input_port(i))
-        builder.Connect(split.get_output_port(len(rows)),
+        builder.Connect(differences.get_output_port(),
                         stack.get_input_port(k))
         if g:
             builder.Connect(self._adaptation.get_output_port(),
                             stack.get_input_port(k + 1))
-        gain = np.zeros((4 * n + g, (k + 3) * n + g))
+        gain = np.zeros((4 * n + g, (k + 5) * n + g))
         for i, w in enumerate(weights):
             gain[:n, i * n:(i + 1) * n] = w * I
-        gain[:n, k * n:(k + 1) * n] = -Ka
-        gain[n:, k * n:] = np.eye(3 * n + g)
+        gain[:n, k * n:(k + 5) * n] = -Ka @ e_s
+        gain[n:4 * n, k * n:(k + 5) * n] = np.vstack([e_s, e, e_dot])
+        gain[4 * n:, (k + 5) * n:] = np.eye(g)
         law_inputs = builder.AddSystem(MatrixGain(gain))
         law_inputs.set_name("nominal_torque_and_signals")
         builder.Connect(stack.get_output_port(), law_inputs.get_input_port())

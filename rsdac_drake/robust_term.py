@@ -37,6 +37,8 @@ from .params import RdacParams
 
 WHO = "RobustAdaptiveController"
 
+_hypot, _isfinite = math.hypot, math.isfinite
+
 CHECKED = "checked"
 """Name of the input port with the controller's own inputs stacked,
 [q, q̇, q_d, q̇_d, q̈_d] (5n). With ``check_inputs_first`` it is read and
@@ -189,6 +191,9 @@ class RobustTerm(LeafSystem):
 
         if not self._sampled:
             self._check_inputs_first = False
+            # [T^n, e_s, (e, ė), ĝ] in ``signals``.
+            self._layout = (slice(0, n), slice(n, 2 * n),
+                            slice(2 * n, 4 * n), slice(4 * n, 4 * n + m))
             self._guard = None
             if guard_size:
                 self._guard = self.DeclareVectorInputPort(
@@ -412,22 +417,27 @@ class RobustTerm(LeafSystem):
                     "over the whole run")
         if self._guard is not None:
             guard = self._guard.Eval(context)
-            if not math.isfinite(guard.dot(self._guard_ones)):
+            if not _isfinite(guard.dot(self._guard_ones)):
                 self._fail_guard(context, guard)
         values = self._signals.Eval(context).tolist()
-        n = self._n
-        g = values[4 * n:]
-        e_s_norm = math.hypot(*values[n:2 * n])
-        x = math.hypot(*values[2 * n:4 * n])  # ‖x_e‖
-        # ‖e_s‖ ‖x_e‖^k for k = 0 .. max(2, p): the drive R ‖e_s‖ of (7), (8).
-        powers = [e_s_norm]
-        for _ in range(self._max_power):
-            powers.append(powers[-1] * x)
-        # φ̂_r = R_r â and φ̂_u = R_u b̂ (Horner's rule in ‖x_e‖).
+        T_n, e_s, x_e, g = (values[rows] for rows in self._layout)
+        e_s_norm = _hypot(*e_s)
+        x = _hypot(*x_e)  # ‖x_e‖
+        # The drive R ‖e_s‖ of (7), (8): ‖e_s‖ ‖x_e‖^k, k = 0, 1, 2 for
+        # R_r and k = 0 .. p for R_u; φ̂_r = R_r â and φ̂_u = R_u b̂
+        # (Horner's rule in ‖x_e‖).
+        e_x = e_s_norm * x
+        drive = [e_s_norm, e_x, e_x * x]
         phi_r = g[0] + x * (g[1] + x * g[2])
         phi_u = 0.0
-        for b in reversed(g[3:]):
+        for b in g[:2:-1]:
             phi_u = phi_u * x + b
+        if self._p <= 2:
+            drive += drive[:self._p + 1]
+        else:
+            drive += drive
+            for _ in range(self._p - 2):
+                drive.append(drive[-1] * x)
         gain = 0.0
         if self._use_robust_term:
             xi = (self._xi_alpha if self._xi_beta == 0.0
@@ -439,15 +449,13 @@ class RobustTerm(LeafSystem):
             denominator = e_s_norm * phi_u + xi
             if denominator != 0.0:
                 gain += phi_u * phi_u / denominator
-            y = [T_n - gain * e_s for T_n, e_s in
-                 zip(values[:n], values[n:2 * n])]
+            y = [a - gain * b for a, b in zip(T_n, e_s)]
         else:
-            y = values[:n]
-        y += powers[:3]
-        y += powers[:self._p + 1]
+            y = T_n
+        y += drive
         # T carries T^n (all inputs) and e_s; the drive carries ‖x_e‖; φ̂
         # carries ĝ: a non-finite value anywhere makes this sum non-finite.
-        if not math.isfinite(sum(y) + phi_r + phi_u):
+        if not _isfinite(sum(y) + phi_r + phi_u):
             self._fail(context, np.array(values))
         return y, gain, values, phi_r, phi_u
 

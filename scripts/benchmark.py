@@ -18,7 +18,10 @@ it goes (each table's header first, then its rows as they are measured):
    changed every call), for 2 and 7 joints;
 4. how the cost grows with simulated duration;
 5. the sampled controller per ξ mode;
-6. the issue's targets, measured and met or not.
+6. the anatomy of one continuous-law evaluation (iiwa): the controller
+   against its parts, Drake's InverseDynamics alone and twice, a trivial
+   Python leaf (the callback floor), the C++ part alone;
+7. the issue's targets, measured and met or not.
 
 The floor is what the simulation costs with no project code at all: the
 true plant with its own joint damping (no other T_u), Drake's
@@ -65,7 +68,8 @@ from rsdac_drake.params import RdacParams
 from rsdac_drake.robots import add_plant
 
 CONTROLLERS = ("rdac", "rdac_table", "rdac_1khz", "idc")
-TABLES = ("harness", "closed_loop", "evaluation", "duration", "sampled")
+TABLES = ("harness", "closed_loop", "evaluation", "duration", "sampled",
+          "anatomy")
 LOG_PERIOD = 0.01
 TARGETS = {
     "harness": 1.3,          # project's IDC loop / floor
@@ -429,6 +433,163 @@ def sampled_table(reps, durations):
     return table
 
 
+class _CallbackFloor(LeafSystem):
+    """A trivial Python leaf: reads one input port, sets a constant output
+    (what any Python system costs per evaluation, whatever it computes)."""
+
+    def __init__(self, size, n):
+        super().__init__()
+        port = self.DeclareVectorInputPort("u", BasicVector(size))
+        zero = np.zeros(n)
+
+        def calc(context, output):
+            port.Eval(context)
+            output.SetFromVector(zero)
+        self.DeclareVectorOutputPort("generalized_force", BasicVector(n),
+                                     calc)
+
+
+def _two_inverse_dynamics(nominal):
+    """MatrixGain → Demux → 2 × InverseDynamics → Mux → MatrixGain: the
+    online controller's nominal part without the rest."""
+    from pydrake.systems.controllers import InverseDynamics
+    from pydrake.systems.primitives import MatrixGain, Multiplexer
+    from rsdac_drake.controller import undamped_context
+    n = nominal.num_velocities()
+    builder = DiagramBuilder()
+    rows = builder.AddSystem(MatrixGain(np.eye(5 * n)))
+    builder.ExportInput(rows.get_input_port(), "u")
+    split = builder.AddSystem(Demultiplexer([2 * n, 2 * n, n]))
+    builder.Connect(rows.get_output_port(), split.get_input_port())
+    stack = builder.AddSystem(Multiplexer([n, n]))
+    for i in range(2):
+        system = builder.AddSystem(InverseDynamics(
+            nominal, plant_context=undamped_context(nominal)))
+        builder.Connect(split.get_output_port(i),
+                        system.get_input_port_estimated_state())
+        builder.Connect(split.get_output_port(2),
+                        system.get_input_port_desired_acceleration())
+        builder.Connect(system.get_output_port(), stack.get_input_port(i))
+    total = builder.AddSystem(MatrixGain(np.hstack([4.0 / 3.0 * np.eye(n),
+                                                    -1.0 / 3.0 * np.eye(n)])))
+    builder.Connect(stack.get_output_port(), total.get_input_port())
+    builder.ExportOutput(total.get_output_port(), "generalized_force")
+    return builder.Build()
+
+
+def anatomy_table(count, measured):
+    """Where one evaluation of the continuous-law controller goes (iiwa, 7
+    joints), everything interleaved in one run; costs with the input
+    updates subtracted, medians over blocks of ``count`` calls."""
+    from pydrake.systems.controllers import InverseDynamics
+    from rsdac_drake.controller import undamped_context
+    setup, params = _cases()["iiwa14"]
+    nominal = load_plant(setup.robot.nominal_url)
+    n = nominal.num_velocities()
+    feedforward = NominalFeedforwardTable.from_trajectory(
+        nominal, setup.trajectory, np.linspace(0.0, 1.0, 1001))
+    rng = np.random.default_rng(0)
+    samples = [setup.trajectory.eval((k % 1000) * 1e-3)
+               for k in range(count)]
+    noise = 0.05 * rng.normal(0.0, 0.3, (count, 2 * n))
+    controller_inputs = [
+        (np.concatenate(s[:2]) + noise[k], np.concatenate(s[:2]), s[2])
+        for k, s in enumerate(samples)]
+    plain = [(rng.uniform(-1.0, 1.0, 2 * n), rng.uniform(-1.0, 1.0, n))
+             for _ in range(count)]
+    stacked = [(np.concatenate(u),) for u in controller_inputs]
+
+    def case(system, values, port=None, inputs=None):
+        context = system.CreateDefaultContext()
+        inputs = inputs or [system.get_input_port(i)
+                            for i in range(system.num_input_ports())]
+        out = port(system, context) if port else (
+            lambda o=system.GetOutputPort("generalized_force"): o.Eval(
+                context))
+
+        def set_inputs(k):
+            context.SetTime((k % 1000) * 1e-3)
+            for p, v in zip(inputs, values[k]):
+                p.FixValue(context, v)
+        return set_inputs, out
+
+    def leaf_signals(system, context):
+        leaf = system.robust_term
+        sub = system.GetSubsystemContext(leaf, context)
+        port = leaf.GetInputPort("signals")
+        return lambda: port.Eval(sub)
+
+    def leaf_law(system, context):
+        leaf = system.robust_term
+        sub = system.GetSubsystemContext(leaf, context)
+        # Inputs cached (evaluated once per input change, untimed: the
+        # overhead pass below runs the same call).
+        return lambda: leaf._continuous_law(sub)
+
+    idc = make_idc(nominal, params, setup.trajectory.eval(0.0)[0])
+    ID = InverseDynamics(nominal, plant_context=undamped_context(nominal))
+    online = RobustAdaptiveController(nominal, params)
+    table = RobustAdaptiveController(nominal, params, feedforward=feedforward)
+    ctrl_inputs = lambda c: [c.GetInputPort(name) for name in (
+        "estimated_state", "desired_state", "desired_acceleration")]
+    cases = {
+        "Drake's IDC": case(idc, controller_inputs, inputs=ctrl_inputs(idc)),
+        "one InverseDynamics": case(ID, plain),
+        "two InverseDynamics (gain, demux, mux, gain)": case(
+            _two_inverse_dynamics(nominal), stacked),
+        "a trivial Python leaf (callback floor)": case(
+            _CallbackFloor(5 * n, n), stacked),
+        "RDAC, table": case(table, controller_inputs,
+                            inputs=ctrl_inputs(table)),
+        "RDAC, table: the C++ part alone (leaf's input)": case(
+            table, controller_inputs, leaf_signals, ctrl_inputs(table)),
+        "RDAC, online": case(online, controller_inputs,
+                             inputs=ctrl_inputs(online)),
+        "RDAC, online: the C++ part alone (leaf's input)": case(
+            online, controller_inputs, leaf_signals, ctrl_inputs(online)),
+    }
+    blocks = {name: [] for name in cases}
+    for _ in range(9):
+        for name, (set_inputs, out) in cases.items():  # interleaved
+            gc.collect()
+            start = time.process_time()
+            for k in range(count):
+                set_inputs(k)
+            overhead = time.process_time() - start
+            start = time.process_time()
+            for k in range(count):
+                set_inputs(k)
+                out()
+            blocks[name].append(1e6 * (time.process_time() - start
+                                       - overhead) / count)
+    # The leaf's law alone, its inputs already evaluated (a Python call,
+    # without the callback's own cost).
+    for system, name in ((table, "RDAC, table"), (online, "RDAC, online")):
+        set_inputs, law = case(system, controller_inputs, leaf_law,
+                               ctrl_inputs(system))
+        values = []
+        for _ in range(9):
+            set_inputs(0)
+            law()
+            start = time.process_time()
+            for _ in range(count):
+                law()
+            values.append(1e6 * (time.process_time() - start) / count)
+        blocks[f"{name}: the leaf's law, inputs cached"] = values
+    table_out = _Table("Anatomy of one continuous-law evaluation (iiwa 14)",
+                       ["what", "µs per evaluation", "ratio to IDC"])
+    costs = {name: statistics.median(v) for name, v in blocks.items()}
+    idc_cost = costs["Drake's IDC"]
+    for name, cost in costs.items():
+        table_out.row(name, f"{cost:.1f}", f"{cost / idc_cost:.2f}")
+        measured[f"anatomy: {name}"] = cost / idc_cost
+    print(f"\n({len(online.GetSystems())} subsystems online, "
+          f"{len(table.GetSystems())} with the table; one Python callback "
+          "per evaluation; the leaf reads 2 input ports online, 1 with the "
+          "table)", flush=True)
+    return table_out
+
+
 def targets_table(measured):
     """The issue's targets against this run's ratios (rows for what was
     measured)."""
@@ -505,6 +666,8 @@ def main(argv=None) -> int:
         duration_table(reps, durations)
     if "sampled" in args.tables:
         sampled_table(reps, (2.0, 8.0) if args.quick else (2.0, 8.0, 32.0))
+    if "anatomy" in args.tables:
+        anatomy_table(500 if not args.quick else 200, measured)
     targets_table(measured)
     if args.campaign:
         print("\n## Campaigns\n")

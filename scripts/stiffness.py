@@ -118,10 +118,12 @@ def run(kind, setup, params, nominal, duration, accuracy=1e-4,
     plant.SetVelocities(plant_context, v_d0)
     times, states = [], []
     pending = list(record or [])
+    every = []
 
     def monitor(root):
         t = root.get_time()
         times.append(t)
+        every.append(root.get_continuous_state_vector().CopyToVector())
         if pending and t >= pending[0]:
             pending.pop(0)
             states.append((t, root.get_continuous_state_vector()
@@ -130,7 +132,37 @@ def run(kind, setup, params, nominal, duration, accuracy=1e-4,
     simulator.set_monitor(monitor)
     simulator.Initialize()
     simulator.AdvanceTo(duration)
+    run.every = every
     return (diagram, plant, controller), context, np.array(times), states
+
+
+def error_owners(diagram, plant, context, times, every, stride=3):
+    """Which state component has the largest RK3 error estimate, step by
+    step (every ``stride``-th step): Drake's RK3 step (Kutta's third-order
+    method, error against the explicit midpoint) redone from the step's
+    start state with the step size taken. Returns {label: share}."""
+    c = context.Clone()
+
+    def f(t, x):
+        c.SetTime(t)
+        c.SetContinuousState(x)
+        return diagram.EvalTimeDerivatives(c).CopyToVector()
+    nq = plant.num_positions()
+    owners = {}
+    starts = [0.0] + list(times)
+    for k in range(1, len(every), stride):
+        t0, x0, h = starts[k], every[k - 1], starts[k + 1] - starts[k]
+        k0 = f(t0, x0)
+        ka = f(t0 + h / 2, x0 + h / 2 * k0)
+        kb = f(t0 + h, x0 - h * k0 + 2 * h * ka)
+        error = np.abs(h * ka - h / 6 * (k0 + 4 * ka + kb))
+        i = int(np.argmax(error))
+        label = (f"q{i + 1}" if i < nq else f"q̇{i - nq + 1}" if i < 2 * nq
+                 else "controller state")
+        owners[label] = owners.get(label, 0) + 1
+    total = sum(owners.values())
+    return {label: count / total for label, count in
+            sorted(owners.items(), key=lambda item: -item[1])}
 
 
 def jacobian(diagram, context, t, x):
@@ -193,7 +225,8 @@ def analyse(kind, setup, params, nominal, duration, samples):
     h_stab = np.interp(grid, [r[0] for r in rows], [r[2] for r in rows])
     trapezoid = getattr(np, "trapezoid", None) or np.trapz
     needed = float(trapezoid(1.0 / h_stab, grid))
-    return rows, times.size, needed
+    owners = error_owners(diagram, plant, context, times, run.every)
+    return rows, times.size, needed, owners
 
 
 def main(argv=None) -> int:
@@ -209,10 +242,11 @@ def main(argv=None) -> int:
     print("| loop | steps taken | steps RK3's stability needs (∫ dt / "
           "h_stab) | taken / needed | median h taken / h_stab | stiffest λ "
           "(1/s, median) | -(k_a + g)/m_min over λ (median) | steps at "
-          "accuracy 1e-3 | at 1e-2 |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "accuracy 1e-3 | at 1e-2 | largest error estimate (share of "
+          "steps) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for kind in args.kinds:
-        rows, taken, needed = analyse(kind, setup, params, nominal,
+        rows, taken, needed, owners = analyse(kind, setup, params, nominal,
                                       args.duration, args.samples)
         ratio = statistics.median(r[3] / r[2] for r in rows)
         lam = statistics.median(abs(r[1]) for r in rows)
@@ -221,7 +255,9 @@ def main(argv=None) -> int:
                       accuracy)[2].size for accuracy in (1e-3, 1e-2)]
         print(f"| {kind} | {taken} | {needed:.0f} | {taken / needed:.2f} | "
               f"{ratio:.2f} | {lam:.0f} | {predicted:.2f} | {looser[0]} | "
-              f"{looser[1]} |",
+              f"{looser[1]} | " + ", ".join(
+                  f"{label} {100 * share:.0f} %" for label, share in
+                  owners.items()) + " |",
               flush=True)
         if args.verbose:
             for t, lam_i, h, h_taken, pole in rows:

@@ -15,8 +15,10 @@ Jacobian. For each instant it prints
   each eigenvalue's ray;
 - the steps the integrator actually took around that instant (median).
 
-Then the step count a stability-limited integrator needs, ∫ dt / h_stab,
-against the steps taken, and the same loop at looser accuracies (an
+Then the step count a stability-limited integrator needs, ∫ dt /
+min(h_stab, h_max) with h_max the simulator's 10 ms maximum step, against
+the steps taken, which state component owns RK3's error estimate (the
+step is redone from its start state with the step size taken), and the same loop at looser accuracies (an
 accuracy-limited loop takes fewer steps when the accuracy is loosened; a
 stability-limited one does not).
 
@@ -219,10 +221,13 @@ def analyse(kind, setup, params, nominal, duration, samples):
         rows.append((t, eig[i], radii[i], float(np.median(steps[near])),
                      predicted_pole(diagram, plant, controller, context, t,
                                     x, params)))
-    # Steps a stability-limited integrator needs: ∫ dt / h_stab, h_stab
-    # interpolated between the instants (held at the ends).
+    # Steps a stability-limited integrator needs: ∫ dt / min(h_stab,
+    # h_max), h_stab interpolated between the instants (held at the ends),
+    # h_max the simulator's maximum step (10 ms).
     grid = np.linspace(0.0, duration, 4001)
-    h_stab = np.interp(grid, [r[0] for r in rows], [r[2] for r in rows])
+    h_stab = np.minimum(
+        np.interp(grid, [r[0] for r in rows], [r[2] for r in rows]),
+        default_simulator_config().max_step_size)
     trapezoid = getattr(np, "trapezoid", None) or np.trapz
     needed = float(trapezoid(1.0 / h_stab, grid))
     owners = error_owners(diagram, plant, context, times, run.every)
@@ -240,7 +245,7 @@ def main(argv=None) -> int:
     setup, params = iiwa_setup(), iiwa_params()
     nominal = load_plant(setup.robot.nominal_url)
     print("| loop | steps taken | steps RK3's stability needs (∫ dt / "
-          "h_stab) | taken / needed | median h taken / h_stab | stiffest λ "
+          "min(h_stab, h_max)) | taken / needed | median h taken / h_stab | stiffest λ "
           "(1/s, median) | -(k_a + g)/m_min over λ (median) | steps at "
           "accuracy 1e-3 | at 1e-2 | largest error estimate (share of "
           "steps) |")

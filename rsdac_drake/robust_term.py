@@ -420,7 +420,9 @@ class RobustTerm(LeafSystem):
             if not _isfinite(guard.dot(self._guard_ones)):
                 self._fail_guard(context, guard)
         values = self._signals.Eval(context).tolist()
-        T_n, e_s, x_e, g = (values[rows] for rows in self._layout)
+        rows = self._layout
+        T_n, e_s, x_e, g = (values[rows[0]], values[rows[1]],
+                            values[rows[2]], values[rows[3]])
         e_s_norm = _hypot(*e_s)
         x = _hypot(*x_e)  # ‖x_e‖
         # The drive R ‖e_s‖ of (7), (8): ‖e_s‖ ‖x_e‖^k, k = 0, 1, 2 for

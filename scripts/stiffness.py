@@ -46,8 +46,12 @@ from rsdac_drake.trajectories import DesiredTrajectorySource
 
 def rk3_stability_radius(lam: complex) -> float:
     """The largest h ≥ 0 with |R(h λ)| ≤ 1 for all steps up to h along the
-    ray of λ (inf for λ = 0 or a ray inside the region near 0 forever)."""
-    if abs(lam) < 1e-12:
+    ray of λ (inf for λ = 0, for Re λ > 0 and for a ray that stays in the
+    region)."""
+    lam = complex(lam)
+    if abs(lam) < 1e-12 or lam.real > 0.0:
+        # No limit, or a growing mode (|R(h λ)| > 1 for every small h):
+        # its growth is the physics, not the step's stability limit.
         return float("inf")
 
     def stable(h):
@@ -58,8 +62,7 @@ def rk3_stability_radius(lam: complex) -> float:
     while stable(hi):
         hi *= 2.0
         if hi * abs(lam) > 10.0:
-            return float("inf")  # e.g. a positive real λ: never "stable",
-            # but not the limit either (its growth is the physics)
+            return float("inf")
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if stable(mid) else (lo, mid)

@@ -216,7 +216,11 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
     InverseDynamicsController; docs/theory.md draws it):
 
     - the error signals e, ė, e_s, ė_r, ë_r: C++ ``Multiplexer`` →
-      ``MatrixGain`` → ``Demultiplexer``;
+      ``MatrixGain`` (the exact differences d = [e, ė, q_d, q̇_d, q̈_d]) →
+      ``MatrixGain`` (the model's inputs, split by a ``Demultiplexer``
+      for the two inverse dynamics), and after the model one
+      ``MatrixGain`` forming [T^n, e_s, e, ė, ĝ] from [model outputs, d,
+      ĝ];
     - T^n online: two C++ ``InverseDynamics`` systems on the nominal plant,
       by the polarization identity (ID(q, w, a) = M a + C(q, w) w + G)
 
@@ -230,9 +234,13 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
       Python system instead;
     - T^n with ``feedforward``: a C++ ``TrajectoryAffineSystem``
       (:meth:`NominalFeedforwardTable.affine_system`);
-    - T^r, T = T^n + T^r and [â, b̂]: one Python LeafSystem,
-      :class:`~rsdac_drake.robust_term.RobustTerm`, which checks every
-      value before a torque leaves the controller.
+    - T^r, T = T^n + T^r and the drive R ‖e_s‖ of (7), (8): one Python
+      LeafSystem, :class:`~rsdac_drake.robust_term.RobustTerm`, one
+      callback per evaluation, which checks every value before a torque
+      leaves the controller (online, the inverse dynamics' inputs before
+      they are evaluated: Drake aborts on a non-finite state);
+    - [â, b̂] of the continuous law: a C++ ``LinearSystem`` driven by
+      RobustTerm's [T, R ‖e_s‖] (the sampled law keeps it in RobustTerm).
 
     Args:
         nominal_plant: a finalized, fully actuated float MultibodyPlant with
@@ -276,8 +284,9 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
             comes from the table, or from ``ManipulatorDynamics`` (Python)
             at the samples.
 
-    State (all in the RobustTerm): continuous [â (3), b̂ (p + 1)] by
-    default. Sampled: discrete group 0 = [â, b̂]; group 1 = the held sample
+    State: continuous [â (3), b̂ (p + 1)] by default, in the
+    ``adaptation`` LinearSystem. Sampled (all in the RobustTerm): discrete
+    group 0 = [â, b̂]; group 1 = the held sample
     [T, T^n, T^r, e_s, φ̂_r, φ̂_u] (4n + 2); with ``computation_delay``,
     group 2 = the applied torque (n). An initialization event fills the
     held values with the sample at the initial state (and, with a delay,

@@ -37,7 +37,7 @@ from .params import RdacParams
 
 WHO = "RobustAdaptiveController"
 
-_hypot, _isfinite = math.hypot, math.isfinite
+_hypot, _isfinite, _array = math.hypot, math.isfinite, np.array
 
 CHECKED = "checked"
 """Name of the input port with the controller's own inputs stacked,
@@ -474,7 +474,9 @@ class RobustTerm(LeafSystem):
             "(the inputs are finite, but too large: they overflowed)")
 
     def _calc_torque_and_drive(self, context, output):
-        output.SetFromVector(self._continuous_law(context)[0])
+        # An array, not the list: nanobind (drake 1.58) converts a list to
+        # a vector about 3 µs slower than pybind11 (drake 1.51) does.
+        output.SetFromVector(_array(self._continuous_law(context)[0]))
 
     def _continuous_diagnostics(self, context) -> tuple:
         """(T, T^n, T^r, e_s, [φ̂_r, φ̂_u]) of the continuous law."""

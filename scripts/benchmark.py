@@ -477,6 +477,55 @@ def _two_inverse_dynamics(nominal):
     return builder.Build()
 
 
+def _idc_loop_derivatives(setup, params, nominal, python_leaf):
+    """A function timing one derivative evaluation of the iiwa's IDC loop
+    (true plant, Drake's IDC, the project's C++ trajectory source and T_u,
+    no logger), with or without a trivial Python leaf reading the plant's
+    state and adding zero to the torque: what one Python callback costs
+    inside a closed loop, not alone."""
+    from pydrake.systems.primitives import Adder
+    from rsdac_drake.trajectories import DesiredTrajectorySource
+    builder = DiagramBuilder()
+    plant, _ = add_plant(builder, setup.robot.true_url, 0.0)
+    n = plant.num_velocities()
+    idc = builder.AddSystem(make_idc(nominal, params,
+                                     setup.trajectory.eval(0.0)[0]))
+    source = builder.AddSystem(DesiredTrajectorySource(setup.trajectory))
+    uncertainty = builder.AddSystem(setup.make_uncertainty())
+    adder = builder.AddSystem(Adder(3 if python_leaf else 2, n))
+    zero = builder.AddSystem(ConstantVectorSource(np.zeros(n)))
+    state = plant.get_state_output_port()
+    builder.Connect(state, idc.GetInputPort("estimated_state"))
+    builder.Connect(source.GetOutputPort("desired_state"),
+                    idc.GetInputPort("desired_state"))
+    builder.Connect(source.GetOutputPort("desired_acceleration"),
+                    idc.GetInputPort("desired_acceleration"))
+    builder.Connect(state, uncertainty.GetInputPort("state"))
+    builder.Connect(idc.GetOutputPort("generalized_force"),
+                    adder.get_input_port(0))
+    builder.Connect(uncertainty.GetOutputPort("generalized_force"),
+                    adder.get_input_port(1))
+    if python_leaf:
+        leaf = builder.AddSystem(_CallbackFloor(2 * n, n))
+        builder.Connect(state, leaf.get_input_port())
+        builder.Connect(leaf.get_output_port(), adder.get_input_port(2))
+    builder.Connect(adder.get_output_port(),
+                    plant.get_applied_generalized_force_input_port())
+    builder.Connect(zero.get_output_port(), plant.get_actuation_input_port())
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    q_d, v_d, _ = setup.trajectory.eval(0.5)
+    plant.SetPositions(plant_context, q_d + 0.01)
+    plant.SetVelocities(plant_context, v_d)
+    x = context.get_continuous_state_vector().CopyToVector()
+
+    def set_inputs(k):
+        context.SetTimeAndContinuousState(0.5 + 1e-6 * k,
+                                          x * (1.0 + 1e-9 * k))
+    return set_inputs, lambda: diagram.EvalTimeDerivatives(context)
+
+
 def anatomy_table(count, measured):
     """Where one evaluation of the continuous-law controller goes (iiwa, 7
     joints), everything interleaved in one run; costs with the input
@@ -547,6 +596,10 @@ def anatomy_table(count, measured):
                              inputs=ctrl_inputs(online)),
         "RDAC, online: the C++ part alone (leaf's input)": case(
             online, controller_inputs, leaf_signals, ctrl_inputs(online)),
+        "IDC loop, one derivative evaluation (state update subtracted)":
+            _idc_loop_derivatives(setup, params, nominal, False),
+        "the same + a trivial Python leaf": _idc_loop_derivatives(
+            setup, params, nominal, True),
     }
     blocks = {name: [] for name in cases}
     for _ in range(9):

@@ -28,12 +28,12 @@ from pydrake.systems.analysis import (ApplySimulatorConfig, Simulator,
                                       SimulatorConfig)
 from pydrake.geometry import MeshcatVisualizer
 from pydrake.systems.framework import DiagramBuilder, EventStatus
-from pydrake.systems.primitives import Adder, ConstantVectorSource, \
-    LogVectorOutput
+from pydrake.systems.primitives import Adder, ConstantVectorSource
 
 from .baselines import make_idc
 from .controller import RobustAdaptiveController
 from .events import EventSchedule
+from .logs import DenseLogs, PeriodicLogs, check_log_mode, dense_blocker
 from .params import RdacParams
 from .robots import Mismatch, add_plant
 from .slotine_li import SlotineLiController, SlotineLiGains
@@ -53,13 +53,15 @@ after every step) only counts between checks (docs/performance.md, "The
 monitor")."""
 
 
-def step_counting_monitor(diagram, check, reason):
+def step_counting_monitor(diagram, check, reason, every_step=None):
     """A Simulator monitor that calls ``check(root_context)`` every
     :data:`MONITOR_STEPS` steps and ends the run with ``reason()`` when it
     returns True. Counting is all a step pays for, so a run that blows up
     (steps shrinking in a stiff divergence) still stops soon after the
     check first fails. Call ``check`` once more after the run for the steps
-    since the last check."""
+    since the last check. ``every_step(root_context)``, if given, is called
+    after every step (:class:`~rsdac_drake.logs.DenseLogs` records the
+    step's end)."""
     did_nothing = EventStatus.DidNothing()
     steps = [0]
 
@@ -71,7 +73,14 @@ def step_counting_monitor(diagram, check, reason):
         if check(root_context):
             return EventStatus.ReachedTermination(diagram, reason())
         return did_nothing
-    return monitor
+
+    if every_step is None:
+        return monitor
+
+    def recording_monitor(root_context):
+        every_step(root_context)
+        return monitor(root_context)
+    return recording_monitor
 
 _DIAGNOSTICS = ("sliding_variable", "nominal_torque", "robust_torque",
                 "bound_estimates", "adaptive_state", "parameter_estimates")
@@ -158,6 +167,7 @@ class ClosedLoopLog:
     cpu_time: float = 0.0
     events: list = dataclasses.field(default_factory=list)
     fault: str = ""
+    log_mode: str = "periodic"
 
     @property
     def e(self) -> np.ndarray:
@@ -183,7 +193,8 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
                          progress: Callable[[float], None] | None = None,
                          meshcat=None,
                          record_meshcat: bool = False,
-                         events=None) -> ClosedLoopLog:
+                         events=None,
+                         log_mode: str = "auto") -> ClosedLoopLog:
     """Simulates ``controller`` on the true plant at ``true_url``.
 
     Args:
@@ -235,6 +246,7 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
     if not (np.isfinite(log_period) and log_period > 0.0):
         raise ValueError(f"log_period must be finite and > 0; got "
                          f"{log_period!r}")
+    check_log_mode(log_mode)
     if error_cap is not None and not (np.isfinite(error_cap)
                                       and error_cap > 0.0):
         raise ValueError(f"error_cap must be finite and > 0, or None; got "
@@ -294,30 +306,34 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
                   MeshcatVisualizer.AddToBuilder(builder, scene_graph,
                                                  meshcat))
 
-    loggers = {
-        "state": LogVectorOutput(state, builder, log_period),
-        "desired": LogVectorOutput(source.GetOutputPort("desired_state"),
-                                   builder, log_period),
-        "a_d": LogVectorOutput(source.GetOutputPort("desired_acceleration"),
-                               builder, log_period),
-        "tau": LogVectorOutput(torque, builder, log_period),
-        "tau_u": LogVectorOutput(uncertainty.GetOutputPort("uncertainty"),
-                                 builder, log_period),
+    logged = {
+        "state": state,
+        "desired": source.GetOutputPort("desired_state"),
+        "a_d": source.GetOutputPort("desired_acceleration"),
+        "tau": torque,
+        "tau_u": uncertainty.GetOutputPort("uncertainty"),
     }
     diagnostics = [port_name for port_name in _DIAGNOSTICS
                    if controller.HasOutputPort(port_name)]
     for port_name in diagnostics:
-        loggers[port_name] = LogVectorOutput(
-            controller.GetOutputPort(port_name), builder, log_period)
+        logged[port_name] = controller.GetOutputPort(port_name)
     if limiter is not None:
-        loggers["saturated"] = LogVectorOutput(
-            limiter.GetOutputPort("saturated"), builder, log_period)
+        logged["saturated"] = limiter.GetOutputPort("saturated")
         diagnostics.append("saturated")
     if schedule is not None:
-        loggers["impact"] = LogVectorOutput(impact, builder, log_period)
-        loggers["applied_torque"] = LogVectorOutput(applied, builder,
-                                                    log_period)
+        logged["impact"] = impact
+        logged["applied_torque"] = applied
         diagnostics += ["impact", "applied_torque"]
+    blocker = ("events split the run into segments" if schedule is not None
+               else dense_blocker(builder.GetSystems()))
+    if log_mode == "dense" and blocker:
+        raise ValueError(f"log_mode='dense' needs a diagram whose state is "
+                         f"all continuous and a run without events: "
+                         f"{blocker}; use log_mode='auto' or 'periodic'")
+    if log_mode == "periodic" or blocker:
+        logs = PeriodicLogs(builder, logged, log_period)
+    else:
+        logs = DenseLogs(logged, log_period, plant=plant)
     diagram = builder.Build()
 
     simulator = Simulator(diagram)
@@ -372,7 +388,16 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         return True
 
     monitored = error_cap is not None or progress is not None
-    if monitored:
+
+    def check_and_log(root_context):
+        logs.check(root_context)
+        return check(root_context)
+
+    if logs.mode == "dense":
+        simulator.set_monitor(step_counting_monitor(
+            diagram, check_and_log, lambda: status["reason"],
+            every_step=logs.record))
+    elif monitored:
         simulator.set_monitor(
             step_counting_monitor(diagram, check, lambda: status["reason"]))
 
@@ -382,6 +407,7 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
     cpu_start = _time.process_time()
     try:
         simulator.Initialize()
+        logs.start(simulator)
         if schedule is None:
             simulator.AdvanceTo(duration)
         else:
@@ -398,33 +424,29 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         else:
             status["diverged"] = True
             status["reason"] = f"simulation stopped: {error}"
+    t, data = logs.finish(simulator)
+    if logs.mode == "dense" and logs.error is not None and not (
+            status["diverged"] or status["fault"]):
+        # A sample's ports raised where a periodic logger's publish would
+        # have: the same outcome as that run.
+        if error_cap is None:
+            raise logs.error
+        status["diverged"] = True
+        status["reason"] = (f"simulation stopped: {logs.error} (logging "
+                            f"t = {logs.error_time:.6g} s)")
     wall_time = _time.perf_counter() - start
     cpu_time = _time.process_time() - cpu_start
     if visualizer is not None and record_meshcat:
         visualizer.StopRecording()
         visualizer.PublishRecording()
 
-    # A run stopped inside a publish (a refused NaN) has one logger a
-    # sample ahead: keep the samples every logger has.
-    num_samples = min(logger.FindLog(context).num_samples()
-                      for logger in loggers.values())
-    t = loggers["state"].FindLog(context).sample_times()[:num_samples].copy()
-    # Re-initializing at an event boundary on the log grid logs that time
-    # twice; keep the later sample (after the event's change).
-    keep = np.append(np.diff(t) > 0.0, True) if t.size else slice(None)
-    t = t[keep]
-
-    def data(key):
-        return loggers[key].FindLog(context).data().T[:num_samples][
-            keep].copy()
-
-    x, x_d = data("state"), data("desired")
+    x, x_d = data["state"], data["desired"]
     return ClosedLoopLog(
         name=name or type(controller).__name__, t=t,
         q=x[:, :n], v=x[:, n:], q_d=x_d[:, :n], v_d=x_d[:, n:],
-        a_d=data("a_d"),
-        tau=data("tau"), tau_u=data("tau_u"),
-        diagnostics={k: data(k) for k in diagnostics},
+        a_d=data["a_d"],
+        tau=data["tau"], tau_u=data["tau_u"],
+        diagnostics={k: data[k] for k in diagnostics},
         wall_time=wall_time, cpu_time=cpu_time,
         num_steps=simulator.get_num_steps_taken() + (
             0 if schedule is None else schedule.steps_before),
@@ -432,4 +454,5 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
             simulator.get_integrator().get_num_derivative_evaluations() + (
                 0 if schedule is None else schedule.evaluations_before)),
         diverged=status["diverged"], divergence_reason=status["reason"],
-        events=list(events or []), fault=status["fault"])
+        events=list(events or []), fault=status["fault"],
+        log_mode=logs.mode)

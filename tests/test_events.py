@@ -42,11 +42,13 @@ def _run(nominal, events, kind="rdac", sample_period=None, **kw):
     controller = make_controller(kind, nominal, PARAMS,
                                  q_ref=TRAJECTORY.eval(0.0)[0],
                                  sample_period=sample_period)
+    # A run with events always logs periodically; the references without
+    # events must too, to be bit for bit the same up to an event.
     return simulate_closed_loop(
         ROBOT.true_url, controller, TRAJECTORY, duration=DURATION,
         uncertainty=UnstructuredUncertainty(2, viscous=0.5, coulomb=1.0),
         initial_error=[0.05, -0.05], error_cap=3.0, events=events,
-        name=kind, **kw)
+        name=kind, **{"log_mode": "periodic", **kw})
 
 
 @pytest.fixture(scope="module")

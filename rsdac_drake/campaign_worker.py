@@ -42,11 +42,11 @@ from pydrake.multibody.tree import ModelInstanceIndex, SpatialInertia, \
     UnitInertia
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import Adder, ConstantVectorSource, \
-    LogVectorOutput
+from pydrake.systems.primitives import Adder, ConstantVectorSource
 
 from .certificate import certify_run
 from .closed_loop import ClosedLoopLog, step_counting_monitor
+from .logs import make_logs
 from .metrics import METRIC_KEYS, all_metrics
 from .robots import Mismatch, add_plant, load_plant, load_true_plant
 from .scenarios import (Scenario, _per_joint, make_scenario_controller,
@@ -317,17 +317,12 @@ class ReusableLoop:
                         plant.get_applied_generalized_force_input_port())
         builder.Connect(zero.get_output_port(),
                         plant.get_actuation_input_port())
-        period = scenario.log_period
-        self.loggers = {
-            "state": LogVectorOutput(state, builder, period),
-            "desired": LogVectorOutput(source.GetOutputPort("desired_state"),
-                                       builder, period),
-            "a_d": LogVectorOutput(
-                source.GetOutputPort("desired_acceleration"), builder,
-                period),
-            "tau": LogVectorOutput(torque, builder, period),
-            "tau_u": LogVectorOutput(uncertainty.GetOutputPort("uncertainty"),
-                                     builder, period),
+        logged = {
+            "state": state,
+            "desired": source.GetOutputPort("desired_state"),
+            "a_d": source.GetOutputPort("desired_acceleration"),
+            "tau": torque,
+            "tau_u": uncertainty.GetOutputPort("uncertainty"),
         }
         # Theorem 1 is for the continuous law: a sampled RDAC run is "not
         # applicable" without computing anything (as certify_run says).
@@ -337,9 +332,13 @@ class ReusableLoop:
                         and not config.sample_period
                         and controller.HasOutputPort("adaptive_state"))
         if self.certify:
-            self.loggers["adaptive_state"] = LogVectorOutput(
-                controller.GetOutputPort("adaptive_state"), builder, period)
+            logged["adaptive_state"] = controller.GetOutputPort(
+                "adaptive_state")
             self.true_plant, _ = load_true_plant(self.true_url, mismatch)
+        # The logs of simulate_closed_loop: interpolated from the steps
+        # where the diagram allows it (rsdac_drake.logs).
+        self.logs = make_logs(builder, logged, scenario.log_period,
+                              plant=plant)
         self.diagram = builder.Build()
 
     def run(self, draw: TrueRobotDraw, time_limit: float) -> dict:
@@ -386,23 +385,37 @@ class ReusableLoop:
                 return True
             return False
 
+        logs = self.logs
+        dense = logs.mode == "dense"
+
+        def check_and_log(root_context) -> bool:
+            logs.check(root_context)
+            return check(root_context)
+
         # Checked every MONITOR_STEPS steps, as simulate_closed_loop.
-        simulator.set_monitor(
-            step_counting_monitor(diagram, check, lambda: status["reason"]))
+        simulator.set_monitor(step_counting_monitor(
+            diagram, check_and_log if dense else check,
+            lambda: status["reason"],
+            every_step=logs.record if dense else None))
         try:
             simulator.Initialize()
+            logs.start(simulator)
             simulator.AdvanceTo(scenario.duration)
             if status["status"] == "ok":
                 check(context)  # the steps since the last check
         except RuntimeError as error:
             status["status"] = "diverged"
             status["reason"] = f"simulation stopped: {error}"
+        t, logged = logs.finish(simulator)
+        if dense and logs.error is not None and status["status"] == "ok":
+            status["status"] = "diverged"
+            status["reason"] = (f"simulation stopped: {logs.error} (logging "
+                                f"t = {logs.error_time:.6g} s)")
         wall = time.perf_counter() - start
 
         def data(key):
-            return self.loggers[key].FindLog(context).data().T.copy()
+            return logged[key]
 
-        t = self.loggers["state"].FindLog(context).sample_times().copy()
         x, x_d = data("state"), data("desired")
         row = {"status": status["status"], "reason": status["reason"],
                "wall_time": wall,
@@ -416,7 +429,7 @@ class ReusableLoop:
                          if self.certify else {}),
             wall_time=wall, num_steps=row["steps"],
             diverged=status["status"] == "diverged",
-            divergence_reason=status["reason"])
+            divergence_reason=status["reason"], log_mode=logs.mode)
         row.update(_metrics(log, scenario, self.limits))
         if row["diverged"] and row["status"] == "ok":
             row["status"] = "diverged"

@@ -33,7 +33,7 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource
 from .baselines import make_idc
 from .controller import RobustAdaptiveController
 from .events import EventSchedule
-from .logs import DenseLogs, PeriodicLogs, check_log_mode, dense_blocker
+from .logs import check_log_mode, make_logs
 from .params import RdacParams
 from .robots import Mismatch, add_plant
 from .slotine_li import SlotineLiController, SlotineLiGains
@@ -146,7 +146,11 @@ class ClosedLoopLog:
     ``diagnostics`` holds RDAC's diagnostic outputs by port name (empty for
     other controllers). ``wall_time`` and ``cpu_time`` (this process's CPU
     seconds, which another program's load on the machine affects less) are
-    measured around the simulation itself, not the diagram's construction.
+    measured around the simulation and its logs, not the diagram's
+    construction. ``log_mode`` says how the logs were made (``dense``:
+    interpolated from the integrator's steps and evaluated after the run,
+    which took ``log_cpu_time`` of the ``cpu_time``; ``periodic``: Drake's
+    periodic loggers; :mod:`rsdac_drake.logs`).
     """
 
     name: str
@@ -168,6 +172,7 @@ class ClosedLoopLog:
     events: list = dataclasses.field(default_factory=list)
     fault: str = ""
     log_mode: str = "periodic"
+    log_cpu_time: float = 0.0
 
     @property
     def e(self) -> np.ndarray:
@@ -212,6 +217,16 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         simulator_config: integrator settings; default
             :func:`default_simulator_config`.
         log_period: sampling period of the logs (s).
+        log_mode: ``auto`` (default): where every state of the diagram is
+            continuous and there are no ``events``, the logs are
+            interpolated from the integrator's own steps and the logged
+            ports evaluated at the sample times after the run, so logging
+            does not end a step at every sample; otherwise (a discrete
+            plant, a sampled controller, events) Drake's periodic loggers,
+            which do. ``dense`` insists on the first (ValueError where the
+            diagram does not allow it), ``periodic`` forces the second.
+            The values agree within the integrator's accuracy
+            (:mod:`rsdac_drake.logs`, docs/performance.md "The logs").
         mismatch: a :class:`~rsdac_drake.robots.Mismatch` applied to the
             model at ``true_url`` (e.g. a nominal URDF plus a recipe).
         sensor_noise: a :class:`~rsdac_drake.uncertainty.SensorNoise` between
@@ -324,16 +339,10 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         logged["impact"] = impact
         logged["applied_torque"] = applied
         diagnostics += ["impact", "applied_torque"]
-    blocker = ("events split the run into segments" if schedule is not None
-               else dense_blocker(builder.GetSystems()))
-    if log_mode == "dense" and blocker:
-        raise ValueError(f"log_mode='dense' needs a diagram whose state is "
-                         f"all continuous and a run without events: "
-                         f"{blocker}; use log_mode='auto' or 'periodic'")
-    if log_mode == "periodic" or blocker:
-        logs = PeriodicLogs(builder, logged, log_period)
-    else:
-        logs = DenseLogs(logged, log_period, plant=plant)
+    logs = make_logs(builder, logged, log_period, plant=plant,
+                     log_mode=log_mode,
+                     blocker=("events split the run into segments"
+                              if schedule is not None else ""))
     diagram = builder.Build()
 
     simulator = Simulator(diagram)
@@ -424,7 +433,9 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         else:
             status["diverged"] = True
             status["reason"] = f"simulation stopped: {error}"
+    log_start = _time.process_time()
     t, data = logs.finish(simulator)
+    log_cpu_time = _time.process_time() - log_start
     if logs.mode == "dense" and logs.error is not None and not (
             status["diverged"] or status["fault"]):
         # A sample's ports raised where a periodic logger's publish would
@@ -455,4 +466,4 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
                 0 if schedule is None else schedule.evaluations_before)),
         diverged=status["diverged"], divergence_reason=status["reason"],
         events=list(events or []), fault=status["fault"],
-        log_mode=logs.mode)
+        log_mode=logs.mode, log_cpu_time=log_cpu_time)

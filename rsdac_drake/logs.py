@@ -63,6 +63,28 @@ def dense_blocker(systems) -> str:
     return ""
 
 
+def make_logs(builder, ports: dict, period: float, *, plant,
+              log_mode: str = "auto", blocker: str = ""):
+    """The logs of ``ports`` ({key: OutputPort}, ``"state"`` being
+    ``plant``'s state output) for the diagram ``builder`` is building (call
+    it last, before ``Build``): :class:`DenseLogs` where ``log_mode``
+    allows and :func:`dense_blocker` finds nothing in the builder's systems
+    (nor does ``blocker``, the caller's own reason, e.g. events), else
+    :class:`PeriodicLogs`. ``log_mode="dense"`` with a reason raises a
+    ValueError that names it."""
+    check_log_mode(log_mode)
+    if log_mode != "periodic":
+        blocker = blocker or dense_blocker(builder.GetSystems())
+        if log_mode == "dense" and blocker:
+            raise ValueError(
+                f"log_mode='dense' needs a diagram whose state is all "
+                f"continuous and a run without events: {blocker}; use "
+                f"log_mode='auto' or 'periodic'")
+    if log_mode == "periodic" or blocker:
+        return PeriodicLogs(builder, ports, period)
+    return DenseLogs(ports, period, plant=plant)
+
+
 def sample_times(period: float, t_start: float, t_end: float) -> np.ndarray:
     """The sample times k·period (k = 0, 1, ...) in [t_start, t_end]: the
     times a Drake periodic logger with this period publishes at (it

@@ -8,8 +8,10 @@ it goes (each table's header first, then its rows as they are measured):
 
 1. the harness (iiwa 14, continuous plant, 5 × the repetitions): the
    *floor* against the project's own IDC loop (``simulate_closed_loop``)
-   with and without its logs and its monitor, with the Python trajectory
-   source and T_u the C++ ones replaced, and the RDAC loops without logs;
+   with and without its logs (periodic loggers, and the dense logs that do
+   not cut steps, every 10 ms and every 2 ms) and its monitor, with the
+   Python trajectory source and T_u the C++ ones replaced, and the RDAC
+   loops without logs; then what the dense logs cost after each run;
 2. closed-loop CPU time (median over repetitions) against the floor and
    against the project's IDC loop in the same run, steps, evaluations and
    µs per evaluation, for the continuous plant and a discrete plant at
@@ -158,6 +160,9 @@ class _Result:
     steps: int
     derivative_evaluations: int
     rms: float
+    log_mode: str = ""
+    log_cpu: float = 0.0  # CPU seconds of the dense logs after the run
+    samples: int = 0
 
     @property
     def evaluations(self) -> int:
@@ -197,7 +202,8 @@ def _run(kind, setup, params, nominal, duration, time_step, **options):
         **{"log_period": LOG_PERIOD, **options})
     return _Result(log.cpu_time, log.num_steps,
                    log.num_derivative_evaluations,
-                   _rms_second_half(log, duration))
+                   _rms_second_half(log, duration), log.log_mode,
+                   log.log_cpu_time, log.t.size)
 
 
 class _PythonTrajectory:
@@ -238,19 +244,27 @@ def harness_table(reps, duration, measured):
     in its variants."""
     setup, params = _cases()["iiwa14"]
     nominal = load_plant(setup.robot.nominal_url)
+    periodic = {"log_mode": "periodic"}
     variants = {
         "floor (C++ only, no T_u, no logs)": ("floor", {}),
-        "IDC loop, logs every 10 ms": ("idc", {}),
+        "IDC loop, logs every 10 ms": ("idc", periodic),
+        "IDC loop, logs every 10 ms, dense": ("idc", {"log_mode": "dense"}),
+        "IDC loop, logs every 2 ms (the default), periodic": (
+            "idc", {"log_period": 2e-3, **periodic}),
+        "IDC loop, logs every 2 ms (the default), dense": (
+            "idc", {"log_period": 2e-3, "log_mode": "dense"}),
         "IDC loop, no logs (log period > duration)": (
-            "idc", {"log_period": 10.0 * duration}),
-        "IDC loop + monitor (error_cap, progress)": (
+            "idc", {"log_period": 10.0 * duration, **periodic}),
+        "IDC loop + monitor (error_cap, progress), dense logs": (
             "idc", {"error_cap": 3.0, "progress": lambda t: None}),
         "IDC loop, Python source and T_u (before)": (
-            "idc", {"python": True}),
+            "idc", {"python": True, **periodic}),
         "RDAC loop (table), no logs": (
-            "rdac_table", {"log_period": 10.0 * duration}),
+            "rdac_table", {"log_period": 10.0 * duration, **periodic}),
+        "RDAC loop (table), logs every 10 ms, dense": (
+            "rdac_table", {"log_mode": "dense"}),
         "RDAC loop (online), no logs": (
-            "rdac", {"log_period": 10.0 * duration}),
+            "rdac", {"log_period": 10.0 * duration, **periodic}),
     }
     results = {name: [] for name in variants}
     # These runs are short: five times the repetitions, for steadier
@@ -274,6 +288,17 @@ def harness_table(reps, duration, measured):
         table.row(name, f"{cpu:.3f}", f"{cpu / floor:.2f}", first.steps,
                   first.evaluations, f"{1e6 * cpu / first.evaluations:.0f}")
         measured[f"harness: {name}"] = cpu / floor
+    logs = _Table("The dense logs' own cost (the same runs)",
+                  ["diagram", "samples", "log CPU (s, median)",
+                   "µs per sample", "share of the run's CPU"])
+    for name, runs in results.items():
+        if runs[0].log_mode != "dense":
+            continue
+        log_cpu = statistics.median(r.log_cpu for r in runs)
+        cpu = statistics.median(r.cpu for r in runs)
+        logs.row(name, runs[0].samples, f"{log_cpu:.4f}",
+                 f"{1e6 * log_cpu / runs[0].samples:.1f}",
+                 f"{log_cpu / cpu:.2f}")
     return table
 
 
@@ -437,6 +462,8 @@ def targets_table(measured):
     checks = (
         ("project's IDC loop ≤ 1.3 × floor (logs every 10 ms)",
          "harness: IDC loop, logs every 10 ms", TARGETS["harness"]),
+        ("project's IDC loop ≤ 1.3 × floor (logs every 10 ms, dense)",
+         "harness: IDC loop, logs every 10 ms, dense", TARGETS["harness"]),
         ("project's IDC loop ≤ 1.3 × floor (no logs)",
          "harness: IDC loop, no logs (log period > duration)",
          TARGETS["harness"]),

@@ -28,7 +28,7 @@ project's disturbances and sensor noise are (``rsdac_drake.uncertainty``).
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.primitives import LogVectorOutput
+from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
 LOG_MODES = ("auto", "dense", "periodic")
 """``log_mode`` values: ``auto`` (dense output where the diagram allows it,
@@ -82,7 +82,7 @@ def make_logs(builder, ports: dict, period: float, *, plant,
                 f"log_mode='auto' or 'periodic'")
     if log_mode == "periodic" or blocker:
         return PeriodicLogs(builder, ports, period)
-    return DenseLogs(ports, period, plant=plant)
+    return DenseLogs(builder, ports, period, plant=plant)
 
 
 def sample_times(period: float, t_start: float, t_end: float) -> np.ndarray:
@@ -149,14 +149,29 @@ class DenseLogs:
 
     mode = "dense"
 
-    def __init__(self, ports: dict, period: float, plant=None,
+    def __init__(self, builder, ports: dict, period: float, plant=None,
                  state_port: str = "state"):
         self._ports = dict(ports)
         self._period = float(period)
+        # One C++ Multiplexer of every logged port but the state: a sample
+        # then costs one Python call to evaluate them all. Nothing reads
+        # it during the run, so the run never evaluates it.
+        self._evaluated = [key for key in ports
+                           if key != (state_port if plant is not None
+                                      else None)]
+        sizes = [ports[key].size() for key in self._evaluated]
+        self._mux = None
+        if sizes:
+            self._mux = builder.AddSystem(Multiplexer(sizes))
+            self._mux.set_name("dense_logs")
+            for index, key in enumerate(self._evaluated):
+                builder.Connect(ports[key], self._mux.get_input_port(index))
+        self._splits = np.cumsum(sizes)[:-1]
         self._plant = plant
         self._state_port = state_port if plant is not None else None
         self._samples_t, self._samples_x = [], []
         self._steps_t, self._steps_x = [], []
+        self._state_vector = None  # set by start
         self.error = None       # what a sample's evaluation raised, if any
         self.error_time = None  # at which sample time
 
@@ -170,13 +185,17 @@ class DenseLogs:
         self._t_next = context.get_time()   # the first sample not yet kept
         self._samples_t, self._samples_x = [], []
         self._steps_t, self._steps_x = [], []
+        # The context's continuous state vector lives as long as the
+        # context: one reference serves every step.
+        self._state_vector = context.get_continuous_state_vector()
         self.record(context)
 
     def record(self, root_context) -> None:
         """Keeps the end of a step (the monitor calls it after each)."""
+        if self._state_vector is None:
+            return  # Simulator.Initialize() calls the monitor before start
         self._steps_t.append(root_context.get_time())
-        self._steps_x.append(
-            root_context.get_continuous_state_vector().CopyToVector())
+        self._steps_x.append(self._state_vector.CopyToVector())
 
     def check(self, root_context) -> None:
         """Interpolates and drops the steps so far once there are
@@ -202,6 +221,7 @@ class DenseLogs:
 
     def finish(self, simulator):
         """(t, {key: (K, m) array}) of the run so far."""
+        self._state_vector = None
         if self._steps_t:
             self._harvest(final=True)
             self._steps_t, self._steps_x = [], []
@@ -215,32 +235,30 @@ class DenseLogs:
 
     def _evaluate(self, t, x):
         scratch = self._scratch
-        data = {}
-        evaluated = []
-        for key, port in self._ports.items():
-            if key == self._state_port:
-                continue
-            data[key] = np.empty((t.size, port.size()))
-            evaluated.append((data[key], port.Eval,
-                              port.get_system().GetMyContextFromRoot(
-                                  scratch)))
-        set_time_and_state = scratch.SetTimeAndContinuousState
         done = t.size
         self.error = None
-        for k in range(t.size):
-            set_time_and_state(t[k], x[k])
-            try:
-                for values, evaluate, context in evaluated:
+        values = np.empty((t.size, 0))
+        if self._mux is not None:
+            port = self._mux.get_output_port()
+            evaluate = port.Eval
+            context = self._mux.GetMyContextFromRoot(scratch)
+            values = np.empty((t.size, port.size()))
+            set_time_and_state = scratch.SetTimeAndContinuousState
+            for k in range(t.size):
+                set_time_and_state(t[k], x[k])
+                try:
                     values[k] = evaluate(context)
-            except RuntimeError as error:
-                # The samples before it are the logs (as a periodic
-                # logger's publish that raises ends the run there).
-                self.error, self.error_time = error, float(t[k])
-                done = k
-                break
+                except RuntimeError as error:
+                    # The samples before it are the logs (as a periodic
+                    # logger's publish that raises ends the run there).
+                    self.error, self.error_time = error, float(t[k])
+                    done = k
+                    break
+        data = dict(zip(self._evaluated,
+                        np.split(values[:done], self._splits, axis=1)))
         if self._state_port is not None:
-            data[self._state_port] = x[:, self._state_indices()]
-        ordered = {key: data[key][:done] for key in self._ports}
+            data[self._state_port] = x[:done, self._state_indices()]
+        ordered = {key: data[key].copy() for key in self._ports}
         return t[:done].copy(), ordered
 
     def _state_indices(self) -> np.ndarray:

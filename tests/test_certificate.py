@@ -19,6 +19,7 @@ from rsdac_drake.certificate import (certify_run, fit_uncertainty_bounds,
                                      inertia_bounds, lyapunov_envelope,
                                      predict_guarantee)
 from rsdac_drake.demo import two_link_setup
+from rsdac_drake.closed_loop import default_simulator_config
 from rsdac_drake import cli, plots
 from rsdac_drake.plots import plot_certificate
 from rsdac_drake.robots import load_plant, load_true_plant
@@ -193,7 +194,7 @@ def two_link(plants):
 
 
 def _run(setup, two_link, params, kind="rdac", duration=RUN,
-         log_period=LOG_PERIOD):
+         log_period=LOG_PERIOD, **options):
     _, nominal = two_link
     q_ref = setup.trajectory.eval(0.0)[0]
     return simulate_closed_loop(
@@ -201,7 +202,8 @@ def _run(setup, two_link, params, kind="rdac", duration=RUN,
                                               q_ref=q_ref),
         setup.trajectory, duration=duration,
         uncertainty=setup.make_uncertainty(),
-        initial_error=setup.initial_error, log_period=log_period, name=kind)
+        initial_error=setup.initial_error, log_period=log_period, name=kind,
+        **options)
 
 
 @pytest.fixture(scope="module")
@@ -240,9 +242,15 @@ def _error_equation_residuals(log, cert, params, true_plant, extra):
 
 @pytest.fixture(scope="module")
 def fine(setup, two_link):
-    """A 1 s boundary-layer run logged every 0.5 ms."""
+    """A 1 s boundary-layer run logged every 0.5 ms, integrated in steps
+    of at most 0.5 ms (the finite differences of e_s below need that
+    accuracy; logs no longer shorten the steps, docs/performance.md "The
+    logs")."""
     params = RdacParams()
-    log = _run(setup, two_link, params, duration=1.0, log_period=5e-4)
+    config = default_simulator_config()
+    config.max_step_size = 5e-4
+    log = _run(setup, two_link, params, duration=1.0, log_period=5e-4,
+               simulator_config=config)
     return params, log, certify_run(log, *two_link, params)
 
 

@@ -1,28 +1,33 @@
-"""The closed loop's logs: periodic loggers, or dense output that does not
-cut the integrator's steps.
+"""The closed loop's logs: periodic loggers, or logs interpolated from the
+integrator's own steps, which do not cut them.
 
 A logger that samples every ``period`` (Drake's ``LogVectorOutput``) makes
 the simulator end a step at every sample time: on the iiwa's IDC loop, logs
 every 10 ms take 786 steps where the run alone takes 527, and every 2 ms
 2001 (docs/performance.md, "The logs"). :class:`DenseLogs` logs the same
-ports at the same times without touching the steps: the integrator records
-its dense output (Drake's ``IntegratorBase.StartDenseIntegration``, a cubic
-Hermite interpolant of the continuous state between the ends of its own
-steps), and at the end of the run each sample time's state is set on a
-scratch copy of the context and the logged output ports are evaluated
-there. A logged value is then the value the diagram had at that time, up to
-the interpolant's error, which is of the size of the integrator's own error
-(docs/performance.md).
+ports at the same times without touching the steps: the simulator's
+monitor keeps the continuous state at the end of every step, the state at
+each sample time is the cubic through the four step ends around it
+(:func:`interpolate_steps`), and after the run each sample's time and state
+are set on a scratch copy of the context, where the logged output ports are
+evaluated. A logged value is then the value the diagram has at that time
+and state, and the state is the run's own up to the interpolation error,
+which is of the size of the integrator's own error (docs/performance.md).
+(Drake's dense output, ``IntegratorBase.StartDenseIntegration``, would do
+the first two steps in C++ but costs one more derivative evaluation per
+step; measured there.)
 
 That is right only when the continuous state and the time alone determine
 every logged value: :func:`dense_blocker` says why not otherwise (a system
 with discrete or abstract state: a discrete plant, a sampled controller, a
-sensor hold). Every other system's outputs must be pure functions of the
-time, the state and the parameters, which a continuous integrator already
-assumes (it evaluates them at trial times and discards rejected steps); the
-project's disturbances and sensor noise are (``rsdac_drake.uncertainty``).
+sensor hold), and runs with events keep periodic loggers too. Every other
+system's outputs must be pure functions of the time, the state and the
+parameters, which a continuous integrator already assumes (it evaluates
+them at trial times and discards rejected steps); the project's
+disturbances and sensor noise are (``rsdac_drake.uncertainty``).
 
-:class:`PeriodicLogs` is today's loggers behind the same interface.
+:class:`PeriodicLogs` is Drake's periodic loggers behind the same
+interface; :func:`make_logs` picks one of the two.
 """
 
 from __future__ import annotations
@@ -31,10 +36,10 @@ import numpy as np
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
 LOG_MODES = ("auto", "dense", "periodic")
-"""``log_mode`` values: ``auto`` (dense output where the diagram allows it,
-else periodic loggers), ``dense`` (dense output, an error where the diagram
-does not allow it), ``periodic`` (Drake's periodic loggers, which end a
-step at every sample)."""
+"""``log_mode`` values: ``auto`` (:class:`DenseLogs` where the diagram
+allows them, else periodic loggers), ``dense`` (:class:`DenseLogs`, an
+error where the diagram does not allow them), ``periodic`` (Drake's
+periodic loggers, which end a step at every sample)."""
 
 DENSE_CHUNK_STEPS = 1024
 """:class:`DenseLogs` interpolates the samples and drops the steps every
@@ -49,9 +54,9 @@ def check_log_mode(log_mode: str) -> None:
 
 
 def dense_blocker(systems) -> str:
-    """Why the logs of a diagram made of ``systems`` cannot come from dense
-    output ('' when they can): the first system with discrete or abstract
-    state, named."""
+    """Why the logs of a diagram made of ``systems`` cannot be interpolated
+    from its steps ('' when they can): the first system with discrete or
+    abstract state, named."""
     for system in systems:
         kinds = [kind for kind, count in (
             ("discrete", system.num_discrete_state_groups()),
@@ -206,6 +211,9 @@ class DenseLogs:
     def _harvest(self, final: bool) -> None:
         t_steps = np.asarray(self._steps_t)
         x_steps = np.asarray(self._steps_x)
+        if np.any(np.diff(t_steps) <= 0.0):  # never from an integrator
+            later = np.append(np.diff(t_steps) > 0.0, True)  # keep the last
+            t_steps, x_steps = t_steps[later], x_steps[later]
         # Before the end, only the samples whose stencil (the two steps
         # either side) is complete; keep the three last steps for the next
         # chunk's first stencil, so the chunks change nothing.

@@ -338,7 +338,7 @@ class ReusableLoop:
         # The logs of simulate_closed_loop: interpolated from the steps
         # where the diagram allows it (rsdac_drake.logs).
         self.logs = make_logs(builder, logged, scenario.log_period,
-                              plant=plant)
+                              plant=plant, log_mode=scenario.log_mode)
         self.diagram = builder.Build()
 
     def run(self, draw: TrueRobotDraw, time_limit: float) -> dict:

@@ -34,6 +34,7 @@ from .events import (Derate, Impact, Payload, Restart,
 from .closed_loop import (ClosedLoopLog, default_simulator_config,
                           make_controller, simulate_closed_loop)
 from .feedforward import NominalFeedforwardTable
+from .logs import LOG_MODES
 from .params import RdacParams
 from .robots import (Mismatch, ModelNotFoundError, load_plant,
                      load_true_plant, models_path, resolve_model)
@@ -260,6 +261,7 @@ class Scenario:
     ball_radius: float = 0.01
     error_cap: float = 3.0
     log_period: float = 2e-3
+    log_mode: str = "auto"
     seed: int = 0
     simulator: SimulatorConfig = dataclasses.field(
         default_factory=default_simulator_config)
@@ -547,6 +549,9 @@ def validate_scenario(scenario: Scenario) -> None:
                 key != "settle_time" and value == 0):
             fail(key, f"must be finite and {'>=' if key == 'settle_time' else '>'}"
                  f" 0; got {value}")
+    if scenario.log_mode not in LOG_MODES:
+        fail("log_mode", f"must be one of {', '.join(LOG_MODES)}; got "
+             f"{scenario.log_mode!r}")
     if isinstance(scenario.trajectory, CsvTable):
         path = Path(scenario.trajectory.path)
         if not path.is_absolute():
@@ -837,5 +842,6 @@ def run_scenario(scenario: Scenario, controllers=None, *, progress=None,
                 scenario.seed),
             torque_limits=limits, error_cap=scenario.error_cap,
             progress=callback, meshcat=meshcat,
-            record_meshcat=record_meshcat, events=scenario.events)
+            record_meshcat=record_meshcat, events=scenario.events,
+            log_mode=scenario.log_mode)
     return logs

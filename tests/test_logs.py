@@ -357,3 +357,38 @@ def test_chunks_of_steps_change_nothing(setup, nominal, monkeypatch):
     np.testing.assert_array_equal(chunked.t, whole.t)
     for key, values in _fields(whole).items():
         np.testing.assert_array_equal(_fields(chunked)[key], values)
+
+
+# ---- scenarios and campaigns ----------------------------------------------------
+SCENARIO = """\
+duration: 0.2
+log_period: 0.01
+controllers: [{kind: idc}, {kind: rdac, sample_period: 0.001, name: sampled}]
+uncertainty: {friction: {viscous: 0.5, coulomb: 1.0}}
+"""
+
+
+@pytest.mark.parametrize("log_mode, expected", [
+    ("", {"idc": "dense", "sampled": "periodic"}),
+    ("log_mode: periodic\n", {"idc": "periodic", "sampled": "periodic"})])
+def test_scenarios_and_campaign_runs_choose_their_logs(tmp_path, log_mode,
+                                                       expected):
+    from rsdac_drake.campaign_worker import ReusableLoop
+    from rsdac_drake.scenarios import load_scenario, run_scenario
+    path = tmp_path / "s.yaml"
+    path.write_text(SCENARIO + log_mode)
+    scenario = load_scenario(path)
+    logs = run_scenario(scenario)
+    assert {label: log.log_mode for label, log in logs.items()} == expected
+    for label, log in logs.items():
+        assert log.t.size == 21 and not log.diverged, label
+        assert ReusableLoop(scenario, label, None, False).logs.mode == \
+            expected[label]
+
+
+def test_a_scenario_refuses_an_unknown_log_mode(tmp_path):
+    from rsdac_drake.scenarios import ScenarioError, load_scenario
+    path = tmp_path / "s.yaml"
+    path.write_text(SCENARIO + "log_mode: sparse\n")
+    with pytest.raises(ScenarioError, match="'log_mode' must be one of auto"):
+        load_scenario(path)

@@ -148,9 +148,10 @@ class ClosedLoopLog:
     seconds, which another program's load on the machine affects less) are
     measured around the simulation and its logs, not the diagram's
     construction. ``log_mode`` says how the logs were made (``dense``:
-    interpolated from the integrator's steps and evaluated after the run,
-    which took ``log_cpu_time`` of the ``cpu_time``; ``periodic``: Drake's
-    periodic loggers; :mod:`rsdac_drake.logs`).
+    interpolated from the integrator's steps and evaluated at the sample
+    times, every few thousand steps and after the run, the latter taking
+    ``log_cpu_time`` of the ``cpu_time``; ``periodic``: Drake's periodic
+    loggers; :mod:`rsdac_drake.logs`).
     """
 
     name: str

@@ -42,9 +42,9 @@ error where the diagram does not allow them), ``periodic`` (Drake's
 periodic loggers, which end a step at every sample)."""
 
 DENSE_CHUNK_STEPS = 1024
-""":class:`DenseLogs` interpolates the samples and drops the steps every
-this many steps, so a long run holds at most this many step ends (8 kB per
-state variable) besides its logs."""
+""":class:`DenseLogs` logs the samples and drops the steps every this many
+steps, so a long run holds its logs and at most this many step ends (8 kB
+per state variable, plus about 0.1 kB of Python per step)."""
 
 
 def check_log_mode(log_mode: str) -> None:
@@ -139,17 +139,18 @@ class DenseLogs:
 
     :meth:`record` (the simulator's monitor calls it after every step)
     keeps the time and the diagram's continuous state at the end of each
-    step. Every :data:`DENSE_CHUNK_STEPS` steps and at the end of the run the
-    states at the sample times k·period are interpolated from them
-    (:func:`interpolate_steps`) and the steps are dropped, so memory stays
-    bounded in a long run. At the end (:meth:`finish`, also after an
-    exception: the logs then end at the last accepted step), each sample's
-    time and state are set on a scratch copy of the context and ``ports``
-    ({key: OutputPort}) are evaluated there; ``state_port``, ``plant``'s
-    state output, is read from the interpolated state directly. A sample
-    whose ports raise (a controller refusing a non-finite state) ends the
-    logs there; :attr:`error` and :attr:`error_time` then say what and
-    when, as a periodic logger's publish would have raised at that time.
+    step. Every :data:`DENSE_CHUNK_STEPS` steps (:meth:`check`) and at the
+    end of the run (:meth:`finish`, also after an exception: the logs then
+    end at the last accepted step), the states at the sample times k·period
+    are interpolated from them (:func:`interpolate_steps`), each sample's
+    time and state are set on a scratch copy of the context, ``ports``
+    ({key: OutputPort}) are evaluated there, and the steps and the
+    interpolated states are dropped: a long run holds its logs and at most
+    one chunk of steps. ``state_port``, ``plant``'s state output, is read
+    from the interpolated state directly. A sample whose ports raise (a
+    controller refusing a non-finite state) ends the logs there;
+    :attr:`error` and :attr:`error_time` then say what and when, as a
+    periodic logger's publish would have raised at that time.
     """
 
     mode = "dense"
@@ -158,12 +159,12 @@ class DenseLogs:
                  state_port: str = "state"):
         self._ports = dict(ports)
         self._period = float(period)
+        self._plant = plant
+        self._state_port = state_port if plant is not None else None
         # One C++ Multiplexer of every logged port but the state: a sample
         # then costs one Python call to evaluate them all. Nothing reads
         # it during the run, so the run never evaluates it.
-        self._evaluated = [key for key in ports
-                           if key != (state_port if plant is not None
-                                      else None)]
+        self._evaluated = [key for key in ports if key != self._state_port]
         sizes = [ports[key].size() for key in self._evaluated]
         self._mux = None
         if sizes:
@@ -172,11 +173,12 @@ class DenseLogs:
             for index, key in enumerate(self._evaluated):
                 builder.Connect(ports[key], self._mux.get_input_port(index))
         self._splits = np.cumsum(sizes)[:-1]
-        self._plant = plant
-        self._state_port = state_port if plant is not None else None
-        self._samples_t, self._samples_x = [], []
-        self._steps_t, self._steps_x = [], []
         self._state_vector = None  # set by start
+        self._reset()
+
+    def _reset(self) -> None:
+        self._steps_t, self._steps_x = [], []
+        self._times, self._values, self._plant_states = [], [], []
         self.error = None       # what a sample's evaluation raised, if any
         self.error_time = None  # at which sample time
 
@@ -186,10 +188,10 @@ class DenseLogs:
         if context.num_continuous_states() == 0:
             raise ValueError("DenseLogs: the diagram has no continuous state;"
                              " use PeriodicLogs")
+        self._reset()
         self._scratch = context.Clone()
+        self._indices = self._state_indices()
         self._t_next = context.get_time()   # the first sample not yet kept
-        self._samples_t, self._samples_x = [], []
-        self._steps_t, self._steps_x = [], []
         # The context's continuous state vector lives as long as the
         # context: one reference serves every step.
         self._state_vector = context.get_continuous_state_vector()
@@ -203,7 +205,7 @@ class DenseLogs:
         self._steps_x.append(self._state_vector.CopyToVector())
 
     def check(self, root_context) -> None:
-        """Interpolates and drops the steps so far once there are
+        """Logs the samples so far and drops the steps once there are
         :data:`DENSE_CHUNK_STEPS` of them (call it every few steps)."""
         if len(self._steps_t) >= DENSE_CHUNK_STEPS:
             self._harvest(final=False)
@@ -219,39 +221,24 @@ class DenseLogs:
         # chunk's first stencil, so the chunks change nothing.
         t_end = t_steps[-1] if final else t_steps[-2]
         times = sample_times(self._period, self._t_next, t_end)
-        if times.size:
-            self._samples_t.append(times)
-            self._samples_x.append(interpolate_steps(t_steps, x_steps,
-                                                     times))
+        if times.size and self.error is None:
+            self._evaluate(times, interpolate_steps(t_steps, x_steps, times))
             self._t_next = float(np.nextafter(times[-1], np.inf))
-        if not final:
+        if final:
+            self._steps_t, self._steps_x = [], []
+        else:
             del self._steps_t[:-3], self._steps_x[:-3]
 
-    def finish(self, simulator):
-        """(t, {key: (K, m) array}) of the run so far."""
-        self._state_vector = None
-        if self._steps_t:
-            self._harvest(final=True)
-            self._steps_t, self._steps_x = [], []
-        if not self._samples_t:
-            return np.zeros(0), {key: np.zeros((0, port.size()))
-                                 for key, port in self._ports.items()}
-        t = np.concatenate(self._samples_t)
-        x = np.concatenate(self._samples_x)
-        self._samples_t, self._samples_x = [], []
-        return self._evaluate(t, x)
-
-    def _evaluate(self, t, x):
-        scratch = self._scratch
+    def _evaluate(self, t, x) -> None:
+        """Logs the samples at times ``t`` with the states ``x``."""
         done = t.size
-        self.error = None
         values = np.empty((t.size, 0))
         if self._mux is not None:
             port = self._mux.get_output_port()
             evaluate = port.Eval
-            context = self._mux.GetMyContextFromRoot(scratch)
+            context = self._mux.GetMyContextFromRoot(self._scratch)
             values = np.empty((t.size, port.size()))
-            set_time_and_state = scratch.SetTimeAndContinuousState
+            set_time_and_state = self._scratch.SetTimeAndContinuousState
             for k in range(t.size):
                 set_time_and_state(t[k], x[k])
                 try:
@@ -262,16 +249,34 @@ class DenseLogs:
                     self.error, self.error_time = error, float(t[k])
                     done = k
                     break
-        data = dict(zip(self._evaluated,
-                        np.split(values[:done], self._splits, axis=1)))
+        self._times.append(t[:done])
+        self._values.append(values[:done])
         if self._state_port is not None:
-            data[self._state_port] = x[:done, self._state_indices()]
-        ordered = {key: data[key].copy() for key in self._ports}
-        return t[:done].copy(), ordered
+            self._plant_states.append(x[:done, self._indices])
 
-    def _state_indices(self) -> np.ndarray:
+    def finish(self, simulator):
+        """(t, {key: (K, m) array}) of the run so far."""
+        self._state_vector = None
+        if self._steps_t:
+            self._harvest(final=True)
+        if not self._times:
+            return np.zeros(0), {key: np.zeros((0, port.size()))
+                                 for key, port in self._ports.items()}
+        t = np.concatenate(self._times)
+        values = np.concatenate(self._values)
+        data = dict(zip(self._evaluated,
+                        np.split(values, self._splits, axis=1)))
+        if self._state_port is not None:
+            data[self._state_port] = np.concatenate(self._plant_states)
+        self._times, self._values, self._plant_states = [], [], []
+        return t, {key: data[key].copy() for key in self._ports}
+
+    def _state_indices(self):
         """Where the plant's [q, v] sit in the diagram's continuous state:
-        read back from a state set to 0, 1, 2, ..."""
+        read back from a state set to 0, 1, 2, ... (None without a
+        plant)."""
+        if self._plant is None:
+            return None
         scratch = self._scratch
         size = scratch.num_continuous_states()
         scratch.SetContinuousState(np.arange(size, dtype=float))

@@ -149,9 +149,9 @@ class ClosedLoopLog:
     measured around the simulation and its logs, not the diagram's
     construction. ``log_mode`` says how the logs were made (``dense``:
     interpolated from the integrator's steps and evaluated at the sample
-    times, every few thousand steps and after the run, the latter taking
-    ``log_cpu_time`` of the ``cpu_time``; ``periodic``: Drake's periodic
-    loggers; :mod:`rsdac_drake.logs`).
+    times, every 1024 steps and after the run, which took ``log_cpu_time``
+    of the ``cpu_time``; ``periodic``: Drake's periodic loggers, whose cost
+    is inside the run, ``log_cpu_time`` 0; :mod:`rsdac_drake.logs`).
     """
 
     name: str
@@ -434,9 +434,7 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         else:
             status["diverged"] = True
             status["reason"] = f"simulation stopped: {error}"
-    log_start = _time.process_time()
     t, data = logs.finish(simulator)
-    log_cpu_time = _time.process_time() - log_start
     if logs.mode == "dense" and logs.error is not None and not (
             status["diverged"] or status["fault"]):
         # A sample's ports raised where a periodic logger's publish would
@@ -467,4 +465,4 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
                 0 if schedule is None else schedule.evaluations_before)),
         diverged=status["diverged"], divergence_reason=status["reason"],
         events=list(events or []), fault=status["fault"],
-        log_mode=logs.mode, log_cpu_time=log_cpu_time)
+        log_mode=logs.mode, log_cpu_time=logs.cpu_time)

@@ -32,6 +32,8 @@ interface; :func:`make_logs` picks one of the two.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
@@ -116,6 +118,8 @@ class PeriodicLogs:
     def check(self, root_context) -> None:
         """Called by the monitor every few steps (nothing to do)."""
 
+    cpu_time = 0.0  # the loggers' cost is inside the run
+
     def finish(self, simulator):
         """(t, {key: (K, m) array}) of the run so far."""
         context = simulator.get_context()
@@ -181,6 +185,7 @@ class DenseLogs:
         self._times, self._values, self._plant_states = [], [], []
         self.error = None       # what a sample's evaluation raised, if any
         self.error_time = None  # at which sample time
+        self.cpu_time = 0.0     # CPU seconds of interpolation and evaluation
 
     def start(self, simulator) -> None:
         """Called after ``simulator.Initialize()``: the first point."""
@@ -211,6 +216,7 @@ class DenseLogs:
             self._harvest(final=False)
 
     def _harvest(self, final: bool) -> None:
+        start = time.process_time()
         t_steps = np.asarray(self._steps_t)
         x_steps = np.asarray(self._steps_x)
         if np.any(np.diff(t_steps) <= 0.0):  # never from an integrator
@@ -228,6 +234,7 @@ class DenseLogs:
             self._steps_t, self._steps_x = [], []
         else:
             del self._steps_t[:-3], self._steps_x[:-3]
+        self.cpu_time += time.process_time() - start
 
     def _evaluate(self, t, x) -> None:
         """Logs the samples at times ``t`` with the states ``x``."""

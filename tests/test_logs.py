@@ -201,6 +201,8 @@ def test_dense_logs_take_the_steps_of_a_run_without_logs(setup, nominal,
     assert (dense.num_derivative_evaluations
             == unlogged.num_derivative_evaluations)
     assert periodic.num_steps >= DURATION / 2e-3  # a step per sample
+    assert 0.0 < dense.log_cpu_time <= dense.cpu_time
+    assert periodic.log_cpu_time == 0.0
     assert dense.num_steps < 0.7 * periodic.num_steps
     np.testing.assert_array_equal(dense.t, periodic.t)
 

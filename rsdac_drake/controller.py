@@ -25,8 +25,8 @@ from pydrake.systems.primitives import (Demultiplexer, LinearSystem,
 from .dynamics import ManipulatorDynamics
 from .feedforward import NominalFeedforwardTable
 from .params import RdacParams
-from .robust_term import (CHECKED, CHECKED_INPUTS, DIAGNOSTICS, SIGNALS,
-                          TORQUE_AND_DRIVE, RobustTerm)
+from .robust_term import (CHECKED, CHECKED_INPUTS, DIAGNOSTICS, GUARD,
+                          SIGNALS, TORQUE_AND_DRIVE, RobustTerm)
 
 
 def check_nominal_plant(plant, who: str) -> None:
@@ -216,7 +216,11 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
     InverseDynamicsController; docs/theory.md draws it):
 
     - the error signals e, ė, e_s, ė_r, ë_r: C++ ``Multiplexer`` →
-      ``MatrixGain`` → ``Demultiplexer``;
+      ``MatrixGain`` (the exact differences d = [e, ė, q_d, q̇_d, q̈_d]) →
+      ``MatrixGain`` (the model's inputs, split by a ``Demultiplexer``
+      for the two inverse dynamics), and after the model one
+      ``MatrixGain`` forming [T^n, e_s, e, ė, ĝ] from [model outputs, d,
+      ĝ];
     - T^n online: two C++ ``InverseDynamics`` systems on the nominal plant,
       by the polarization identity (ID(q, w, a) = M a + C(q, w) w + G)
 
@@ -230,9 +234,13 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
       Python system instead;
     - T^n with ``feedforward``: a C++ ``TrajectoryAffineSystem``
       (:meth:`NominalFeedforwardTable.affine_system`);
-    - T^r, T = T^n + T^r and [â, b̂]: one Python LeafSystem,
-      :class:`~rsdac_drake.robust_term.RobustTerm`, which checks every
-      value before a torque leaves the controller.
+    - T^r, T = T^n + T^r and the drive R ‖e_s‖ of (7), (8): one Python
+      LeafSystem, :class:`~rsdac_drake.robust_term.RobustTerm`, one
+      callback per evaluation, which checks every value before a torque
+      leaves the controller (online, the inverse dynamics' inputs before
+      they are evaluated: Drake aborts on a non-finite state);
+    - [â, b̂] of the continuous law: a C++ ``LinearSystem`` driven by
+      RobustTerm's [T, R ‖e_s‖] (the sampled law keeps it in RobustTerm).
 
     Args:
         nominal_plant: a finalized, fully actuated float MultibodyPlant with
@@ -276,8 +284,9 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
             comes from the table, or from ``ManipulatorDynamics`` (Python)
             at the samples.
 
-    State (all in the RobustTerm): continuous [â (3), b̂ (p + 1)] by
-    default. Sampled: discrete group 0 = [â, b̂]; group 1 = the held sample
+    State: continuous [â (3), b̂ (p + 1)] by default, in the
+    ``adaptation`` LinearSystem. Sampled (all in the RobustTerm): discrete
+    group 0 = [â, b̂]; group 1 = the held sample
     [T, T^n, T^r, e_s, φ̂_r, φ̂_u] (4n + 2); with ``computation_delay``,
     group 2 = the applied torque (n). An initialization event fills the
     held values with the sample at the initial state (and, with a delay,
@@ -341,55 +350,11 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
         builder = DiagramBuilder()
         sampled = sample_period is not None
         B_inv = actuation_inverse(nominal_plant)
-        leaf = builder.AddSystem(RobustTerm(
-            n, params, use_robust_term=use_robust_term,
-            sample_period=sample_period, computation_delay=computation_delay,
-            B_inv=B_inv,
-            time_span=None if feedforward is None else feedforward.time_span,
-            # The table's affine system computes NaN from NaN; inverse
-            # dynamics abort the process on it: check the inputs first.
-            check_inputs_first=feedforward is None,
-            sampling_remedy=self._sampling_remedy,
-            k_a_max=float(np.max(k_a)), nominal_plant=nominal_plant,
-            inertia_table=(None if feedforward is None
-                           else (lambda t: feedforward.eval(t)[0]))))
-        self._leaf = leaf
-        m = leaf.num_adaptive_states
+        m = 3 + self._p + 1
         I, Z, Mu, Ka = np.eye(n), np.zeros((n, n)), np.diag(mu), np.diag(k_a)
 
-        # The continuous law's ĝ = [â, b̂]: a C++ LinearSystem,
-        # dĝ/dt = -Γω ĝ + Γ (R ‖e_s‖) (eqs. 7, 8), driven by the leaf.
-        self._adaptation = None
-        if not sampled:
-            gamma = np.concatenate([params.gamma_r(), params.gamma_u()])
-            omega = np.concatenate([np.full(3, float(params.omega_r)),
-                                    np.full(m - 3, float(params.omega_u))])
-            adaptation = builder.AddSystem(LinearSystem(
-                A=np.diag(-gamma * omega), B=np.diag(gamma), C=np.eye(m),
-                D=np.zeros((m, m))))
-            adaptation.set_name("adaptation")
-            adaptation.configure_default_state(leaf.initial_state)
-            self._adaptation = adaptation
-
-        # The inputs, stacked: u = [q, q̇, q_d, q̇_d, q̈_d] (5n), which the
-        # leaf checks.
-        inputs = builder.AddSystem(Multiplexer([2 * n, 2 * n, n]))
-        inputs.set_name("inputs")
-        for i, name in enumerate(CHECKED_INPUTS):
-            builder.ExportInput(inputs.get_input_port(i), name)
-        builder.Connect(inputs.get_output_port(), leaf.GetInputPort(CHECKED))
-
-        # The differences first, exactly (as a subtraction rounds them):
-        # d = [e, ė, q_d, q̇_d, q̈_d]. So x = x_d gives e = ė = 0 and e_s
-        # exactly 0, as the law's ξ = 0 case needs.
-        D = np.eye(5 * n)
-        D[:2 * n, 2 * n:4 * n] = -np.eye(2 * n)
-        differences = builder.AddSystem(MatrixGain(D))
-        differences.set_name("differences")
-        builder.Connect(inputs.get_output_port(),
-                        differences.get_input_port())
-
-        # The linear signals as rows over the blocks of d.
+        # The linear signals as rows over the blocks of the differences
+        # d = [e, ė, q_d, q̇_d, q̈_d] (below).
         e = np.hstack([I, Z, Z, Z, Z])
         e_dot = np.hstack([Z, I, Z, Z, Z])
         e_s = e_dot + Mu @ e
@@ -398,7 +363,6 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
         a_d = np.hstack([Z, Z, Z, Z, I])
         e_r_dot = v_d - Mu @ e
         e_r_ddot = a_d - Mu @ e_dot
-        rest = np.vstack([e_s, e, e_dot])  # [e_s, e, ė] (3n)
 
         if feedforward is not None:
             model = [builder.AddSystem(feedforward.affine_system())]
@@ -423,38 +387,104 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
             model = [builder.AddSystem(_ModelTorque(nominal_plant))]
             model_inputs = [[model[0].get_input_port()]]
             rows = [np.vstack([q_d, v_d, e_r_ddot, e_r_dot])]
+        model_rows = np.vstack(rows)
 
-        signals = builder.AddSystem(MatrixGain(np.vstack(rows + [rest])))
-        signals.set_name("error_signals")
+        # Online, the model's inputs include the nominal plant's state,
+        # where a non-finite value aborts the process (inverse dynamics,
+        # ManipulatorDynamics): the continuous law's leaf checks exactly
+        # those values first (its ``guard`` input); the sampled law checks
+        # the controller's inputs first.
+        online = feedforward is None
+        leaf = builder.AddSystem(RobustTerm(
+            n, params, use_robust_term=use_robust_term,
+            sample_period=sample_period, computation_delay=computation_delay,
+            B_inv=B_inv,
+            time_span=None if feedforward is None else feedforward.time_span,
+            check_inputs_first=online and sampled,
+            guard_size=model_rows.shape[0] if online and not sampled else 0,
+            sampling_remedy=self._sampling_remedy,
+            k_a_max=float(np.max(k_a)), nominal_plant=nominal_plant,
+            inertia_table=(None if feedforward is None
+                           else (lambda t: feedforward.eval(t)[0]))))
+        self._leaf = leaf
+        assert leaf.num_adaptive_states == m
+
+        # The continuous law's ĝ = [â, b̂]: a C++ LinearSystem,
+        # dĝ/dt = -Γω ĝ + Γ (R ‖e_s‖) (eqs. 7, 8), driven by the leaf's
+        # [T, R ‖e_s‖] (the columns of T weighted 0).
+        self._adaptation = None
+        if not sampled:
+            gamma = np.concatenate([params.gamma_r(), params.gamma_u()])
+            omega = np.concatenate([np.full(3, float(params.omega_r)),
+                                    np.full(m - 3, float(params.omega_u))])
+            adaptation = builder.AddSystem(LinearSystem(
+                A=np.diag(-gamma * omega),
+                B=np.hstack([np.zeros((m, n)), np.diag(gamma)]),
+                C=np.eye(m), D=np.zeros((m, n + m))))
+            adaptation.set_name("adaptation")
+            adaptation.configure_default_state(leaf.initial_state)
+            self._adaptation = adaptation
+
+        # The inputs, stacked: u = [q, q̇, q_d, q̇_d, q̈_d] (5n), which the
+        # leaf checks (or, online and continuous, reads to name a culprit).
+        inputs = builder.AddSystem(Multiplexer([2 * n, 2 * n, n]))
+        inputs.set_name("inputs")
+        for i, name in enumerate(CHECKED_INPUTS):
+            builder.ExportInput(inputs.get_input_port(i), name)
+        builder.Connect(inputs.get_output_port(), leaf.GetInputPort(CHECKED))
+
+        # The differences first, exactly (as a subtraction rounds them):
+        # d = [e, ė, q_d, q̇_d, q̈_d]. So x = x_d gives e = ė = 0 and e_s
+        # exactly 0, as the law's ξ = 0 case needs.
+        D = np.eye(5 * n)
+        D[:2 * n, 2 * n:4 * n] = -np.eye(2 * n)
+        differences = builder.AddSystem(MatrixGain(D))
+        differences.set_name("differences")
+        builder.Connect(inputs.get_output_port(),
+                        differences.get_input_port())
+
+        # The model's inputs from d: one MatrixGain, split only when the
+        # model has several input ports (the two inverse dynamics).
+        model_signals = builder.AddSystem(MatrixGain(model_rows))
+        model_signals.set_name("model_inputs")
         builder.Connect(differences.get_output_port(),
-                        signals.get_input_port())
-        split = builder.AddSystem(Demultiplexer(
-            [block.shape[0] for block in rows] + [3 * n]))
-        split.set_name("split")
-        builder.Connect(signals.get_output_port(), split.get_input_port())
-        for i, ports in enumerate(model_inputs):
+                        model_signals.get_input_port())
+        if online and not sampled:
+            builder.Connect(model_signals.get_output_port(),
+                            leaf.GetInputPort(GUARD))
+        if len(rows) == 1:
+            sources = [model_signals.get_output_port()]
+        else:
+            split = builder.AddSystem(Demultiplexer(
+                [block.shape[0] for block in rows]))
+            split.set_name("split")
+            builder.Connect(model_signals.get_output_port(),
+                            split.get_input_port())
+            sources = [split.get_output_port(i) for i in range(len(rows))]
+        for source, ports in zip(sources, model_inputs):
             for port in ports:
-                builder.Connect(split.get_output_port(i), port)
+                builder.Connect(source, port)
 
-        # [T^n, e_s, e, ė, (ĝ)] = gain · [model outputs..., e_s, e, ė, (ĝ)].
+        # [T^n, e_s, e, ė, (ĝ)] = gain · [model outputs..., d, (ĝ)].
         weights = [_C1, _C2] if len(model) == 2 else [1.0]
         k = len(model)
         g = 0 if sampled else m
         stack = builder.AddSystem(Multiplexer(
-            [n] * k + [3 * n] + ([g] if g else [])))
+            [n] * k + [5 * n] + ([g] if g else [])))
         stack.set_name("stack")
         for i, system in enumerate(model):
             builder.Connect(system.get_output_port(0), stack.get_input_port(i))
-        builder.Connect(split.get_output_port(len(rows)),
+        builder.Connect(differences.get_output_port(),
                         stack.get_input_port(k))
         if g:
             builder.Connect(self._adaptation.get_output_port(),
                             stack.get_input_port(k + 1))
-        gain = np.zeros((4 * n + g, (k + 3) * n + g))
+        gain = np.zeros((4 * n + g, (k + 5) * n + g))
         for i, w in enumerate(weights):
             gain[:n, i * n:(i + 1) * n] = w * I
-        gain[:n, k * n:(k + 1) * n] = -Ka
-        gain[n:, k * n:] = np.eye(3 * n + g)
+        gain[:n, k * n:(k + 5) * n] = -Ka @ e_s
+        gain[n:4 * n, k * n:(k + 5) * n] = np.vstack([e_s, e, e_dot])
+        gain[4 * n:, (k + 5) * n:] = np.eye(g)
         law_inputs = builder.AddSystem(MatrixGain(gain))
         law_inputs.set_name("nominal_torque_and_signals")
         builder.Connect(stack.get_output_port(), law_inputs.get_input_port())
@@ -465,12 +495,11 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
             for name in OUTPUTS:
                 builder.ExportOutput(leaf.GetOutputPort(name), name)
         else:
+            both = leaf.GetOutputPort(TORQUE_AND_DRIVE)
+            builder.Connect(both, self._adaptation.get_input_port())
             torque = builder.AddSystem(Demultiplexer([n, m]))
             torque.set_name("torque_and_drive")
-            builder.Connect(leaf.GetOutputPort(TORQUE_AND_DRIVE),
-                            torque.get_input_port())
-            builder.Connect(torque.get_output_port(1),
-                            self._adaptation.get_input_port())
+            builder.Connect(both, torque.get_input_port())
             T = torque.get_output_port(0)
             builder.ExportOutput(T, "generalized_force")
             if B_inv is None:

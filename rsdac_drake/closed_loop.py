@@ -28,12 +28,12 @@ from pydrake.systems.analysis import (ApplySimulatorConfig, Simulator,
                                       SimulatorConfig)
 from pydrake.geometry import MeshcatVisualizer
 from pydrake.systems.framework import DiagramBuilder, EventStatus
-from pydrake.systems.primitives import Adder, ConstantVectorSource, \
-    LogVectorOutput
+from pydrake.systems.primitives import Adder, ConstantVectorSource
 
 from .baselines import make_idc
 from .controller import RobustAdaptiveController
 from .events import EventSchedule
+from .logs import check_log_mode, make_logs
 from .params import RdacParams
 from .robots import Mismatch, add_plant
 from .slotine_li import SlotineLiController, SlotineLiGains
@@ -53,13 +53,15 @@ after every step) only counts between checks (docs/performance.md, "The
 monitor")."""
 
 
-def step_counting_monitor(diagram, check, reason):
+def step_counting_monitor(diagram, check, reason, every_step=None):
     """A Simulator monitor that calls ``check(root_context)`` every
     :data:`MONITOR_STEPS` steps and ends the run with ``reason()`` when it
     returns True. Counting is all a step pays for, so a run that blows up
     (steps shrinking in a stiff divergence) still stops soon after the
     check first fails. Call ``check`` once more after the run for the steps
-    since the last check."""
+    since the last check. ``every_step(root_context)``, if given, is called
+    after every step (:class:`~rsdac_drake.logs.DenseLogs` records the
+    step's end)."""
     did_nothing = EventStatus.DidNothing()
     steps = [0]
 
@@ -71,7 +73,14 @@ def step_counting_monitor(diagram, check, reason):
         if check(root_context):
             return EventStatus.ReachedTermination(diagram, reason())
         return did_nothing
-    return monitor
+
+    if every_step is None:
+        return monitor
+
+    def recording_monitor(root_context):
+        every_step(root_context)
+        return monitor(root_context)
+    return recording_monitor
 
 _DIAGNOSTICS = ("sliding_variable", "nominal_torque", "robust_torque",
                 "bound_estimates", "adaptive_state", "parameter_estimates")
@@ -153,7 +162,12 @@ class ClosedLoopLog:
     ``diagnostics`` holds RDAC's diagnostic outputs by port name (empty for
     other controllers). ``wall_time`` and ``cpu_time`` (this process's CPU
     seconds, which another program's load on the machine affects less) are
-    measured around the simulation itself, not the diagram's construction.
+    measured around the simulation and its logs, not the diagram's
+    construction. ``log_mode`` says how the logs were made (``dense``:
+    interpolated from the integrator's steps and evaluated at the sample
+    times, every 1024 steps and after the run, which took ``log_cpu_time``
+    of the ``cpu_time``; ``periodic``: Drake's periodic loggers, whose cost
+    is inside the run, ``log_cpu_time`` 0; :mod:`rsdac_drake.logs`).
     """
 
     name: str
@@ -174,6 +188,8 @@ class ClosedLoopLog:
     cpu_time: float = 0.0
     events: list = dataclasses.field(default_factory=list)
     fault: str = ""
+    log_mode: str = "periodic"
+    log_cpu_time: float = 0.0
 
     @property
     def e(self) -> np.ndarray:
@@ -199,7 +215,8 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
                          progress: Callable[[float], None] | None = None,
                          meshcat=None,
                          record_meshcat: bool = False,
-                         events=None) -> ClosedLoopLog:
+                         events=None,
+                         log_mode: str = "auto") -> ClosedLoopLog:
     """Simulates ``controller`` on the true plant at ``true_url``.
 
     Args:
@@ -217,6 +234,16 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         simulator_config: integrator settings; default
             :func:`default_simulator_config`.
         log_period: sampling period of the logs (s).
+        log_mode: ``auto`` (default): where every state of the diagram is
+            continuous and there are no ``events``, the logs are
+            interpolated from the integrator's own steps and the logged
+            ports evaluated at the sample times after the run, so logging
+            does not end a step at every sample; otherwise (a discrete
+            plant, a sampled controller, events) Drake's periodic loggers,
+            which do. ``dense`` insists on the first (ValueError where the
+            diagram does not allow it), ``periodic`` forces the second.
+            The values agree within the integrator's accuracy
+            (:mod:`rsdac_drake.logs`, docs/performance.md "The logs").
         mismatch: a :class:`~rsdac_drake.robots.Mismatch` applied to the
             model at ``true_url`` (e.g. a nominal URDF plus a recipe).
         sensor_noise: a :class:`~rsdac_drake.uncertainty.SensorNoise` between
@@ -251,6 +278,7 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
     if not (np.isfinite(log_period) and log_period > 0.0):
         raise ValueError(f"log_period must be finite and > 0; got "
                          f"{log_period!r}")
+    check_log_mode(log_mode)
     if error_cap is not None and not (np.isfinite(error_cap)
                                       and error_cap > 0.0):
         raise ValueError(f"error_cap must be finite and > 0, or None; got "
@@ -311,30 +339,28 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
                   MeshcatVisualizer.AddToBuilder(builder, scene_graph,
                                                  meshcat))
 
-    loggers = {
-        "state": LogVectorOutput(state, builder, log_period),
-        "desired": LogVectorOutput(source.GetOutputPort("desired_state"),
-                                   builder, log_period),
-        "a_d": LogVectorOutput(source.GetOutputPort("desired_acceleration"),
-                               builder, log_period),
-        "tau": LogVectorOutput(torque, builder, log_period),
-        "tau_u": LogVectorOutput(uncertainty.GetOutputPort("uncertainty"),
-                                 builder, log_period),
+    logged = {
+        "state": state,
+        "desired": source.GetOutputPort("desired_state"),
+        "a_d": source.GetOutputPort("desired_acceleration"),
+        "tau": torque,
+        "tau_u": uncertainty.GetOutputPort("uncertainty"),
     }
     diagnostics = [port_name for port_name in _DIAGNOSTICS
                    if controller.HasOutputPort(port_name)]
     for port_name in diagnostics:
-        loggers[port_name] = LogVectorOutput(
-            controller.GetOutputPort(port_name), builder, log_period)
+        logged[port_name] = controller.GetOutputPort(port_name)
     if limiter is not None:
-        loggers["saturated"] = LogVectorOutput(
-            limiter.GetOutputPort("saturated"), builder, log_period)
+        logged["saturated"] = limiter.GetOutputPort("saturated")
         diagnostics.append("saturated")
     if schedule is not None:
-        loggers["impact"] = LogVectorOutput(impact, builder, log_period)
-        loggers["applied_torque"] = LogVectorOutput(applied, builder,
-                                                    log_period)
+        logged["impact"] = impact
+        logged["applied_torque"] = applied
         diagnostics += ["impact", "applied_torque"]
+    logs = make_logs(builder, logged, log_period, plant=plant,
+                     log_mode=log_mode,
+                     blocker=("events split the run into segments"
+                              if schedule is not None else ""))
     diagram = builder.Build()
 
     simulator = Simulator(diagram)
@@ -389,7 +415,16 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         return True
 
     monitored = error_cap is not None or progress is not None
-    if monitored:
+
+    def check_and_log(root_context):
+        logs.check(root_context)
+        return check(root_context)
+
+    if logs.mode == "dense":
+        simulator.set_monitor(step_counting_monitor(
+            diagram, check_and_log, lambda: status["reason"],
+            every_step=logs.record))
+    elif monitored:
         simulator.set_monitor(
             step_counting_monitor(diagram, check, lambda: status["reason"]))
 
@@ -399,6 +434,7 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
     cpu_start = _time.process_time()
     try:
         simulator.Initialize()
+        logs.start(simulator)
         if schedule is None:
             simulator.AdvanceTo(duration)
         else:
@@ -415,33 +451,29 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         else:
             status["diverged"] = True
             status["reason"] = f"simulation stopped: {error}"
+    t, data = logs.finish(simulator)
+    if logs.mode == "dense" and logs.error is not None and not (
+            status["diverged"] or status["fault"]):
+        # A sample's ports raised where a periodic logger's publish would
+        # have: the same outcome as that run.
+        if error_cap is None:
+            raise logs.error
+        status["diverged"] = True
+        status["reason"] = (f"simulation stopped: {logs.error} (logging "
+                            f"t = {logs.error_time:.6g} s)")
     wall_time = _time.perf_counter() - start
     cpu_time = _time.process_time() - cpu_start
     if visualizer is not None and record_meshcat:
         visualizer.StopRecording()
         visualizer.PublishRecording()
 
-    # A run stopped inside a publish (a refused NaN) has one logger a
-    # sample ahead: keep the samples every logger has.
-    num_samples = min(logger.FindLog(context).num_samples()
-                      for logger in loggers.values())
-    t = loggers["state"].FindLog(context).sample_times()[:num_samples].copy()
-    # Re-initializing at an event boundary on the log grid logs that time
-    # twice; keep the later sample (after the event's change).
-    keep = np.append(np.diff(t) > 0.0, True) if t.size else slice(None)
-    t = t[keep]
-
-    def data(key):
-        return loggers[key].FindLog(context).data().T[:num_samples][
-            keep].copy()
-
-    x, x_d = data("state"), data("desired")
+    x, x_d = data["state"], data["desired"]
     return ClosedLoopLog(
         name=name or type(controller).__name__, t=t,
         q=x[:, :n], v=x[:, n:], q_d=x_d[:, :n], v_d=x_d[:, n:],
-        a_d=data("a_d"),
-        tau=data("tau"), tau_u=data("tau_u"),
-        diagnostics={k: data(k) for k in diagnostics},
+        a_d=data["a_d"],
+        tau=data["tau"], tau_u=data["tau_u"],
+        diagnostics={k: data[k] for k in diagnostics},
         wall_time=wall_time, cpu_time=cpu_time,
         num_steps=simulator.get_num_steps_taken() + (
             0 if schedule is None else schedule.steps_before),
@@ -449,4 +481,5 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
             simulator.get_integrator().get_num_derivative_evaluations() + (
                 0 if schedule is None else schedule.evaluations_before)),
         diverged=status["diverged"], divergence_reason=status["reason"],
-        events=list(events or []), fault=status["fault"])
+        events=list(events or []), fault=status["fault"],
+        log_mode=logs.mode, log_cpu_time=logs.cpu_time)

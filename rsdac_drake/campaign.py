@@ -192,6 +192,12 @@ def resolve(campaign: Campaign) -> Scenario:
     if not campaign.dimensions:
         fail("dimensions", "must list at least one dimension to vary")
     scenario = _base_scenario(campaign)
+    if scenario.events:
+        fail("scenario", f"'{campaign.scenario}' has events "
+             f"({', '.join(type(e).__name__ for e in scenario.events)}); "
+             "campaigns do not run events: remove the 'events' key from a "
+             "copy of the scenario for the campaign, or run the scenario "
+             "itself with `rsdac-drake run`")
     if campaign.duration:
         scenario.duration = campaign.duration
     if campaign.log_period:

@@ -113,6 +113,8 @@ BAD = [
      "integration_scheme, max_step_size, accuracy"),
     ("dimensions:\n  - {name: simulator.integration_scheme, choices: [1]}",
      "'simulator.integration_scheme' is not a number"),
+    # A scenario with events: refused, not run without them.
+    ("scenario: two_link_events", "has events (Payload"),
 ]
 
 

@@ -24,6 +24,7 @@ from pydrake.systems.primitives import (Demultiplexer, LinearSystem,
 
 from .dynamics import ManipulatorDynamics
 from .feedforward import NominalFeedforwardTable
+from .law import sampling_remedy_mode
 from .params import RdacParams
 from .robust_term import (CHECKED, CHECKED_INPUTS, DIAGNOSTICS, SIGNALS,
                           TORQUE_AND_DRIVE, RobustTerm)
@@ -296,7 +297,7 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
                  use_robust_term: bool = True,
                  sample_period: float | None = None,
                  computation_delay: bool = False,
-                 sampling_remedy: bool = True):
+                 sampling_remedy: bool | str = True):
         Diagram.__init__(self)
         who = "RobustAdaptiveController"
         if not isinstance(params, RdacParams):
@@ -329,9 +330,11 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
         mu = params.per_joint("mu", n)
         k_a = params.per_joint("k_a", n)
         self._sample_period = sample_period
-        # The sampling-aware boundary layer (docs/sampled.md): sampled only.
-        self._sampling_remedy = (sample_period is not None
-                                 and bool(sampling_remedy))
+        # The sampled law's remedy (docs/sampled.md): sampled only.
+        mode = sampling_remedy_mode(sampling_remedy, who)
+        self._sampling_remedy_mode = (mode if sample_period is not None
+                                      else None)
+        self._sampling_remedy = self._sampling_remedy_mode is not None
         self._plant = nominal_plant
         self._params = params
         self._table = feedforward
@@ -349,7 +352,7 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
             # The table's affine system computes NaN from NaN; inverse
             # dynamics abort the process on it: check the inputs first.
             check_inputs_first=feedforward is None,
-            sampling_remedy=self._sampling_remedy,
+            sampling_remedy=self._sampling_remedy_mode,
             k_a_max=float(np.max(k_a)), nominal_plant=nominal_plant,
             inertia_table=(None if feedforward is None
                            else (lambda t: feedforward.eval(t)[0]))))
@@ -510,9 +513,16 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
 
     @property
     def sampling_remedy(self) -> bool:
-        """True if the sampled law raises ξ to its sampling-aware boundary
-        layer (docs/sampled.md); always False for the continuous law."""
+        """True if the sampled law runs a remedy (docs/sampled.md); always
+        False for the continuous law."""
         return self._sampling_remedy
+
+    @property
+    def sampling_remedy_mode(self) -> str | None:
+        """The sampled law's remedy, a name of
+        :data:`rsdac_drake.law.SAMPLING_REMEDIES`, or None (the paper's law,
+        and the continuous law)."""
+        return self._sampling_remedy_mode
 
     @property
     def robust_term(self) -> RobustTerm:

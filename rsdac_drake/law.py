@@ -13,7 +13,9 @@ model. Notation follows docs/theory.md:
 - sampled controller only (a deviation from the paper, docs/sampled.md):
   the sampling-aware boundary layer along each eigen-direction m_i of
   M₀(q_d,k): ξ_i = max(ξ(t_k), h (φ̂_r² + φ̂_u²) / max(ρ m_i - h k_a,
-  ρ m_i / 2))
+  ρ m_i / 2)); or (the default) the dead zone of the adaptation: (7), (8)
+  driven by max(0, ‖e_s,k‖ - δ_k), δ_k = max(0, κ ‖e_s,k - e_s,k-1‖ -
+  L* (φ̂_r + φ̂_u) / Σ_j R_j²/ω_j)
 """
 
 from __future__ import annotations
@@ -94,6 +96,105 @@ def sampled_loop_gain(computation_delay: bool = False) -> float:
     return 0.5 if computation_delay else 1.0
 
 
+SAMPLING_REMEDIES = ("dead_zone", "boundary_layer")
+"""The remedies of the sampled law (docs/sampled.md), by name:
+
+- ``"dead_zone"`` (the default): eq. (9) as the paper has it; eqs. (7), (8)
+  adapt on ‖e_s,k‖ only above the chattering the sampling itself causes,
+  measured sample to sample (:func:`chatter_dead_zone`);
+- ``"boundary_layer"``: ξ raised along the light inertia directions of M₀
+  so that the loop does not chatter (:func:`sampled_robust_torque`),
+  adaptation as the paper has it.
+
+``sampling_remedy=True`` means :data:`DEFAULT_SAMPLING_REMEDY`,
+``sampling_remedy=False`` the paper's law sampled as is."""
+
+DEFAULT_SAMPLING_REMEDY = "dead_zone"
+"""The remedy ``sampling_remedy=True`` (the default) selects."""
+
+
+def sampling_remedy_mode(value, who: str = "sampling_remedy") -> str | None:
+    """The remedy a ``sampling_remedy`` value names: True → the default
+    (:data:`DEFAULT_SAMPLING_REMEDY`), False → None (the paper's law), or
+    one of :data:`SAMPLING_REMEDIES`. Anything else raises ValueError."""
+    if value is True:
+        return DEFAULT_SAMPLING_REMEDY
+    if value is False:
+        return None
+    if isinstance(value, str) and value in SAMPLING_REMEDIES:
+        return value
+    raise ValueError(
+        f"{who}: sampling_remedy must be true (the default remedy, "
+        f"{DEFAULT_SAMPLING_REMEDY!r}), false (the paper's law sampled as "
+        f"is) or one of {', '.join(repr(r) for r in SAMPLING_REMEDIES)}; "
+        f"got {value!r}")
+
+
+def pd_loop_limit(computation_delay: bool = False) -> float:
+    """The discrete gain h k/m at which the sampled one-joint loop with a
+    proportional torque −k e_s becomes unstable: 2 (e_{k+1} = (1 − g) e_k),
+    1 with a one-sample delay (e_{k+1} = e_k − g e_{k−1})."""
+    return 1.0 if computation_delay else 2.0
+
+
+def chatter_loop_gain(computation_delay: bool = False) -> float:
+    """L*: the largest gain with which the dead zone lets the sampled
+    chattering raise the bounds (docs/sampled.md): ¼ (a factor 4 below the
+    run-away at 1), 0 with a one-sample delay (whose chattering a one-sample
+    difference measures only in part)."""
+    return 0.0 if computation_delay else 0.25
+
+
+def chatter_scale(computation_delay: bool = False) -> float:
+    """κ: the chattering amplitude per unit of sample-to-sample change of
+    e_s: ½ (a period-2 cycle ±A changes by 2A), 1 with a one-sample delay
+    (its cycle holds each sign about two samples, so a one-sample
+    difference sees about half of it)."""
+    return 1.0 if computation_delay else 0.5
+
+
+def chatter_dead_zone(e_s: np.ndarray, e_s_previous: np.ndarray,
+                      phi_r: float, phi_u: float, R: np.ndarray,
+                      omega: np.ndarray,
+                      computation_delay: bool = False) -> float:
+    """δ_k: the part of ‖e_s,k‖ that the sampled chattering adds beyond what
+    the σ-leakage absorbs, kept out of eqs. (7), (8) by the dead zone.
+
+        A_k = κ ‖e_s,k − e_s,k−1‖,   S_k = Σ_j R_j² / ω_j,
+        δ_k = max(0, A_k − L* (φ̂_r + φ̂_u) / S_k)
+
+    with R = [R_r, R_u] at sample k (``R``; m values), ω = one leakage per
+    component (``omega``), κ = :func:`chatter_scale` and
+    L* = :func:`chatter_loop_gain`.
+
+    Why (docs/sampled.md derives it): held over a period, the paper's
+    robust term is a relay of size Φ̂ = φ̂_r + φ̂_u, and the sampled loop
+    keeps a cycle e_s,k ≈ ±A whose amplitude A grows with Φ̂ (A ≈ h Φ̂/(2m)
+    on one joint of inertia m): ‖e_s,k‖ never falls below it. At their
+    σ-leakage level eqs. (7), (8) set ĝ_j = R_j ‖e_s‖ / ω_j, i.e.
+    Φ̂ = S_k ‖e_s‖, so the chattering raises Φ̂ by S_k A = L Φ̂, a loop of
+    gain L = S_k A / Φ̂; above 1 the bounds run away. A_k measures A from
+    the samples themselves (with the true arm's inertia, which the model
+    does not know), and removing all of it but L* Φ̂ / S_k caps that loop's
+    gain at L* < 1. Slow tracking error changes e_s by O(h) per sample, so
+    it passes: δ_k = O(h) away from the chattering, and → 0 as h → 0. The
+    continuous law never calls this."""
+    chatter = chatter_scale(computation_delay) * float(
+        np.linalg.norm(e_s - e_s_previous))
+    if chatter == 0.0:
+        return 0.0
+    spread = float(np.sum(R * R / omega))
+    allowed = (chatter_loop_gain(computation_delay) * (phi_r + phi_u)
+               / spread if spread > 0.0 else 0.0)
+    return max(0.0, chatter - allowed)
+
+
+def dead_zone_drive(e_s_norm: float, dead_zone: float) -> float:
+    """max(0, ‖e_s,k‖ − δ_k): what drives eqs. (7), (8) in place of
+    ‖e_s,k‖ with the dead zone (R max(0, ‖e_s,k‖ − δ_k) for ĝ = â, b̂)."""
+    return max(0.0, e_s_norm - dead_zone)
+
+
 def smallest_inertia(M0: np.ndarray) -> float:
     """λ_min(M₀): the smallest eigenvalue of a (symmetric positive definite)
     inertia matrix, the inertia of the joint-space direction that a sampled
@@ -140,7 +241,9 @@ def sampling_boundary_layer(xi: float, phi_r: float, phi_u: float,
 def sampled_robust_torque(phi_r: float, phi_u: float, e_s: np.ndarray,
                           e_s_norm: float, xi: float, sample_period: float,
                           k_a_max: float, M0: np.ndarray,
-                          loop_gain: float = 1.0) -> np.ndarray:
+                          loop_gain: float = 1.0,
+                          pd_gain_threshold: float | None = None
+                          ) -> np.ndarray:
     """T^r of the sampled law with the sampling-aware boundary layer.
 
     In the eigenbasis M₀(q_d,k) = V diag(m_i) Vᵀ, the component z_i of
@@ -156,19 +259,29 @@ def sampled_robust_torque(phi_r: float, phi_u: float, e_s: np.ndarray,
     for the sample period gets a wider layer, so the heavy joints keep the
     paper's gain. ‖T^r‖ ≤ φ̂_r + φ̂_u as in eq. (9), since each g_i ≤ the
     paper's φ̂_r²/(‖e_s‖ φ̂_r + ξ) + … and ≤ (φ̂_r + φ̂_u)/‖e_s‖.
+
+    With ``pd_gain_threshold`` = g*, only the directions whose PD part alone
+    has the discrete gain h k_a / m_i > g* get the wider layer (the dead
+    zone's safety net, :func:`chatter_dead_zone`); the others keep ξ.
     """
     paper = (robust_term(phi_r, e_s, e_s_norm, xi)
              + robust_term(phi_u, e_s, e_s_norm, xi))
     m, V = np.linalg.eigh(M0)
     xi_i = sampling_boundary_layer(xi, phi_r, phi_u, sample_period, k_a_max,
                                    m, loop_gain)
-    if not xi_i.max() > xi:
+    if pd_gain_threshold is not None:
+        xi_i = np.where(sample_period * k_a_max > pd_gain_threshold * m,
+                        xi_i, xi)
+    if not xi_i.max() > xi or e_s_norm == 0.0:
         return paper
-    # Raised somewhere, so ξ_i > 0 everywhere (φ̂_r² + φ̂_u² > 0): no
-    # denominator below is 0. Eq. (9) plus the correction per direction
-    # (exactly 0 where ξ_i = ξ: the same operations on the same numbers).
-    g_i = (phi_r * phi_r / (e_s_norm * phi_r + xi_i)
-           + phi_u * phi_u / (e_s_norm * phi_u + xi_i))
+    # Eq. (9) plus the correction per direction (exactly 0 where ξ_i = ξ:
+    # the same operations on the same numbers); a term whose denominator
+    # is 0 contributes 0, as in eq. (9).
+    g_i = np.zeros_like(m)
+    for phi in (phi_r, phi_u):
+        denominator = e_s_norm * phi + xi_i
+        g_i += np.divide(phi * phi, denominator,
+                         out=np.zeros_like(m), where=denominator != 0.0)
     g = 0.0
     for phi in (phi_r, phi_u):
         denominator = e_s_norm * phi + xi

@@ -28,7 +28,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from .dynamics import ManipulatorDynamics
-from .law import sampled_loop_gain, sampled_robust_torque
+from .law import (chatter_dead_zone, dead_zone_drive, sampled_loop_gain,
+                  sampled_robust_torque, smallest_inertia)
 from .params import RdacParams
 
 WHO = "RobustAdaptiveController"
@@ -112,11 +113,14 @@ class RobustTerm(LeafSystem):
         B_inv: B⁻¹ for the sampled ``actuation`` output, None when B = I.
         time_span: (t_first, t_last) of a feedforward table, or None.
         check_inputs_first: check ``checked`` before reading ``signals``.
-        sampling_remedy: sampled law only: the sampling-aware boundary
-            layer of :func:`rsdac_drake.law.sampled_robust_torque` (a
-            deviation from the paper made for sampling, docs/sampled.md),
-            which needs M₀(q_d,k) at each sample: from ``inertia_table``
-            (a function t ↦ M₀) if given, else from ``nominal_plant``
+        sampling_remedy: sampled law only, a deviation from the paper made
+            for sampling (docs/sampled.md): None (the paper's law) or a
+            name of :data:`rsdac_drake.law.SAMPLING_REMEDIES`: the dead
+            zone of the adaptation (:func:`rsdac_drake.law.
+            chatter_dead_zone`) or the sampling-aware boundary layer
+            (:func:`rsdac_drake.law.sampled_robust_torque`). Both need
+            M₀(q_d,k) at each sample: from ``inertia_table`` (a function
+            t ↦ M₀) if given, else from ``nominal_plant``
             (ManipulatorDynamics, one plant context per system context).
         k_a_max: the largest per-joint k_a (for the remedy).
     """
@@ -128,7 +132,7 @@ class RobustTerm(LeafSystem):
                  B_inv: np.ndarray | None = None,
                  time_span: tuple[float, float] | None = None,
                  check_inputs_first: bool = True,
-                 sampling_remedy: bool = False,
+                 sampling_remedy: str | None = None,
                  k_a_max: float = 0.0,
                  nominal_plant=None,
                  inertia_table=None):
@@ -144,8 +148,11 @@ class RobustTerm(LeafSystem):
         self._B_inv = B_inv
         self._time_span = time_span
         self._check_inputs_first = bool(check_inputs_first)
-        self._sampling_remedy = (sample_period is not None
-                                 and bool(sampling_remedy))
+        remedy = sampling_remedy if sample_period is not None else None
+        self._sampling_remedy = remedy is not None
+        self._dead_zone = remedy is not None and "dead_zone" in remedy
+        self._boundary_layer = (remedy is not None
+                                and "boundary_layer" in remedy)
         self._k_a_max = float(k_a_max)
         self._loop_gain = sampled_loop_gain(computation_delay)
         self._inertia_table = inertia_table
@@ -368,25 +375,48 @@ class RobustTerm(LeafSystem):
 
     # ---- sampled mode -----------------------------------------------------
     def _sample_law(self, context) -> tuple:
-        """The law at a sample instant t_k (see :meth:`_law`); with the
-        sampling remedy, T^r of :func:`~rsdac_drake.law.
-        sampled_robust_torque` (eq. 9 with ξ raised along the light
-        inertia directions of M₀(q_d,k)) as an eighth element."""
+        """The law at a sample instant t_k (see :meth:`_law`). With the
+        dead zone, the drive R ‖e_s,k‖ becomes R max(0, ‖e_s,k‖ − δ_k)
+        (:func:`~rsdac_drake.law.chatter_dead_zone`); with the boundary
+        layer, T^r of :func:`~rsdac_drake.law.sampled_robust_torque` (eq. 9
+        with ξ raised along the light inertia directions of M₀(q_d,k)) is
+        an eighth element."""
         law = self._law(context)
         if not (self._sampling_remedy and self._use_robust_term):
             return law
         y, gain, signals, phi_r, phi_u, drive, state = law
         n = self._n
+        e_s_norm = drive[0]
+        if self._dead_zone and e_s_norm > 0.0:
+            # e_s,k−1: the held sample's (at the first sample, the
+            # initialization's, i.e. e_s,0 itself).
+            previous = context.get_discrete_state(1).value()[3 * n:4 * n]
+            R = np.array(drive) / e_s_norm
+            delta = chatter_dead_zone(signals[n:2 * n], previous, phi_r,
+                                      phi_u, R, self._omega,
+                                      self._computation_delay)
+            # R max(0, ‖e_s‖ − δ) = (R ‖e_s‖) max(0, ‖e_s‖ − δ) / ‖e_s‖.
+            factor = dead_zone_drive(e_s_norm, delta) / e_s_norm
+            drive = [factor * value for value in drive]
         t = context.get_time()
         if self._inertia_table is not None:
             M0 = self._inertia_table(t)
         else:
             q_d = self._checked.Eval(context)[2 * n:3 * n]
             M0 = self._dynamics.Eval(context).mass_matrix(q_d)
+        threshold = None
+        if not self._boundary_layer:
+            # The dead zone's safety net: the boundary layer only along
+            # the directions where the PD part alone overshoots.
+            threshold = self._loop_gain
+            if not (self._sample_period * self._k_a_max
+                    > threshold * smallest_inertia(M0)):
+                return y, gain, signals, phi_r, phi_u, drive, state
         e_s = signals[n:2 * n]
-        T_r = sampled_robust_torque(phi_r, phi_u, e_s, drive[0],
+        T_r = sampled_robust_torque(phi_r, phi_u, e_s, e_s_norm,
                                     self.xi(t), self._sample_period,
-                                    self._k_a_max, M0, self._loop_gain)
+                                    self._k_a_max, M0, self._loop_gain,
+                                    threshold)
         y = np.concatenate((signals[:n] + T_r, drive))
         if not math.isfinite(y.sum()):
             self._fail(context, signals)

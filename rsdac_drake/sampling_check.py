@@ -16,8 +16,10 @@ any simulation:
 :func:`check_sampling` computes, for a sample period h, the sampled loop's
 discrete gain h (k_a + Φ̂²/ξ) / m (the paper's law chatters above 2), the
 gain of the chattering-adaptation loop h (1/ω_r + 1/ω_u) / (2 m) (the bounds
-run away above 1), and what the sampling-aware boundary layer of the
-sampled controller leaves of them. :func:`check_stiffness` computes the
+run away above 1), and what the sampled controller's remedy leaves of
+them: the dead zone (the default) caps the adaptation loop's gain at
+L* < 1, so only the PD part's gain h k_a / m decides; the sampling-aware
+boundary layer caps the torque loop's gain. :func:`check_stiffness` computes the
 continuous law's stiffness (k_a + Φ̂²/ξ) / m, the rate an explicit
 integrator must resolve. Each returns a verdict and, outside the safe
 region, a warning that names the remedy.
@@ -33,7 +35,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from .certificate import joint_damping
 from .controller import check_nominal_plant
 from .dynamics import ManipulatorDynamics
-from .law import sampled_loop_gain
+from .law import pd_loop_limit, sampled_loop_gain, sampling_remedy_mode
 from .params import RdacParams
 
 DEFAULT_MODEL_ERROR = 0.5
@@ -167,20 +169,25 @@ class SamplingCheck:
       loop raises its own bounds (a sampled signum term of size Φ̂ leaves
       ‖e_s‖ ≈ h Φ̂ / (2 m), which eqs. (7), (8) turn into
       Φ̂ ≈ (1/ω_r + 1/ω_u) ‖e_s‖). Above 1 the bounds run away.
-    - ``discrete_gain``: the gain that decides. With ``sampling_remedy`` the
-      boundary layer caps the loop at
+    - ``discrete_gain``: the gain that decides. With the boundary layer
+      (``"boundary_layer"``) the loop is capped at
       min(paper_gain, max(ρ, h k_a/m₀ + ρ/2) m₀/m) (ρ = 1, ½ with a delay),
-      stable below the limit. Without it, the paper's law is stable where it
-      does not chatter, and where it chatters only if the chattering does
-      not feed the bounds (then the deciding gain is adaptation_loop_gain,
-      limit 1).
+      stable below the limit. With the dead zone (``sampling_remedy`` True
+      or ``"dead_zone"``) the chattering can raise the bounds by a loop
+      gain of at most L* < 1 (:func:`~rsdac_drake.law.chatter_loop_gain`),
+      so the deciding gain is the PD part's, pd_gain, stable below the
+      limit; where the PD part alone overshoots (h k_a/m₀ > ρ) the dead
+      zone's safety net, the boundary layer, caps it as above. Without a remedy, the paper's law is stable
+      where it does not chatter, and where it chatters only if the
+      chattering does not feed the bounds (then the deciding gain is
+      adaptation_loop_gain, limit 1).
     - ``margin``: the limit over the deciding gain (> 1 inside the region).
     - ``max_sample_period``: the largest h that passes the same check.
     - ``warning``: None inside the region, else what is wrong and the remedy.
     """
 
     sample_period: float
-    sampling_remedy: bool
+    sampling_remedy: str | None
     computation_delay: bool
     inertia_min: float
     true_inertia_min: float
@@ -200,8 +207,9 @@ class SamplingCheck:
 
     def summary(self) -> str:
         verdict = "stable" if self.stable else "UNSTABLE"
-        law = ("sampling-aware boundary layer" if self.sampling_remedy
-               else "paper's law")
+        law = {None: "paper's law", "dead_zone": "dead zone",
+               "boundary_layer": "sampling-aware boundary layer"}[
+                   self.sampling_remedy]
         return (f"sampled at h = {self.sample_period * 1e3:g} ms ({law}): "
                 f"{verdict}, margin {self.margin:.2f}; discrete gain "
                 f"{self.discrete_gain:.3g} (PD {self.pd_gain:.3g}, paper "
@@ -216,17 +224,22 @@ def _sampled_gains(h, k_a, m0, mt, phi2_over_xi, inv_omega_sum, remedy,
                    delay):
     """The gains along the trajectory (arrays over its samples) for period
     h: m0 the nominal smallest inertia, mt the true one."""
-    limit = 1.0 if delay else 2.0
+    limit = pd_loop_limit(delay)
     pd = h * k_a / mt
     with np.errstate(invalid="ignore"):
         paper = h * (k_a + phi2_over_xi) / mt
     # A chattering sampled signum term of size Φ̂ leaves ‖e_s‖ ≈ h Φ̂/(2m)
     # (about twice that with a one-sample delay).
     loop = (2.0 if delay else 1.0) * h * inv_omega_sum / (2.0 * mt)
-    if remedy:
+    if remedy is not None:
         rho = sampled_loop_gain(delay)
         capped = np.maximum(rho, h * k_a / m0 + 0.5 * rho) * m0 / mt
         deciding = np.minimum(paper, capped)
+        if remedy == "dead_zone":
+            # The adaptation loop is capped at L* < 1: the PD part decides,
+            # and where it alone overshoots (h k_a/m₀ > ρ) the boundary
+            # layer takes over (the safety net).
+            deciding = np.where(h * k_a / m0 > rho, deciding, pd)
         return pd, paper, loop, deciding, limit
     return pd, paper, loop, None, limit
 
@@ -234,10 +247,13 @@ def _sampled_gains(h, k_a, m0, mt, phi2_over_xi, inv_omega_sum, remedy,
 def _verdict(gains, remedy):
     """(index, deciding gain, limit, chatters, stable) of the worst sample."""
     pd, paper, loop, deciding, limit = gains
-    if remedy:
+    if remedy is not None:
         k = int(np.argmax(deciding))
         g = float(deciding[k])
-        return k, g, limit, g >= limit, g < limit
+        # The dead zone leaves the paper's torque: it chatters as that does.
+        chatters = bool(paper[k] >= limit) if remedy == "dead_zone" else (
+            g >= limit)
+        return k, g, limit, chatters, g < limit
     chatter = paper >= limit
     # Where it does not chatter the loop is linear and stable; where it
     # does, the bounds run away if the chattering feeds them (loop ≥ 1).
@@ -250,7 +266,7 @@ def _verdict(gains, remedy):
 
 def check_sampling(nominal_plant: MultibodyPlant, params: RdacParams,
                    sample_period: float, trajectory, *,
-                   sampling_remedy: bool = True,
+                   sampling_remedy: bool | str = True,
                    computation_delay: bool = False,
                    duration: float | None = None, num_points: int = 200,
                    uncertainty_bound: float | None = None,
@@ -267,8 +283,10 @@ def check_sampling(nominal_plant: MultibodyPlant, params: RdacParams,
         params: the design parameters.
         sample_period: h (s).
         trajectory: the desired trajectory (``eval(t) -> (q_d, q̇_d, q̈_d)``).
-        sampling_remedy: check the controller with its sampling-aware
-            boundary layer (the default) or the paper's law as is.
+        sampling_remedy: check the controller with this remedy (as
+            ``RobustAdaptiveController`` takes it: True, the default, for
+            the dead zone, ``"dead_zone"``, ``"boundary_layer"``, or False
+            for the paper's law as is).
         computation_delay: check the loop with a one-sample delay (its
             stability limit is 1 instead of 2).
         duration: the span checked (s); default the trajectory's own span,
@@ -308,7 +326,7 @@ def check_sampling(nominal_plant: MultibodyPlant, params: RdacParams,
         0.0 if phi2 == 0.0 else phi2 / xi_min)
     k_a = float(np.max(params.per_joint("k_a", n)))
     inv_omega_sum = 1.0 / params.omega_r + 1.0 / params.omega_u
-    remedy = bool(sampling_remedy)
+    remedy = sampling_remedy_mode(sampling_remedy, who)
     delay = bool(computation_delay)
     m0, mt = along.inertia_min, along.true_inertia_min
 
@@ -338,10 +356,12 @@ def check_sampling(nominal_plant: MultibodyPlant, params: RdacParams,
 
     warning = None
     if not stable:
-        if remedy:
+        if remedy is not None:
+            what = ("dead zone" if remedy == "dead_zone"
+                    else "boundary layer")
             warning = (
                 f"the sampled loop at h = {h * 1e3:g} ms is unstable even "
-                f"with its boundary layer: the PD part alone has discrete "
+                f"with its {what}: the PD part alone has discrete "
                 f"gain h k_a / λ_min(M₀) = {pd:.3g} (λ_min(M₀) = {m:.3g} "
                 f"kg m² at t = {along.times[index]:g} s). Remedy: sample "
                 f"faster (h ≤ {max_period * 1e3:.3g} ms) or lower k_a")
@@ -351,8 +371,9 @@ def check_sampling(nominal_plant: MultibodyPlant, params: RdacParams,
                 f"(discrete gain {paper:.3g} > {2.0 if not delay else 1.0:g})"
                 " and its bounds feed on "
                 f"the chattering (adaptation loop gain {loop:.3g} > 1): "
-                "â, b̂ will run away. Remedy: keep the sampling-aware "
-                "boundary layer (sampling_remedy=True, the default), or "
+                "â, b̂ will run away. Remedy: keep the sampled law's "
+                "remedy (sampling_remedy=True, the default: the dead zone "
+                "of the adaptation), or "
                 f"sample faster (h ≤ {max_period * 1e3:.3g} ms), or raise "
                 "ω_r, ω_u")
     return SamplingCheck(

@@ -33,6 +33,7 @@ from .events import (Derate, Impact, Payload, Restart,
 from .closed_loop import (ClosedLoopLog, default_simulator_config,
                           make_controller, simulate_closed_loop)
 from .feedforward import NominalFeedforwardTable
+from .law import sampling_remedy_mode
 from .params import RdacParams
 from .robots import (Mismatch, ModelNotFoundError, load_plant,
                      load_true_plant, models_path, resolve_model)
@@ -212,14 +213,16 @@ class ControllerConfig:
     ``sample_period`` > 0 samples an RDAC kind at that period (0:
     continuous); ``sliding_bound`` is ρ(‖x_e‖) = Σ_j ρ_j ‖x_e‖^j of the
     sliding-mode baseline and ``sliding_boundary_layer`` its ε (0: the
-    discontinuous law, stiff in continuous time)."""
+    discontinuous law, stiff in continuous time). ``sampling_remedy``
+    (sampled RDAC): true (the default remedy), false (the paper's law), or
+    a name of :data:`rsdac_drake.law.SAMPLING_REMEDIES`."""
 
     kind: str = "rdac"
     name: str = ""
     gains: Optional[Gains] = None
     sample_period: float = 0.0
     computation_delay: bool = False
-    sampling_remedy: bool = True
+    sampling_remedy: Union[bool, str] = True
     feedforward_table: bool = False
     sliding_bound: List[float] = dataclasses.field(
         default_factory=lambda: [30.0])
@@ -573,6 +576,11 @@ def validate_scenario(scenario: Scenario) -> None:
                  "unique name")
         if config.sample_period < 0:
             fail(f"controllers[{index}].sample_period", "must be >= 0")
+        try:
+            sampling_remedy_mode(config.sampling_remedy)
+        except ValueError as error:
+            fail(f"controllers[{index}].sampling_remedy",
+                 "must be " + str(error).split(" must be ", 1)[1])
         adaptation = config.slotine_li
         for key, positive in (("gamma", True), ("sigma", False),
                               ("box", False)):

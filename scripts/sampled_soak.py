@@ -1,17 +1,21 @@
 """Soak the sampled RDAC controller: an hour (by default) at 1 kHz.
 
     python scripts/sampled_soak.py [--duration S] [--period H]
-                                   [--paper-law] [--robot NAME ...]
+                                   [--remedy NAME | --paper-law]
+                                   [--robot NAME ...]
 
 Robots: ``two_link`` (the demo set-up), ``iiwa14`` (the iiwa14_payload
 scenario's arm, trajectory and uncertainty) and ``light_arm`` (the unseen
 three-link arm with a light last link of tests/light_arm.py, with the
 gains of issue 10). For each it prints, per window of ``--window`` seconds,
-the largest ‖e‖ and the largest adaptive bound, and at the end whether the
-bounds settled (the largest over the last third within 10 % of the largest
-over the first third). ``--paper-law`` runs ``sampling_remedy=False``.
-Not part of the test suite: an hour at 1 kHz is about half an hour of CPU
-per robot (the two-link arm: 265 s of CPU for 600 s, on a loaded machine).
+the largest ‖e‖ and the largest adaptive bound, and at the end the largest
+‖e‖ over the first and the last ``--window`` and the largest bound over the
+first and the last third, and whether the bounds settled (the largest over
+the last third within 10 % of the largest over the first third; exit
+status 1 if not). ``--remedy`` picks the sampled law's remedy (default
+``true``, the default remedy; ``dead_zone``, ``boundary_layer``);
+``--paper-law`` runs ``sampling_remedy=False``. Not part of the test
+suite: an hour at 1 kHz is 10 to 20 minutes of CPU per robot.
 """
 
 import argparse
@@ -62,9 +66,13 @@ def main(argv=None) -> int:
     parser.add_argument("--period", type=float, default=1e-3)
     parser.add_argument("--window", type=float, default=300.0)
     parser.add_argument("--paper-law", action="store_true")
+    parser.add_argument("--remedy", default="true",
+                        choices=("true", "dead_zone", "boundary_layer"))
     parser.add_argument("--robot", action="append",
                         choices=("two_link", "iiwa14", "light_arm"))
     args = parser.parse_args(argv)
+    remedy = (False if args.paper_law else
+              True if args.remedy == "true" else args.remedy)
     settled_all = True
     with tempfile.TemporaryDirectory() as folder:
         for (name, nominal_url, true_url, params, trajectory,
@@ -74,12 +82,14 @@ def main(argv=None) -> int:
             nominal = load_plant(nominal_url)
             check = check_sampling(
                 nominal, params, args.period, trajectory,
-                sampling_remedy=not args.paper_law, duration=60.0,
+                sampling_remedy=remedy, duration=60.0,
                 true_plant=load_plant(true_url), uncertainty=make_unc())
             print(f"{name}: {check.summary()}", flush=True)
             controller = RobustAdaptiveController(
                 nominal, params, sample_period=args.period,
-                sampling_remedy=not args.paper_law)
+                sampling_remedy=remedy)
+            print(f"  sampling_remedy = {controller.sampling_remedy_mode}",
+                  flush=True)
             start = time.process_time()
             log = simulate_closed_loop(
                 true_url, controller, trajectory, duration=args.duration,
@@ -99,6 +109,10 @@ def main(argv=None) -> int:
             third = log.t[-1] / 3.0
             first = gains[log.t <= third].max()
             last = gains[log.t >= 2.0 * third].max()
+            early = e[log.t < args.window].max()
+            late = e[log.t >= log.t[-1] - args.window].max()
+            print(f"  max ‖e‖ first {args.window:g} s {early:.4f} rad, "
+                  f"last {args.window:g} s {late:.4f} rad", flush=True)
             settled = not log.diverged and last <= 1.1 * first
             settled_all &= settled
             print(f"  {name}: {'settled' if settled else 'NOT settled'} "

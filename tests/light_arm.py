@@ -51,15 +51,21 @@ def _joint(i: int, parent: str, offset: float, damping: float,
   </transmission>"""
 
 
-def arm_urdf(name: str, scale: float = 1.0, damping: float = 0.0,
-             rotor_inertia: float = ROTOR_INERTIA) -> str:
+def arm_urdf(name: str, scale=1.0, damping: float = 0.0,
+             rotor_inertia: float = ROTOR_INERTIA, masses=MASSES,
+             lengths=LENGTHS) -> str:
+    """A planar vertical arm of uniform rods; ``scale`` multiplies each
+    link's mass and inertia (a number, or one per link)."""
+    scales = ([float(scale)] * len(masses) if isinstance(scale, (int, float))
+              else [float(x) for x in scale])
     body = ['<?xml version="1.0"?>', f'<robot name="{name}" xmlns:drake="http://drake.mit.edu">',
             '  <link name="base"/>',
             '  <joint name="weld" type="fixed"><parent link="world"/>'
             '<child link="base"/></joint>']
     parent, offset = "base", 0.0
-    for i, (mass, length) in enumerate(zip(MASSES, LENGTHS), start=1):
-        body.append(_link(i, scale * mass, length))
+    for i, (mass, length, k) in enumerate(zip(masses, lengths, scales),
+                                          start=1):
+        body.append(_link(i, k * mass, length))
         body.append(_joint(i, parent, offset, damping, rotor_inertia))
         parent, offset = f"link{i}", length
     body.append("</robot>")
@@ -81,3 +87,29 @@ def write_light_arm(folder, scale: float = 1.6,
     true.write_text(arm_urdf("arm3_true", scale, damping=0.1,
                              rotor_inertia=rotor_inertia))
     return nominal.resolve().as_uri(), true.resolve().as_uri()
+
+
+FOUR_LINK_MASSES = (3.5, 2.5, 1.0, 0.25)
+FOUR_LINK_LENGTHS = (0.5, 0.45, 0.35, 0.3)
+FOUR_LINK_SCALES = (1.2, 1.4, 1.7, 2.0)
+FOUR_LINK_ROTOR_INERTIA = 2.0e-5  # reflected: 900 × 2e-5 = 0.018 kg m²
+
+
+def write_four_link_arm(folder):
+    """A second unseen arm: four links, the true arm's mass distributed
+    differently from the model's (each link heavier by
+    :data:`FOUR_LINK_SCALES`, the distal ones most), smaller reflected
+    rotor inertias (0.018 kg m²). Writes arm4_nominal.urdf and
+    arm4_true.urdf; returns their file:// URLs (nominal, true)."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    urls = []
+    for name, scale, damping in (("arm4_nominal", 1.0, 0.0),
+                                 ("arm4_true", FOUR_LINK_SCALES, 0.1)):
+        path = folder / f"{name}.urdf"
+        path.write_text(arm_urdf(name, scale, damping=damping,
+                                 rotor_inertia=FOUR_LINK_ROTOR_INERTIA,
+                                 masses=FOUR_LINK_MASSES,
+                                 lengths=FOUR_LINK_LENGTHS))
+        urls.append(path.resolve().as_uri())
+    return tuple(urls)

@@ -18,7 +18,8 @@ from rsdac_drake.controller import (ControllerPorts, actuation_inverse,
                                     check_nominal_plant, eval_finite_inputs)
 from rsdac_drake.dynamics import ManipulatorDynamics
 from rsdac_drake.feedforward import NominalFeedforwardTable
-from rsdac_drake.law import (adaptation_rate, regressor_powers, robust_term,
+from rsdac_drake.law import (adaptation_rate, chatter_dead_zone,
+                             sampling_remedy_mode, regressor_powers, robust_term,
                              sampled_loop_gain, sampled_robust_torque,
                              tracking_signals)
 from rsdac_drake.params import RdacParams
@@ -176,8 +177,9 @@ class ReferenceRdac(ControllerPorts, LeafSystem):
                 "one-sample delay is defined for the sampled controller)")
         self._sample_period = sample_period
         # The sampling-aware boundary layer (docs/sampled.md): sampled only.
-        self._sampling_remedy = (sample_period is not None
-                                 and bool(sampling_remedy))
+        mode = sampling_remedy_mode(sampling_remedy)
+        self._remedy = mode if sample_period is not None else None
+        self._sampling_remedy = self._remedy is not None
         self._loop_gain = sampled_loop_gain(computation_delay)
         self._computation_delay = bool(computation_delay)
         self._plant = nominal_plant
@@ -368,7 +370,7 @@ class ReferenceRdac(ControllerPorts, LeafSystem):
         phi_u = float(R[3:] @ b_hat)
         if self._use_robust_term:
             xi = self._params.xi(t)
-            if self._sampling_remedy:
+            if self._remedy == "boundary_layer":
                 # Eq. (9) with ξ_i = max(ξ, h Φ̂² / max(ρ m_i − h k_a,
                 # ρ m_i / 2)) along each eigen-direction m_i of M₀(q_d,k).
                 if M0 is None:
@@ -421,6 +423,20 @@ class ReferenceRdac(ControllerPorts, LeafSystem):
             discrete_state.get_mutable_vector(2).SetFromVector(
                 sol.generalized_force)
 
+    def _drive(self, context, sol) -> np.ndarray:
+        """R ‖e_s,k‖, or with the dead zone R max(0, ‖e_s,k‖ − δ_k)."""
+        e_s_norm = math.sqrt(sol.e_s @ sol.e_s)
+        if (self._remedy != "dead_zone" or not self._use_robust_term
+                or e_s_norm == 0.0):
+            return sol.R_e_s
+        n = self._n
+        previous = context.get_discrete_state(1).value()[3 * n:4 * n]
+        R = sol.R_e_s / e_s_norm
+        delta = chatter_dead_zone(sol.e_s, previous, sol.phi_hat[0],
+                                  sol.phi_hat[1], R, self._omega,
+                                  self._computation_delay)
+        return R * max(0.0, e_s_norm - delta)
+
     def _sample(self, context, discrete_state):
         """One sample: compute T_k, hold it, advance [â, b̂] by one period."""
         sol = self._solution.Eval(context)
@@ -428,7 +444,7 @@ class ReferenceRdac(ControllerPorts, LeafSystem):
         state = np.concatenate([a_hat, b_hat])
         discrete_state.get_mutable_vector(0).SetFromVector(
             self._decay * state
-            + (1.0 - self._decay) * sol.R_e_s / self._omega)
+            + (1.0 - self._decay) * self._drive(context, sol) / self._omega)
         if self._computation_delay:
             discrete_state.get_mutable_vector(2).SetFromVector(
                 context.get_discrete_state(1).value()[:self._n])

@@ -199,40 +199,46 @@ def test_table_pinned_to_reference(robot, mode, two_link, iiwa):
                        f"{robot} {mode} t={t}")
 
 
-@pytest.mark.parametrize("remedy", [True, False], ids=["remedy", "paper"])
+@pytest.mark.parametrize("remedy", [True, "boundary_layer", False],
+                         ids=["dead_zone", "boundary_layer", "paper"])
 @pytest.mark.parametrize("delay", [False, True])
 @pytest.mark.parametrize("robot", ["two_link", "iiwa"])
 def test_sampled_pinned_to_reference(robot, delay, remedy, two_link, iiwa):
     """The initialization event's held values and three periodic updates
     (exact discrete [â, b̂], the held sample, the delayed torque), online
-    and with the table, with the sampling-aware boundary layer (the
-    default) and without it (the paper's law sampled as is)."""
+    and with the table, with each remedy of the sampled law (the dead zone
+    is the default) and without one (the paper's law sampled as is). The
+    inputs change between samples, so that e_s jumps and the dead zone
+    acts."""
     plant = {"two_link": two_link, "iiwa": iiwa}[robot]
     n = plant.num_velocities()
     traj = _sinusoid(n)
     table = NominalFeedforwardTable.from_trajectory(
         plant, traj, np.linspace(0.0, 1.0, 11))
     rng = np.random.default_rng(30 + n + int(delay))
+    acted = 0
     for feedforward, mode in ((None, "boundary_layer"), (table, "continuous"),
                               (None, "discontinuous")):
         params = _params(n, mode)
         new, c_new, old, c_old = _pair(
             plant, params, feedforward=feedforward, sample_period=2e-3,
             computation_delay=delay, sampling_remedy=remedy)
-        assert new.sampling_remedy == remedy
+        assert new.sampling_remedy == (remedy is not False)
+        paper = RobustAdaptiveController(
+            plant, params, feedforward=feedforward, sample_period=2e-3,
+            computation_delay=delay, sampling_remedy=False)
+        c_paper = paper.CreateDefaultContext()
         case = _random_case(rng, n, 2, traj, 0.25)
-        # Large bounds, so that the remedy raises ξ along light directions.
-        case = case[:4] + (30.0 * case[4], 30.0 * case[5])
-        for system, context in ((new, c_new), (old, c_old)):
+        # Large bounds, so that the boundary layer raises ξ along light
+        # directions; small ones, so that the dead zone's allowance
+        # L* Φ̂ / S is below the jumps of e_s.
+        scale = 0.1 if remedy is True else 30.0
+        case = case[:4] + (scale * case[4], scale * case[5])
+        for system, context in ((new, c_new), (old, c_old),
+                                (paper, c_paper)):
             _fix(system, context, *case)
             system.ExecuteInitializationEvents(context)
-        if remedy:  # it did: the paper's sampled law differs
-            paper = RobustAdaptiveController(
-                plant, params, feedforward=feedforward, sample_period=2e-3,
-                computation_delay=delay, sampling_remedy=False)
-            c_paper = paper.CreateDefaultContext()
-            _fix(paper, c_paper, *case)
-            paper.ExecuteInitializationEvents(c_paper)
+        if remedy == "boundary_layer":  # it acts: the torque differs
             assert not np.allclose(
                 paper.GetOutputPort("robust_torque").Eval(c_paper),
                 new.GetOutputPort("robust_torque").Eval(c_new), rtol=1e-3)
@@ -241,19 +247,29 @@ def test_sampled_pinned_to_reference(robot, delay, remedy, two_link, iiwa):
                            _outputs(old, c_old, derivatives=False),
                            f"{robot} sample {step}")
             updates = [system.EvalUniquePeriodicDiscreteUpdate(context)
-                       for system, context in ((new, c_new), (old, c_old))]
+                       for system, context in ((new, c_new), (old, c_old),
+                                               (paper, c_paper))]
             assert c_new.num_discrete_state_groups() == (3 if delay else 2)
             for group in range(c_new.num_discrete_state_groups()):
                 expected = updates[1].get_vector(group).CopyToVector()
                 np.testing.assert_allclose(
                     updates[0].get_vector(group).CopyToVector(), expected,
                     rtol=PIN, atol=PIN * max(1.0, np.abs(expected).max()))
-            for update, context in zip(updates, (c_new, c_old)):
+            gains = [u.get_vector(0).CopyToVector() for u in updates]
+            if remedy is True and step > 0:  # the dead zone acts: [â, b̂]
+                assert np.all(gains[0] <= gains[2]), (gains[0], gains[2])
+                acted += bool(np.any(gains[0] < gains[2]))
+            elif remedy is not True:  # the paper's adaptation
+                np.testing.assert_allclose(gains[0], gains[2], rtol=PIN)
+            for update, context in zip(updates, (c_new, c_old, c_paper)):
                 context.SetDiscreteState(update)
-            # New inputs for the next sample, the same in both.
+            # New inputs for the next sample, the same in all three (e_s
+            # jumps, so the dead zone acts).
             case = _random_case(rng, n, 2, traj, 0.25 + 2e-3 * (step + 1))
-            for system, context in ((new, c_new), (old, c_old)):
+            for system, context in ((new, c_new), (old, c_old),
+                                    (paper, c_paper)):
                 _fix(system, context, *case[:4])
+    assert acted >= (4 if remedy is True else 0), acted
 
 
 def test_damped_and_sprung_nominal_plants(tmp_path):

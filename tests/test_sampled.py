@@ -40,18 +40,20 @@ def test_converges_to_the_continuous_controller_at_first_order(setup,
     # Zero-order hold of the torque and of R‖e_s‖ is a first-order
     # discretization: the error against the continuous law halves with h.
     # The paper's sampled law (sampling_remedy=False) shows it at every h;
-    # the sampling-aware boundary layer adds an O(h) raise of ξ that
-    # vanishes below some h (here 0.25 ms), so with it the error falls at
-    # least as fast, and from there on the two are the same law.
+    # the default remedy's dead zone removes an O(h) part of ‖e_s,k‖ from
+    # the adaptation, so with it the error falls at least as fast, and the
+    # two sampled laws approach each other at first order too.
     params = RdacParams()
     reference = _run(setup, nominal, params, 0.5)
     periods = [4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4]
-    errors = {}
-    for remedy in (False, True):
-        errors[remedy] = np.array([
-            np.max(np.abs(_run(setup, nominal, params, 0.5, sample_period=h,
-                               sampling_remedy=remedy).q - reference.q))
-            for h in periods])
+    runs = {remedy: [_run(setup, nominal, params, 0.5, sample_period=h,
+                          sampling_remedy=remedy).q for h in periods]
+            for remedy in (False, True)}
+    errors = {remedy: np.array([np.max(np.abs(q - reference.q))
+                                for q in runs[remedy]])
+              for remedy in runs}
+    gaps = np.array([np.max(np.abs(a - b))
+                     for a, b in zip(runs[True], runs[False])])
     paper_rates = np.log2(errors[False][:-1] / errors[False][1:])
     assert np.all(paper_rates > 0.8) and np.all(paper_rates < 1.25), \
         paper_rates
@@ -61,7 +63,9 @@ def test_converges_to_the_continuous_controller_at_first_order(setup,
     # O(h): error / h stays bounded as h shrinks.
     assert np.all(errors[True] / np.array(periods)
                   <= errors[True][0] / periods[0] * 1.01)
-    assert errors[True][-1] == errors[False][-1]
+    gap_rates = np.log2(gaps[:-1] / gaps[1:])
+    assert np.all(gap_rates > 0.8), gap_rates
+    assert gaps[-1] < 0.5 * errors[False][-1]
 
 
 def test_discontinuous_law_runs_at_fixed_cost_and_tracks(setup, nominal):
@@ -100,10 +104,15 @@ def test_chattering_grows_as_the_period_shrinks(setup, nominal):
     assert tv[0] < tv[1] < tv[2]
     assert tv[2] > 1.6 * tv[0]
     # The sampling-aware boundary layer removes the switching: at 1 ms the
-    # torque varies more than ten times less.
+    # torque varies more than ten times less. The default remedy, the dead
+    # zone, keeps the paper's torque law and so its switching.
     smooth = _total_variation(_run(setup, nominal, params, 1.0,
-                                   log_period=5e-4, sample_period=1e-3).tau)
+                                   log_period=5e-4, sample_period=1e-3,
+                                   sampling_remedy="boundary_layer").tau)
     assert smooth < tv[2] / 10
+    default = _total_variation(_run(setup, nominal, params, 1.0,
+                                    log_period=5e-4, sample_period=1e-3).tau)
+    assert default > tv[2] / 2
 
 
 def _stepped_diagram(setup, nominal, **kwargs):
@@ -208,6 +217,9 @@ def test_adaptation_update_is_the_exact_solution_over_one_period(nominal):
                                                        np.r_[q_d, v_d])
     controller.get_input_port_desired_acceleration().FixValue(
         context, np.zeros(2))
+    # (As a simulation does: the held sample is e_s itself, so e_s has not
+    # jumped and the default remedy's dead zone removes nothing.)
+    controller.ExecuteInitializationEvents(context)
     update = controller.EvalUniquePeriodicDiscreteUpdate(context)
     mu = params.mu
     e, e_dot = q - q_d, v - v_d

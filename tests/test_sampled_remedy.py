@@ -1,7 +1,11 @@
-"""The sampling-aware boundary layer of the sampled controller, and the
-design rules before a run (check_sampling, check_stiffness), on an unseen
-three-link arm with a light last link (tests/light_arm.py)."""
+"""The sampled law's remedies (the dead zone of the adaptation, the default,
+and the sampling-aware boundary layer), and the design rules before a run
+(check_sampling, check_stiffness), on two unseen arms: a three-link arm
+with a light last link and a four-link arm whose true mass distribution
+differs from its model's (tests/light_arm.py)."""
 
+import dataclasses
+import math
 import time
 
 import numpy as np
@@ -12,10 +16,13 @@ from rsdac_drake import (RdacParams, RobustAdaptiveController,
                          check_sampling, check_stiffness, load_plant,
                          simulate_closed_loop)
 from rsdac_drake.demo import two_link_setup
-from rsdac_drake.law import (robust_term, sampled_loop_gain,
-                             sampled_robust_torque, sampling_boundary_layer)
+from rsdac_drake.law import (DEFAULT_SAMPLING_REMEDY, SAMPLING_REMEDIES,
+                             chatter_dead_zone, chatter_loop_gain,
+                             chatter_scale, dead_zone_drive, robust_term,
+                             sampled_loop_gain, sampled_robust_torque,
+                             sampling_boundary_layer, sampling_remedy_mode)
 
-from light_arm import write_light_arm
+from light_arm import write_four_link_arm, write_light_arm
 
 # The gains of the review that found the run-away (issue 10).
 PARAMS = RdacParams(mu=4.0, k_a=30.0, lambda_r=10.0, lambda_u=10.0,
@@ -128,6 +135,124 @@ def test_sampled_robust_torque_per_inertia_direction():
                           + robust_term(phi_u, e_s, norm, 10.0))
 
 
+def test_chatter_dead_zone_against_a_hand_computation():
+    # δ = max(0, κ ‖e_s,k − e_s,k−1‖ − L* Φ̂ / Σ R_j²/ω_j), term by term.
+    e_s = np.array([0.03, -0.02, 0.01])
+    previous = np.array([-0.025, 0.02, 0.0])
+    R = np.array([1.0, 0.1, 0.01, 1.0, 0.1, 0.01])
+    omega = np.array([0.01] * 3 + [0.02] * 3)
+    phi_r, phi_u = 4.0, 3.0
+    jump = math.sqrt(0.055 ** 2 + 0.04 ** 2 + 0.01 ** 2)
+    spread = 1.0101 / 0.01 + 1.0101 / 0.02
+    for delay, kappa, cap in ((False, 0.5, 0.25), (True, 1.0, 0.0)):
+        assert chatter_scale(delay) == kappa
+        assert chatter_loop_gain(delay) == cap
+        expected = max(0.0, kappa * jump - cap * 7.0 / spread)
+        assert chatter_dead_zone(e_s, previous, phi_r, phi_u, R, omega,
+                                 delay) == pytest.approx(expected, rel=1e-12)
+    # Large bounds leave room for the chattering: no dead zone.
+    assert chatter_dead_zone(e_s, previous, 400.0, 300.0, R, omega) == 0.0
+    # A smooth e_s (no jump) passes untouched.
+    assert chatter_dead_zone(e_s, e_s, phi_r, phi_u, R, omega) == 0.0
+    assert dead_zone_drive(0.05, 0.02) == pytest.approx(0.03)
+    assert dead_zone_drive(0.05, 0.08) == 0.0
+
+
+def test_chatter_dead_zone_vanishes_as_h_goes_to_0():
+    # A smooth e_s(t) sampled at h changes by about h ‖ė_s‖ per sample, so
+    # δ_k ≤ κ h max ‖ė_s‖ → 0 (first order), the law → the paper's.
+    def e_s(t):
+        return np.array([0.05 * math.sin(3.0 * t), 0.02 * math.cos(5.0 * t)])
+    R, omega = np.ones(4), np.full(4, 0.005)
+    worst = []
+    for h in (4e-3, 2e-3, 1e-3, 5e-4):
+        worst.append(max(chatter_dead_zone(e_s(t), e_s(t - h), 1e-3, 1e-3,
+                                           R, omega)
+                         for t in np.arange(h, 2.0, h)))
+        assert worst[-1] <= 0.5 * h * math.hypot(0.15, 0.1) * (1 + 1e-9)
+    assert np.all(np.diff(np.log2(worst)) < -0.9), worst
+
+
+def _one_joint_adaptive(dead_zone, m, omega, h=1e-3, k_a=30.0, lam=10.0,
+                        xi=1e-3, duration=30.0):
+    """One joint, the paper's sampled law with one bound φ̂ (R = [1]) and an
+    uncertainty d(t) = 5 + 2 sin t, plant and law written out here:
+    s_{k+1} = s_k + (h/m)(d_k − T_k), φ̂ by the exact discretization of
+    dφ̂/dt = λ (r − ω φ̂), r = |s_k| or its dead-zoned value."""
+    s = s_previous = 0.05
+    phi = 1.0
+    decay = math.exp(-lam * omega * h)
+    times, bounds, errors = [], [], []
+    for k in range(int(round(duration / h))):
+        t = k * h
+        torque = k_a * s + phi * phi * s / (abs(s) * phi + xi)
+        drive = abs(s)
+        if dead_zone and drive > 0.0:
+            drive = dead_zone_drive(drive, chatter_dead_zone(
+                np.array([s]), np.array([s_previous]), phi, 0.0,
+                np.array([1.0]), np.array([omega])))
+        phi = decay * phi + (1.0 - decay) * drive / omega
+        s_previous, s = s, s + h / m * (5.0 + 2.0 * math.sin(t) - torque)
+        times.append(t), bounds.append(phi), errors.append(s)
+    return np.array(times), np.array(bounds), np.array(errors)
+
+
+def test_dead_zone_breaks_the_one_joint_chattering_loop():
+    # docs/sampled.md: a sampled relay of size φ̂ keeps a cycle of about
+    # h φ̂ / (2m) in s; at the σ-leakage level φ̂ ≈ |s| / ω it feeds itself
+    # with the loop gain L = h / (2 m ω). L = 2: the paper's bound runs
+    # away; the dead zone's settles.
+    t, paper, _ = _one_joint_adaptive(False, m=0.05, omega=0.005)
+    _, remedied, s = _one_joint_adaptive(True, m=0.05, omega=0.005)
+    first, last = t < 10.0, t >= 20.0
+    assert paper[last].max() > 3.0 * paper[first].max()
+    assert remedied[last].max() < 1.2 * remedied[first].max()
+    assert np.sqrt(np.mean(s[t >= 5.0] ** 2)) < 0.1
+    # L = 0.5: nothing to remove beyond what the leakage absorbs (L* Φ̂/S
+    # covers it): the dead zone leaves the paper's law as it is.
+    _, paper, s_paper = _one_joint_adaptive(False, m=0.05, omega=0.02)
+    _, remedied, s = _one_joint_adaptive(True, m=0.05, omega=0.02)
+    np.testing.assert_allclose(remedied, paper, rtol=1e-3)
+
+
+def test_remedy_flag_values(arm):
+    nominal = arm[0]
+    assert DEFAULT_SAMPLING_REMEDY == "dead_zone"
+    assert set(SAMPLING_REMEDIES) == {"dead_zone", "boundary_layer"}
+    assert sampling_remedy_mode(True) == "dead_zone"
+    assert sampling_remedy_mode(False) is None
+    for value, mode in ((True, "dead_zone"), ("dead_zone", "dead_zone"),
+                        ("boundary_layer", "boundary_layer"), (False, None)):
+        controller = RobustAdaptiveController(nominal, PARAMS,
+                                              sample_period=1e-3,
+                                              sampling_remedy=value)
+        assert controller.sampling_remedy_mode == mode
+        assert controller.sampling_remedy == (mode is not None)
+    for bad in ("deadzone", None, 1, "True"):
+        with pytest.raises(ValueError, match="sampling_remedy must be"):
+            RobustAdaptiveController(nominal, PARAMS, sample_period=1e-3,
+                                     sampling_remedy=bad)
+        with pytest.raises(ValueError, match="sampling_remedy must be"):
+            check_sampling(nominal, PARAMS, 1e-3, TRAJECTORY,
+                           sampling_remedy=bad)
+
+
+def test_scenario_key_sampling_remedy(tmp_path):
+    from rsdac_drake.scenarios import ScenarioError, load_scenario
+    path = _scenario_yaml(tmp_path, "[{kind: rdac, name: a, sample_period: "
+                          "0.001, sampling_remedy: boundary_layer}, "
+                          "{kind: rdac, name: b, sample_period: 0.001}, "
+                          "{kind: rdac, name: c, sample_period: 0.001, "
+                          "sampling_remedy: false}]")
+    remedies = [c.sampling_remedy for c in load_scenario(path).controllers]
+    assert remedies == ["boundary_layer", True, False]
+    bad = _scenario_yaml(tmp_path / "bad", "[{kind: rdac, sample_period: "
+                         "0.001, sampling_remedy: dead-zone}]")
+    with pytest.raises(ScenarioError,
+                       match=r"controllers\[0\]\.sampling_remedy.*dead_zone"):
+        load_scenario(bad)
+
+
 def test_remedy_flag_and_continuous_law(arm):
     nominal = arm[0]
     assert RobustAdaptiveController(nominal, PARAMS,
@@ -143,8 +268,9 @@ def test_remedy_flag_and_continuous_law(arm):
 # ---------------------------------------------------------------------------
 def test_remedy_keeps_the_light_arm_bounded_for_60_s_at_1_khz(arm):
     # The bound stated in docs/sampled.md: ‖e‖ ≤ 0.06 rad after 5 s (the
-    # run keeps about 0.04), and the bounds [â, b̂] settle: their largest
-    # value over the last 20 s is within 0.5 of that over the first 20 s.
+    # run keeps about 0.042), and the bounds [â, b̂] settle: their largest
+    # value over the last 20 s is within 0.5 of that over the first 20 s
+    # (9.09 and 9.11). The default remedy, the dead zone.
     start = time.process_time()
     log = _run(arm, 60.0, 1e-3, True)
     cpu = time.process_time() - start
@@ -157,6 +283,9 @@ def test_remedy_keeps_the_light_arm_bounded_for_60_s_at_1_khz(arm):
     last = np.max(gains[log.t >= 40.0])
     assert last <= first + 0.5, (first, last)
     assert np.all(np.isfinite(gains))
+    # The paper's torque (the dead zone changes only the adaptation): it
+    # still chatters, but its bounds stay an order below the run-away's.
+    assert np.max(gains) < 12.0
     print(f"60 s at 1 kHz: {cpu:.1f} s of CPU, max gain {first:.2f} then "
           f"{last:.2f}")
 
@@ -169,6 +298,57 @@ def test_papers_law_runs_away_on_the_light_arm_at_1_khz(arm):
     assert log.diverged
     assert log.t[-1] < 25.0
     assert np.max(log.diagnostics["adaptive_state"]) > 50.0
+
+
+FOUR_LINK_TRAJECTORY = SinusoidalTrajectory(
+    q0=[0.3, 0.2, -0.4, 0.3], amplitude=[0.4, 0.5, 0.6, 0.7],
+    frequency=[0.15, 0.25, 0.35, 0.5])
+
+
+@pytest.fixture(scope="module")
+def four_link(tmp_path_factory):
+    nominal_url, true_url = write_four_link_arm(
+        tmp_path_factory.mktemp("arm4"))
+    return load_plant(nominal_url), true_url, load_plant(true_url)
+
+
+def _run_four_link(four_link, duration, remedy):
+    nominal, true_url, _ = four_link
+    controller = RobustAdaptiveController(nominal, PARAMS, sample_period=1e-3,
+                                          sampling_remedy=remedy)
+    return simulate_closed_loop(
+        true_url, controller, FOUR_LINK_TRAJECTORY, duration=duration,
+        uncertainty=UnstructuredUncertainty(4, viscous=0.3, coulomb=0.5),
+        initial_error=[0.05, -0.05, 0.05, -0.05], log_period=4e-3,
+        error_cap=3.0)
+
+
+def test_remedy_on_a_second_unseen_arm_at_1_khz(four_link):
+    # Four links, the true arm 1.2 to 2 times heavier link by link (the
+    # distal ones most), the same gains: here the PD part alone has the
+    # discrete gain h k_a / λ_min(M₀) ≈ 1.4 in the lightest direction, so
+    # the dead zone's safety net (the boundary layer there) is engaged.
+    # The bound stated in docs/sampled.md: ‖e‖ ≤ 0.08 rad after 5 s (the
+    # run keeps about 0.056), the largest bound over the last 10 s within
+    # 2 of that over the first 10 s (9.3, then 10.7).
+    log = _run_four_link(four_link, 30.0, True)
+    assert not log.diverged
+    late = log.t >= 5.0
+    assert np.max(np.linalg.norm(log.e[late], axis=1)) < 0.08
+    gains = log.diagnostics["adaptive_state"]
+    first = np.max(gains[log.t <= 10.0])
+    last = np.max(gains[log.t >= 20.0])
+    assert last <= first + 2.0, (first, last)
+    # The paper's law leaves the error cap within two seconds.
+    paper = _run_four_link(four_link, 5.0, False)
+    assert paper.diverged and paper.t[-1] < 3.0
+    nominal, _, true = four_link
+    check = check_sampling(nominal, PARAMS, 1e-3, FOUR_LINK_TRAJECTORY,
+                           duration=30.0, true_plant=true)
+    assert check.stable and check.pd_gain > 1.0, check.summary()
+    assert not check_sampling(nominal, PARAMS, 1e-3, FOUR_LINK_TRAJECTORY,
+                              duration=30.0, true_plant=true,
+                              sampling_remedy=False).stable
 
 
 # ---------------------------------------------------------------------------

@@ -261,21 +261,29 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
             at sample k only from sample k + 1 on (one-sample delay, as a
             real control loop has). ``generalized_force`` and ``actuation``
             are delayed; the diagnostic outputs show sample k's values.
-        sampling_remedy: with ``sample_period`` (default True), the
-            sampling-aware boundary layer, a deviation from the paper made
-            for sampling (docs/sampled.md): along each eigen-direction m_i
-            of M₀(q_d,k) = V diag(m_i) Vᵀ, ξ is raised to
+        sampling_remedy: with ``sample_period``, the remedy of the sampled
+            law, a deviation from the paper made for sampling
+            (docs/sampled.md). True (the default) or ``"dead_zone"``: the
+            paper's torque (eq. 9), and eqs. (7), (8) driven by
+            R max(0, ‖e_s,k‖ − δ_k) instead of R ‖e_s,k‖, where
+            δ_k = max(0, κ ‖e_s,k − e_s,k−1‖ − L* (φ̂_r + φ̂_u) / S_k),
+            S_k = Σ_j R_j²/ω_j, κ = ½ and L* = ¼ (κ = 1, L* = 0 with
+            ``computation_delay``): the chattering the sampling causes
+            (measured sample to sample) can raise the bounds only with a
+            loop gain ≤ L* < 1, so they cannot run away on it; along the
+            inertia directions where the PD part alone overshoots
+            (h k_a > ρ m_i, m_i the eigenvalues of M₀(q_d,k), ρ = 1, ½ with
+            a delay) the boundary layer below is its safety net.
+            ``"boundary_layer"``: ξ raised along each eigen-direction of
+            M₀(q_d,k) = V diag(m_i) Vᵀ to
             ξ_i = max(ξ(t_k), h (φ̂_r² + φ̂_u²) / max(ρ m_i − h k_a,
-            ρ m_i/2)) (k_a its largest value; ρ = 1, ½ with
-            ``computation_delay``), and
-            T^r = −V diag(g_i) Vᵀ e_s, g_i = Σ φ̂² / (‖e_s‖ φ̂ + ξ_i).
-            The sampled loop's discrete gain h (k_a + φ̂²/ξ)/m then stays
-            ≤ ρ: it does not chatter, and the bounds cannot feed on their
-            own chattering and run away. The raise is O(h) and vanishes
-            as h → 0 (then T^r is eq. (9) bit for bit). False: the paper's
-            law sampled as is. Ignored by the continuous law. M₀(q_d,k)
-            comes from the table, or from ``ManipulatorDynamics`` (Python)
-            at the samples.
+            ρ m_i/2)) (k_a its largest value),
+            T^r = −V diag(g_i) Vᵀ e_s, g_i = Σ φ̂² / (‖e_s‖ φ̂ + ξ_i): the
+            loop's discrete gain stays ≤ ρ and it does not chatter. Both
+            are O(h) and vanish as h → 0. False: the paper's law sampled
+            as is. Ignored by the continuous law. M₀(q_d,k) comes from the
+            table, or from ``ManipulatorDynamics`` (Python) at the samples.
+            Any other value raises ValueError.
 
     State (all in the RobustTerm): continuous [â (3), b̂ (p + 1)] by
     default. Sampled: discrete group 0 = [â, b̂]; group 1 = the held sample

@@ -112,19 +112,11 @@ class ReferenceRdac(ControllerPorts, LeafSystem):
             at sample k only from sample k + 1 on (one-sample delay, as a
             real control loop has). ``generalized_force`` and ``actuation``
             are delayed; the diagnostic outputs show sample k's values.
-        sampling_remedy: with ``sample_period`` (default True), the
-            sampling-aware boundary layer, a deviation from the paper made
-            for sampling (docs/sampled.md): along each eigen-direction m_i
-            of M₀(q_d,k) = V diag(m_i) Vᵀ, ξ is raised to
-            ξ_i = max(ξ(t_k), h (φ̂_r² + φ̂_u²) / max(ρ m_i − h k_a,
-            ρ m_i/2)) (k_a its largest value; ρ = 1, ½ with
-            ``computation_delay``), and
-            T^r = −V diag(g_i) Vᵀ e_s, g_i = Σ φ̂² / (‖e_s‖ φ̂ + ξ_i).
-            The sampled loop's discrete gain h (k_a + φ̂²/ξ)/m then stays
-            ≤ ρ: it does not chatter, and the bounds cannot feed on their
-            own chattering and run away. The raise is O(h) and vanishes
-            as h → 0 (then T^r is eq. (9) bit for bit). False: the paper's
-            law sampled as is. Ignored by the continuous law.
+        sampling_remedy: as RobustAdaptiveController's: True (the
+            default) or "dead_zone" for the dead zone of the adaptation
+            (with the boundary layer as its safety net where
+            h k_a > ρ λ_min(M₀)), "boundary_layer", or False for the
+            paper's law sampled as is (docs/sampled.md).
 
     State: continuous [â (3), b̂ (p + 1)] by default. Sampled: discrete group
     0 = [â, b̂]; group 1 = the held sample [T, T^n, T^r, e_s, φ̂_r, φ̂_u]
@@ -145,7 +137,7 @@ class ReferenceRdac(ControllerPorts, LeafSystem):
                  use_robust_term: bool = True,
                  sample_period: float | None = None,
                  computation_delay: bool = False,
-                 sampling_remedy: bool = True):
+                 sampling_remedy: bool | str = True):
         super().__init__()
         who = "RobustAdaptiveController"
         if not isinstance(params, RdacParams):
@@ -370,14 +362,19 @@ class ReferenceRdac(ControllerPorts, LeafSystem):
         phi_u = float(R[3:] @ b_hat)
         if self._use_robust_term:
             xi = self._params.xi(t)
-            if self._remedy == "boundary_layer":
+            if M0 is None and self._remedy is not None:
+                M0 = sol.dynamics.mass_matrix(q_d)
+            net = (self._remedy == "dead_zone"
+                   and self._sample_period * self._k_a_max
+                   > self._loop_gain * np.linalg.eigvalsh(M0)[0])
+            if self._remedy == "boundary_layer" or net:
                 # Eq. (9) with ξ_i = max(ξ, h Φ̂² / max(ρ m_i − h k_a,
-                # ρ m_i / 2)) along each eigen-direction m_i of M₀(q_d,k).
-                if M0 is None:
-                    M0 = sol.dynamics.mass_matrix(q_d)
+                # ρ m_i / 2)) along each eigen-direction m_i of M₀(q_d,k)
+                # (the dead zone's safety net: only where h k_a > ρ m_i).
                 T_r = sampled_robust_torque(
                     phi_r, phi_u, s.e_s, e_s_norm, xi, self._sample_period,
-                    self._k_a_max, M0, self._loop_gain)
+                    self._k_a_max, M0, self._loop_gain,
+                    self._loop_gain if net else None)
             else:
                 T_r = (robust_term(phi_r, s.e_s, e_s_norm, xi)
                        + robust_term(phi_u, s.e_s, e_s_norm, xi))

@@ -217,9 +217,17 @@ def test_sampled_pinned_to_reference(robot, delay, remedy, two_link, iiwa):
         plant, traj, np.linspace(0.0, 1.0, 11))
     rng = np.random.default_rng(30 + n + int(delay))
     acted = 0
-    for feedforward, mode in ((None, "boundary_layer"), (table, "continuous"),
-                              (None, "discontinuous")):
-        params = _params(n, mode)
+    # A k_a with which the PD part alone overshoots (h k_a > ρ λ_min(M₀)):
+    # the dead zone's safety net, the boundary layer, acts there.
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, traj.eval(0.25)[0])
+    k_a_net = 1.5 * np.linalg.eigvalsh(plant.CalcMassMatrix(context))[0] / (
+        2e-3 * (0.5 if delay else 1.0))
+    for feedforward, mode, k_a in (
+            (None, "boundary_layer", None), (table, "continuous", None),
+            (None, "discontinuous", None), (None, "boundary_layer", k_a_net)):
+        params = _params(n, mode) if k_a is None else _params(n, mode,
+                                                              k_a=k_a)
         new, c_new, old, c_old = _pair(
             plant, params, feedforward=feedforward, sample_period=2e-3,
             computation_delay=delay, sampling_remedy=remedy)
@@ -232,13 +240,15 @@ def test_sampled_pinned_to_reference(robot, delay, remedy, two_link, iiwa):
         # Large bounds, so that the boundary layer raises ξ along light
         # directions; small ones, so that the dead zone's allowance
         # L* Φ̂ / S is below the jumps of e_s.
-        scale = 0.1 if remedy is True else 30.0
+        scale = 0.1 if remedy is True and k_a is None else 30.0
         case = case[:4] + (scale * case[4], scale * case[5])
         for system, context in ((new, c_new), (old, c_old),
                                 (paper, c_paper)):
             _fix(system, context, *case)
             system.ExecuteInitializationEvents(context)
-        if remedy == "boundary_layer":  # it acts: the torque differs
+        if remedy == "boundary_layer" or (remedy is True
+                                          and k_a is not None):
+            # The boundary layer (or the safety net) acts: T^r differs.
             assert not np.allclose(
                 paper.GetOutputPort("robust_torque").Eval(c_paper),
                 new.GetOutputPort("robust_torque").Eval(c_new), rtol=1e-3)

@@ -128,6 +128,27 @@ def test_sampled_robust_torque_per_inertia_direction():
                                                             norm, xi)
     assert np.linalg.norm(T) <= np.linalg.norm(paper) * (1 + 1e-12)
     assert np.linalg.norm(T) <= phi_r + phi_u
+    # The dead zone's safety net: only the directions where the PD part
+    # alone overshoots (h k_a > g* m_i) get the wider layer.
+    k_a_net = 1.2 * m[1] / h  # above m_0 and m_1, below m_2
+    assert h * k_a_net < m[2]
+    T = sampled_robust_torque(phi_r, phi_u, e_s, norm, xi, h, k_a_net, M0,
+                              pd_gain_threshold=1.0)
+    expected = np.zeros(3)
+    for i in range(3):
+        layer = xi
+        if h * k_a_net > m[i]:
+            layer = max(xi, h * (phi_r ** 2 + phi_u ** 2)
+                        / max(m[i] - h * k_a_net, m[i] / 2))
+        g = (phi_r ** 2 / (norm * phi_r + layer)
+             + phi_u ** 2 / (norm * phi_u + layer))
+        expected -= g * (V[:, i] @ e_s) * V[:, i]
+    np.testing.assert_allclose(T, expected, rtol=1e-12, atol=1e-14)
+    # ξ = 0 (the signum law) in the directions left alone: still finite,
+    # and 0 at e_s = 0.
+    T = sampled_robust_torque(phi_r, phi_u, np.zeros(3), 0.0, 0.0, h,
+                              k_a_net, M0, pd_gain_threshold=1.0)
+    assert np.array_equal(T, np.zeros(3))
     # Where no direction is raised it is eq. (9), bit for bit.
     heavy = M0 + 10.0 * np.eye(3)
     T = sampled_robust_torque(phi_r, phi_u, e_s, norm, 10.0, h, k_a, heavy)

@@ -23,7 +23,7 @@ the three-link arm of tests/light_arm.py with the gains of issue 10;
 ``four_link_1ms`` (30 s): the four-link arm of tests/light_arm.py with the
 same gains; the shipped scenarios' sampled RDAC controllers
 (``xi_continuous``, ``xi_discontinuous``, ``recipe_minimum_jerk``, their own
-durations); ``demo_two_link``, ``demo_iiwa14``: the demo set-ups sampled at
+durations, or ``--scenario-duration``); ``demo_two_link``, ``demo_iiwa14``: the demo set-ups sampled at
 1 kHz, 4 s, RMS over the second half (as scripts/benchmark.py's closed-loop
 table). About 4 minutes of CPU for everything.
 """
@@ -126,6 +126,9 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--variant", action="append", choices=VARIANTS)
     parser.add_argument("--case", action="append", choices=CASES)
+    parser.add_argument("--scenario-duration", type=float, default=None,
+                        help="run the scenario cases this long (s) instead "
+                        "of their own duration")
     args = parser.parse_args(argv)
     variants = args.variant or VARIANTS
     cases = args.case or CASES
@@ -170,6 +173,9 @@ def main(argv=None) -> int:
                 scenario = dataclasses.replace(scenario, controllers=[
                     dataclasses.replace(c, sampling_remedy=remedy)
                     for c in configs])
+                if args.scenario_duration:
+                    scenario = dataclasses.replace(
+                        scenario, duration=args.scenario_duration)
                 logs = run_scenario(scenario, warn=lambda message: None)
                 for label, log in logs.items():
                     _row(variant, f"{case}/{label}", log,

@@ -281,8 +281,8 @@ def _bounded(log, setup, e_max):
 def test_delayed_loop_runs_away_only_with_the_papers_law(setup, nominal):
     # docs/sampled.md: with a one-sample delay the paper's sampled law
     # chatters and the chattering feeds the adaptation: ω = 0.005 runs away,
-    # ω = 0.02 stays bounded. The sampling-aware boundary layer (the
-    # default) keeps the default ω = 0.005 bounded.
+    # ω = 0.02 stays bounded. The default remedy (the dead zone, κ = 1 and
+    # L* = 0 with a delay) keeps the default ω = 0.005 bounded.
     def run(omega, remedy):
         controller = RobustAdaptiveController(
             nominal, RdacParams(xi_alpha=0.0, omega_r=omega, omega_u=omega),

@@ -559,3 +559,41 @@ def test_check_stiffness_of_a_stiff_pd_part(tmp_path):
     sampled = check_sampling(nominal, RdacParams(), 1e-3, TRAJECTORY,
                              duration=10.0)
     assert not sampled.stable and sampled.max_sample_period < 2e-4
+
+
+# ---------------------------------------------------------------------------
+# The shipped set-ups: the default keeps the paper's tracking where the
+# paper's law is not running away (docs/sampled.md, "What was tried")
+# ---------------------------------------------------------------------------
+def test_default_remedy_keeps_the_tracking_of_shipped_set_ups():
+    from rsdac_drake.demo import iiwa_params, iiwa_setup
+    from rsdac_drake.metrics import rms_error
+    from rsdac_drake.scenarios import (load_scenario, run_scenario,
+                                       scenarios_path)
+    # The demo set-ups at 1 kHz, 4 s, RMS over the second half (as
+    # scripts/benchmark.py's closed-loop table): equal to 1 %.
+    for setup, params in ((two_link_setup(), RdacParams()),
+                          (iiwa_setup(), iiwa_params())):
+        nominal = load_plant(setup.robot.nominal_url)
+        rms = {}
+        for remedy in (False, True):
+            log = simulate_closed_loop(
+                setup.robot.true_url,
+                RobustAdaptiveController(nominal, params, sample_period=1e-3,
+                                         sampling_remedy=remedy),
+                setup.trajectory, duration=4.0,
+                uncertainty=setup.make_uncertainty(),
+                initial_error=setup.initial_error, log_period=1e-2)
+            rms[remedy] = rms_error(log.t, log.e, 2.0)
+        assert rms[True] == pytest.approx(rms[False], rel=0.01), rms
+    # A shipped sampled scenario, as shipped: within 10 % (8.7 % measured).
+    scenario = load_scenario(scenarios_path()
+                             / "two_link_recipe_minimum_jerk.yaml")
+    config = next(c for c in scenario.controllers if c.label == "rdac_1khz")
+    runs = {}
+    for remedy in (False, True):
+        one = dataclasses.replace(scenario, controllers=[
+            dataclasses.replace(config, sampling_remedy=remedy)])
+        log = run_scenario(one, warn=lambda message: None)["rdac_1khz"]
+        runs[remedy] = rms_error(log.t, log.e, scenario.settle_time)
+    assert runs[True] <= 1.10 * runs[False], runs

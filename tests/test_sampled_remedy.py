@@ -265,8 +265,15 @@ def test_scenario_key_sampling_remedy(tmp_path):
                           "{kind: rdac, name: b, sample_period: 0.001}, "
                           "{kind: rdac, name: c, sample_period: 0.001, "
                           "sampling_remedy: false}]")
-    remedies = [c.sampling_remedy for c in load_scenario(path).controllers]
+    scenario = load_scenario(path)
+    remedies = [c.sampling_remedy for c in scenario.controllers]
     assert remedies == ["boundary_layer", True, False]
+    # A run's dump (results/scenario.yaml) reads back the same.
+    from pydrake.common.yaml import yaml_dump_typed
+    again = tmp_path / "again.yaml"
+    again.write_text(yaml_dump_typed(scenario))
+    assert [c.sampling_remedy for c in load_scenario(again).controllers] \
+        == remedies
     bad = _scenario_yaml(tmp_path / "bad", "[{kind: rdac, sample_period: "
                          "0.001, sampling_remedy: dead-zone}]")
     with pytest.raises(ScenarioError,

@@ -7,7 +7,9 @@
 Robots: ``two_link`` (the demo set-up), ``iiwa14`` (the iiwa14_payload
 scenario's arm, trajectory and uncertainty) and ``light_arm`` (the unseen
 three-link arm with a light last link of tests/light_arm.py, with the
-gains of issue 10). For each it prints, per window of ``--window`` seconds,
+gains of issue 10) and ``four_link`` (the four-link arm of the same file,
+the same gains; its PD part alone overshoots at 1 kHz, so the default
+remedy's safety net acts). For each it prints, per window of ``--window`` seconds,
 the largest ‖e‖ and the largest adaptive bound, and at the end the largest
 ‖e‖ over the first and the last ``--window`` and the largest bound over the
 first and the last third, and whether the bounds settled (the largest over
@@ -34,7 +36,7 @@ from rsdac_drake.scenarios import (load_scenario, make_trajectory,
                                    make_uncertainty, scenarios_path)
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from light_arm import write_light_arm  # noqa: E402
+from light_arm import write_four_link_arm, write_light_arm  # noqa: E402
 
 
 def _set_ups(folder):
@@ -58,6 +60,15 @@ def _set_ups(folder):
                                 frequency=[0.2, 0.3, 0.45]),
            lambda: UnstructuredUncertainty(3, viscous=0.3, coulomb=0.5),
            [0.05, -0.05, 0.05])
+    nominal_url, true_url = write_four_link_arm(Path(folder) / "arm4")
+    yield ("four_link", nominal_url, true_url,
+           RdacParams(mu=4.0, k_a=30.0, lambda_r=10.0, lambda_u=10.0,
+                      omega_r=0.01, omega_u=0.01, p=2, xi_alpha=0.05),
+           SinusoidalTrajectory(q0=[0.3, 0.2, -0.4, 0.3],
+                                amplitude=[0.4, 0.5, 0.6, 0.7],
+                                frequency=[0.15, 0.25, 0.35, 0.5]),
+           lambda: UnstructuredUncertainty(4, viscous=0.3, coulomb=0.5),
+           [0.05, -0.05, 0.05, -0.05])
 
 
 def main(argv=None) -> int:
@@ -69,7 +80,8 @@ def main(argv=None) -> int:
     parser.add_argument("--remedy", default="true",
                         choices=("true", "dead_zone", "boundary_layer"))
     parser.add_argument("--robot", action="append",
-                        choices=("two_link", "iiwa14", "light_arm"))
+                        choices=("two_link", "iiwa14", "light_arm",
+                                 "four_link"))
     args = parser.parse_args(argv)
     remedy = (False if args.paper_law else
               True if args.remedy == "true" else args.remedy)

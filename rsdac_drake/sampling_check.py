@@ -18,9 +18,10 @@ discrete gain h (k_a + Φ̂²/ξ) / m (the paper's law chatters above 2), the
 gain of the chattering-adaptation loop h (1/ω_r + 1/ω_u) / (2 m) (the bounds
 run away above 1), and what the sampled controller's remedy leaves of
 them: the dead zone (the default) caps the adaptation loop's gain at
-L* < 1, so only the PD part's gain h k_a / m decides; the sampling-aware
-boundary layer caps the torque loop's gain. :func:`check_stiffness` computes the
-continuous law's stiffness (k_a + Φ̂²/ξ) / m, the rate an explicit
+L* < 1, so the PD part's gain h k_a / m decides (and where that alone
+overshoots, the gain its safety net, the boundary layer, leaves); the
+sampling-aware boundary layer caps the torque loop's gain.
+:func:`check_stiffness` computes the continuous law's stiffness (k_a + Φ̂²/ξ) / m, the rate an explicit
 integrator must resolve. Each returns a verdict and, outside the safe
 region, a warning that names the remedy.
 """

@@ -26,8 +26,9 @@ from .dynamics import ManipulatorDynamics
 from .feedforward import NominalFeedforwardTable
 from .law import sampling_remedy_mode
 from .params import RdacParams
-from .robust_term import (CHECKED, CHECKED_INPUTS, DIAGNOSTICS, GUARD,
-                          SIGNALS, TORQUE_AND_DRIVE, RobustTerm)
+from .robust_term import (APPLIED_TORQUE, CHECKED, CHECKED_INPUTS,
+                          DIAGNOSTICS, GUARD, HELD_SAMPLE, SIGNALS,
+                          TORQUE_AND_DRIVE, RobustTerm, inertia_on_grid)
 
 
 def check_nominal_plant(plant, who: str) -> None:
@@ -416,7 +417,12 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
             sampling_remedy=self._sampling_remedy_mode,
             k_a_max=float(np.max(k_a)), nominal_plant=nominal_plant,
             inertia_table=(None if feedforward is None
-                           else (lambda t: feedforward.eval(t)[0]))))
+                           else (lambda t: feedforward.eval(t)[0])),
+            # The table's q_d is known now: M₀'s eigen-decomposition at
+            # every sample instant, once, instead of one per sample.
+            inertia_grid=(inertia_on_grid(feedforward, sample_period)
+                          if feedforward is not None
+                          and self._sampling_remedy else None)))
         self._leaf = leaf
         assert leaf.num_adaptive_states == m
 
@@ -503,8 +509,30 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
                         leaf.GetInputPort(SIGNALS))
 
         if sampled:
-            for name in OUTPUTS:
-                builder.ExportOutput(leaf.GetOutputPort(name), name)
+            # The held group [T, T^n, T^r, e_s, φ̂] split by a C++
+            # Demultiplexer: reading an output runs no Python.
+            held = builder.AddSystem(Demultiplexer([n, n, n, n, 2]))
+            held.set_name("held_sample")
+            builder.Connect(leaf.GetOutputPort(HELD_SAMPLE),
+                            held.get_input_port())
+            T = (leaf.GetOutputPort(APPLIED_TORQUE) if computation_delay
+                 else held.get_output_port(0))
+            builder.ExportOutput(T, "generalized_force")
+            if B_inv is None:
+                builder.ExportOutput(T, "actuation")
+            else:
+                actuation = builder.AddSystem(MatrixGain(B_inv))
+                actuation.set_name("actuation")
+                builder.Connect(T, actuation.get_input_port())
+                builder.ExportOutput(actuation.get_output_port(),
+                                     "actuation")
+            held_rows = {"nominal_torque": 1, "robust_torque": 2,
+                         "sliding_variable": 3, "bound_estimates": 4}
+            for name in DIAGNOSTICS:
+                builder.ExportOutput(held.get_output_port(held_rows[name]),
+                                     name)
+            builder.ExportOutput(leaf.GetOutputPort("adaptive_state"),
+                                 "adaptive_state")
         else:
             both = leaf.GetOutputPort(TORQUE_AND_DRIVE)
             builder.Connect(both, self._adaptation.get_input_port())

@@ -240,8 +240,9 @@ def sampling_boundary_layer(xi: float, phi_r: float, phi_u: float,
 
 def sampled_robust_torque(phi_r: float, phi_u: float, e_s: np.ndarray,
                           e_s_norm: float, xi: float, sample_period: float,
-                          k_a_max: float, M0: np.ndarray,
+                          k_a_max: float, M0: np.ndarray | None,
                           loop_gain: float = 1.0,
+                          eigen: tuple | None = None,
                           pd_gain_threshold: float | None = None
                           ) -> np.ndarray:
     """T^r of the sampled law with the sampling-aware boundary layer.
@@ -260,13 +261,17 @@ def sampled_robust_torque(phi_r: float, phi_u: float, e_s: np.ndarray,
     paper's gain. ‖T^r‖ ≤ φ̂_r + φ̂_u as in eq. (9), since each g_i ≤ the
     paper's φ̂_r²/(‖e_s‖ φ̂_r + ξ) + … and ≤ (φ̂_r + φ̂_u)/‖e_s‖.
 
+    ``eigen`` = (m, V), ``np.linalg.eigh(M0)`` computed already (e.g.
+    tabulated along a known trajectory), saves the decomposition; ``M0``
+    may then be None.
+
     With ``pd_gain_threshold`` = g*, only the directions whose PD part alone
     has the discrete gain h k_a / m_i > g* get the wider layer (the dead
     zone's safety net, :func:`chatter_dead_zone`); the others keep ξ.
     """
     paper = (robust_term(phi_r, e_s, e_s_norm, xi)
              + robust_term(phi_u, e_s, e_s_norm, xi))
-    m, V = np.linalg.eigh(M0)
+    m, V = np.linalg.eigh(M0) if eigen is None else eigen
     xi_i = sampling_boundary_layer(xi, phi_r, phi_u, sample_period, k_a_max,
                                    m, loop_gain)
     if pd_gain_threshold is not None:

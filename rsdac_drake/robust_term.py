@@ -29,7 +29,8 @@ import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import (BasicVector, DiscreteStateIndex,
+                                       LeafSystem, ValueProducer)
 
 from .dynamics import ManipulatorDynamics
 from .law import (chatter_dead_zone, dead_zone_drive, sampled_loop_gain,
@@ -62,6 +63,14 @@ Diagram hands to a C++ block that aborts the process on a non-finite value
 finite sum of the controller's inputs would not exclude an overflow in
 the error signals)."""
 
+HELD_SAMPLE = "held_sample"
+"""Name of the sampled law's output of its held sample, discrete group 1:
+[T, T^n, T^r, e_s (n each), φ̂_r, φ̂_u] (4n + 2)."""
+
+APPLIED_TORQUE = "applied_torque"
+"""Name of the sampled law's output of the applied torque with
+``computation_delay`` (discrete group 2, n)."""
+
 CHECKED_INPUTS = ("estimated_state", "desired_state", "desired_acceleration")
 
 DIAGNOSTICS = ("sliding_variable", "nominal_torque", "robust_torque",
@@ -79,12 +88,12 @@ class RobustTerm(LeafSystem):
     - signals               ([T^n, e_s, e, ė (, ĝ)]; 4n (+ m))
     output_ports:
     - torque_and_drive      ([T, R ‖e_s‖]; n + m; continuous law only)
-    - generalized_force     (T; n; sampled law only)
-    - actuation             (B⁻¹ T; n; sampled law only)
-    - sliding_variable      (e_s; n)
-    - nominal_torque        (T^n; n)
-    - robust_torque         (T^r; n)
-    - bound_estimates       ([φ̂_r, φ̂_u]; 2)
+    - sliding_variable      (e_s; n; continuous law only)
+    - nominal_torque        (T^n; n; continuous law only)
+    - robust_torque         (T^r; n; continuous law only)
+    - bound_estimates       ([φ̂_r, φ̂_u]; 2; continuous law only)
+    - held_sample           ([T, T^n, T^r, e_s, φ̂_r, φ̂_u]; 4n + 2; sampled)
+    - applied_torque        (T of the previous sample; n; sampled, delay)
     - adaptive_state        ([â, b̂]; m = 3 + p + 1; sampled law only)
     @endsystem
 
@@ -116,9 +125,11 @@ class RobustTerm(LeafSystem):
 
     An initialization event fills the held values with the sample at the
     initial state. With ``computation_delay``, group 2 is the applied torque
-    (sample k's torque applied from t_{k+1} on). Outputs are then held
-    values only (no direct feedthrough), so the Diagram's C++ blocks feeding
-    ``signals`` are evaluated at the samples only.
+    (sample k's torque applied from t_{k+1} on). Outputs are then the held
+    groups themselves (C++ state output ports: no Python runs when they are
+    read, and no direct feedthrough), so the Diagram's C++ blocks feeding
+    ``signals`` are evaluated at the samples only, and one Python call per
+    sample (the update event) is all the law costs.
 
     Args:
         n: number of joints.
@@ -141,6 +152,11 @@ class RobustTerm(LeafSystem):
             t ↦ M₀) if given, else from ``nominal_plant``
             (ManipulatorDynamics, one plant context per system context).
         k_a_max: the largest per-joint k_a (for the remedy).
+        inertia_grid: with ``inertia_table``, the eigen-decomposition of
+            M₀ on the sample grid, ``(k_first, m, V)`` as
+            :func:`inertia_on_grid` gives it: a sample at
+            t = k h exactly on the grid reads them instead of decomposing
+            M₀ (any other time computes them).
     """
 
     def __init__(self, n: int, params: RdacParams, *,
@@ -154,7 +170,8 @@ class RobustTerm(LeafSystem):
                  sampling_remedy: str | None = None,
                  k_a_max: float = 0.0,
                  nominal_plant=None,
-                 inertia_table=None):
+                 inertia_table=None,
+                 inertia_grid=None):
         super().__init__()
         self.set_name("robust_term")
         self._n = n
@@ -247,6 +264,9 @@ class RobustTerm(LeafSystem):
                         ManipulatorDynamics(nominal_plant)),
                     calc=lambda context, value: None),
                 prerequisites_of_calc={self.nothing_ticket()})
+        # M₀'s eigen-decomposition on the sample grid t_k = k h, tabulated
+        # when the table is known ((k_first, m, V)), else None.
+        self._inertia_grid = inertia_grid
         self.DeclareDiscreteState(BasicVector(self.initial_state))
         self.DeclareDiscreteState(BasicVector(np.zeros(4 * n + 2)))
         if self._computation_delay:
@@ -254,28 +274,20 @@ class RobustTerm(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(sample_period, 0.0,
                                                 self._sample)
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize_held)
-        # The leakage factors e^{-λωh} of the exact discretization.
-        self._decay = np.exp(-self._gamma * self._omega * sample_period)
-        held = {"generalized_force": (1, slice(0, n)),
-                "actuation": (1, slice(0, n)),
-                "nominal_torque": (1, slice(n, 2 * n)),
-                "robust_torque": (1, slice(2 * n, 3 * n)),
-                "sliding_variable": (1, slice(3 * n, 4 * n)),
-                "bound_estimates": (1, slice(4 * n, 4 * n + 2)),
-                "adaptive_state": (0, slice(0, m))}
+        # The leakage factors e^{-λωh} of the exact discretization, and
+        # (1 - e^{-λωh}) / ω, as Python floats (one sample's update is six
+        # multiply-adds: cheaper in floats than in numpy).
+        decay = np.exp(-self._gamma * self._omega * sample_period)
+        self._decay = decay
+        self._decay_list = decay.tolist()
+        self._gain_list = ((1.0 - decay) / self._omega).tolist()
+        # The held values leave through C++ state output ports (no Python
+        # runs when the plant or a logger reads them); the Diagram splits
+        # them with a Demultiplexer.
+        self.DeclareStateOutputPort(HELD_SAMPLE, DiscreteStateIndex(1))
+        self.DeclareStateOutputPort("adaptive_state", DiscreteStateIndex(0))
         if self._computation_delay:
-            held["generalized_force"] = held["actuation"] = (2, slice(0, n))
-        for name in ("generalized_force", "actuation") + DIAGNOSTICS + (
-                "adaptive_state",):
-            group, rows = held[name]
-            B = self._B_inv if name == "actuation" else None
-
-            def calc(context, output, group=group, rows=rows, B=B):
-                value = context.get_discrete_state(group).value()[rows]
-                output.SetFromVector(value if B is None else B @ value)
-            self.DeclareVectorOutputPort(
-                name, BasicVector(rows.stop - rows.start), calc,
-                prerequisites_of_calc={self.xd_ticket()})
+            self.DeclareStateOutputPort(APPLIED_TORQUE, DiscreteStateIndex(2))
 
     # ---- the law ----------------------------------------------------------
     @property
@@ -299,6 +311,19 @@ class RobustTerm(LeafSystem):
                     f"{value}; check the system that drives it (no torque "
                     "is computed from NaN or inf)")
 
+    def _fail_large_inputs(self, checked):
+        """Raises RuntimeError for finite inputs whose sum of squares
+        overflows (some |value| above about 1.3e154): the nominal model's
+        inputs, linear in them, could overflow too, and Drake's inverse
+        dynamics abort the process on the non-finite state that would reach
+        them. Below that, with the controller's gains, they cannot."""
+        largest = float(np.max(np.abs(checked)))
+        raise RuntimeError(
+            f"{WHO}: the inputs are finite but far too large (max |value| = "
+            f"{largest:.3g}; at most about 1e154 is accepted): the nominal "
+            "model's inputs computed from them could overflow (no torque is "
+            "computed from them)")
+
     def _fail(self, context, signals):
         """Raises RuntimeError naming what is not finite (slow path)."""
         self._fail_inputs(self._checked.Eval(context))
@@ -320,8 +345,9 @@ class RobustTerm(LeafSystem):
 
     def _law(self, context, xi: float | None = None) -> tuple:
         """The law at ``context``: (y, gain, signals, φ̂_r, φ̂_u, drive, ĝ)
-        with y = [T, drive], T^r = -gain e_s, signals = [T^n, e_s, e, ė,
-        ...] and drive = [R_r, R_u] ‖e_s‖ (a list of m floats). ``xi``
+        with y = [T, drive] (a list of n + m floats), T^r = -gain e_s,
+        signals = [T^n, e_s, e, ė, ...] (the port's array) and drive =
+        [R_r, R_u] ‖e_s‖ (a list of m floats). ``xi``
         overrides ξ(t) (a sampled law may use its own). Raises RuntimeError, naming the
         culprit, unless every input, ĝ, T and the drive are finite.
 
@@ -341,8 +367,12 @@ class RobustTerm(LeafSystem):
                     "over the whole run")
         if self._check_inputs_first:
             checked = self._checked.Eval(context)
-            if not math.isfinite(checked.sum()):
+            # Not finite for a NaN or inf, and for some |u| > 1.3e154, far
+            # below what could overflow the model's inputs (inverse
+            # dynamics abort the process on a non-finite state).
+            if not math.isfinite(checked.dot(checked)):
                 self._fail_inputs(checked)
+                self._fail_large_inputs(checked)
         signals = self._signals.Eval(context)
         n = self._n
         values = signals.tolist()
@@ -352,7 +382,6 @@ class RobustTerm(LeafSystem):
         else:
             state = signals[4 * n:]
             g = values[4 * n:]
-        e_s = signals[n:2 * n]
         e_s_norm = math.hypot(*values[n:2 * n])
         x = math.hypot(*values[2 * n:4 * n])  # ‖x_e‖
         # ‖e_s‖ ‖x_e‖^k for k = 0 .. max(2, p): the drive R ‖e_s‖ of (7), (8).
@@ -377,13 +406,13 @@ class RobustTerm(LeafSystem):
             denominator = e_s_norm * phi_u + xi
             if denominator != 0.0:
                 gain += phi_u * phi_u / denominator
-            T = signals[:n] - gain * e_s
+            y = [a - gain * b for a, b in zip(values[:n], values[n:2 * n])]
         else:
-            T = signals[:n]
+            y = values[:n]
+        y += drive
         # T carries T^n (all inputs) and e_s; the drive carries ‖x_e‖; φ̂
         # carries ĝ: a non-finite value anywhere makes this sum non-finite.
-        y = np.concatenate((T, drive))
-        if not math.isfinite(y.sum() + phi_r + phi_u):
+        if not math.isfinite(sum(y) + phi_r + phi_u):
             self._fail(context, signals)
         return y, gain, signals, phi_r, phi_u, drive, state
 
@@ -495,6 +524,27 @@ class RobustTerm(LeafSystem):
                 np.array([phi_r, phi_u]))
 
     # ---- sampled mode -----------------------------------------------------
+    def _inertia(self, context, t: float) -> "SampleInertia":
+        """M₀(q_d,k) at the sample instant t, as far as the law asks for it
+        (:class:`SampleInertia`): from the grid tabulated with the table
+        when t = k h is on it, else from the table at t, else online from
+        the nominal plant at q_d (``checked``, already evaluated and
+        checked by then)."""
+        grid = self._inertia_grid
+        if grid is not None:
+            h = self._sample_period
+            k = round(t / h)
+            i = k - grid[0]
+            # Drake's periodic event times are exactly k h.
+            if 0 <= i < grid[1].shape[0] and k * h == t:
+                return SampleInertia(eigen=(grid[1][i], grid[2][i]),
+                                     source=(self._inertia_table, t))
+        if self._inertia_table is not None:
+            return SampleInertia(self._inertia_table(t))
+        n = self._n
+        q_d = self._checked.Eval(context)[2 * n:3 * n]
+        return SampleInertia(self._dynamics.Eval(context).mass_matrix(q_d))
+
     def _sample_law(self, context) -> tuple:
         """The law at a sample instant t_k (see :meth:`_law`). With the
         dead zone, the drive R ‖e_s,k‖ becomes R max(0, ‖e_s,k‖ − δ_k)
@@ -520,43 +570,62 @@ class RobustTerm(LeafSystem):
             factor = dead_zone_drive(e_s_norm, delta) / e_s_norm
             drive = [factor * value for value in drive]
         t = context.get_time()
-        if self._inertia_table is not None:
-            M0 = self._inertia_table(t)
-        else:
-            q_d = self._checked.Eval(context)[2 * n:3 * n]
-            M0 = self._dynamics.Eval(context).mass_matrix(q_d)
+        inertia = self._inertia(context, t)
         threshold = None
         if not self._boundary_layer:
             # The dead zone's safety net: the boundary layer only along
             # the directions where the PD part alone overshoots.
             threshold = self._loop_gain
             if not (self._sample_period * self._k_a_max
-                    > threshold * smallest_inertia(M0)):
+                    > threshold * inertia.smallest):
                 return y, gain, signals, phi_r, phi_u, drive, state
         e_s = signals[n:2 * n]
         T_r = sampled_robust_torque(phi_r, phi_u, e_s, e_s_norm,
                                     self.xi(t), self._sample_period,
-                                    self._k_a_max, M0, self._loop_gain,
-                                    threshold)
+                                    self._k_a_max, inertia.known_matrix,
+                                    self._loop_gain, eigen=inertia.eigen,
+                                    pd_gain_threshold=threshold)
         y = np.concatenate((signals[:n] + T_r, drive))
         if not math.isfinite(y.sum()):
             self._fail(context, signals)
         return y, gain, signals, phi_r, phi_u, drive, state, T_r
 
-    def _next_adaptive_state(self, law: tuple) -> np.ndarray:
-        """ĝ_{k+1}: the exact solution of (7), (8) over one period."""
-        drive, state = np.array(law[5]), law[6]
-        return self._decay * state + (1.0 - self._decay) * drive / self._omega
+    def _next_adaptive_state(self, law: tuple) -> list:
+        """ĝ_{k+1}: the exact solution of (7), (8) over one period,
+        ĝ_{k+1} = e^{-λωh} ĝ_k + (1 - e^{-λωh}) / ω · R_kᵀ ‖e_s,k‖
+        (in Python floats: six multiply-adds)."""
+        return [d * g + c * r for d, g, c, r in zip(
+            self._decay_list, law[6].tolist(), self._gain_list, law[5])]
+
+    def _held_list(self, law: tuple) -> list:
+        """[T, T^n, T^r, e_s, φ̂_r, φ̂_u] of a :meth:`_sample_law` result,
+        as a list of 4n + 2 floats (one conversion when it is written: to
+        an array first, which nanobind, drake 1.58, takes 2 µs faster than
+        a list)."""
+        y, gain, signals, phi_r, phi_u = law[:5]
+        n = self._n
+        values = signals[:2 * n].tolist()
+        T_n, e_s = values[:n], values[n:]
+        if len(law) > 7:  # the sampled remedy's T^r
+            T_r = law[7].tolist()
+        elif self._use_robust_term:
+            T_r = [-gain * b for b in e_s]
+        else:
+            T_r = [0.0] * n
+        T = y[:n]
+        if not isinstance(T, list):
+            T = T.tolist()
+        return T + T_n + T_r + e_s + [phi_r, phi_u]
 
     def _held_values(self, law: tuple) -> np.ndarray:
-        return np.concatenate(self._diagnostics(law))
+        return np.array(self._held_list(law))
 
     def _initialize_held(self, context, discrete_state):
         """At initialization, hold T(0) (and apply it, with a delay) so the
         robot never sees a zero torque the loop did not compute."""
         law = self._sample_law(context)
         discrete_state.get_mutable_vector(1).SetFromVector(
-            self._held_values(law))
+            np.array(self._held_list(law)))
         if self._computation_delay:
             discrete_state.get_mutable_vector(2).SetFromVector(
                 law[0][:self._n])
@@ -565,9 +634,108 @@ class RobustTerm(LeafSystem):
         """One sample: compute T_k, hold it, advance [â, b̂] by one period."""
         law = self._sample_law(context)
         discrete_state.get_mutable_vector(0).SetFromVector(
-            self._next_adaptive_state(law))
+            np.array(self._next_adaptive_state(law)))
         if self._computation_delay:
             discrete_state.get_mutable_vector(2).SetFromVector(
                 context.get_discrete_state(1).value()[:self._n])
         discrete_state.get_mutable_vector(1).SetFromVector(
-            self._held_values(law))
+            np.array(self._held_list(law)))
+
+
+class SampleInertia:
+    """M₀(q_d,k) at one sample of the sampled law, computed only as far as
+    the law asks for it: ``eigen`` (m, V) = ``np.linalg.eigh(M₀)``,
+    ``eigenvalues`` (ascending), ``smallest`` (λ_min) and ``matrix``.
+    Built from the matrix, or from a tabulated decomposition with
+    ``source`` = (a function t ↦ M₀, t) for the matrix if it is needed."""
+
+    __slots__ = ("_matrix", "_eigen", "_eigenvalues", "_source")
+
+    def __init__(self, matrix=None, eigen=None, source=None):
+        self._matrix = matrix
+        self._eigen = eigen
+        self._eigenvalues = None if eigen is None else eigen[0]
+        self._source = source
+
+    @property
+    def matrix(self) -> np.ndarray:
+        if self._matrix is None:
+            function, t = self._source
+            self._matrix = function(t)
+        return self._matrix
+
+    @property
+    def known_matrix(self) -> np.ndarray | None:
+        """The matrix if it was given or computed, else None (with
+        ``eigen`` tabulated, a law that has the decomposition needs no
+        matrix)."""
+        return self._matrix
+
+    @property
+    def eigen(self) -> tuple:
+        """(m, V): M₀ = V diag(m) Vᵀ, m ascending."""
+        if self._eigen is None:
+            self._eigen = symmetric_eigen(self.matrix)
+            self._eigenvalues = self._eigen[0]
+        return self._eigen
+
+    @property
+    def eigenvalues(self) -> np.ndarray:
+        if self._eigenvalues is None:
+            self._eigenvalues = symmetric_eigen(self.matrix, False)[0]
+        return self._eigenvalues
+
+    @property
+    def smallest(self) -> float:
+        """λ_min(M₀)."""
+        return float(self.eigenvalues[0])
+
+
+_dsyev = None
+
+
+def symmetric_eigen(M: np.ndarray, vectors: bool = True) -> tuple:
+    """(m, V) of a symmetric matrix, m ascending, as ``np.linalg.eigh``
+    (V None without ``vectors``), by LAPACK's ``dsyev`` called directly:
+    for the 7 × 7 inertia of one sample that costs about half of numpy's
+    wrapper (docs/performance.md, "Sampled controller"). Falls back to
+    numpy if LAPACK reports a failure."""
+    global _dsyev
+    if _dsyev is None:  # scipy.linalg takes 0.3 s to import: on first use
+        from scipy.linalg.lapack import dsyev as _dsyev
+    m, V, info = _dsyev(M, compute_v=int(vectors))
+    if info != 0:
+        return np.linalg.eigh(M) if vectors else (np.linalg.eigvalsh(M),
+                                                  None)
+    return m, (V if vectors else None)
+
+
+def inertia_on_grid(table, sample_period: float):
+    """The eigen-decomposition of a feedforward table's M₀ at every sample
+    instant t_k = k h inside its span: (k_first, m (K, n), V (K, n, n)),
+    M₀(t_k) = V_k diag(m_k) V_kᵀ with m_k ascending (``np.linalg.eigh``).
+
+    M₀(t_k) is interpolated as :meth:`NominalFeedforwardTable.eval` does
+    it (the same floating-point operations, so the same matrices), and
+    decomposed once, here, for the whole run. 8 n (n + 1) bytes per
+    sample: 448 kB per simulated second for 7 joints at 1 kHz (4.5 MB
+    for a 10 s table)."""
+    h = float(sample_period)
+    times = table.times
+    first, last = table.time_span
+    k_first = math.ceil(first / h)
+    while k_first * h < first:
+        k_first += 1
+    k_last = math.floor(last / h)
+    while k_last * h > last:
+        k_last -= 1
+    if k_last < k_first:
+        n = table.num_joints
+        return k_first, np.zeros((0, n)), np.zeros((0, n, n))
+    t = np.arange(k_first, k_last + 1) * h
+    j = np.minimum(np.searchsorted(times, t, side="right") - 1,
+                   times.size - 2)
+    w = ((t - times[j]) / (times[j + 1] - times[j]))[:, None, None]
+    M0 = (1.0 - w) * table.M0[j] + w * table.M0[j + 1]
+    m, V = np.linalg.eigh(M0)
+    return k_first, m, V

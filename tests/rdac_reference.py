@@ -374,7 +374,7 @@ class ReferenceRdac(ControllerPorts, LeafSystem):
                 T_r = sampled_robust_torque(
                     phi_r, phi_u, s.e_s, e_s_norm, xi, self._sample_period,
                     self._k_a_max, M0, self._loop_gain,
-                    self._loop_gain if net else None)
+                    pd_gain_threshold=self._loop_gain if net else None)
             else:
                 T_r = (robust_term(phi_r, s.e_s, e_s_norm, xi)
                        + robust_term(phi_u, s.e_s, e_s_norm, xi))

@@ -77,20 +77,25 @@ def test_inertia_on_grid_is_the_table_at_every_sample(iiwa, span):
                                    atol=1e-11)
 
 
+@pytest.mark.parametrize("remedy", ["boundary_layer", True],
+                         ids=["boundary_layer", "default"])
 def test_table_remedy_reads_the_grid_and_matches_the_reference(
-        iiwa, monkeypatch):
+        iiwa, monkeypatch, remedy):
     """At the sample instants t = k h the sampled controller with a table
     decomposes no matrix (the grid has it), and its update equals the
     reference's, which decomposes M₀(t_k) itself, to 1e-9; between
-    samples it falls back to decomposing the table's M₀(t)."""
+    samples it falls back to decomposing the table's M₀(t). The boundary
+    layer needs the decomposition; the default remedy (the dead zone) its
+    λ_min, for its safety net."""
     n, h = 7, 1e-3
     traj = _sinusoid(n)
     table = NominalFeedforwardTable.from_trajectory(
         iiwa, traj, np.linspace(0.0, 0.5, 51))
     params = RdacParams(k_a=50.0)
     new = RobustAdaptiveController(iiwa, params, feedforward=table,
-                                   sample_period=h)
-    old = ReferenceRdac(iiwa, params, feedforward=table, sample_period=h)
+                                   sample_period=h, sampling_remedy=remedy)
+    old = ReferenceRdac(iiwa, params, feedforward=table, sample_period=h,
+                        sampling_remedy=remedy)
     calls = []
     eigen = robust_term.symmetric_eigen
 
@@ -126,7 +131,10 @@ def test_table_remedy_reads_the_grid_and_matches_the_reference(
         paper = -sum(p * p / (np.linalg.norm(e_s) * p + params.xi_alpha)
                      for p in phi) * e_s
         raised += not np.allclose(T_r, paper, rtol=1e-6)
-    assert raised >= 3  # the remedy acted, so M₀'s eigenvectors mattered
+    if remedy == "boundary_layer":
+        assert raised >= 3  # it acted, so M₀'s eigenvectors mattered
+    else:  # the safety net does not act on the iiwa (h k_a / λ_min ≈ 0.04)
+        assert raised == 0
 
 
 def test_sampled_outputs_run_no_python(two_link, monkeypatch):

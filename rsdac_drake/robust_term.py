@@ -34,7 +34,7 @@ from pydrake.systems.framework import (BasicVector, DiscreteStateIndex,
 
 from .dynamics import ManipulatorDynamics
 from .law import (chatter_dead_zone, dead_zone_drive, sampled_loop_gain,
-                  sampled_robust_torque, smallest_inertia)
+                  sampled_robust_torque)
 from .params import RdacParams
 
 WHO = "RobustAdaptiveController"

@@ -68,7 +68,7 @@ FOUR_TRAJECTORY = SinusoidalTrajectory(q0=[0.3, 0.2, -0.4, 0.3],
                                        frequency=[0.15, 0.25, 0.35, 0.5])
 
 ORIGINAL = {"chatter_dead_zone": robust_term.chatter_dead_zone,
-            "smallest_inertia": robust_term.smallest_inertia,
+            "smallest": robust_term.SampleInertia.smallest,
             "chatter_loop_gain": law.chatter_loop_gain}
 
 
@@ -83,14 +83,14 @@ def _install(variant, inertia=None, h=1e-3, k_a=0.0):
     """Sets the library's functions for ``variant``; returns the value of
     sampling_remedy to build the controller with."""
     robust_term.chatter_dead_zone = ORIGINAL["chatter_dead_zone"]
-    robust_term.smallest_inertia = ORIGINAL["smallest_inertia"]
+    robust_term.SampleInertia.smallest = ORIGINAL["smallest"]
     law.chatter_loop_gain = ORIGINAL["chatter_loop_gain"]
     if variant == "paper":
         return False
     if variant == "boundary_layer":
         return "boundary_layer"
-    if variant == "dead_zone_no_net":
-        robust_term.smallest_inertia = lambda M0: np.inf
+    if variant == "dead_zone_no_net":  # λ_min = ∞: the net never acts
+        robust_term.SampleInertia.smallest = property(lambda self: np.inf)
     elif variant == "dead_zone_full":
         law.chatter_loop_gain = lambda delay=False: 0.0
     elif variant == "dead_zone_half":

@@ -24,6 +24,7 @@ from pydrake.systems.primitives import (Demultiplexer, LinearSystem,
 
 from .dynamics import ManipulatorDynamics
 from .feedforward import NominalFeedforwardTable
+from .law import sampling_remedy_mode
 from .params import RdacParams
 from .robust_term import (APPLIED_TORQUE, CHECKED, CHECKED_INPUTS,
                           DIAGNOSTICS, GUARD, HELD_SAMPLE, SIGNALS,
@@ -269,21 +270,29 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
             at sample k only from sample k + 1 on (one-sample delay, as a
             real control loop has). ``generalized_force`` and ``actuation``
             are delayed; the diagnostic outputs show sample k's values.
-        sampling_remedy: with ``sample_period`` (default True), the
-            sampling-aware boundary layer, a deviation from the paper made
-            for sampling (docs/sampled.md): along each eigen-direction m_i
-            of M₀(q_d,k) = V diag(m_i) Vᵀ, ξ is raised to
+        sampling_remedy: with ``sample_period``, the remedy of the sampled
+            law, a deviation from the paper made for sampling
+            (docs/sampled.md). True (the default) or ``"dead_zone"``: the
+            paper's torque (eq. 9), and eqs. (7), (8) driven by
+            R max(0, ‖e_s,k‖ − δ_k) instead of R ‖e_s,k‖, where
+            δ_k = max(0, κ ‖e_s,k − e_s,k−1‖ − L* (φ̂_r + φ̂_u) / S_k),
+            S_k = Σ_j R_j²/ω_j, κ = ½ and L* = ¼ (κ = 1, L* = 0 with
+            ``computation_delay``): the chattering the sampling causes
+            (measured sample to sample) can raise the bounds only with a
+            loop gain ≤ L* < 1, so they cannot run away on it; along the
+            inertia directions where the PD part alone overshoots
+            (h k_a > ρ m_i, m_i the eigenvalues of M₀(q_d,k), ρ = 1, ½ with
+            a delay) the boundary layer below is its safety net.
+            ``"boundary_layer"``: ξ raised along each eigen-direction of
+            M₀(q_d,k) = V diag(m_i) Vᵀ to
             ξ_i = max(ξ(t_k), h (φ̂_r² + φ̂_u²) / max(ρ m_i − h k_a,
-            ρ m_i/2)) (k_a its largest value; ρ = 1, ½ with
-            ``computation_delay``), and
-            T^r = −V diag(g_i) Vᵀ e_s, g_i = Σ φ̂² / (‖e_s‖ φ̂ + ξ_i).
-            The sampled loop's discrete gain h (k_a + φ̂²/ξ)/m then stays
-            ≤ ρ: it does not chatter, and the bounds cannot feed on their
-            own chattering and run away. The raise is O(h) and vanishes
-            as h → 0 (then T^r is eq. (9) bit for bit). False: the paper's
-            law sampled as is. Ignored by the continuous law. M₀(q_d,k)
-            comes from the table, or from ``ManipulatorDynamics`` (Python)
-            at the samples.
+            ρ m_i/2)) (k_a its largest value),
+            T^r = −V diag(g_i) Vᵀ e_s, g_i = Σ φ̂² / (‖e_s‖ φ̂ + ξ_i): the
+            loop's discrete gain stays ≤ ρ and it does not chatter. Both
+            are O(h) and vanish as h → 0. False: the paper's law sampled
+            as is. Ignored by the continuous law. M₀(q_d,k) comes from the
+            table, or from ``ManipulatorDynamics`` (Python) at the samples.
+            Any other value raises ValueError.
 
     State: continuous [â (3), b̂ (p + 1)] by default, in the
     ``adaptation`` LinearSystem. Sampled (all in the RobustTerm): discrete
@@ -306,7 +315,7 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
                  use_robust_term: bool = True,
                  sample_period: float | None = None,
                  computation_delay: bool = False,
-                 sampling_remedy: bool = True):
+                 sampling_remedy: bool | str = True):
         Diagram.__init__(self)
         who = "RobustAdaptiveController"
         if not isinstance(params, RdacParams):
@@ -339,9 +348,11 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
         mu = params.per_joint("mu", n)
         k_a = params.per_joint("k_a", n)
         self._sample_period = sample_period
-        # The sampling-aware boundary layer (docs/sampled.md): sampled only.
-        self._sampling_remedy = (sample_period is not None
-                                 and bool(sampling_remedy))
+        # The sampled law's remedy (docs/sampled.md): sampled only.
+        mode = sampling_remedy_mode(sampling_remedy, who)
+        self._sampling_remedy_mode = (mode if sample_period is not None
+                                      else None)
+        self._sampling_remedy = self._sampling_remedy_mode is not None
         self._plant = nominal_plant
         self._params = params
         self._table = feedforward
@@ -403,7 +414,7 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
             time_span=None if feedforward is None else feedforward.time_span,
             check_inputs_first=online and sampled,
             guard_size=model_rows.shape[0] if online and not sampled else 0,
-            sampling_remedy=self._sampling_remedy,
+            sampling_remedy=self._sampling_remedy_mode,
             k_a_max=float(np.max(k_a)), nominal_plant=nominal_plant,
             inertia_table=(None if feedforward is None
                            else (lambda t: feedforward.eval(t)[0])),
@@ -567,9 +578,16 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
 
     @property
     def sampling_remedy(self) -> bool:
-        """True if the sampled law raises ξ to its sampling-aware boundary
-        layer (docs/sampled.md); always False for the continuous law."""
+        """True if the sampled law runs a remedy (docs/sampled.md); always
+        False for the continuous law."""
         return self._sampling_remedy
+
+    @property
+    def sampling_remedy_mode(self) -> str | None:
+        """The sampled law's remedy, a name of
+        :data:`rsdac_drake.law.SAMPLING_REMEDIES`, or None (the paper's law,
+        and the continuous law)."""
+        return self._sampling_remedy_mode
 
     @property
     def robust_term(self) -> RobustTerm:

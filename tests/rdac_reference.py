@@ -18,7 +18,8 @@ from rsdac_drake.controller import (ControllerPorts, actuation_inverse,
                                     check_nominal_plant, eval_finite_inputs)
 from rsdac_drake.dynamics import ManipulatorDynamics
 from rsdac_drake.feedforward import NominalFeedforwardTable
-from rsdac_drake.law import (adaptation_rate, regressor_powers, robust_term,
+from rsdac_drake.law import (adaptation_rate, chatter_dead_zone,
+                             sampling_remedy_mode, regressor_powers, robust_term,
                              sampled_loop_gain, sampled_robust_torque,
                              tracking_signals)
 from rsdac_drake.params import RdacParams
@@ -111,19 +112,11 @@ class ReferenceRdac(ControllerPorts, LeafSystem):
             at sample k only from sample k + 1 on (one-sample delay, as a
             real control loop has). ``generalized_force`` and ``actuation``
             are delayed; the diagnostic outputs show sample k's values.
-        sampling_remedy: with ``sample_period`` (default True), the
-            sampling-aware boundary layer, a deviation from the paper made
-            for sampling (docs/sampled.md): along each eigen-direction m_i
-            of M₀(q_d,k) = V diag(m_i) Vᵀ, ξ is raised to
-            ξ_i = max(ξ(t_k), h (φ̂_r² + φ̂_u²) / max(ρ m_i − h k_a,
-            ρ m_i/2)) (k_a its largest value; ρ = 1, ½ with
-            ``computation_delay``), and
-            T^r = −V diag(g_i) Vᵀ e_s, g_i = Σ φ̂² / (‖e_s‖ φ̂ + ξ_i).
-            The sampled loop's discrete gain h (k_a + φ̂²/ξ)/m then stays
-            ≤ ρ: it does not chatter, and the bounds cannot feed on their
-            own chattering and run away. The raise is O(h) and vanishes
-            as h → 0 (then T^r is eq. (9) bit for bit). False: the paper's
-            law sampled as is. Ignored by the continuous law.
+        sampling_remedy: as RobustAdaptiveController's: True (the
+            default) or "dead_zone" for the dead zone of the adaptation
+            (with the boundary layer as its safety net where
+            h k_a > ρ λ_min(M₀)), "boundary_layer", or False for the
+            paper's law sampled as is (docs/sampled.md).
 
     State: continuous [â (3), b̂ (p + 1)] by default. Sampled: discrete group
     0 = [â, b̂]; group 1 = the held sample [T, T^n, T^r, e_s, φ̂_r, φ̂_u]
@@ -144,7 +137,7 @@ class ReferenceRdac(ControllerPorts, LeafSystem):
                  use_robust_term: bool = True,
                  sample_period: float | None = None,
                  computation_delay: bool = False,
-                 sampling_remedy: bool = True):
+                 sampling_remedy: bool | str = True):
         super().__init__()
         who = "RobustAdaptiveController"
         if not isinstance(params, RdacParams):
@@ -176,8 +169,9 @@ class ReferenceRdac(ControllerPorts, LeafSystem):
                 "one-sample delay is defined for the sampled controller)")
         self._sample_period = sample_period
         # The sampling-aware boundary layer (docs/sampled.md): sampled only.
-        self._sampling_remedy = (sample_period is not None
-                                 and bool(sampling_remedy))
+        mode = sampling_remedy_mode(sampling_remedy)
+        self._remedy = mode if sample_period is not None else None
+        self._sampling_remedy = self._remedy is not None
         self._loop_gain = sampled_loop_gain(computation_delay)
         self._computation_delay = bool(computation_delay)
         self._plant = nominal_plant
@@ -368,14 +362,19 @@ class ReferenceRdac(ControllerPorts, LeafSystem):
         phi_u = float(R[3:] @ b_hat)
         if self._use_robust_term:
             xi = self._params.xi(t)
-            if self._sampling_remedy:
+            if M0 is None and self._remedy is not None:
+                M0 = sol.dynamics.mass_matrix(q_d)
+            net = (self._remedy == "dead_zone"
+                   and self._sample_period * self._k_a_max
+                   > self._loop_gain * np.linalg.eigvalsh(M0)[0])
+            if self._remedy == "boundary_layer" or net:
                 # Eq. (9) with ξ_i = max(ξ, h Φ̂² / max(ρ m_i − h k_a,
-                # ρ m_i / 2)) along each eigen-direction m_i of M₀(q_d,k).
-                if M0 is None:
-                    M0 = sol.dynamics.mass_matrix(q_d)
+                # ρ m_i / 2)) along each eigen-direction m_i of M₀(q_d,k)
+                # (the dead zone's safety net: only where h k_a > ρ m_i).
                 T_r = sampled_robust_torque(
                     phi_r, phi_u, s.e_s, e_s_norm, xi, self._sample_period,
-                    self._k_a_max, M0, self._loop_gain)
+                    self._k_a_max, M0, self._loop_gain,
+                    pd_gain_threshold=self._loop_gain if net else None)
             else:
                 T_r = (robust_term(phi_r, s.e_s, e_s_norm, xi)
                        + robust_term(phi_u, s.e_s, e_s_norm, xi))
@@ -421,6 +420,20 @@ class ReferenceRdac(ControllerPorts, LeafSystem):
             discrete_state.get_mutable_vector(2).SetFromVector(
                 sol.generalized_force)
 
+    def _drive(self, context, sol) -> np.ndarray:
+        """R ‖e_s,k‖, or with the dead zone R max(0, ‖e_s,k‖ − δ_k)."""
+        e_s_norm = math.sqrt(sol.e_s @ sol.e_s)
+        if (self._remedy != "dead_zone" or not self._use_robust_term
+                or e_s_norm == 0.0):
+            return sol.R_e_s
+        n = self._n
+        previous = context.get_discrete_state(1).value()[3 * n:4 * n]
+        R = sol.R_e_s / e_s_norm
+        delta = chatter_dead_zone(sol.e_s, previous, sol.phi_hat[0],
+                                  sol.phi_hat[1], R, self._omega,
+                                  self._computation_delay)
+        return R * max(0.0, e_s_norm - delta)
+
     def _sample(self, context, discrete_state):
         """One sample: compute T_k, hold it, advance [â, b̂] by one period."""
         sol = self._solution.Eval(context)
@@ -428,7 +441,7 @@ class ReferenceRdac(ControllerPorts, LeafSystem):
         state = np.concatenate([a_hat, b_hat])
         discrete_state.get_mutable_vector(0).SetFromVector(
             self._decay * state
-            + (1.0 - self._decay) * sol.R_e_s / self._omega)
+            + (1.0 - self._decay) * self._drive(context, sol) / self._omega)
         if self._computation_delay:
             discrete_state.get_mutable_vector(2).SetFromVector(
                 context.get_discrete_state(1).value()[:self._n])

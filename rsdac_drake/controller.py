@@ -508,6 +508,18 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
         builder.Connect(law_inputs.get_output_port(),
                         leaf.GetInputPort(SIGNALS))
 
+        def export_torque(T):
+            """Exports T as ``generalized_force`` and B⁻¹ T as
+            ``actuation`` (T itself when B = I)."""
+            builder.ExportOutput(T, "generalized_force")
+            if B_inv is None:
+                builder.ExportOutput(T, "actuation")
+                return
+            actuation = builder.AddSystem(MatrixGain(B_inv))
+            actuation.set_name("actuation")
+            builder.Connect(T, actuation.get_input_port())
+            builder.ExportOutput(actuation.get_output_port(), "actuation")
+
         if sampled:
             # The held group [T, T^n, T^r, e_s, φ̂] split by a C++
             # Demultiplexer: reading an output runs no Python.
@@ -517,15 +529,7 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
                             held.get_input_port())
             T = (leaf.GetOutputPort(APPLIED_TORQUE) if computation_delay
                  else held.get_output_port(0))
-            builder.ExportOutput(T, "generalized_force")
-            if B_inv is None:
-                builder.ExportOutput(T, "actuation")
-            else:
-                actuation = builder.AddSystem(MatrixGain(B_inv))
-                actuation.set_name("actuation")
-                builder.Connect(T, actuation.get_input_port())
-                builder.ExportOutput(actuation.get_output_port(),
-                                     "actuation")
+            export_torque(T)
             held_rows = {"nominal_torque": 1, "robust_torque": 2,
                          "sliding_variable": 3, "bound_estimates": 4}
             for name in DIAGNOSTICS:
@@ -540,15 +544,7 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
             torque.set_name("torque_and_drive")
             builder.Connect(both, torque.get_input_port())
             T = torque.get_output_port(0)
-            builder.ExportOutput(T, "generalized_force")
-            if B_inv is None:
-                builder.ExportOutput(T, "actuation")
-            else:
-                actuation = builder.AddSystem(MatrixGain(B_inv))
-                actuation.set_name("actuation")
-                builder.Connect(T, actuation.get_input_port())
-                builder.ExportOutput(actuation.get_output_port(),
-                                     "actuation")
+            export_torque(T)
             for name in DIAGNOSTICS:
                 builder.ExportOutput(leaf.GetOutputPort(name), name)
             builder.ExportOutput(self._adaptation.get_output_port(),

@@ -300,6 +300,16 @@ class RobustTerm(LeafSystem):
             return self._xi_alpha
         return self._xi_alpha * math.exp(-self._xi_beta * t)
 
+    def _check_time(self, t: float) -> None:
+        """Raises RuntimeError if ``t`` is outside the feedforward table's
+        span (the table never clamps silently)."""
+        span = self._time_span
+        if not (span[0] <= t <= span[1]):
+            raise RuntimeError(
+                f"NominalFeedforwardTable: time t = {t} is outside the "
+                f"table's span [{span[0]}, {span[1]}]; build the table "
+                "over the whole run")
+
     def _fail_inputs(self, checked):
         """Raises RuntimeError naming the first non-finite controller input
         in ``checked``, if any."""
@@ -359,12 +369,8 @@ class RobustTerm(LeafSystem):
         """
         if self._needs_time:
             t = context.get_time()
-            span = self._time_span
-            if span is not None and not (span[0] <= t <= span[1]):
-                raise RuntimeError(
-                    f"NominalFeedforwardTable: time t = {t} is outside the "
-                    f"table's span [{span[0]}, {span[1]}]; build the table "
-                    "over the whole run")
+            if self._time_span is not None:
+                self._check_time(t)
         if self._check_inputs_first:
             checked = self._checked.Eval(context)
             # Not finite for a NaN or inf, and for some |u| > 1.3e154, far
@@ -445,12 +451,8 @@ class RobustTerm(LeafSystem):
         """
         if self._needs_time:
             t = context.get_time()
-            span = self._time_span
-            if span is not None and not (span[0] <= t <= span[1]):
-                raise RuntimeError(
-                    f"NominalFeedforwardTable: time t = {t} is outside the "
-                    f"table's span [{span[0]}, {span[1]}]; build the table "
-                    "over the whole run")
+            if self._time_span is not None:
+                self._check_time(t)
         if self._guard is not None:
             guard = self._guard.Eval(context)
             if not _isfinite(guard.dot(self._guard_ones)):

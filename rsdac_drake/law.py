@@ -76,6 +76,22 @@ def robust_term(phi_hat: float, e_s: np.ndarray, e_s_norm: float,
     return (-(phi_hat * phi_hat) / denominator) * e_s
 
 
+def robust_gain(phi_r: float, phi_u: float, e_s_norm: float,
+                xi: float) -> float:
+    """g of eq. (9) written T^r = -g e_s, in Python floats (the hot path of
+    the controller): g = φ̂_r² / (‖e_s‖ φ̂_r + ξ) + φ̂_u² / (‖e_s‖ φ̂_u + ξ),
+    a term whose denominator is exactly 0 contributing 0 as in
+    :func:`robust_term`."""
+    gain = 0.0
+    denominator = e_s_norm * phi_r + xi
+    if denominator != 0.0:
+        gain = phi_r * phi_r / denominator
+    denominator = e_s_norm * phi_u + xi
+    if denominator != 0.0:
+        gain += phi_u * phi_u / denominator
+    return gain
+
+
 def adaptation_rate(gamma_diag: np.ndarray, R: np.ndarray, e_s_norm: float,
                     omega, g_hat: np.ndarray) -> np.ndarray:
     """Eqs. (7), (8): Γ (Rᵀ ‖e_s‖ - ω ĝ), with Γ = diag(gamma_diag) and ω a

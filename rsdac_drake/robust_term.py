@@ -33,8 +33,8 @@ from pydrake.systems.framework import (BasicVector, DiscreteStateIndex,
                                        LeafSystem, ValueProducer)
 
 from .dynamics import ManipulatorDynamics
-from .law import (chatter_dead_zone, dead_zone_drive, sampled_loop_gain,
-                  sampled_robust_torque)
+from .law import (chatter_dead_zone, dead_zone_drive, robust_gain,
+                  sampled_loop_gain, sampled_robust_torque)
 from .params import RdacParams
 
 WHO = "RobustAdaptiveController"
@@ -405,13 +405,7 @@ class RobustTerm(LeafSystem):
             if xi is None:
                 xi = (self._xi_alpha if self._xi_beta == 0.0
                       else self.xi(context.get_time()))
-            # One term of (9) per bound; an exactly zero denominator gives 0.
-            denominator = e_s_norm * phi_r + xi
-            if denominator != 0.0:
-                gain = phi_r * phi_r / denominator
-            denominator = e_s_norm * phi_u + xi
-            if denominator != 0.0:
-                gain += phi_u * phi_u / denominator
+            gain = robust_gain(phi_r, phi_u, e_s_norm, xi)
             y = [a - gain * b for a, b in zip(values[:n], values[n:2 * n])]
         else:
             y = values[:n]
@@ -482,13 +476,7 @@ class RobustTerm(LeafSystem):
         if self._use_robust_term:
             xi = (self._xi_alpha if self._xi_beta == 0.0
                   else self._xi_alpha * math.exp(-self._xi_beta * t))
-            # One term of (9) per bound; an exactly zero denominator gives 0.
-            denominator = e_s_norm * phi_r + xi
-            if denominator != 0.0:
-                gain = phi_r * phi_r / denominator
-            denominator = e_s_norm * phi_u + xi
-            if denominator != 0.0:
-                gain += phi_u * phi_u / denominator
+            gain = robust_gain(phi_r, phi_u, e_s_norm, xi)
             y = [a - gain * b for a, b in zip(T_n, e_s)]
         else:
             y = T_n

@@ -743,3 +743,14 @@ def test_iiwa_law_random(iiwa, iiwa_model, mode):
         for name in exp:
             np.testing.assert_allclose(out[name], exp[name], rtol=1e-9,
                                        atol=1e-9, err_msg=name)
+
+
+def test_robust_gain_is_eq_9_by_hand():
+    from rsdac_drake.law import robust_gain
+    # T^r = -g e_s with g = φ̂_r²/(‖e_s‖φ̂_r + ξ) + φ̂_u²/(‖e_s‖φ̂_u + ξ).
+    assert robust_gain(2.0, 3.0, 0.5, 0.1) == pytest.approx(
+        4.0 / 1.1 + 9.0 / 1.6, rel=1e-15)
+    # An exactly zero denominator contributes 0 (ξ = 0 and e_s = 0; or
+    # φ̂ = 0 and ξ = 0), the discontinuous law's value on e_s = 0.
+    assert robust_gain(2.0, 3.0, 0.0, 0.0) == 0.0
+    assert robust_gain(0.0, 3.0, 0.5, 0.0) == pytest.approx(9.0 / 1.5)

@@ -221,6 +221,27 @@ class SamplingCheck:
                 "ms")
 
 
+def _check_params(who: str, params) -> None:
+    if not isinstance(params, RdacParams):
+        raise ValueError(f"{who}: params must be an RdacParams; got "
+                         f"{type(params).__name__}")
+
+
+def _loop_constants(who, nominal_plant, params, trajectory, duration,
+                    num_points, uncertainty_bound, true_plant, true_context,
+                    uncertainty, model_error):
+    """What both checks read along the trajectory: (along, d_max,
+    (φ̂_r, φ̂_u) at the largest bounds, ξ_min, the largest k_a)."""
+    along = _along(who, nominal_plant, trajectory, duration, num_points,
+                   uncertainty_bound, true_plant, true_context, uncertainty,
+                   model_error)
+    d_max = float(np.max(along.uncertainty))
+    k_a = float(np.max(params.per_joint("k_a",
+                                        nominal_plant.num_velocities())))
+    return (along, d_max, _largest_bounds(params, d_max),
+            _smallest_xi(params, along.times), k_a)
+
+
 def _sampled_gains(h, k_a, m0, mt, phi2_over_xi, inv_omega_sum, remedy,
                    delay):
     """The gains along the trajectory (arrays over its samples) for period
@@ -306,26 +327,20 @@ def check_sampling(nominal_plant: MultibodyPlant, params: RdacParams,
     margin near 1 by simulating.
     """
     who = "check_sampling"
-    if not isinstance(params, RdacParams):
-        raise ValueError(f"{who}: params must be an RdacParams; got "
-                         f"{type(params).__name__}")
+    _check_params(who, params)
     h = sample_period
     if (isinstance(h, bool) or not isinstance(h, (int, float))
             or not np.isfinite(h) or h <= 0.0):
         raise ValueError(f"{who}: sample_period must be a finite number > 0 "
                          f"(seconds); got {h!r}")
     h = float(h)
-    along = _along(who, nominal_plant, trajectory, duration, num_points,
-                   uncertainty_bound, true_plant, true_context, uncertainty,
-                   model_error)
-    n = nominal_plant.num_velocities()
-    d_max = float(np.max(along.uncertainty))
-    phi_r, phi_u = _largest_bounds(params, d_max)
-    xi_min = _smallest_xi(params, along.times)
+    along, d_max, (phi_r, phi_u), xi_min, k_a = _loop_constants(
+        who, nominal_plant, params, trajectory, duration, num_points,
+        uncertainty_bound, true_plant, true_context, uncertainty,
+        model_error)
     phi2 = phi_r * phi_r + phi_u * phi_u
     phi2_over_xi = np.inf if xi_min == 0.0 and phi2 > 0.0 else (
         0.0 if phi2 == 0.0 else phi2 / xi_min)
-    k_a = float(np.max(params.per_joint("k_a", n)))
     inv_omega_sum = 1.0 / params.omega_r + 1.0 / params.omega_u
     remedy = sampling_remedy_mode(sampling_remedy, who)
     delay = bool(computation_delay)
@@ -430,18 +445,12 @@ def check_stiffness(nominal_plant: MultibodyPlant, params: RdacParams,
     the same numbers as :func:`check_sampling` (its ``paper_gain`` is
     h × this stiffness), without h. Arguments as there."""
     who = "check_stiffness"
-    if not isinstance(params, RdacParams):
-        raise ValueError(f"{who}: params must be an RdacParams; got "
-                         f"{type(params).__name__}")
-    along = _along(who, nominal_plant, trajectory, duration, num_points,
-                   uncertainty_bound, true_plant, true_context, uncertainty,
-                   model_error)
-    n = nominal_plant.num_velocities()
-    d_max = float(np.max(along.uncertainty))
-    phi_r, phi_u = _largest_bounds(params, d_max)
-    xi_min = _smallest_xi(params, along.times)
+    _check_params(who, params)
+    along, d_max, (phi_r, phi_u), xi_min, k_a = _loop_constants(
+        who, nominal_plant, params, trajectory, duration, num_points,
+        uncertainty_bound, true_plant, true_context, uncertainty,
+        model_error)
     phi2 = phi_r * phi_r + phi_u * phi_u
-    k_a = float(np.max(params.per_joint("k_a", n)))
     index = int(np.argmin(along.inertia_min))
     m = float(along.inertia_min[index])
     stiffness = np.inf if xi_min == 0.0 and phi2 > 0.0 else (

@@ -45,8 +45,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource
 
 from .certificate import certify_run
-from .closed_loop import (ClosedLoopLog, step_counting_monitor,
-                          uncertainty_in_loop)
+from .closed_loop import (ClosedLoopLog, logged_ports,
+                          step_counting_monitor, uncertainty_in_loop)
 from .logs import make_logs
 from .metrics import METRIC_KEYS, all_metrics
 from .robots import Mismatch, add_plant, load_plant, load_true_plant
@@ -319,13 +319,7 @@ class ReusableLoop:
                         plant.get_applied_generalized_force_input_port())
         builder.Connect(zero.get_output_port(),
                         plant.get_actuation_input_port())
-        logged = {
-            "state": state,
-            "desired": source.GetOutputPort("desired_state"),
-            "a_d": source.GetOutputPort("desired_acceleration"),
-            "tau": torque,
-            "tau_u": uncertainty.GetOutputPort("uncertainty"),
-        }
+        logged = logged_ports(state, source, torque, uncertainty)
         # Theorem 1 is for the continuous law: a sampled RDAC run is "not
         # applicable" without computing anything (as certify_run says).
         self.not_applicable = (certify and config.kind == "rdac"

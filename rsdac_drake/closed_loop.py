@@ -102,6 +102,18 @@ def uncertainty_in_loop(uncertainty, plant, controller):
     return uncertainty
 
 
+def logged_ports(state, source, torque, uncertainty) -> dict:
+    """The ports every closed loop logs, by log name: the plant's state,
+    the desired state and acceleration, the controller's torque and T_u."""
+    return {
+        "state": state,
+        "desired": source.GetOutputPort("desired_state"),
+        "a_d": source.GetOutputPort("desired_acceleration"),
+        "tau": torque,
+        "tau_u": uncertainty.GetOutputPort("uncertainty"),
+    }
+
+
 def default_simulator_config() -> SimulatorConfig:
     """Error-controlled RK3 at accuracy 1e-4, max step 10 ms.
 
@@ -339,13 +351,7 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
                   MeshcatVisualizer.AddToBuilder(builder, scene_graph,
                                                  meshcat))
 
-    logged = {
-        "state": state,
-        "desired": source.GetOutputPort("desired_state"),
-        "a_d": source.GetOutputPort("desired_acceleration"),
-        "tau": torque,
-        "tau_u": uncertainty.GetOutputPort("uncertainty"),
-    }
+    logged = logged_ports(state, source, torque, uncertainty)
     diagnostics = [port_name for port_name in _DIAGNOSTICS
                    if controller.HasOutputPort(port_name)]
     for port_name in diagnostics:

@@ -12,17 +12,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import (ForceElementIndex,
                                     UniformGravityFieldElement)
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import (BasicVector, Diagram, DiagramBuilder,
-                                       LeafSystem, ValueProducer)
+                                       LeafSystem)
 from pydrake.systems.primitives import (Demultiplexer, LinearSystem,
                                         MatrixGain, Multiplexer)
 
-from .dynamics import ManipulatorDynamics
+from .dynamics import declare_dynamics_scratch
 from .feedforward import NominalFeedforwardTable
 from .law import sampling_remedy_mode
 from .params import RdacParams
@@ -144,13 +143,8 @@ class _ModelTorque(LeafSystem):
         self._n = n
         self._input = self.DeclareVectorInputPort("u", BasicVector(4 * n))
         # One plant context per controller context (deep-copied on Clone).
-        self._dynamics = self.DeclareCacheEntry(
-            description="the nominal plant's context",
-            value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make(
-                    ManipulatorDynamics(plant)),
-                calc=lambda context, value: None),
-            prerequisites_of_calc={self.nothing_ticket()})
+        self._dynamics = declare_dynamics_scratch(
+            self, plant, "the nominal plant's context")
         self.DeclareVectorOutputPort("y", BasicVector(n), self._calc)
 
     def _calc(self, context, output):

@@ -33,7 +33,8 @@ import numpy as np
 from pydrake.autodiffutils import InitializeAutoDiff, ExtractGradient
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import MultibodyForces
-from pydrake.systems.framework import Context
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import Context, ValueProducer
 
 
 class ManipulatorDynamics:
@@ -177,3 +178,17 @@ class ManipulatorDynamics:
     def _bias_at_current_q(self, v) -> np.ndarray:
         self._plant.SetVelocities(self._context, v)
         return self._plant.CalcBiasTerm(self._context)
+
+
+def declare_dynamics_scratch(system, plant: MultibodyPlant,
+                             description: str):
+    """Declares on the LeafSystem ``system`` a cache entry holding a
+    :class:`ManipulatorDynamics` of ``plant``: one plant context per system
+    context (deep-copied on Clone), a scratch that depends on nothing and
+    is never recomputed. ``entry.Eval(context)`` returns it."""
+    return system.DeclareCacheEntry(
+        description=description,
+        value_producer=ValueProducer(
+            allocate=lambda: AbstractValue.Make(ManipulatorDynamics(plant)),
+            calc=lambda context, value: None),
+        prerequisites_of_calc={system.nothing_ticket()})

@@ -32,7 +32,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import (BasicVector, DiscreteStateIndex,
                                        LeafSystem, ValueProducer)
 
-from .dynamics import ManipulatorDynamics
+from .dynamics import declare_dynamics_scratch
 from .law import (chatter_dead_zone, dead_zone_drive, robust_gain,
                   sampled_loop_gain, sampled_robust_torque)
 from .params import RdacParams
@@ -257,13 +257,9 @@ class RobustTerm(LeafSystem):
         if self._sampling_remedy and inertia_table is None:
             # M₀(q_d,k) online: the nominal plant's own context, one per
             # system context (deep-copied on Clone), used at samples only.
-            self._dynamics = self.DeclareCacheEntry(
-                description="the nominal plant's context (M₀ at samples)",
-                value_producer=ValueProducer(
-                    allocate=lambda: AbstractValue.Make(
-                        ManipulatorDynamics(nominal_plant)),
-                    calc=lambda context, value: None),
-                prerequisites_of_calc={self.nothing_ticket()})
+            self._dynamics = declare_dynamics_scratch(
+                self, nominal_plant,
+                "the nominal plant's context (M₀ at samples)")
         # M₀'s eigen-decomposition on the sample grid t_k = k h, tabulated
         # when the table is known ((k_first, m, V)), else None.
         self._inertia_grid = inertia_grid

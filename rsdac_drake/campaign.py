@@ -33,9 +33,7 @@ import json
 import logging
 import math
 import os
-import shutil
 import sys
-import tempfile
 import time
 import uuid
 import warnings
@@ -49,6 +47,10 @@ from pydrake.multibody.tree import BodyIndex
 
 from .campaign_worker import (is_context_dimension, parse_path, run_task,
                               set_value)
+from .folders import (CAMPAIGN_FOLDER, OutputFolderError, atomic_text,
+                      atomic_write, check_output_folder, read_manifest,
+                      register_files, remove_our_files, umask,
+                      write_manifest)
 from .metrics import METRIC_KEYS
 from .robots import Mismatch, load_plant
 from .scenarios import (CsvTable, ScenarioError, Scenario,
@@ -63,7 +65,7 @@ class CampaignError(ScenarioError):
 
 
 SAMPLERS = ("sobol", "lhs", "random")
-MANIFEST = "campaign-manifest.json"
+MANIFEST = CAMPAIGN_FOLDER.manifest
 VOLATILE_COLUMNS = ("wall_time", "task_time", "cpu_time", "worker_pid")
 """Columns that differ from one run of a campaign to the next (timings,
 which process ran the row); every other column is bit-identical."""
@@ -444,63 +446,36 @@ def _fingerprint(texts) -> str:
     return hashlib.sha256("\n---\n".join(texts).encode()).hexdigest()
 
 
-def _atomic_write(path: Path, write) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def _atomic_text(path: Path, text: str) -> None:
-    _atomic_write(path, lambda tmp: Path(tmp).write_text(text,
-                                                         encoding="utf-8"))
-
-
 def prepare_folder(out, texts, *, resume: bool, force: bool) -> Path:
-    """Creates or checks the results folder; raises CampaignError (before
-    anything runs) when it exists and neither ``--resume`` nor ``--force``
-    applies, when ``--force`` points at something that is not a campaign
-    results folder, or when ``--resume`` finds another campaign there."""
-    out = Path(out)
-    if resume and force:
-        raise CampaignError("--resume and --force exclude each other")
+    """Creates or checks the results folder, by the rule ``run`` follows too
+    (:func:`rsdac_drake.folders.check_output_folder`); raises
+    :class:`CampaignError` (before anything runs, nothing touched) when it
+    exists and neither ``--resume`` nor ``--force`` applies, when it is not
+    a campaign results folder, when ``--force`` finds files this program did
+    not write there, or when ``--resume`` finds another campaign there."""
+    try:
+        out = check_output_folder(out, force, kind=CAMPAIGN_FOLDER,
+                                  resume=resume)
+    except OutputFolderError as error:
+        raise CampaignError(str(error)) from None
     fingerprint = _fingerprint(texts)
-    manifest = out / MANIFEST
-    if out.exists():
-        if not out.is_dir():
-            raise CampaignError(f"{out} is a file, not a results folder; "
-                                "choose another --out")
-        if not manifest.is_file():
-            if any(out.iterdir()):
-                raise CampaignError(
-                    f"{out} exists and is not a campaign results folder (no "
-                    f"{MANIFEST}); --force and --resume touch only those. "
-                    "Choose another --out")
-        elif resume:
-            stored = json.loads(manifest.read_text(encoding="utf-8"))
-            if stored.get("fingerprint") != fingerprint:
-                raise CampaignError(
-                    f"{out} holds a different campaign (its campaign.yaml or"
-                    " scenario.yaml differ from this one); --resume needs "
-                    "the same campaign. Use another --out, or --force to "
-                    "start over")
-            return out
-        elif force:
-            shutil.rmtree(out)
-        else:
+    manifest = read_manifest(out, CAMPAIGN_FOLDER) if out.is_dir() else None
+    if manifest is not None and resume:
+        if manifest.get("fingerprint") != fingerprint:
             raise CampaignError(
-                f"campaign results folder {out} exists; pass --resume to "
-                "finish it, --force to start over, or choose another --out")
+                f"{out} holds a different campaign (its campaign.yaml or"
+                " scenario.yaml differ from this one); --resume needs "
+                "the same campaign. Use another --out, or --force to "
+                "start over")
+        return out
+    if manifest is not None:  # --force, and every file in it is ours
+        remove_our_files(out, CAMPAIGN_FOLDER)
     out.mkdir(parents=True, exist_ok=True)
-    _atomic_text(out / "campaign.yaml", texts[0])
-    _atomic_text(out / "scenario.yaml", texts[1])
-    _atomic_text(manifest, json.dumps(
-        {"kind": "rsdac-drake campaign results", "version": 1,
-         "fingerprint": fingerprint}, indent=2) + "\n")
+    out.chmod(0o777 & ~umask())
+    atomic_text(out / "campaign.yaml", texts[0])
+    atomic_text(out / "scenario.yaml", texts[1])
+    write_manifest(out, CAMPAIGN_FOLDER, ["campaign.yaml", "scenario.yaml"],
+                   version=2, fingerprint=fingerprint)
     return out
 
 
@@ -542,10 +517,11 @@ def make_table(campaign: Campaign, rows: list[dict], order: list[str]):
 
 def write_table(out: Path, frame) -> None:
     """runs.parquet then runs.csv, each replaced atomically."""
-    _atomic_write(out / "runs.parquet",
-                  lambda tmp: frame.to_parquet(tmp, index=False))
-    _atomic_write(out / "runs.csv",
-                  lambda tmp: frame.to_csv(tmp, index=False))
+    register_files(out, CAMPAIGN_FOLDER, ["runs.parquet", "runs.csv"])
+    atomic_write(out / "runs.parquet",
+                 lambda tmp: frame.to_parquet(tmp, index=False))
+    atomic_write(out / "runs.csv",
+                 lambda tmp: frame.to_csv(tmp, index=False))
 
 
 def read_table(out: Path):

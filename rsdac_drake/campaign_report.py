@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .folders import (CAMPAIGN_FOLDER, atomic_text, atomic_write,
+                      register_files)
 from .results import markdown_cell, markdown_rows
 
 QUANTILES = (0.05, 0.5, 0.95)
@@ -158,6 +160,15 @@ def _log_axis(axis, set_scale) -> None:
     axis.set_minor_formatter(NullFormatter())
 
 
+def _save(fig, out: Path, name: str) -> Path:
+    """Saves ``fig`` as ``out/name`` (listed in the manifest first, then
+    written atomically)."""
+    register_files(out, CAMPAIGN_FOLDER, [name])
+    atomic_write(out / name, lambda tmp: fig.savefig(tmp, dpi=110,
+                                                     format="png"))
+    return out / name
+
+
 def write_plots(out: Path, campaign, scenario, frame) -> list[Path]:
     """The campaign's PNGs in ``out``; returns their paths."""
     import matplotlib
@@ -187,8 +198,7 @@ def write_plots(out: Path, campaign, scenario, frame) -> list[Path]:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    written.append(out / "rms_distribution.png")
-    fig.savefig(written[-1], dpi=110)
+    written.append(_save(fig, out, "rms_distribution.png"))
     plt.close(fig)
 
     rdac, idc = _pair(scenario, frame)
@@ -218,8 +228,7 @@ def write_plots(out: Path, campaign, scenario, frame) -> list[Path]:
         ax.set_visible(False)
     fig.suptitle(f"per-draw RMS ‖e‖ ratio (< 1: {rdac} tracks better)")
     fig.tight_layout()
-    written.append(out / "ratio_vs_dimensions.png")
-    fig.savefig(written[-1], dpi=110)
+    written.append(_save(fig, out, "ratio_vs_dimensions.png"))
     plt.close(fig)
 
     if len(dims) == 2:
@@ -239,8 +248,7 @@ def write_plots(out: Path, campaign, scenario, frame) -> list[Path]:
             _log_axis(ax.yaxis, ax.set_yscale)
         ax.set_title(f"where {rdac} wins, and by how much")
         fig.tight_layout()
-        written.append(out / "win_map.png")
-        fig.savefig(written[-1], dpi=110)
+        written.append(_save(fig, out, "win_map.png"))
         plt.close(fig)
     return written
 
@@ -249,7 +257,8 @@ def write_report(out, campaign, scenario, frame) -> str:
     """Writes summary.md and the plots into ``out``; returns the summary."""
     out = Path(out)
     text = summary_markdown(campaign, scenario, frame)
-    (out / "summary.md").write_text(text, encoding="utf-8")
+    register_files(out, CAMPAIGN_FOLDER, ["summary.md"])
+    atomic_text(out / "summary.md", text)
     rdac, idc = _pair(scenario, frame)
     if rdac is not None and idc is not None:
         per_draw = ratios(frame, rdac, idc)
@@ -257,6 +266,8 @@ def write_report(out, campaign, scenario, frame) -> str:
         table = values.loc[per_draw.index,
                            [d.name for d in campaign.dimensions]]
         table = table.join(per_draw).reset_index()
-        table.to_csv(out / "ratios.csv", index=False)
+        register_files(out, CAMPAIGN_FOLDER, ["ratios.csv"])
+        atomic_write(out / "ratios.csv",
+                     lambda tmp: table.to_csv(tmp, index=False))
     write_plots(out, campaign, scenario, frame)
     return text

@@ -316,6 +316,12 @@ def _run(args, compare: bool) -> int:
     return 0
 
 
+FORCE_HELP = ("replace --out, but only if it is a folder rsdac-drake wrote "
+              "(it has the manifest) and holds nothing but the files "
+              "rsdac-drake wrote there; anything else is refused and left "
+              "untouched")
+
+
 def _add_campaign_verb(verbs) -> None:
     sub = verbs.add_parser("campaign", help="run a campaign: many draws of "
                            "a scenario's uncertainty and gains, on Dask "
@@ -330,8 +336,7 @@ def _add_campaign_verb(verbs) -> None:
                      "scheduler (tcp://host:8786) instead of local workers")
     sub.add_argument("--resume", action="store_true", help="finish the "
                      "campaign in --out without redoing finished draws")
-    sub.add_argument("--force", action="store_true", help="replace --out if "
-                     "it is a campaign results folder")
+    sub.add_argument("--force", action="store_true", help=FORCE_HELP)
 
 
 def main(argv=None) -> int:
@@ -348,8 +353,7 @@ def main(argv=None) -> int:
                          "YAML file")
         sub.add_argument("--out", help="results folder (default "
                          "results/SCENARIO)")
-        sub.add_argument("--force", action="store_true",
-                         help="replace an existing results folder")
+        sub.add_argument("--force", action="store_true", help=FORCE_HELP)
         sub.add_argument("--duration", type=float,
                          help="override the scenario's duration (s)")
         if verb == "run":

@@ -41,6 +41,10 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
 
+from .folders import (RUN_FOLDER, OutputFolderError, relative_files,
+                      set_usual_modes, write_manifest)
+from .folders import check_output_folder as _check_folder
+
 SUMMARY_COLUMNS = (
     ("controller", "controller"),
     ("diverged", "diverged"),
@@ -57,91 +61,18 @@ SUMMARY_COLUMNS = (
 )
 
 
-MANIFEST = "rsdac_drake_results.json"
+MANIFEST = RUN_FOLDER.manifest
 """The file that marks a results folder as written by this program."""
 
-MANIFEST_PROGRAM = "rsdac-drake results"
-
-
-class OutputFolderError(FileExistsError):
-    """``out`` cannot be written or replaced; the message says why and what
-    to do. Nothing was changed."""
-
-
-def _read_manifest(folder: Path):
-    try:
-        manifest = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    if not isinstance(manifest, dict) or manifest.get(
-            "program") != MANIFEST_PROGRAM or not isinstance(
-                manifest.get("files"), list):
-        return None
-    return manifest
-
-
-def _relative_files(folder: Path) -> list[str]:
-    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*")
-                  if not p.is_dir())
+MANIFEST_PROGRAM = RUN_FOLDER.program
 
 
 def check_output_folder(out, force: bool) -> Path:
-    """Checks that ``out`` can be written (call it before running
-    anything); returns it as an absolute path.
-
-    A missing ``out`` or an empty folder is fine. An existing results folder
-    needs ``force``; and ``force`` replaces only a results folder this
-    program wrote, holding nothing but the files its manifest lists.
-    Anything else raises :class:`OutputFolderError` (a FileExistsError) and
-    nothing is touched.
-    """
-    given = out
-    out = Path(os.path.abspath(Path(out).expanduser()))
-    if not out.exists() and not out.is_symlink():
-        return out
-    if not out.is_dir() or out.is_symlink():
-        raise OutputFolderError(
-            f"--out {given}: {out} exists and is not a folder; it is left "
-            "alone (even with --force): choose another --out")
-    cwd = Path(os.getcwd()).resolve()
-    if out.resolve() == cwd or out.resolve() in cwd.parents or \
-            out.parent == out:
-        raise OutputFolderError(
-            f"--out {given}: {out} is the working directory or holds it; "
-            "results go into a folder of their own: give a new folder, "
-            "e.g. --out results/mine")
-    if not any(out.iterdir()):
-        return out  # an empty folder: nothing to lose
-    manifest = _read_manifest(out)
-    if manifest is None:
-        raise OutputFolderError(
-            f"--out {given}: {out} exists and is not a results folder "
-            f"written by rsdac-drake (it has no {MANIFEST}); it is left "
-            "alone (even with --force): choose another --out, or move it "
-            "away yourself")
-    extra = sorted(set(_relative_files(out)) - set(manifest["files"]) -
-                   {MANIFEST})
-    if extra:
-        shown = ", ".join(extra[:5]) + (", ..." if len(extra) > 5 else "")
-        raise OutputFolderError(
-            f"--out {given}: the results folder {out} holds files "
-            f"rsdac-drake did not write ({shown}); it is left alone (even "
-            "with --force): move them out, or choose another --out")
-    if not force:
-        raise OutputFolderError(
-            f"results folder {out} exists; choose another --out or pass "
-            "--force to replace it")
-    return out
-
-
-def _set_modes(folder: Path) -> None:
-    """mkdtemp makes 0700; give the usual modes (0777 / 0666 less the
-    umask)."""
-    umask = os.umask(0)
-    os.umask(umask)
-    folder.chmod(0o777 & ~umask)
-    for path in folder.rglob("*"):
-        path.chmod((0o777 if path.is_dir() else 0o666) & ~umask)
+    """Checks that ``out`` can be written by ``run`` / ``compare`` (call it
+    before running anything); returns it as an absolute path. The rule is
+    :func:`rsdac_drake.folders.check_output_folder`'s, shared with
+    ``campaign``."""
+    return _check_folder(out, force, kind=RUN_FOLDER)
 
 
 def markdown_cell(value) -> str:
@@ -306,12 +237,10 @@ def write_results(out, scenario, logs: dict, metrics: dict, figures,
             writer.writerow([key for key, _ in SUMMARY_COLUMNS])
             writer.writerows(summary_rows(metrics))
         figures(staging)
-        files = _relative_files(staging)
-        (staging / MANIFEST).write_text(json.dumps({
-            "program": MANIFEST_PROGRAM,
-            "scenario": metrics.get("scenario"),
-            "files": files}, indent=2) + "\n", encoding="utf-8")
-        _set_modes(staging)
+        files = relative_files(staging)
+        write_manifest(staging, RUN_FOLDER, files,
+                       scenario=metrics.get("scenario"))
+        set_usual_modes(staging)
         out = check_output_folder(out, force)  # again: it may have changed
         if out.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-",

@@ -416,11 +416,15 @@ def test_force_replaces_only_campaign_folders(reference, tmp_path):
     assert (plain / "notes.txt").read_text() == "mine"
     a_file = tmp_path / "file"
     a_file.write_text("x")
-    with pytest.raises(cp.CampaignError, match="is a file"):
+    with pytest.raises(cp.CampaignError, match="is not a folder"):
         cp.prepare_folder(a_file, texts, resume=False, force=True)
     done = cp.prepare_folder(tmp_path / "c", texts, resume=False,
                              force=False)
-    (done / "runs.csv").write_text("old")
+    (done / "runs.csv").write_text("old")  # not listed: the user's
+    with pytest.raises(cp.CampaignError, match="did not write"):
+        cp.prepare_folder(done, texts, resume=False, force=True)
+    assert (done / "runs.csv").read_text() == "old"
+    cp.register_files(done, cp.CAMPAIGN_FOLDER, ["runs.csv"])  # now ours
     cp.prepare_folder(done, texts, resume=False, force=True)
     assert not (done / "runs.csv").exists()
     assert (done / cp.MANIFEST).is_file()

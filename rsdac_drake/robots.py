@@ -13,19 +13,29 @@ a scenario file to that file's folder), a ``file://`` URL (absolute path) or
 a ``package://`` URL. A missing file or package raises
 :class:`ModelNotFoundError` naming the path and what exists there
 (:func:`resolve_model`).
+
+Packages a model refers to (``package://my_robot/meshes/rod.stl``) are found
+as ROS does (:func:`add_packages`): the ``package.xml`` nearest the model
+(in its folder or one above it), the folders given as ``packages``, and
+``ROS_PACKAGE_PATH``. Every model is parsed with its visuals and checked
+before it is used (:func:`check_model`): a model the controller cannot drive
+(no actuators, a floating base, a singular mass matrix, an invalid inertia)
+raises :class:`ModelError` naming the file, the element and the fix.
 """
 
 
 import dataclasses
 import os
+import xml.etree.ElementTree as ElementTree
 from pathlib import Path
-from typing import List, Optional
+from typing import List, Optional, Sequence
 
 import numpy as np
+from pydrake.geometry import SceneGraph
 from pydrake.math import RigidTransform
-from pydrake.multibody.parsing import Parser
+from pydrake.multibody.parsing import PackageMap, Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.multibody.tree import SpatialInertia
+from pydrake.multibody.tree import BodyIndex, SpatialInertia
 
 PACKAGE_NAME = "rsdac_drake"
 
@@ -203,14 +213,92 @@ def _what_exists(path: Path) -> str:
             else f"; {folder} holds no model files")
 
 
-def resolve_model(model, *, base=None, key: str = "") -> tuple[str, str]:
+class ModelError(ValueError):
+    """A model the controllers cannot use as written (no actuators, a
+    floating base, a singular mass matrix, an invalid inertia, joints that
+    differ between the nominal and the true model, a mesh or package that
+    cannot be found); the message names the file, the element and the fix."""
+
+
+PACKAGE_HINT = (
+    "register the package: put its package.xml in the model's folder or one "
+    "above it, list the package's folder in the scenario's 'robot.packages' "
+    "(Python: packages=[...]), or add it to ROS_PACKAGE_PATH")
+
+
+def package_xml_near(path) -> Optional[Path]:
+    """The ``package.xml`` in the folder of the file ``path`` or the nearest
+    one in a folder above it; None if there is none."""
+    for folder in Path(os.path.abspath(path)).parents:
+        candidate = folder / "package.xml"
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def check_package_folder(folder, *, base=None, key: str = "") -> str:
+    """The absolute path of ``folder`` (relative paths start at ``base``, else
+    the working directory), a package's folder holding its ``package.xml``;
+    ModelNotFoundError names ``key`` and the folder otherwise."""
+    who = f"'{key}': " if key else ""
+    path = Path(os.fspath(folder)).expanduser()
+    if not path.is_absolute():
+        path = Path(base or os.getcwd()) / path
+    path = Path(os.path.abspath(path))
+    if not (path / "package.xml").is_file():
+        what = ("is not a folder" if not path.is_dir()
+                else "holds no package.xml")
+        raise ModelNotFoundError(
+            f"{who}{path} {what}; give the folder that holds the package's "
+            f"package.xml{_what_exists(path / 'package.xml')}")
+    return str(path)
+
+
+def _add_package_xml(package_map: PackageMap, xml: Path) -> None:
+    try:
+        name = ElementTree.parse(xml).getroot().findtext("name", "").strip()
+    except ElementTree.ParseError as error:
+        raise ModelError(f"{xml}: not a valid package.xml ({error})") from None
+    if not name:
+        raise ModelError(f"{xml}: the package.xml has no <name>; give it "
+                         "<name>my_robot</name>")
+    if not package_map.Contains(name):  # the first folder of a name wins
+        package_map.AddPackageXml(str(xml))
+
+
+def add_packages(package_map: PackageMap, *, model_file=None,
+                 packages: Sequence = ()) -> None:
+    """Registers with ``package_map`` the packages a model may refer to, in
+    this order (the first registered of a name wins): the shipped
+    ``rsdac_drake`` package; each folder of ``packages`` (a package's folder,
+    holding its package.xml); the package.xml nearest ``model_file``
+    (:func:`package_xml_near`); and the packages under the folders of
+    ``ROS_PACKAGE_PATH`` (Drake's ``PackageMap.PopulateFromRosPackagePath``).
+    """
+    if not package_map.Contains(PACKAGE_NAME):
+        package_map.AddPackageXml(str(models_path() / "package.xml"))
+    for folder in packages:
+        _add_package_xml(package_map,
+                         Path(check_package_folder(folder)) / "package.xml")
+    if model_file is not None:
+        xml = package_xml_near(model_file)
+        if xml is not None:
+            _add_package_xml(package_map, xml)
+    if os.environ.get("ROS_PACKAGE_PATH", "").strip(os.pathsep + " "):
+        package_map.PopulateFromRosPackagePath()
+
+
+def resolve_model(model, *, base=None, key: str = "",
+                  packages: Sequence = ()) -> tuple[str, str]:
     """Where the model named ``model`` is, checked before Drake parses it.
 
     ``model`` is a plain file path (relative paths start at ``base``, else
     the working directory), a ``file://`` URL (an absolute path) or a
     ``package://PACKAGE/PATH`` URL (the ``rsdac_drake`` package of the
-    shipped models, or a package Drake knows, e.g. ``drake_models``).
-    ``key`` names the argument or scenario key in error messages.
+    shipped models, one of ``packages`` or of ``ROS_PACKAGE_PATH``
+    (:func:`add_packages`), or a package Drake knows, e.g.
+    ``drake_models``). ``key`` names the argument or scenario key in error
+    messages.
 
     Returns ``("file", absolute_path)`` or ``("url", package_url)``. Raises
     :class:`ModelNotFoundError` for a missing file, package or packaged
@@ -226,19 +314,21 @@ def resolve_model(model, *, base=None, key: str = "") -> tuple[str, str]:
     text = model.strip()
     if text.startswith("package://"):
         package, _, inner = text[len("package://"):].partition("/")
-        parser = Parser(MultibodyPlant(0.0))
-        add_models_package(parser)
-        package_map = parser.package_map()
+        package_map = PackageMap()
+        drakes = set(package_map.GetPackageNames())
+        add_packages(package_map, packages=packages)
         if not package or not package_map.Contains(package):
             raise ModelNotFoundError(
                 f"{who}{text}: no package named '{package}'; known packages:"
-                f" {', '.join(sorted(package_map.GetPackageNames()))}")
-        if package == PACKAGE_NAME:
-            target = models_path() / inner
+                f" {', '.join(sorted(package_map.GetPackageNames()))}; "
+                f"{PACKAGE_HINT}")
+        if package not in drakes:  # a local folder (Drake's may download)
+            target = Path(package_map.GetPath(package)) / inner
             if not target.is_file():
                 raise ModelNotFoundError(
-                    f"{who}{text}: package '{package}' ({models_path()}) has "
-                    f"no file '{inner}'{_what_exists(target)}")
+                    f"{who}{text}: package '{package}' "
+                    f"({package_map.GetPath(package)}) has no file "
+                    f"'{inner}'{_what_exists(target)}")
         return "url", text
     if text.startswith("file://"):
         path = Path(text[len("file://"):])
@@ -261,44 +351,280 @@ def resolve_model(model, *, base=None, key: str = "") -> tuple[str, str]:
     return "file", str(path)
 
 
+def _one_line(text) -> str:
+    return " ".join(str(text).split())
+
+
+def _parse_error(url: str, error: Exception) -> ModelError:
+    """Drake's parse error as one line, with the fix for the usual ones."""
+    message = _one_line(error).rstrip(".")
+    if "refers to unknown package" in message:
+        message += f"; {PACKAGE_HINT}"
+    elif "does not exist" in message:
+        message += ("; a relative path starts at the model file's folder; "
+                    "fix the path or add the file")
+    return ModelError(f"Drake could not parse the model {url}: {message}")
+
+
+def _urdf_inertia_errors(path: Path) -> None:
+    """ModelError for a URDF ``<inertial>`` Drake would replace with a
+    warning: a negative mass, or a rotational inertia that is not physically
+    valid (a negative principal moment, or one larger than the sum of the
+    other two)."""
+    try:
+        root = ElementTree.parse(path).getroot()
+    except ElementTree.ParseError:
+        return  # Drake's parser names the XML error
+    for link in root.iter("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        where = f"{path}: link '{link.get('name')}' <inertial>"
+        try:
+            mass_element = inertial.find("mass")
+            mass = float(mass_element.get("value", "0")
+                         if mass_element is not None else 0.0)
+            element = inertial.find("inertia")
+            values = {k: float(element.get(k, "0") if element is not None
+                               else 0.0)
+                      for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")}
+        except ValueError:
+            continue  # not a number: Drake's parser names it
+        if not mass >= 0.0:
+            raise ModelError(f"{where}: mass {mass} kg is negative; give "
+                             "<mass value=...> >= 0")
+        matrix = np.array(
+            [[values["ixx"], values["ixy"], values["ixz"]],
+             [values["ixy"], values["iyy"], values["iyz"]],
+             [values["ixz"], values["iyz"], values["izz"]]])
+        if not np.all(np.isfinite(matrix)):
+            continue
+        moments = np.linalg.eigvalsh(matrix)
+        scale = max(abs(moments).max(), 1e-300)
+        if (moments[0] < -1e-9 * scale
+                or moments[2] > (moments[0] + moments[1]) * (1 + 1e-9)
+                + 1e-12 * scale):
+            raise ModelError(
+                f"{where}: the inertia (ixx, iyy, izz = {values['ixx']:g}, "
+                f"{values['iyy']:g}, {values['izz']:g}; principal moments "
+                f"{', '.join(f'{m:.4g}' for m in moments)} kg m²) is not "
+                "physically valid: the principal moments must be >= 0 and "
+                "none larger than the sum of the other two; check the "
+                "values (they are about the centre of mass, in kg m²)")
+
+
 def _add_model(plant: MultibodyPlant, url: str,
-               mismatch: Mismatch | None):
+               mismatch: Mismatch | None, packages: Sequence = ()):
     """Parses the model ``url`` (a path, file:// or package:// URL; see
-    :func:`resolve_model`) into ``plant``, adds the mismatch's pre-Finalize
-    parts, finalizes; returns the model instance."""
-    kind, where = resolve_model(url, key="url")
+    :func:`resolve_model`) into ``plant`` with the packages of
+    :func:`add_packages`, adds the mismatch's pre-Finalize parts, finalizes,
+    checks the result (:func:`check_model`); returns the model instance."""
+    kind, where = resolve_model(url, key="url", packages=packages)
     parser = Parser(plant)
-    add_models_package(parser)
+    add_packages(parser.package_map(),
+                 model_file=where if kind == "file" else None,
+                 packages=packages)
+    path = (Path(where) if kind == "file"
+            else Path(parser.package_map().ResolveUrl(where)))
+    if path.suffix.lower() == ".urdf":
+        _urdf_inertia_errors(path)
     try:
         models = (parser.AddModels(file_name=where) if kind == "file"
                   else parser.AddModels(url=where))
     except RuntimeError as error:
-        raise ValueError(f"Drake could not parse the model {url}: "
-                         f"{error}") from None
+        raise _parse_error(url, error) from None
     if len(models) != 1:
-        raise ValueError(f"the model {url} holds {len(models)} model "
+        raise ModelError(f"the model {url} holds {len(models)} model "
                          "instances; give a file with exactly one robot")
     (model_instance,) = models
     if mismatch is not None:
         mismatch.add_to(plant, model_instance)
     plant.Finalize()
+    check_model(plant, str(path))
     return model_instance
 
 
-def load_plant(url: str, time_step: float = 0.0) -> MultibodyPlant:
-    """A finalized standalone MultibodyPlant (no SceneGraph) of one model,
-    e.g. a controller's nominal plant. ``url``: a file path, a ``file://``
-    or a ``package://`` URL (:func:`resolve_model`)."""
-    plant = MultibodyPlant(time_step)
-    _add_model(plant, url, None)
+def _joints(plant: MultibodyPlant) -> list:
+    """The joints with velocities, in generalized-velocity order."""
+    joints = [plant.get_joint(index) for index in plant.GetJointIndices()
+              if plant.get_joint(index).num_velocities() > 0]
+    return sorted(joints, key=lambda joint: joint.velocity_start())
+
+
+def transmission_snippet(joint: str) -> str:
+    """A minimal URDF ``<transmission>`` that gives ``joint`` an actuator."""
+    return (f'<transmission name="{joint}_trans" type="transmission_interface'
+            f'/SimpleTransmission"><joint name="{joint}"/><actuator '
+            f'name="{joint}_motor"/></transmission>')
+
+
+def check_model(plant: MultibodyPlant, where: str = "") -> None:
+    """Raises :class:`ModelError` unless the finalized ``plant`` is a robot
+    the controllers can drive: a fixed base (no floating body), nq == nv,
+    one actuator per joint, physically valid link inertias and a mass matrix
+    M(q) positive definite at the default configuration and at a few others
+    within the joint limits (a massless link is fine when it carries mass
+    about its joint's axis). ``where`` (the model file) starts the
+    message."""
+    who = where or "the plant"
+    floating = sorted(int(index) for index in plant.GetFloatingBaseBodies())
+    if floating:
+        name = plant.get_body(BodyIndex(floating[0])).name()
+        raise ModelError(
+            f"{who}: link '{name}' is not joined to the world, so Drake "
+            "gives it a floating base (6 more degrees of freedom); the "
+            "controllers need a fixed base: weld it to the world, in a URDF "
+            f'with <joint name="{name}_weld" type="fixed"><parent '
+            f'link="world"/><child link="{name}"/></joint>')
+    joints = _joints(plant)
+    for joint in joints:
+        if joint.num_positions() != joint.num_velocities():
+            raise ModelError(
+                f"{who}: joint '{joint.name()}' ({joint.type_name()}) has "
+                f"{joint.num_positions()} positions and "
+                f"{joint.num_velocities()} velocities; the controllers need "
+                "as many positions as velocities: use revolute, continuous "
+                "or prismatic joints")
+    actuated = {int(plant.get_joint_actuator(index).joint().index())
+                for index in plant.GetJointActuatorIndices()}
+    missing = [joint.name() for joint in joints
+               if int(joint.index()) not in actuated]
+    if missing:
+        listed = ", ".join(f"'{name}'" for name in missing)
+        raise ModelError(
+            f"{who}: joint{'s' if len(missing) > 1 else ''} {listed} "
+            f"{'have' if len(missing) > 1 else 'has'} no actuator "
+            f"({plant.num_actuated_dofs()} of {plant.num_velocities()} "
+            "velocities actuated); the controllers command every joint: in "
+            "a URDF give each moving joint a <transmission> (and a "
+            f"<limit effort> > 0), e.g. {transmission_snippet(missing[0])}")
+    for index in range(plant.num_bodies()):
+        body = plant.get_body(BodyIndex(index))
+        if index == 0 or plant.IsAnchored(body):
+            continue
+        inertia = body.default_spatial_inertia()
+        if not inertia.IsPhysicallyValid():
+            raise ModelError(
+                f"{who}: link '{body.name()}' has a physically invalid "
+                f"inertia (mass {body.default_mass()} kg); give it mass >= 0 "
+                "and principal moments >= 0, none larger than the sum of the "
+                "other two")
+    _check_mass_matrix(plant, joints, who)
+
+
+def _check_mass_matrix(plant: MultibodyPlant, joints, who: str) -> None:
+    """M(q) positive definite at the default q and at four configurations
+    drawn inside the joint limits (±π where a joint has none)."""
+    context = plant.CreateDefaultContext()
+    q0 = plant.GetPositions(context)
+    lower = np.clip(plant.GetPositionLowerLimits(), -np.pi, np.pi)
+    upper = np.clip(plant.GetPositionUpperLimits(), -np.pi, np.pi)
+    generator = np.random.default_rng(0)
+    configurations = [q0] + [lower + (upper - lower) * generator.random(q0.size)
+                             for _ in range(4)]
+    for q in configurations:
+        plant.SetPositions(context, q)
+        M = plant.CalcMassMatrix(context)
+        eigenvalues, vectors = np.linalg.eigh(M) if np.all(
+            np.isfinite(M)) else (np.array([np.nan]), None)
+        if eigenvalues[0] > 1e-10 * max(eigenvalues[-1], 0.0):
+            continue
+        # The joint furthest out that moves in M's null direction.
+        null = (np.zeros(M.shape[0]) if vectors is None
+                else np.abs(vectors[:, 0]))
+        moving = [joint for joint in joints
+                  if null[joint.velocity_start()] > 0.1 * null.max()]
+        joint = moving[-1] if moving else joints[-1]
+        link = joint.child_body()
+        raise ModelError(
+            f"{who}: the mass matrix M(q) is singular at q = "
+            f"{np.round(q, 3).tolist()}: joint '{joint.name()}' moves no "
+            f"inertia (link '{link.name()}' has mass "
+            f"{link.default_mass():g} kg, and with what it carries no "
+            "inertia about the joint's axis); give link "
+            f"'{link.name()}' an <inertial> with a mass > 0 and a "
+            "rotational inertia about that axis > 0")
+
+
+def check_same_joints(nominal: MultibodyPlant, true: MultibodyPlant,
+                      nominal_where: str = "the nominal model",
+                      true_where: str = "the true model") -> None:
+    """Raises :class:`ModelError` naming the first difference unless the two
+    finalized plants have the same joints (name and type) in the same
+    generalized-velocity order: the true model is the nominal robot with
+    other masses, not another robot."""
+    def describe(joint):
+        return f"'{joint.name()}' ({joint.type_name()})"
+    a, b = _joints(nominal), _joints(true)
+    for k, (x, y) in enumerate(zip(a, b)):
+        if (x.name(), x.type_name(), x.num_velocities()) != (
+                y.name(), y.type_name(), y.num_velocities()):
+            raise ModelError(
+                f"the nominal and the true model differ at joint {k + 1}: "
+                f"{nominal_where} has {describe(x)}, {true_where} has "
+                f"{describe(y)}; both must list the same joints (names, "
+                "types, order)")
+    if len(a) != len(b):
+        extra, more, fewer = (a[len(b):], nominal_where, true_where) \
+            if len(a) > len(b) else (b[len(a):], true_where, nominal_where)
+        raise ModelError(
+            f"the nominal and the true model differ in their number of "
+            f"joints: {more} has {max(len(a), len(b))}, {fewer} "
+            f"{min(len(a), len(b))} (first extra joint: "
+            f"{describe(extra[0])}); both must list the same joints (names,"
+            " types, order)")
+
+
+def _check_visual_files(plant: MultibodyPlant, scene_graph: SceneGraph,
+                        where: str) -> None:
+    """ModelError for a mesh visual whose file is missing (Drake's parser
+    reports it itself; kept for a Drake that defers it)."""
+    inspector = scene_graph.model_inspector()
+    for geometry in inspector.GetAllGeometryIds():
+        shape = inspector.GetShape(geometry)
+        source = getattr(shape, "source", None)
+        if source is None:
+            continue
+        mesh = source()
+        if mesh.is_path() and not Path(mesh.path()).is_file():
+            raise ModelError(
+                f"{where}: the mesh of '{inspector.GetName(geometry)}' is "
+                f"missing: {mesh.path()}; fix the path or add the file")
+
+
+def validate_model(url: str, mismatch: Mismatch | None = None,
+                   packages: Sequence = ()) -> MultibodyPlant:
+    """Parses ``url`` exactly as :func:`add_plant` will (with a SceneGraph,
+    so visuals and their meshes and packages are read), checks it
+    (:func:`check_model`, missing meshes) and returns the finalized plant.
+    ModelError or ModelNotFoundError say what is wrong, before any
+    simulation is built."""
+    plant = MultibodyPlant(0.0)
+    scene_graph = SceneGraph()
+    plant.RegisterAsSourceForSceneGraph(scene_graph)
+    _add_model(plant, url, mismatch, packages)
+    _check_visual_files(plant, scene_graph, url)
     return plant
 
 
-def load_true_plant(url: str, mismatch: Mismatch | None = None):
+def load_plant(url: str, time_step: float = 0.0,
+               packages: Sequence = ()) -> MultibodyPlant:
+    """A finalized standalone MultibodyPlant (no SceneGraph) of one model,
+    e.g. a controller's nominal plant. ``url``: a file path, a ``file://``
+    or a ``package://`` URL (:func:`resolve_model`); ``packages``: folders
+    of packages it refers to (:func:`add_packages`). ModelError names what
+    makes it unusable (:func:`check_model`)."""
+    plant = MultibodyPlant(time_step)
+    _add_model(plant, url, None, packages)
+    return plant
+
+
+def load_true_plant(url: str, mismatch: Mismatch | None = None,
+                    packages: Sequence = ()):
     """A finalized standalone plant of ``url`` with ``mismatch`` added, and a
     context holding the mismatch's masses: (plant, context)."""
     plant = MultibodyPlant(0.0)
-    model_instance = _add_model(plant, url, mismatch)
+    model_instance = _add_model(plant, url, mismatch, packages)
     context = plant.CreateDefaultContext()
     if mismatch is not None:
         mismatch.apply(plant, context, model_instance)
@@ -306,12 +632,13 @@ def load_true_plant(url: str, mismatch: Mismatch | None = None):
 
 
 def add_plant(builder, url: str, time_step: float = 0.0,
-              mismatch: Mismatch | None = None):
+              mismatch: Mismatch | None = None, packages: Sequence = ()):
     """Adds a MultibodyPlant with SceneGraph of the model at ``url`` to
     ``builder`` and finalizes it; returns (plant, scene_graph). With a
     ``mismatch``, its payload and damping are added before Finalize; call
     ``mismatch.apply(plant, plant_context, model_instance)`` on each context
-    for the masses (``simulate_closed_loop`` does)."""
+    for the masses (``simulate_closed_loop`` does). ``packages``: as for
+    :func:`load_plant`."""
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step)
-    _add_model(plant, url, mismatch)
+    _add_model(plant, url, mismatch, packages)
     return plant, scene_graph

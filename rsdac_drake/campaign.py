@@ -55,7 +55,8 @@ from .metrics import METRIC_KEYS
 from .robots import Mismatch, load_plant
 from .scenarios import (CsvTable, ScenarioError, Scenario,
                         _normalize_mapping, _schema_fields, _TagLoader,
-                        load_scenario, model_location, scenarios_path,
+                        load_scenario, model_location, model_packages,
+                        scenarios_path,
                         validate_scenario)
 
 
@@ -220,8 +221,10 @@ def resolve(campaign: Campaign) -> Scenario:
         path = Path(scenario.trajectory.path)
         if not path.is_absolute():
             scenario.trajectory.path = str(Path(scenario.folder) / path)
-    nominal = load_plant(model_location(scenario))
-    true_plant = load_plant(model_location(scenario, "true_model")) \
+    packages = model_packages(scenario)
+    nominal = load_plant(model_location(scenario), packages=packages)
+    true_plant = load_plant(model_location(scenario, "true_model"),
+                            packages=packages) \
         if scenario.robot.true_model else nominal
     names = [d.name for d in campaign.dimensions]
     for index, dim in enumerate(campaign.dimensions):

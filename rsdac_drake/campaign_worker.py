@@ -51,7 +51,8 @@ from .logs import make_logs
 from .metrics import METRIC_KEYS, all_metrics
 from .robots import Mismatch, add_plant, load_plant, load_true_plant
 from .scenarios import (Scenario, _per_joint, make_scenario_controller,
-                        make_trajectory, make_uncertainty, model_location)
+                        make_trajectory, make_uncertainty, model_location,
+                        model_packages)
 from .trajectories import DesiredTrajectorySource
 from .uncertainty import SensorNoise, TorqueLimiter, effort_limits_of
 
@@ -257,7 +258,9 @@ class ReusableLoop:
         config = next(c for c in scenario.controllers if c.label == label)
         self.config = config
         self.scenario = scenario
-        self.nominal = load_plant(model_location(scenario))
+        self.packages = model_packages(scenario)
+        self.nominal = load_plant(model_location(scenario),
+                                  packages=self.packages)
         n = self.nominal.num_velocities()
         self.n = n
         self.trajectory = make_trajectory(scenario, n)
@@ -274,7 +277,8 @@ class ReusableLoop:
         self.mismatch = mismatch
         builder = DiagramBuilder()
         plant, _ = add_plant(builder, self.true_url,
-                             scenario.robot.time_step, mismatch)
+                             scenario.robot.time_step, mismatch,
+                             self.packages)
         self.plant = plant
         self.model_instance = ModelInstanceIndex(
             plant.num_model_instances() - 1)
@@ -308,7 +312,8 @@ class ReusableLoop:
         applied = torque
         self.limits = None
         if scenario.uncertainty.torque_limits:
-            self.limits = effort_limits_of(load_plant(self.true_url))
+            self.limits = effort_limits_of(load_plant(self.true_url,
+                                                      packages=self.packages))
             limiter = builder.AddSystem(TorqueLimiter(self.limits))
             builder.Connect(torque, limiter.GetInputPort("generalized_force"))
             applied = limiter.GetOutputPort("generalized_force")
@@ -330,7 +335,8 @@ class ReusableLoop:
         if self.certify:
             logged["adaptive_state"] = controller.GetOutputPort(
                 "adaptive_state")
-            self.true_plant, _ = load_true_plant(self.true_url, mismatch)
+            self.true_plant, _ = load_true_plant(self.true_url, mismatch,
+                                                 self.packages)
         # The logs of simulate_closed_loop: interpolated from the steps
         # where the diagram allows it (rsdac_drake.logs).
         self.logs = make_logs(builder, logged, scenario.log_period,

@@ -31,9 +31,9 @@ from .plots import (parameter_relative_error, plot_adaptive_gains,
 from .regressor import InertialParameterRegressor
 from .results import (certificate_summary, check_output_folder,
                       markdown_table, write_results)
-from .robots import load_plant, load_true_plant
+from .robots import ModelError, load_plant, load_true_plant
 from .scenarios import (ScenarioError, list_scenarios, load_scenario,
-                        model_location, run_scenario)
+                        model_location, model_packages, run_scenario)
 from .uncertainty import effort_limits_of
 
 
@@ -278,10 +278,12 @@ def _run(args, compare: bool) -> int:
     if live and sys.stdin.isatty():
         input(f"The recording can be replayed in Meshcat ({meshcat.web_url()},"
               " Animation controls); press Enter to finish ... ")
-    nominal = load_plant(model_location(scenario))
+    packages = model_packages(scenario)
+    nominal = load_plant(model_location(scenario), packages=packages)
     true_url = model_location(scenario, "true_model")
     true_plant, true_context = load_true_plant(true_url,
-                                               scenario.robot.mismatch)
+                                               scenario.robot.mismatch,
+                                               packages)
     limits = effort_limits_of(true_plant)
     if scenario.events:
         # Theorem 1 assumes fixed parameters: certified per segment instead.
@@ -376,7 +378,7 @@ def main(argv=None) -> int:
             from .campaign import main as campaign_main
             return campaign_main(args)
         return _run(args, compare=args.verb == "compare")
-    except (ScenarioError, EventError, FileExistsError,
+    except (ScenarioError, EventError, ModelError, FileExistsError,
             FileNotFoundError) as error:
         print(f"rsdac-drake: error: {error}", file=sys.stderr)
         return 2

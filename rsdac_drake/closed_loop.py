@@ -228,7 +228,8 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
                          meshcat=None,
                          record_meshcat: bool = False,
                          events=None,
-                         log_mode: str = "auto") -> ClosedLoopLog:
+                         log_mode: str = "auto",
+                         packages=()) -> ClosedLoopLog:
     """Simulates ``controller`` on the true plant at ``true_url``.
 
     Args:
@@ -258,6 +259,8 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
             (:mod:`rsdac_drake.logs`, docs/performance.md "The logs").
         mismatch: a :class:`~rsdac_drake.robots.Mismatch` applied to the
             model at ``true_url`` (e.g. a nominal URDF plus a recipe).
+        packages: folders of ROS packages the model refers to
+            (:func:`~rsdac_drake.robots.add_packages`).
         sensor_noise: a :class:`~rsdac_drake.uncertainty.SensorNoise` between
             the plant's state and the controller's ``estimated_state``.
         torque_limits: per-joint effort limits (N m); the commanded torque
@@ -297,7 +300,8 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
                          f"{error_cap!r}")
     schedule = None if not events else EventSchedule(events, duration)
     builder = DiagramBuilder()
-    plant, scene_graph = add_plant(builder, true_url, time_step, mismatch)
+    plant, scene_graph = add_plant(builder, true_url, time_step, mismatch,
+                                   packages)
     n = plant.num_velocities()
     if schedule is not None:
         schedule.check_plant(

@@ -25,6 +25,7 @@ from .dynamics import declare_dynamics_scratch
 from .feedforward import NominalFeedforwardTable
 from .law import sampling_remedy_mode
 from .params import RdacParams
+from .robots import check_model
 from .robust_term import (APPLIED_TORQUE, CHECKED, CHECKED_INPUTS,
                           DIAGNOSTICS, GUARD, HELD_SAMPLE, SIGNALS,
                           TORQUE_AND_DRIVE, RobustTerm, inertia_on_grid)
@@ -32,7 +33,8 @@ from .robust_term import (APPLIED_TORQUE, CHECKED, CHECKED_INPUTS,
 
 def check_nominal_plant(plant, who: str) -> None:
     """Raises ValueError unless ``plant`` is a finalized, fully actuated float
-    MultibodyPlant with nq == nv, saying why ``who`` needs that."""
+    MultibodyPlant with nq == nv, saying why ``who`` needs that (the model's
+    own rules: :func:`~rsdac_drake.robots.check_model`, a ModelError)."""
     if not isinstance(plant, MultibodyPlant):
         raise ValueError(
             f"{who}: nominal_plant must be a MultibodyPlant (float); got "
@@ -42,19 +44,8 @@ def check_nominal_plant(plant, who: str) -> None:
             f"{who}: nominal_plant is not finalized; call "
             "nominal_plant.Finalize() before building the controller (its "
             "M₀, C₀, G₀ need the finished model)")
-    nq, nv = plant.num_positions(), plant.num_velocities()
-    if nq != nv:
-        raise ValueError(
-            f"{who}: nominal_plant has nq = {nq} != nv = {nv}; the control "
-            "law subtracts q_d from q and adds μ e to velocities, which needs "
-            "joint coordinates with nq == nv (weld any floating base to the "
-            "world)")
-    na = plant.num_actuated_dofs()
-    if na != nv:
-        raise ValueError(
-            f"{who}: nominal_plant is not fully actuated ({na} actuated "
-            f"dofs, {nv} velocities); the law commands a torque on every "
-            "joint, so every joint needs one actuator")
+    check_model(plant, f"{who}: nominal_plant")
+    nv = plant.num_velocities()
     B = np.asarray(plant.MakeActuationMatrix(), dtype=float)
     if B.shape != (nv, nv) or np.linalg.matrix_rank(B) != nv:
         raise ValueError(

@@ -137,6 +137,12 @@ class Mismatch:
         """The parts applied before Finalize: the payload and the damping."""
         if self.payload_mass > 0.0:
             if self.payload_link:
+                if not plant.HasBodyNamed(self.payload_link, model_instance):
+                    raise ModelError(
+                        f"Mismatch.payload_link: the model has no link "
+                        f"'{self.payload_link}'; its links: " + ", ".join(
+                            plant.get_body(index).name() for index in
+                            plant.GetBodyIndices(model_instance)))
                 parent = plant.GetBodyByName(self.payload_link,
                                              model_instance)
             else:  # the model's last link
@@ -472,7 +478,8 @@ def check_model(plant: MultibodyPlant, where: str = "") -> None:
         name = plant.get_body(BodyIndex(floating[0])).name()
         raise ModelError(
             f"{who}: link '{name}' is not joined to the world, so Drake "
-            "gives it a floating base (6 more degrees of freedom); the "
+            "gives it a floating base (6 more degrees of freedom: nq = "
+            f"{plant.num_positions()} != nv = {plant.num_velocities()}); the "
             "controllers need a fixed base: weld it to the world, in a URDF "
             f'with <joint name="{name}_weld" type="fixed"><parent '
             f'link="world"/><child link="{name}"/></joint>')
@@ -492,7 +499,8 @@ def check_model(plant: MultibodyPlant, where: str = "") -> None:
     if missing:
         listed = ", ".join(f"'{name}'" for name in missing)
         raise ModelError(
-            f"{who}: joint{'s' if len(missing) > 1 else ''} {listed} "
+            f"{who}: not fully actuated: joint"
+            f"{'s' if len(missing) > 1 else ''} {listed} "
             f"{'have' if len(missing) > 1 else 'has'} no actuator "
             f"({plant.num_actuated_dofs()} of {plant.num_velocities()} "
             "velocities actuated); the controllers command every joint: in "
@@ -553,26 +561,26 @@ def check_same_joints(nominal: MultibodyPlant, true: MultibodyPlant,
     finalized plants have the same joints (name and type) in the same
     generalized-velocity order: the true model is the nominal robot with
     other masses, not another robot."""
-    def describe(joint):
-        return f"'{joint.name()}' ({joint.type_name()})"
+    def describe(joints, k):
+        return (f"'{joints[k].name()}' ({joints[k].type_name()})"
+                if k < len(joints) else "no joint")
+    def key(joint):
+        return joint.name(), joint.type_name(), joint.num_velocities()
     a, b = _joints(nominal), _joints(true)
-    for k, (x, y) in enumerate(zip(a, b)):
-        if (x.name(), x.type_name(), x.num_velocities()) != (
-                y.name(), y.type_name(), y.num_velocities()):
-            raise ModelError(
-                f"the nominal and the true model differ at joint {k + 1}: "
-                f"{nominal_where} has {describe(x)}, {true_where} has "
-                f"{describe(y)}; both must list the same joints (names, "
-                "types, order)")
+    k = next((k for k, (x, y) in enumerate(zip(a, b)) if key(x) != key(y)),
+             min(len(a), len(b)))
+    if k == len(a) == len(b):
+        return
+    difference = (f"joint {k + 1} is {describe(a, k)} in {nominal_where}, "
+                  f"{describe(b, k)} in {true_where}")
+    rule = ("the true model must be the nominal robot with other masses: "
+            "the same joints (names, types, order)")
     if len(a) != len(b):
-        extra, more, fewer = (a[len(b):], nominal_where, true_where) \
-            if len(a) > len(b) else (b[len(a):], true_where, nominal_where)
-        raise ModelError(
-            f"the nominal and the true model differ in their number of "
-            f"joints: {more} has {max(len(a), len(b))}, {fewer} "
-            f"{min(len(a), len(b))} (first extra joint: "
-            f"{describe(extra[0])}); both must list the same joints (names,"
-            " types, order)")
+        raise ModelError(f"{true_where} has {len(b)} joints, {nominal_where} "
+                         f"{len(a)}: {rule} (first difference: "
+                         f"{difference})")
+    raise ModelError(f"the nominal and the true model differ: {difference};"
+                     f" {rule}")
 
 
 def _check_visual_files(plant: MultibodyPlant, scene_graph: SceneGraph,

@@ -37,8 +37,9 @@ from .feedforward import NominalFeedforwardTable
 from .law import sampling_remedy_mode
 from .logs import LOG_MODES
 from .params import RdacParams
-from .robots import (Mismatch, ModelNotFoundError, load_plant,
-                     load_true_plant, models_path, resolve_model)
+from .robots import (Mismatch, ModelNotFoundError, check_package_folder,
+                     check_same_joints, load_plant, load_true_plant,
+                     models_path, resolve_model, validate_model)
 from .sampling import sample_and_hold
 from .sampling_check import check_sampling, check_stiffness
 from .slotine_li import DesiredRegressorTable, SlotineLiGains
@@ -60,6 +61,9 @@ class RobotConfig:
     """``nominal_model``: the controller's model. ``true_model``: the
     simulated model (default: the nominal one). ``mismatch``: a recipe
     applied to the true model (e.g. nominal + heavier links + payload).
+    ``packages``: folders of ROS packages the models refer to
+    (``package://NAME/...``), each holding its package.xml, relative to the
+    scenario file's folder.
     (YAML reads a bare key ``true`` as a boolean, hence the ``_model``.)"""
 
     nominal_model: str = (
@@ -67,6 +71,7 @@ class RobotConfig:
     true_model: str = ""
     mismatch: Optional[Mismatch] = None
     time_step: float = 0.0
+    packages: List[str] = dataclasses.field(default_factory=list)
 
 
 @dataclasses.dataclass
@@ -526,11 +531,13 @@ def _resolve_models(scenario: Scenario) -> None:
     absolute one (relative to the scenario file's folder), so that the
     scenario runs from any working directory and its dump
     (results/scenario.yaml) reproduces it from anywhere."""
+    scenario.robot.packages = model_packages(scenario)
     for key in ("nominal_model", "true_model"):
         value = getattr(scenario.robot, key)
         if value:
             kind, where = resolve_model(value, base=scenario.folder or None,
-                                        key=f"robot.{key}")
+                                        key=f"robot.{key}",
+                                        packages=scenario.robot.packages)
             if kind == "file":
                 setattr(scenario.robot, key, where)
     if isinstance(scenario.trajectory, CsvTable):
@@ -561,14 +568,15 @@ def validate_scenario(scenario: Scenario) -> None:
             path = Path(scenario.folder or ".") / path
         if not path.is_file():
             fail("trajectory.path", f"names a missing file: {path}")
-    for key in ("nominal_model", "true_model"):
-        value = getattr(scenario.robot, key)
-        if value or key == "nominal_model":
-            try:
+    try:
+        packages = model_packages(scenario)
+        for key in ("nominal_model", "true_model"):
+            value = getattr(scenario.robot, key)
+            if value or key == "nominal_model":
                 resolve_model(value, base=scenario.folder or None,
-                              key=f"robot.{key}")
-            except ModelNotFoundError as error:
-                raise ScenarioError(str(error)) from None
+                              key=f"robot.{key}", packages=packages)
+    except ModelNotFoundError as error:
+        raise ScenarioError(str(error)) from None
     if scenario.robot.mismatch is not None:
         Mismatch(**dataclasses.asdict(scenario.robot.mismatch))
     scenario.gains.to_params()
@@ -626,23 +634,44 @@ def model_location(scenario: Scenario, key: str = "nominal_model") -> str:
     if not value:
         key, value = "nominal_model", scenario.robot.nominal_model
     return resolve_model(value, base=scenario.folder or None,
-                         key=f"robot.{key}")[1]
+                         key=f"robot.{key}",
+                         packages=model_packages(scenario))[1]
+
+
+def model_packages(scenario: Scenario) -> list[str]:
+    """The absolute folders of the scenario's ``robot.packages`` (relative
+    ones start at the scenario file's folder); ModelNotFoundError names the
+    entry that holds no package.xml."""
+    return [check_package_folder(folder, base=scenario.folder or None,
+                                 key=f"robot.packages[{index}]")
+            for index, folder in enumerate(scenario.robot.packages)]
+
+
+def check_models(scenario: Scenario) -> int:
+    """Parses the nominal and the true model (with the mismatch) exactly as
+    the runs will, visuals included (:func:`~rsdac_drake.robots.
+    validate_model`), and checks that they are the same robot
+    (:func:`~rsdac_drake.robots.check_same_joints`); returns the number of
+    joints. ModelError names the file, the element and the fix."""
+    packages = model_packages(scenario)
+    nominal = validate_model(model_location(scenario), packages=packages)
+    true = validate_model(model_location(scenario, "true_model"),
+                          scenario.robot.mismatch, packages)
+    true_where = (f"'robot.true_model' ({scenario.robot.true_model})"
+                  if scenario.robot.true_model
+                  else "the nominal model with 'robot.mismatch'")
+    check_same_joints(
+        nominal, true,
+        f"'robot.nominal_model' ({scenario.robot.nominal_model})",
+        true_where)
+    return nominal.num_velocities()
 
 
 def check_joint_counts(scenario: Scenario) -> None:
-    """Checks every per-joint key against the nominal model's joint count,
-    and the true model's count against it (ScenarioError names the key and
+    """Checks the models (:func:`check_models`), then every per-joint key
+    against the nominal model's joint count (ScenarioError names the key and
     both counts)."""
-    n = load_plant(model_location(scenario)).num_velocities()
-    if scenario.robot.true_model:
-        n_true = load_plant(model_location(scenario, "true_model")
-                            ).num_velocities()
-        if n_true != n:
-            raise ScenarioError(
-                f"'robot.true_model' ({scenario.robot.true_model}) has "
-                f"{n_true} joints, 'robot.nominal_model' "
-                f"({scenario.robot.nominal_model}) {n}: both must be the "
-                "same robot")
+    n = check_models(scenario)
     trajectory = make_trajectory(scenario, n)
     if trajectory.num_joints != n:
         key = ("trajectory.path" if isinstance(scenario.trajectory, CsvTable)
@@ -763,11 +792,13 @@ def design_warnings(scenario: Scenario, controllers=None) -> list[str]:
                and (not controllers or c.label in controllers)]
     if not configs:
         return []
-    nominal = load_plant(model_location(scenario))
+    packages = model_packages(scenario)
+    nominal = load_plant(model_location(scenario), packages=packages)
     n = nominal.num_velocities()
     trajectory = make_trajectory(scenario, n)
     true_plant, true_context = load_true_plant(
-        model_location(scenario, "true_model"), scenario.robot.mismatch)
+        model_location(scenario, "true_model"), scenario.robot.mismatch,
+        packages)
     if trajectory.num_joints != n or true_plant.num_velocities() != n:
         return []  # run_scenario names the mismatch
     common = dict(duration=scenario.duration, true_plant=true_plant,
@@ -818,7 +849,8 @@ def run_scenario(scenario: Scenario, controllers=None, *, progress=None,
             warnings.warn(message, RuntimeWarning, stacklevel=2)
         else:
             warn(message)
-    nominal = load_plant(model_location(scenario))
+    packages = model_packages(scenario)
+    nominal = load_plant(model_location(scenario), packages=packages)
     n = nominal.num_velocities()
     trajectory = make_trajectory(scenario, n)
     q_ref = trajectory.eval(0.0)[0]
@@ -828,7 +860,7 @@ def run_scenario(scenario: Scenario, controllers=None, *, progress=None,
                                      "initial_error"))
     limits = None
     if scenario.uncertainty.torque_limits:
-        limits = effort_limits_of(load_plant(true_url))
+        limits = effort_limits_of(load_plant(true_url, packages=packages))
     logs = {}
     for config in configs:
         params = (config.gains or scenario.gains).to_params()
@@ -851,5 +883,5 @@ def run_scenario(scenario: Scenario, controllers=None, *, progress=None,
             torque_limits=limits, error_cap=scenario.error_cap,
             progress=callback, meshcat=meshcat,
             record_meshcat=record_meshcat, events=scenario.events,
-            log_mode=scenario.log_mode)
+            log_mode=scenario.log_mode, packages=packages)
     return logs

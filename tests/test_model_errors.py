@@ -279,3 +279,116 @@ def test_run_on_the_prismatic_arm(tmp_path):
     # within 2 cm of q_d over the run.
     assert np.all(np.isfinite(log.q))
     assert np.max(np.abs(log.q[:, 2] - log.q_d[:, 2])) < 0.02
+
+
+# ---- a model in a ROS package with meshes -----------------------------------
+STL = """\
+solid rod
+  facet normal 0 0 1
+    outer loop
+      vertex 0 0 0
+      vertex 0.1 0 0
+      vertex 0 0.1 0
+    endloop
+  endfacet
+endsolid rod
+"""
+MESH_URL = "package://my_robot/meshes/rod.stl"
+
+
+def _package(root, name="my_robot"):
+    """A ROS package folder with package.xml and meshes/rod.stl."""
+    (root / "meshes").mkdir(parents=True)
+    (root / "meshes" / "rod.stl").write_text(STL)
+    (root / "package.xml").write_text(textwrap.dedent(f"""\
+        <?xml version="1.0"?>
+        <package format="2">
+          <name>{name}</name>
+          <version>0.1.0</version>
+          <description>my arm</description>
+          <maintainer email="me@example.com">me</maintainer>
+          <license>BSD</license>
+        </package>
+        """))
+    return root
+
+
+def _mesh_files(url, packages=()):
+    """The mesh files of the plant add_plant builds from ``url``."""
+    from rsdac_drake.robots import add_plant
+    from pydrake.systems.framework import DiagramBuilder
+    _, scene_graph = add_plant(DiagramBuilder(), url, packages=packages)
+    inspector = scene_graph.model_inspector()
+    return {str(inspector.GetShape(g).source().path())
+            for g in inspector.GetAllGeometryIds()}
+
+
+@pytest.fixture(autouse=True)
+def no_ros_package_path(monkeypatch):
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+
+
+@pytest.mark.parametrize("subfolder", ["", "urdf"], ids=["beside", "above"])
+def test_a_package_xml_beside_or_above_the_model_is_found(tmp_path,
+                                                          subfolder):
+    package = _package(tmp_path / "my_robot")
+    write_arm4(package / subfolder, mesh=MESH_URL)
+    models = package / subfolder
+    scenario = load_scenario(write_arm4_scenario(
+        tmp_path, nominal=models / "arm4_nominal.urdf",
+        true=models / "arm4_true.urdf", controllers=("pd_gravity",)))
+    log = run_scenario(scenario, warn=lambda message: None)["pd_gravity"]
+    assert not log.diverged and log.t[-1] == pytest.approx(0.2)
+    rod = str(package / "meshes" / "rod.stl")
+    assert _mesh_files(str(models / "arm4_true.urdf")) == {rod}
+
+
+def test_ros_package_path_is_honoured(tmp_path, monkeypatch, capsys):
+    _package(tmp_path / "workspace" / "src" / "my_robot")
+    nominal, true = write_arm4(tmp_path / "models", mesh=MESH_URL)
+    scenario = write_arm4_scenario(tmp_path / "models",
+                                   controllers=("pd_gravity",))
+    with pytest.raises(ModelError, match="unknown package 'my_robot'"):
+        validate_model(str(true))
+    _assert_cli_error(capsys, ["run", str(scenario)], tmp_path / "out",
+                      "unknown package 'my_robot'.*ROS_PACKAGE_PATH")
+    monkeypatch.setenv("ROS_PACKAGE_PATH", str(tmp_path / "workspace"))
+    rod = str(tmp_path / "workspace" / "src" / "my_robot" / "meshes"
+              / "rod.stl")
+    assert _mesh_files(str(true)) == {rod}
+    loaded = load_scenario(scenario)
+    log = run_scenario(loaded, warn=lambda message: None)["pd_gravity"]
+    assert not log.diverged
+
+
+def test_robot_packages_registers_a_folder(tmp_path, capsys):
+    package = _package(tmp_path / "pkgs" / "my_robot")
+    write_arm4(tmp_path / "arm", mesh=MESH_URL)
+    extra = "robot: {nominal_model: arm4_nominal.urdf, true_model: " \
+        "arm4_true.urdf, packages: [../pkgs/my_robot]}\n"
+    path = write_arm4_scenario(tmp_path / "arm", controllers=("pd_gravity",))
+    text = path.read_text().splitlines()
+    path.write_text("\n".join([extra.strip()] + text[1:]) + "\n")
+    scenario = load_scenario(path)
+    assert scenario.robot.packages == [str(package)]
+    log = run_scenario(scenario, warn=lambda message: None)["pd_gravity"]
+    assert not log.diverged
+    assert _mesh_files(scenario.robot.true_model, [str(package)]) == {
+        str(package / "meshes" / "rod.stl")}
+    # The model itself named by its package.
+    (package / "urdf").mkdir()
+    (package / "urdf" / "arm.urdf").write_text(
+        (tmp_path / "arm" / "arm4_nominal.urdf").read_text())
+    assert load_plant("package://my_robot/urdf/arm.urdf",
+                      packages=[str(package)]).num_actuated_dofs() == 4
+    with pytest.raises(ModelNotFoundError,
+                       match=r"package 'my_robot' \(.*\) has no file "
+                       r"'urdf/arn.urdf'.*holds: arm.urdf"):
+        load_plant("package://my_robot/urdf/arn.urdf",
+                   packages=[str(package)])
+    # A folder without package.xml is named.
+    path.write_text(path.read_text().replace("../pkgs/my_robot", "../pkgs"))
+    _assert_cli_error(capsys, ["run", str(path)], tmp_path / "out",
+                      r"'robot.packages\[0\]': .*/pkgs holds no package.xml;"
+                      r" give the folder that holds the package's "
+                      r"package.xml")

@@ -597,7 +597,8 @@ def _check_visual_files(plant: MultibodyPlant, scene_graph: SceneGraph,
         if mesh.is_path() and not Path(mesh.path()).is_file():
             raise ModelError(
                 f"{where}: the mesh of '{inspector.GetName(geometry)}' is "
-                f"missing: {mesh.path()}; fix the path or add the file")
+                f"missing: {mesh.path()}; a relative path starts at the "
+                "model file's folder; fix the path or add the file")
 
 
 def validate_model(url: str, mismatch: Mismatch | None = None,
@@ -649,4 +650,5 @@ def add_plant(builder, url: str, time_step: float = 0.0,
     :func:`load_plant`."""
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step)
     _add_model(plant, url, mismatch, packages)
+    _check_visual_files(plant, scene_graph, url)
     return plant, scene_graph

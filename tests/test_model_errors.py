@@ -61,8 +61,10 @@ MISTAKES = {
         r"link 'l4' <inertial>: mass -0.4 kg is negative"),
     "missing_mesh": (
         dict(mesh="meshes/rod.stl"), {}, {}, None, "arm4_nominal.urdf",
-        r"URI 'meshes/rod.stl' resolved to '.*/meshes/rod.stl' which does "
-        r"not exist; a relative path starts at the model file's folder"),
+        # Drake's parser's words (drake 1.51), or ours where Drake defers it
+        r"(URI 'meshes/rod.stl' resolved to '.*/meshes/rod.stl' which does "
+        r"not exist|the mesh of .* is missing: .*/meshes/rod.stl); a "
+        r"relative path starts at the model file's folder"),
     "unknown_package": (
         dict(mesh="package://my_robot/meshes/rod.stl"), {}, {}, None,
         "arm4_nominal.urdf",
@@ -392,3 +394,27 @@ def test_robot_packages_registers_a_folder(tmp_path, capsys):
                       r"'robot.packages\[0\]': .*/pkgs holds no package.xml;"
                       r" give the folder that holds the package's "
                       r"package.xml")
+
+
+def test_a_missing_mesh_drake_would_defer_is_named(tmp_path):
+    # Whatever Drake's parser does with a missing mesh file, a mesh visual
+    # whose file is missing is an error before a run is built.
+    from pydrake.geometry import Mesh, SceneGraph
+    from pydrake.math import RigidTransform
+    from pydrake.multibody.tree import SpatialInertia
+    from rsdac_drake.robots import _check_visual_files
+    plant = MultibodyPlant(0.0)
+    scene_graph = SceneGraph()
+    plant.RegisterAsSourceForSceneGraph(scene_graph)
+    body = plant.AddRigidBody("rod", SpatialInertia.SolidSphereWithMass(
+        1.0, 0.1))
+    missing = tmp_path / "meshes" / "rod.stl"
+    plant.RegisterVisualGeometry(body, RigidTransform(), Mesh(str(missing)),
+                                 "rod_visual", [0.5, 0.5, 0.5, 1.0])
+    plant.Finalize()
+    with pytest.raises(ModelError, match=r"my\.urdf: the mesh of "
+                       r"'.*rod_visual' is missing: " + re.escape(str(missing))):
+        _check_visual_files(plant, scene_graph, "my.urdf")
+    missing.parent.mkdir()
+    missing.write_text(STL)
+    _check_visual_files(plant, scene_graph, "my.urdf")

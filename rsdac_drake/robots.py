@@ -430,11 +430,11 @@ def _add_model(plant: MultibodyPlant, url: str,
     add_packages(parser.package_map(),
                  model_file=where if kind == "file" else None,
                  packages=packages)
-    path = (Path(where) if kind == "file"
-            else Path(parser.package_map().ResolveUrl(where)))
-    if path.suffix.lower() == ".urdf":
-        _urdf_inertia_errors(path)
     try:
+        path = (Path(where) if kind == "file"
+                else Path(parser.package_map().ResolveUrl(where)))
+        if path.suffix.lower() == ".urdf":
+            _urdf_inertia_errors(path)
         models = (parser.AddModels(file_name=where) if kind == "file"
                   else parser.AddModels(url=where))
     except RuntimeError as error:

@@ -26,6 +26,7 @@ many workers ran it or in which order.
 """
 
 
+import contextlib
 import copy
 import dataclasses
 import hashlib
@@ -33,7 +34,9 @@ import json
 import logging
 import math
 import os
+import signal
 import sys
+import threading
 import time
 import uuid
 import warnings
@@ -42,6 +45,7 @@ from typing import List
 
 import numpy as np
 import yaml
+from tqdm import tqdm
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.multibody.tree import BodyIndex
 
@@ -533,35 +537,41 @@ def read_table(out: Path):
 
 # ---- running ----------------------------------------------------------------------
 class CampaignProgress:
-    """A one-line progress bar on stderr: draws done (all their controllers
-    finished), draws per second, ETA; silent when stderr is not a terminal
-    unless ``always``."""
+    """A tqdm bar on stderr: draws done (all their controllers finished) of
+    the campaign's draws, draws per second since the start (a resumed
+    campaign's earlier draws not counted in the rate), ETA; silent when
+    stderr is not a terminal unless ``always``. Called as ``progress(done,
+    total, seconds, done_now)`` (run_campaign); :meth:`close` ends the
+    line."""
+
+    FORMAT = ("campaign |{bar:30}| {n_fmt}/{total_fmt} draws "
+              "{rate_noinv_fmt}  ETA {remaining}")
 
     def __init__(self, stream=None, always: bool = False):
         stream = sys.stderr if stream is None else stream
         self._stream = stream
         self._enabled = always or stream.isatty()
-        self._last = 0.0
+        self._bar = None
 
     def __call__(self, done: int, total: int, elapsed: float,
                  new: int) -> None:
         if not self._enabled:
             return
-        now = time.monotonic()
-        if now - self._last < 0.2 and done < total:
-            return
-        self._last = now
-        rate = new / elapsed if elapsed > 0 else 0.0
-        eta = (total - done) / rate if rate > 0 else float("nan")
-        filled = int(30 * done / total) if total else 30
-        eta_text = (time.strftime("%H:%M:%S", time.gmtime(eta))
-                    if math.isfinite(eta) else "--:--:--")
-        self._stream.write(f"\rcampaign [{'#' * filled}{'.' * (30 - filled)}]"
-                           f" {done}/{total} draws  {rate:5.2f} draws/s  "
-                           f"ETA {eta_text}")
+        if self._bar is None:
+            # smoothing=0: the rate is the average since the start.
+            self._bar = tqdm(total=total, initial=done - new, unit=" draws",
+                             file=self._stream, bar_format=self.FORMAT,
+                             smoothing=0, mininterval=0.2,
+                             dynamic_ncols=True)
+        if done > self._bar.n:
+            self._bar.update(done - self._bar.n)
         if done >= total:
-            self._stream.write("\n")
-        self._stream.flush()
+            self.close()
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
 
 
 def make_tasks(campaign: Campaign, scenario: Scenario,
@@ -593,11 +603,49 @@ def start_client(workers: int | None = None, scheduler: str | None = None):
     workers = workers or os.cpu_count() or 1
     if workers < 1:
         raise CampaignError(f"--workers must be >= 1; got {workers}")
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
-                           processes=True, host="127.0.0.1",
-                           dashboard_address=None,
-                           silence_logs=logging.ERROR)
-    return Client(cluster), cluster
+    # Ctrl-C at a terminal reaches every process of its group: the worker
+    # processes leave it to this one, which stops the campaign and closes
+    # them (run_campaign). They inherit SIGINT ignored while they start;
+    # the plugin keeps it so in a worker the nanny restarts later.
+    # No dashboard, and the scheduler's HTTP server (health checks) on a
+    # free port of 127.0.0.1: with dashboard_address=None Dask would still
+    # bind it to 8787 (and warn when another cluster holds that port).
+    with _sigint_ignored():
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                               processes=True, host="127.0.0.1",
+                               dashboard_address="127.0.0.1:0",
+                               scheduler_kwargs={"dashboard": False},
+                               silence_logs=logging.ERROR)
+    client = Client(cluster)
+    client.register_plugin(_ignore_interrupts())
+    return client, cluster
+
+
+@contextlib.contextmanager
+def _sigint_ignored():
+    """SIGINT ignored in this process (main thread only) for the block."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _ignore_interrupts():
+    """A Dask worker plugin: its worker process ignores SIGINT. (Made here,
+    so that importing this module does not import Dask.)"""
+    from distributed import WorkerPlugin
+
+    class IgnoreInterrupts(WorkerPlugin):
+        name = "rsdac-drake-ignore-sigint"
+
+        def setup(self, worker):
+            if threading.current_thread() is threading.main_thread():
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return IgnoreInterrupts()
 
 
 def run_campaign(campaign: Campaign, scenario: Scenario, out, *,
@@ -614,7 +662,9 @@ def run_campaign(campaign: Campaign, scenario: Scenario, out, *,
         resume: finish the campaign already in ``out`` (its finished rows
             are kept, only the missing (draw, controller) runs are sent).
         force: replace ``out`` if it is a campaign results folder.
-        progress: ``progress(draws_done, draws, seconds, draws_done_now)``.
+        progress: ``progress(draws_done, draws, seconds, draws_done_now)``,
+            once before the first run is sent and after each row; its
+            ``close()``, if it has one, at the end (an interruption too).
         on_row: called with each row as it arrives (tests use it to
             interrupt or to kill a worker).
         batch_seconds: the table is rewritten (atomically) at most this
@@ -649,6 +699,8 @@ def run_campaign(campaign: Campaign, scenario: Scenario, out, *,
     dirty = False
     futures = []
     try:
+        if progress is not None:
+            progress(complete, campaign.draws, 0.0, 0)
         if todo:
             token = uuid.uuid4().hex[:10]
             futures = [client.submit(
@@ -684,6 +736,7 @@ def run_campaign(campaign: Campaign, scenario: Scenario, out, *,
                     write_table(out, make_table(campaign, rows, order))
                     last_write, dirty = time.perf_counter(), False
     finally:
+        getattr(progress, "close", lambda: None)()
         if dirty or not (out / "runs.parquet").is_file():
             write_table(out, make_table(campaign, rows, order))
         for future in futures:
@@ -729,7 +782,7 @@ def main(args) -> int:
                              force=args.force, progress=CampaignProgress())
     except KeyboardInterrupt:
         done = read_table(out)
-        print(f"\ninterrupted: {0 if done is None else len(done)} runs are "
+        print(f"interrupted: {0 if done is None else len(done)} runs are "
               f"in {out}/runs.parquet; run the same command with --resume "
               "to finish", file=sys.stderr)
         return 130

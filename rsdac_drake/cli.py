@@ -16,10 +16,10 @@ a YAML file (docs/scenarios.md). ``run`` runs one controller or all of them;
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 from .certificate import RunCertificate, certify_run
 from .events import EventError, certify_segments, event_metrics
@@ -32,37 +32,51 @@ from .regressor import InertialParameterRegressor
 from .results import (certificate_summary, check_output_folder,
                       markdown_table, write_results)
 from .robots import load_plant, load_true_plant
-from .scenarios import (ScenarioError, list_scenarios, load_scenario,
-                        model_location, run_scenario)
+from .scenarios import (CONTROLLER_KINDS, ScenarioError, list_scenarios,
+                        load_scenario, model_location, run_scenario)
 from .uncertainty import effort_limits_of
 
 
 class ProgressBar:
-    """A one-line progress bar on stderr, redrawn at most 10 times a
-    second; silent when stderr is not a terminal unless ``always``."""
+    """One tqdm bar per run on stderr (simulated seconds of the run's
+    duration); silent when stderr is not a terminal unless ``always``.
+    Called as ``progress(label, t, duration)`` (run_scenario); a new label
+    closes the previous run's bar, and :meth:`close` the last one."""
+
+    FORMAT = ("{desc:>16} |{bar:30}| {n:7.2f} / {total:g} s "
+              "[{elapsed}<{remaining}]")
 
     def __init__(self, stream=None, always: bool = False):
         # sys.stderr as it is now, not as it was when this module loaded.
         stream = sys.stderr if stream is None else stream
         self._stream = stream
         self._enabled = always or stream.isatty()
-        self._last = 0.0
+        self._bar = None
         self._label = None
 
     def __call__(self, label: str, t: float, duration: float) -> None:
         if not self._enabled:
             return
-        now = time.monotonic()
-        if label == self._label and now - self._last < 0.1 and t < duration:
+        if label != self._label:
+            self.close()
+            self._label = label
+            self._bar = tqdm(total=duration, desc=label, file=self._stream,
+                             bar_format=self.FORMAT, mininterval=0.1,
+                             dynamic_ncols=True, leave=True)
+        bar = self._bar
+        if bar is None:
             return
-        self._label, self._last = label, now
-        fraction = min(max(t / duration, 0.0), 1.0)
-        filled = int(30 * fraction)
-        self._stream.write(f"\r{label:>16} [{'#' * filled}{'.' * (30 - filled)}"
-                           f"] {t:7.2f} / {duration:g} s")
-        if fraction >= 1.0:
-            self._stream.write("\n")
-        self._stream.flush()
+        t = min(max(float(t), 0.0), duration)
+        if t > bar.n:
+            bar.update(t - bar.n)
+        if t >= duration:
+            self.close()
+
+    def close(self) -> None:
+        """Ends the current bar's line (a run that stopped early too)."""
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
 
 
 def _certify(scenario, logs, true_plant, true_context, nominal):
@@ -269,9 +283,14 @@ def _run(args, compare: bool) -> int:
             # Watchable: simulate no faster than real time.
             scenario.simulator.target_realtime_rate = 1.0
             print(f"Meshcat: open {meshcat.web_url()} to watch the run")
-    logs = run_scenario(scenario, controllers, progress=ProgressBar(),
-                        meshcat=meshcat, record_meshcat=meshcat is not None,
-                        warn=_print_warning)
+    bar = ProgressBar()
+    try:
+        logs = run_scenario(scenario, controllers, progress=bar,
+                            meshcat=meshcat,
+                            record_meshcat=meshcat is not None,
+                            warn=_print_warning)
+    finally:
+        bar.close()
     if not compare and args.html:
         Path(args.html).write_text(meshcat.StaticHtml(), encoding="utf-8")
         print(f"wrote the Meshcat replay {args.html}")
@@ -322,6 +341,32 @@ FORCE_HELP = ("replace --out, but only if it is a folder rsdac-drake wrote "
               "untouched")
 
 
+CONTROLLER_HELP = (
+    "run only the controller with this label (repeatable). A label is the "
+    "`name` of an entry of the scenario's `controllers` list, or its `kind` "
+    "when it has no name (an unknown label is an error that lists the "
+    "scenario's labels). The kinds: " + ", ".join(CONTROLLER_KINDS))
+
+
+def version() -> str:
+    """``rsdac-drake X.Y.Z (drake A.B.C)``: this package's version from its
+    installed metadata (from pyproject.toml when run from a source tree
+    that is not installed), and drake's."""
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as installed
+    try:
+        own = installed("rsdac-drake")
+    except PackageNotFoundError:
+        own = "unknown"
+        pyproject = Path(__file__).resolve().parent.parent / "pyproject.toml"
+        if pyproject.is_file():
+            import tomllib
+            project = tomllib.loads(pyproject.read_text(encoding="utf-8"))
+            if project.get("project", {}).get("name") == "rsdac-drake":
+                own = project["project"].get("version", own)
+    return f"rsdac-drake {own} (drake {_drake_version() or 'unknown'})"
+
+
 def _add_campaign_verb(verbs) -> None:
     sub = verbs.add_parser("campaign", help="run a campaign: many draws of "
                            "a scenario's uncertainty and gains, on Dask "
@@ -344,6 +389,7 @@ def main(argv=None) -> int:
         prog="rsdac-drake",
         description="Robust decentralized adaptive control (RDAC) "
         "experiments in Drake.")
+    parser.add_argument("--version", action="version", version=version())
     verbs = parser.add_subparsers(dest="verb", required=True)
     verbs.add_parser("list", help="list the shipped scenarios")
     for verb, text in (("run", "run one controller (or all) of a scenario"),
@@ -358,7 +404,7 @@ def main(argv=None) -> int:
                          help="override the scenario's duration (s)")
         if verb == "run":
             sub.add_argument("--controller", action="append",
-                             help="run only this controller (repeatable)")
+                             metavar="LABEL", help=CONTROLLER_HELP)
             sub.add_argument("--meshcat", action="store_true",
                              help="show the run live in Meshcat (at real "
                              "time; the recording stays replayable until "
@@ -380,6 +426,12 @@ def main(argv=None) -> int:
             FileNotFoundError) as error:
         print(f"rsdac-drake: error: {error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        # Results folders are written whole or not at all (results.py):
+        # nothing half-written is left behind.
+        print("rsdac-drake: interrupted; no results were written (an "
+              "existing --out folder is left as it was)", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -28,7 +28,7 @@ it goes (each table's header first, then its rows as they are measured):
    callback floor (C++ inverse dynamics held by one trivial Python update
    per sample) and the loop with the Coulomb block's constant state kept,
    and the pieces of one sample timed alone;
-8. the issue's targets, measured and met or not.
+8. the speed targets, measured and met or not.
 
 The floor is what the simulation costs with no project code at all: the
 true plant with its own joint damping (no other T_u), Drake's
@@ -886,7 +886,7 @@ def sample_pieces_table(setup, params, nominal):
 
 
 def targets_table(measured):
-    """The issue's targets against this run's ratios (rows for what was
+    """The speed targets against this run's ratios (rows for what was
     measured)."""
     table = _Table("Against the targets (iiwa 14, boundary-layer ξ)",
                    ["target", "measured", "met"])

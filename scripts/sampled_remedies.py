@@ -19,7 +19,8 @@ predicted from the model instead of measured:
 trajectory).
 
 Cases: ``light_1ms`` (60 s), ``light_2ms`` (20 s), ``light_4ms`` (10 s):
-the three-link arm of tests/light_arm.py with the gains of issue 10;
+the three-link arm of tests/light_arm.py with the light-arm gains
+(docs/sampled.md);
 ``four_link_1ms`` (30 s): the four-link arm of tests/light_arm.py with the
 same gains; the shipped scenarios' sampled RDAC controllers
 (``xi_continuous``, ``xi_discontinuous``, ``recipe_minimum_jerk``, their own

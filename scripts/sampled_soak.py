@@ -7,7 +7,7 @@
 Robots: ``two_link`` (the demo set-up), ``iiwa14`` (the iiwa14_payload
 scenario's arm, trajectory and uncertainty) and ``light_arm`` (the unseen
 three-link arm with a light last link of tests/light_arm.py, with the
-gains of issue 10) and ``four_link`` (the four-link arm of the same file,
+light-arm gains of docs/sampled.md) and ``four_link`` (the four-link arm of the same file,
 the same gains; its PD part alone overshoots at 1 kHz, so the default
 remedy's safety net acts). For each it prints, per window of ``--window`` seconds,
 the largest ‖e‖ and the largest adaptive bound, and at the end the largest

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Is the continuous RDAC loop's step count its stiffness? (issue 12)
+"""Is the continuous RDAC loop's step count its stiffness?
 
 Simulates the iiwa demo loop (4 s, RK3 at accuracy 1e-4, no logs, the same
 diagram as ``simulate_closed_loop``: true plant, controller, trajectory

@@ -1,5 +1,5 @@
-"""Today's RobustAdaptiveController before it became a Diagram (issue 12),
-kept verbatim as the reference (with issue 10's sampling-aware boundary
+"""The RobustAdaptiveController as one Python LeafSystem, before it became
+a Diagram, kept verbatim as the reference (with the sampling-aware boundary
 layer): one Python LeafSystem evaluating the whole law with
 ManipulatorDynamics and the rsdac_drake.law functions. Tests pin
 the Diagram to it (tests/test_controller_diagram.py). Not part of the

@@ -1,5 +1,5 @@
-"""scripts/benchmark.py's output helpers (issue: progress rows above their
-headers, a "Mean of empty slice" warning, an RMS over one sample): checked
+"""scripts/benchmark.py's output helpers (no progress rows above their
+headers, no "Mean of empty slice" warning, no RMS over one sample): checked
 without running the benchmark itself."""
 
 import importlib.util

@@ -47,10 +47,7 @@ def _write(folder, text, name="c.yaml"):
 
 
 def _cluster(n):
-    cluster = distributed.LocalCluster(
-        n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-        dashboard_address=None, silence_logs=50)
-    client = distributed.Client(cluster, timeout="60s")
+    client, cluster = cp.start_client(n)  # the CLI's own LocalCluster
     client.wait_for_workers(n, timeout=60)
     return cluster, client
 
@@ -277,18 +274,96 @@ def test_faults_are_rows_with_reasons(tmp_path):
         r["draw"] for r in rows if r["error_cap"] == 3.0}
 
 
-def test_progress_bar_shows_draws_rate_and_eta():
+def test_progress_bar_shows_draws_rate_and_eta(monkeypatch):
     import io
+    import tqdm.std
+    clock = [100.0]
+    monkeypatch.setattr(tqdm.std, "time", lambda: clock[0])
     stream = io.StringIO()
     bar = cp.CampaignProgress(stream, always=True)
+    bar(0, 20, 0.0, 0)  # run_campaign's first call, before any run
+    clock[0] += 10.0
     bar(5, 20, 10.0, 5)
+    # 5 draws in 10 s: 0.5 draws/s, 15 left: 30 s.
+    text = stream.getvalue().split("\r")[-1]
+    assert text.startswith("campaign |")
+    assert "5/20 draws" in text and "0.50 draws/s" in text
+    assert "ETA 00:30" in text
+    clock[0] += 30.0
     bar(20, 20, 40.0, 20)
     text = stream.getvalue()
-    assert "5/20 draws" in text and "0.50 draws/s" in text
-    assert "ETA 00:00:30" in text and text.endswith("\n")
+    assert "20/20 draws" in text.split("\r")[-1] and text.endswith("\n")
+
+
+def test_progress_rate_leaves_out_a_resumed_campaigns_earlier_draws(
+        monkeypatch):
+    import io
+    import tqdm.std
+    clock = [0.0]
+    monkeypatch.setattr(tqdm.std, "time", lambda: clock[0])
+    stream = io.StringIO()
+    bar = cp.CampaignProgress(stream, always=True)
+    bar(8, 20, 0.0, 0)  # 8 draws were done before --resume
+    clock[0] = 4.0
+    bar(10, 20, 4.0, 2)
+    # 2 new draws in 4 s: 0.5 draws/s, 10 left: 20 s.
+    text = stream.getvalue().split("\r")[-1]
+    assert "10/20 draws" in text and "0.50 draws/s" in text
+    assert "ETA 00:20" in text
+    bar.close()
+
+
+def test_progress_bar_is_silent_off_a_terminal():
+    import io
+    stream = io.StringIO()  # isatty() is False
+    bar = cp.CampaignProgress(stream)
+    bar(0, 4, 0.0, 0)
+    bar(4, 4, 1.0, 4)
+    bar.close()
+    assert stream.getvalue() == ""
 
 
 # ---- on the cluster ---------------------------------------------------------------
+def _sigint_disposition():
+    import signal
+    return signal.getsignal(signal.SIGINT)
+
+
+def test_local_cluster_takes_a_free_port_and_leaves_ctrl_c_to_the_client():
+    import socket
+    import warnings
+    # Another cluster's dashboard port, held while ours starts.
+    holder = socket.socket()
+    holder.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        holder.bind(("127.0.0.1", 8787))
+        holder.listen()
+    except OSError:  # already held by someone: the same situation
+        pass
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            client, cluster = cp.start_client(1)
+    finally:
+        holder.close()
+    try:
+        assert not [w for w in caught if "already in use" in str(w.message)]
+        http = cluster.scheduler.http_server
+        assert http.port != 8787 and http.address == "127.0.0.1"
+        client.wait_for_workers(1, timeout=60)
+        # The worker processes ignore SIGINT (Ctrl-C is the client's), a
+        # worker the nanny restarts too; the client's own handler is back.
+        assert set(client.run(_sigint_disposition).values()) == {
+            signal.SIG_IGN}
+        client.restart()
+        assert set(client.run(_sigint_disposition).values()) == {
+            signal.SIG_IGN}
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        client.close()
+        cluster.close()
+
+
 def _assert_complete(frame, campaign, order):
     pairs = list(zip(frame["draw"], frame["controller"]))
     assert len(pairs) == len(set(pairs)) == campaign.draws * len(order)

@@ -170,14 +170,16 @@ def test_an_empty_folder_is_used_and_modes_are_the_usual(scenario_file,
 
 
 def test_an_interrupted_write_leaves_no_complete_looking_folder(
-        scenario_file, tmp_path, monkeypatch):
+        scenario_file, tmp_path, monkeypatch, capsys):
     def broken(*args, **kwargs):
         raise KeyboardInterrupt
     monkeypatch.setattr(cli, "plot_torques", broken)
     out = tmp_path / "out"
-    with pytest.raises(KeyboardInterrupt):
-        cli.main(["run", str(scenario_file), "--controller", "idc",
-                  "--out", str(out)])
+    assert cli.main(["run", str(scenario_file), "--controller", "idc",
+                     "--out", str(out)]) == 130
+    assert capsys.readouterr().err.splitlines()[-1] == (
+        "rsdac-drake: interrupted; no results were written (an existing "
+        "--out folder is left as it was)")
     assert not out.exists()
     assert list(tmp_path.iterdir()) == [scenario_file]
 
@@ -247,8 +249,36 @@ def test_progress_bar_draws_to_the_end():
     bar = cli.ProgressBar(Stream(), always=True)
     for t in np.linspace(0.0, 2.0, 50):
         bar("rdac", t, 2.0)
-    assert Stream.text.endswith("2.00 / 2 s\n")
-    assert "#" * 30 in Stream.text
+    # The last drawing: the whole bar, the whole duration, one line.
+    last = Stream.text.split("\r")[-1]
+    assert last.endswith("\n") and last.count("\n") == 1
+    assert last.lstrip().startswith("rdac |" + "#" * 30 + "|")
+    assert "2.00 / 2 s" in last
+
+
+def test_progress_bar_gives_each_run_its_line_and_ends_a_short_one():
+    import io
+    stream = io.StringIO()
+    bar = cli.ProgressBar(stream, always=True)
+    bar("rdac", 0.0, 2.0)
+    bar("rdac", 0.7, 2.0)  # diverged at 0.7 s: the next run starts
+    bar("idc", 0.0, 2.0)
+    bar("idc", 2.0, 2.0)
+    bar.close()
+    lines = stream.getvalue().split("\n")
+    assert len(lines) == 3 and lines[2] == ""
+    assert "0.70 / 2 s" in lines[0].split("\r")[-1]
+    assert "idc |" in lines[1] and "2.00 / 2 s" in lines[1].split("\r")[-1]
+
+
+def test_progress_bar_is_silent_off_a_terminal():
+    import io
+    stream = io.StringIO()  # isatty() is False
+    bar = cli.ProgressBar(stream)
+    for t in np.linspace(0.0, 2.0, 5):
+        bar("rdac", t, 2.0)
+    bar.close()
+    assert stream.getvalue() == ""
 
 
 def test_python_dash_m_entry_point():
@@ -338,3 +368,61 @@ def test_a_missing_model_is_a_one_line_error(tmp_path, capsys, model,
     assert err.startswith("rsdac-drake: error: ") and "Traceback" not in err
     assert re.search(expected, err), err
     assert not (tmp_path / "o").exists()
+
+
+def test_version_names_this_package_and_drake(capsys):
+    import importlib.metadata
+    import tomllib
+    from pathlib import Path
+    try:
+        own = importlib.metadata.version("rsdac-drake")
+    except importlib.metadata.PackageNotFoundError:  # a source tree
+        pyproject = Path(cli.__file__).resolve().parents[1] / "pyproject.toml"
+        own = tomllib.loads(pyproject.read_text(encoding="utf-8"))[
+            "project"]["version"]
+    drake = importlib.metadata.version("drake")
+    with pytest.raises(SystemExit) as stop:
+        cli.main(["--version"])
+    assert stop.value.code == 0
+    assert capsys.readouterr().out == f"rsdac-drake {own} (drake {drake})\n"
+
+
+def test_controller_help_says_it_takes_a_label_and_lists_the_kinds(capsys):
+    from rsdac_drake.scenarios import CONTROLLER_KINDS
+    with pytest.raises(SystemExit):
+        cli.main(["run", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    start = text.index("--controller LABEL run only")
+    entry = text[start:text.index("--meshcat", start)]
+    assert "label" in entry and "`name`" in entry and "`kind`" in entry
+    assert entry.rstrip().endswith(
+        "The kinds: " + ", ".join(CONTROLLER_KINDS))
+
+
+def test_no_local_cluster_asks_for_a_dashboard_port():
+    """Every LocalCluster the package, the tests and the scripts make puts
+    its HTTP server on a free port of 127.0.0.1 ("127.0.0.1:0"):
+    dashboard_address=None still binds it to 8787 (and warns that the port
+    is in use when another cluster holds it). The tests and scripts use
+    campaign.start_client's."""
+    import ast
+    from pathlib import Path
+    root = Path(cli.__file__).resolve().parents[1]
+    calls = []
+    for folder in ("rsdac_drake", "tests", "scripts"):
+        for path in sorted((root / folder).rglob("*.py")):
+            tree = ast.parse(path.read_text(encoding="utf-8"))
+            for node in ast.walk(tree):
+                if not isinstance(node, ast.Call):
+                    continue
+                func = node.func
+                name = getattr(func, "attr", getattr(func, "id", None))
+                if name != "LocalCluster":
+                    continue
+                given = {k.arg: k.value for k in node.keywords}
+                value = given.get("dashboard_address")
+                calls.append(path.name)
+                assert isinstance(value, ast.Constant) and value.value == (
+                    "127.0.0.1:0"), (f"{path.name}:{node.lineno}: "
+                                     "LocalCluster without a free port")
+    assert calls == ["campaign.py"], calls

@@ -1,4 +1,4 @@
-"""The continuous law's hot path (issue 12): what RobustTerm reads per
+"""The continuous law's hot path: what RobustTerm reads per
 evaluation, and the guard that keeps non-finite values away from Drake's
 inverse dynamics (which abort the process on a non-finite state)."""
 

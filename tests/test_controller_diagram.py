@@ -1,5 +1,5 @@
 """RobustAdaptiveController as a Diagram of C++ blocks around one Python
-RobustTerm leaf (issue 12), pinned to the reference: the pure-Python
+RobustTerm leaf, pinned to the reference: the pure-Python
 LeafSystem it replaced (tests/rdac_reference.py, ManipulatorDynamics and
 the rsdac_drake.law functions), and checked against models independent of
 both (tests/test_controller.py: the closed-form two-link arm, autodiff of

@@ -44,10 +44,7 @@ duration: 0.1
 
 @pytest.fixture(scope="module")
 def scheduler():
-    cluster = distributed.LocalCluster(
-        n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
-        dashboard_address=None, silence_logs=50)
-    client = distributed.Client(cluster, timeout="60s")
+    client, cluster = cp.start_client(1)  # the CLI's own LocalCluster
     try:
         client.wait_for_workers(1, timeout=60)
         yield cluster.scheduler_address

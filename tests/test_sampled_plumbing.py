@@ -1,4 +1,4 @@
-"""How values reach a sample of the sampled RDAC, and leave it (issue 12,
+"""How values reach a sample of the sampled RDAC, and leave it (also on
 the 1 kHz discrete plant): M₀'s eigen-decomposition tabulated on the sample
 grid with a feedforward table, the held values read through C++ state
 output ports, and a discrete loop with no continuous state left to

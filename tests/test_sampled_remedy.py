@@ -24,7 +24,7 @@ from rsdac_drake.law import (DEFAULT_SAMPLING_REMEDY, SAMPLING_REMEDIES,
 
 from light_arm import write_four_link_arm, write_light_arm
 
-# The gains of the review that found the run-away (issue 10).
+# The gains with which the paper's sampled law runs away (docs/sampled.md).
 PARAMS = RdacParams(mu=4.0, k_a=30.0, lambda_r=10.0, lambda_u=10.0,
                     omega_r=0.01, omega_u=0.01, p=2, xi_alpha=0.05,
                     xi_beta=0.0)

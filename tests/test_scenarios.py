@@ -51,7 +51,7 @@ def test_the_library_covers_what_users_need():
     assert modes >= {(False, False), (True, False), (True, True)}
     kinds = {type(s.trajectory) for s in scenarios.values()}
     assert kinds == {Sinusoids, MinimumJerk, CsvTable}
-    # The discontinuous and decaying-ξ modes run sampled (issue: fixed cost).
+    # The discontinuous and decaying-ξ modes run sampled (a fixed cost per step).
     for s in scenarios.values():
         if s.gains.xi_alpha == 0.0 or s.gains.xi_beta > 0.0:
             rdac = [c for c in s.controllers if c.kind == "rdac"]

@@ -440,6 +440,11 @@ def fit_uncertainty_bounds(x_e_norm, uncertainty_norm, params: RdacParams):
     quantity the envelope of Theorem 1 grows with, so these are the gains
     that make the certificate tightest.
 
+    The program is solved on normalized data (each regressor column and the
+    norms divided by their largest value, the cost weights by theirs) and
+    the solution scaled back: the same optimum, solvable for norms from
+    1e-6 to 1e9 and beyond.
+
     Samples that cannot be active are dropped first, exactly: with a, b ≥ 0
     the bound is non-decreasing in x, so a sample is covered whenever some
     sample with x_j ≤ x_k and d_j ≥ d_k is. Solvers have tolerances, so the
@@ -476,21 +481,35 @@ def fit_uncertainty_bounds(x_e_norm, uncertainty_norm, params: RdacParams):
                                    np.maximum.accumulate(d_sorted)[:-1]])
     keep = order[d_sorted > previous_max]
     A = _regressors(x[keep], p)
-
-    prog = MathematicalProgram()
-    w = prog.NewContinuousVariables(m, "w")
     weights = np.concatenate([np.full(3, float(params.omega_r)),
                               np.full(p + 1, float(params.omega_u))])
-    prog.AddQuadraticCost(np.diag(weights), np.zeros(m), w, is_convex=True)
-    prog.AddLinearConstraint(A, d[keep], np.full(keep.size, np.inf), w)
-    prog.AddBoundingBoxConstraint(0.0, np.inf, w)
+
+    # Solved on normalized data, then scaled back (the same program: with
+    # w = s z / c, A w ≥ d reads (A / c) z ≥ d / s and the cost is
+    # s² ½ zᵀ diag(ω / c²) z, whose minimizer does not depend on s² nor on
+    # dividing ω / c² by its largest value). c_j = max_k A_kj, s = max_k d_k:
+    # every column and the right-hand side are of size 1, whatever the units
+    # of the norms (they reach 1e7 N m on a saturated arm).
+    c = np.max(A, axis=0)
+    c[~(c > 0.0)] = 1.0
+    s = float(d[keep].max())
+    A_z, d_z = A / c, d[keep] / s
+    weights_z = weights / (c * c)
+    weights_z = weights_z / weights_z.max()
+    prog = MathematicalProgram()
+    z = prog.NewContinuousVariables(m, "z")
+    prog.AddQuadraticCost(np.diag(weights_z), np.zeros(m), z, is_convex=True)
+    prog.AddLinearConstraint(A_z, d_z, np.full(keep.size, np.inf), z)
+    prog.AddBoundingBoxConstraint(0.0, np.inf, z)
     result = Solve(prog)
     if not result.is_success():
         raise RuntimeError(
             "fit_uncertainty_bounds: the quadratic program failed ("
             f"{result.get_solver_id().name()}: "
-            f"{result.get_solution_result()})")
-    w = _polish(weights, A, d[keep], np.maximum(result.GetSolution(w), 0.0))
+            f"{result.get_solution_result()}) on the normalized data "
+            f"(norms up to {s:.3g}, ‖x_e‖ up to {float(x.max()):.3g})")
+    z = _polish(weights_z, A_z, d_z, np.maximum(result.GetSolution(z), 0.0))
+    w = s * z / c
 
     # Exactly feasible and tight: scale by the worst ratio over all samples.
     A_all = _regressors(x, p)

@@ -963,3 +963,91 @@ def test_certify_run_needs_the_adaptive_state(boundary_layer, setup,
     with pytest.raises(ValueError, match="log.v has shape"):
         certify_run(dataclasses.replace(log, v=log.v[:, :1]), *two_link,
                     params)
+
+
+# ---------------------------------------------------------------------------
+# The fit's scaling: norms of any size (a saturated arm's reach 1e7 N m)
+# ---------------------------------------------------------------------------
+def _unscaled_fit(x, d, params):
+    """The fit's program solved as written, on the raw data (Clarabel, no
+    normalization, no refinement); None where the solver fails."""
+    from pydrake.solvers import MathematicalProgram, Solve
+    p = params.p
+    A = np.hstack([x[:, None] ** np.arange(3), x[:, None] ** np.arange(p + 1)])
+    weights = np.concatenate([np.full(3, params.omega_r),
+                              np.full(p + 1, params.omega_u)])
+    prog = MathematicalProgram()
+    w = prog.NewContinuousVariables(A.shape[1], "w")
+    prog.AddQuadraticCost(np.diag(weights), np.zeros(w.size), w,
+                          is_convex=True)
+    prog.AddLinearConstraint(A, d, np.full(d.size, np.inf), w)
+    prog.AddBoundingBoxConstraint(0.0, np.inf, w)
+    result = Solve(prog)
+    return result.GetSolution(w) if result.is_success() else None
+
+
+def _scipy_fit(x, d, params):
+    """The same program by scipy alone (SLSQP on the data divided by its
+    largest value, the solution multiplied back): an independent optimum."""
+    from scipy.optimize import minimize
+    p = params.p
+    A = np.hstack([x[:, None] ** np.arange(3), x[:, None] ** np.arange(p + 1)])
+    weights = np.concatenate([np.full(3, params.omega_r),
+                              np.full(p + 1, params.omega_u)])
+    s = d.max()
+    result = minimize(lambda w: 0.5 * weights @ (w * w),
+                      np.full(A.shape[1], 1.0),
+                      jac=lambda w: weights * w, method="SLSQP",
+                      bounds=[(0.0, None)] * A.shape[1],
+                      constraints=[{"type": "ineq",
+                                    "fun": lambda w: A @ w - d / s,
+                                    "jac": lambda w: A}],
+                      options={"ftol": 1e-14, "maxiter": 500})
+    assert result.success, result.message
+    return s * result.x
+
+
+def _fit_data(seed=3, size=300):
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(0.0, 2.5, size)
+    d = (0.3 + 0.2 * x + 0.5 * x ** 2) * rng.uniform(0.2, 1.0, size)
+    return x, d
+
+
+def test_fit_equals_the_unscaled_program_where_that_one_solves():
+    params = RdacParams(p=2)
+    x, d = _fit_data()
+    raw = _unscaled_fit(x, d, params)
+    assert raw is not None
+    a, b = fit_uncertainty_bounds(x, d, params)
+    # The raw solve is at the solver's tolerance; both are the optimum.
+    np.testing.assert_allclose(np.concatenate([a, b]), raw, rtol=1e-5,
+                               atol=1e-7 * raw.max())
+    assert _gamma(params, a, b) <= _gamma(params, raw[:3], raw[3:]) * (
+        1 + 1e-9)
+
+
+@pytest.mark.parametrize("scale", [1e-6, 1e-3, 1.0, 1e3, 1e6, 5.3e7, 1e9])
+def test_fit_solves_on_norms_from_1e_minus_6_to_1e9(scale):
+    # The program is linear in d: the fit of s d is s times the fit of d.
+    # (Clarabel on the raw program reports it infeasible from about 1e6 on
+    # with drake 1.51; the normalized program solves at every scale.)
+    params = RdacParams(p=2)
+    x, d = _fit_data()
+    a1, b1 = fit_uncertainty_bounds(x, d, params)
+    a, b = fit_uncertainty_bounds(x, scale * d, params)
+    w = np.concatenate([a, b])
+    np.testing.assert_allclose(w, scale * np.concatenate([a1, b1]),
+                               rtol=1e-9, atol=1e-12 * scale)
+    # It bounds every sample and touches them at one.
+    bound = _bound(x, a, b)
+    assert np.all(scale * d <= bound * (1 + 1e-12))
+    assert np.max(scale * d / bound) >= 1.0 - 1e-12
+    # Tight against scipy's optimum of the same program: same γ.
+    ref = _scipy_fit(x, scale * d, params)
+    assert np.all(_bound(x, ref[:3], ref[3:]) >= scale * d * (1 - 1e-6))
+    assert _gamma(params, a, b) == pytest.approx(
+        _gamma(params, ref[:3], ref[3:]), rel=1e-5)
+    assert _gamma(params, a, b) <= _gamma(params, ref[:3], ref[3:]) * (
+        1 + 1e-6)
+

@@ -23,11 +23,13 @@ import numpy as np
 
 from .certificate import RunCertificate, certify_run
 from .events import EventError, certify_segments, event_metrics
-from .metrics import all_metrics
+from .metrics import METRIC_KEYS, all_metrics
 from .plots import (parameter_relative_error, plot_adaptive_gains,
                     plot_bound_estimates, plot_certificate, plot_error_norms,
                     plot_parameter_errors, plot_torques, plot_tracking,
                     plot_tracking_errors)
+from .post_run import (NOT_AVAILABLE, anything_not_available, guarded,
+                       notes_lines, why)
 from .regressor import InertialParameterRegressor
 from .results import (certificate_summary, check_output_folder,
                       markdown_table, write_results)
@@ -102,6 +104,10 @@ def _certify(scenario, logs, true_plant, true_context, nominal):
             certificates[config.label] = {
                 "verdict": "not applicable", "cause": "log not usable",
                 "reason": str(error), "where": None}
+        except Exception as error:  # noqa: BLE001 - the logs are kept
+            certificates[config.label] = {
+                "verdict": "not available", "cause": type(error).__name__,
+                "reason": why(error), "where": None}
     return certificates
 
 
@@ -133,33 +139,45 @@ def collect_metrics(name, scenario, logs, certificates, limits,
     controllers = {}
     for label, log in logs.items():
         settle = min(scenario.settle_time, float(log.t[-1]))
-        entry = {
-            "metrics": all_metrics(log.t, log.e, log.tau, settle,
-                                   scenario.ball_radius, limits,
-                                   scenario.error_cap),
+        entry = {}
+        entry.update({
+            "metrics": guarded(
+                entry, "metrics", all_metrics, log.t, log.e, log.tau, settle,
+                scenario.ball_radius, limits, scenario.error_cap,
+                default=dict.fromkeys(METRIC_KEYS)),
             "diverged": bool(log.diverged),
             "divergence_reason": log.divergence_reason,
             "wall_time": log.wall_time,
             "num_steps": log.num_steps,
             "simulated_time": float(log.t[-1]),
-        }
+        })
         if log.events:
             entry["fault"] = log.fault
-            entry["events"] = event_metrics(log, scenario.ball_radius)
+            entry["events"] = guarded(entry, "event metrics", event_metrics,
+                                      log, scenario.ball_radius, default=[])
         entry["metrics"]["diverged"] = bool(
             entry["metrics"]["diverged"] or log.diverged)
         entry["diverged"] = entry["metrics"]["diverged"]
         if label in certificates:
             cert = certificates[label]
-            entry["certificate"] = (certificate_summary(cert)
-                                    if isinstance(cert, RunCertificate)
-                                    else dict(cert))
+            if isinstance(cert, RunCertificate):
+                entry["certificate"] = guarded(
+                    entry, "certificate", certificate_summary, cert,
+                    default={"verdict": "not available",
+                             "cause": "summary failed", "where": None})
+            else:
+                entry["certificate"] = dict(cert)
+                if cert.get("verdict") == "not available":
+                    entry.setdefault(NOT_AVAILABLE, {})["certificate"] = (
+                        cert["reason"])
         if label in (true_parameters or {}):
-            error = parameter_relative_error(
-                log.diagnostics["parameter_estimates"],
-                true_parameters[label])
-            entry["parameter_error"] = {"initial": float(error[0]),
-                                        "final": float(error[-1])}
+            error = guarded(entry, "parameter error",
+                            parameter_relative_error,
+                            log.diagnostics["parameter_estimates"],
+                            true_parameters[label])
+            if error is not None:
+                entry["parameter_error"] = {"initial": float(error[0]),
+                                            "final": float(error[-1])}
         controllers[label] = entry
     return {
         "scenario": name,
@@ -192,9 +210,12 @@ def _certify_segments(scenario, logs, metrics, true_plant, true_context,
                 or log.diverged or len(log.t) < 3):
             continue
         params = (config.gains or scenario.gains).to_params()
-        segments = certify_segments(log, true_plant, nominal, params,
-                                    true_context=true_context)
         entry = metrics["controllers"][config.label]
+        segments = guarded(entry, "segment certificates", certify_segments,
+                           log, true_plant, nominal, params,
+                           true_context=true_context)
+        if segments is None:
+            continue
         entry["segment_certificates"] = [
             {"t0": s["t0"], "t1": s["t1"], "skipped": s["skipped"],
              "certificate": None if s["certificate"] is None
@@ -206,26 +227,42 @@ def _certify_segments(scenario, logs, metrics, true_plant, true_context,
                     row["certificate"] = s["certificate"]["verdict"]
 
 
-def _figures(logs, certificates, limits, kinds=None, true_parameters=None):
+def _figures(logs, certificates, limits, kinds=None, true_parameters=None,
+             metrics=None):
+    """The figures' writer for write_results. A figure that fails is
+    recorded as not available in ``metrics`` (a controller's certificate
+    plot under that controller, the others at the top level) and the other
+    figures are still drawn."""
+    metrics = {} if metrics is None else metrics
+
     def write(folder: Path):
         runs = list(logs.values())
-        plot_tracking(runs, folder / "tracking.png", kinds)
-        plot_tracking_errors(runs, folder / "tracking_error.png", kinds)
         certified = _certified(certificates)
-        plot_error_norms(runs, folder / "error_norm.png",
-                         {k: c.e_ball for k, c in certified.items()
-                          if c.holds},
-                         kinds=kinds,
-                         events=next((log.events for log in runs
-                                      if log.events), None))
-        plot_torques(runs, folder / "torques.png", limits, kinds)
-        plot_adaptive_gains(runs, folder / "adaptive_gains.png", kinds)
-        plot_bound_estimates(runs, certified,
-                             folder / "bound_estimates.png", kinds)
+        events = next((log.events for log in runs if log.events), None)
+        balls = {k: c.e_ball for k, c in certified.items() if c.holds}
+        figures = {
+            "tracking.png": lambda path: plot_tracking(runs, path, kinds),
+            "tracking_error.png": lambda path: plot_tracking_errors(
+                runs, path, kinds),
+            "error_norm.png": lambda path: plot_error_norms(
+                runs, path, balls, kinds=kinds, events=events),
+            "torques.png": lambda path: plot_torques(runs, path, limits,
+                                                     kinds),
+            "adaptive_gains.png": lambda path: plot_adaptive_gains(
+                runs, path, kinds),
+            "bound_estimates.png": lambda path: plot_bound_estimates(
+                runs, certified, path, kinds),
+        }
+        for name, plot in figures.items():
+            guarded(metrics, f"figure {name}", plot, folder / name)
+        controllers = metrics.get("controllers", {})
         for label, cert in certified.items():
-            plot_certificate(cert, folder / f"certificate_{label}.png")
-        plot_parameter_errors(runs, true_parameters,
-                              folder / "parameter_errors.png", kinds)
+            name = f"certificate_{label}.png"
+            guarded(controllers.get(label, metrics), f"figure {name}",
+                    plot_certificate, cert, folder / name)
+        guarded(metrics, "figure parameter_errors.png",
+                plot_parameter_errors, runs, true_parameters,
+                folder / "parameter_errors.png", kinds)
     return write
 
 
@@ -299,7 +336,7 @@ def _run(args, compare: bool) -> int:
     write_results(out, scenario, logs, metrics,
                   _figures(logs, certificates, limits,
                            {c.label: c.kind for c in scenario.controllers},
-                           theta),
+                           theta, metrics),
                   force=args.force)
     print(markdown_table(metrics))
     for label, entry in metrics["controllers"].items():
@@ -310,9 +347,16 @@ def _run(args, compare: bool) -> int:
     for label, cert in certificates.items():
         if isinstance(cert, RunCertificate):
             print(f"{label}: Theorem 1 {cert.verdict_text}: {cert.reason}")
+        elif cert["verdict"] == "not available":
+            print(f"{label}: Theorem 1 {cert['reason']}")
         else:
             print(f"{label}: Theorem 1 not applicable: {cert['reason']}")
+    for line in notes_lines(metrics):
+        print(line, file=sys.stderr)
     print(f"\nwrote {out}/")
+    if anything_not_available(metrics):
+        # The results are written; what could not be computed is listed.
+        return 1
     return 0
 
 

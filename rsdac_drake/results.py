@@ -44,6 +44,7 @@ from pydrake.common.yaml import yaml_dump_typed
 from .folders import (RUN_FOLDER, OutputFolderError, relative_files,
                       set_usual_modes, write_manifest)
 from .folders import check_output_folder as _check_folder
+from .post_run import notes_markdown
 
 SUMMARY_COLUMNS = (
     ("controller", "controller"),
@@ -219,6 +220,9 @@ def write_results(out, scenario, logs: dict, metrics: dict, figures,
                       ("t", "q", "v", "q_d", "v_d", "a_d", "tau", "tau_u")}
             arrays.update(log.diagnostics)
             np.savez_compressed(staging / "logs" / f"{label}.npz", **arrays)
+        # The figures first: a figure that fails is recorded in
+        # ``metrics`` (rsdac_drake.post_run) before metrics.json is written.
+        figures(staging)
         plain = dataclasses.replace(scenario)
         (staging / "scenario.yaml").write_text(
             yaml_dump_typed(plain), encoding="utf-8")
@@ -227,16 +231,17 @@ def write_results(out, scenario, logs: dict, metrics: dict, figures,
             encoding="utf-8")
         table = markdown_table(metrics)
         events = events_markdown(metrics)
+        notes = notes_markdown(metrics)
         (staging / "summary.md").write_text(
             f"# {metrics['scenario']}\n\n{metrics['description']}\n\n"
-            f"{table}\n" + (f"\n{events}\n" if events else ""),
+            f"{table}\n" + (f"\n{events}\n" if events else "")
+            + (f"\n{notes}\n" if notes else ""),
             encoding="utf-8")
         with open(staging / "summary.csv", "w", newline="",
                   encoding="utf-8") as f:
             writer = csv.writer(f)
             writer.writerow([key for key, _ in SUMMARY_COLUMNS])
             writer.writerows(summary_rows(metrics))
-        figures(staging)
         files = relative_files(staging)
         write_manifest(staging, RUN_FOLDER, files,
                        scenario=metrics.get("scenario"))

@@ -338,3 +338,74 @@ def test_a_missing_model_is_a_one_line_error(tmp_path, capsys, model,
     assert err.startswith("rsdac-drake: error: ") and "Traceback" not in err
     assert re.search(expected, err), err
     assert not (tmp_path / "o").exists()
+
+
+def test_a_failing_certificate_and_plot_lose_no_results(scenario_file,
+                                                        tmp_path,
+                                                        monkeypatch, capsys):
+    # After the simulations, a failure is recorded for what failed and
+    # everything else is written; the exit code says something is missing.
+    def failing_certificate(*args, **kwargs):
+        raise RuntimeError("the quadratic program failed (test)")
+
+    def failing_plot(*args, **kwargs):
+        raise ValueError("no torques to draw (test)")
+
+    monkeypatch.setattr(cli, "certify_run", failing_certificate)
+    monkeypatch.setattr(cli, "plot_torques", failing_plot)
+    out = tmp_path / "out"
+    assert cli.main(["compare", str(scenario_file), "--out", str(out),
+                     "--duration", "0.2"]) == 1
+    captured = capsys.readouterr()
+    assert "the quadratic program failed (test)" in captured.out
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert list(metrics["controllers"]) == ["rdac", "idc", "sliding_mode"]
+    rdac = metrics["controllers"]["rdac"]
+    assert rdac["certificate"]["verdict"] == "not available"
+    assert rdac["not_available"]["certificate"] == (
+        "not available: RuntimeError: the quadratic program failed (test)")
+    assert metrics["not_available"]["figure torques.png"] == (
+        "not available: ValueError: no torques to draw (test)")
+    for label, entry in metrics["controllers"].items():
+        assert set(entry["metrics"]) == set(METRIC_KEYS)
+        assert entry["metrics"]["rms_error"] is not None
+        assert (out / "logs" / f"{label}.npz").exists()
+    summary = (out / "summary.md").read_text()
+    assert ("- rdac: certificate not available: RuntimeError: the quadratic "
+            "program failed (test)") in summary
+    assert ("- figure torques.png not available: ValueError: no torques to "
+            "draw (test)") in summary
+    assert not (out / "torques.png").exists()
+    for png in ("tracking", "tracking_error", "error_norm", "adaptive_gains"):
+        assert (out / f"{png}.png").read_bytes()[:8] == PNG_SIGNATURE
+    assert "torques.png" not in (out / "rsdac_drake_results.json").read_text()
+
+
+def test_a_failing_metric_is_recorded_for_its_controller(scenario_file,
+                                                         tmp_path,
+                                                         monkeypatch):
+    real = cli.all_metrics
+
+    calls = []
+
+    def failing_for_the_second_run(*args):
+        calls.append(1)
+        if len(calls) == 2:  # the second run, idc
+            raise FloatingPointError("overflow (test)")
+        return real(*args)
+    monkeypatch.setattr(cli, "all_metrics", failing_for_the_second_run)
+    out = tmp_path / "out"
+    assert cli.main(["compare", str(scenario_file), "--out", str(out),
+                     "--duration", "0.2"]) == 1
+    metrics = json.loads((out / "metrics.json").read_text())
+    idc = metrics["controllers"]["idc"]
+    assert idc["not_available"] == {
+        "metrics": "not available: FloatingPointError: overflow (test)"}
+    assert set(idc["metrics"]) == set(METRIC_KEYS)
+    assert all(value is None for key, value in idc["metrics"].items()
+               if key != "diverged")
+    assert idc["metrics"]["diverged"] is False
+    assert metrics["controllers"]["rdac"]["metrics"]["rms_error"] > 0.0
+    assert metrics["controllers"]["rdac"]["certificate"]["verdict"] in (
+        "holds", "fails")
+    assert "- idc: metrics not available" in (out / "summary.md").read_text()

@@ -666,7 +666,24 @@ class RunCertificate:
 
     @property
     def verdict_text(self) -> str:
-        """One line: the verdict, where, and whether it says anything."""
+        """One line: the verdict, where, and whether it says anything (on a
+        saturated run, what its bound means)."""
+        return self._verdict_line() + self.saturation_text()
+
+    def saturation_text(self) -> str:
+        """"" on a run that never saturated; else what the certificate
+        means there: Theorem 1 is checked with T − sat(T) inside T_u, so its
+        bounds must cover the torque the limiter removed, and the ball they
+        give is as wide as that torque makes it."""
+        if not np.any(self.saturation):
+            return ""
+        removed = float(np.max(np.linalg.norm(self.saturation, axis=1)))
+        return (f"; saturated run: checked with T − sat(T) (up to "
+                f"{removed:.3g} N m) inside T_u, so its bound covers error "
+                "the saturated torque could not remove: a ball that wide "
+                "says little about tracking")
+
+    def _verdict_line(self) -> str:
         if self.verdict == "holds":
             if self.informative:
                 return (f"holds (ultimate ‖e‖ bound {self.e_ball:.3g} rad, "

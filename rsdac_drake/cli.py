@@ -22,14 +22,14 @@ from pathlib import Path
 import numpy as np
 
 from .certificate import RunCertificate, certify_run
-from .events import EventError, certify_segments, event_metrics
+from .events import Derate, EventError, certify_segments, event_metrics
 from .metrics import METRIC_KEYS, all_metrics
 from .plots import (parameter_relative_error, plot_adaptive_gains,
                     plot_bound_estimates, plot_certificate, plot_error_norms,
                     plot_parameter_errors, plot_torques, plot_tracking,
                     plot_tracking_errors)
 from .post_run import (NOT_AVAILABLE, anything_not_available, guarded,
-                       notes_lines, why)
+                       notes_lines, record_warning, why, windup_warning)
 from .regressor import InertialParameterRegressor
 from .results import (certificate_summary, check_output_folder,
                       markdown_table, write_results)
@@ -227,6 +227,26 @@ def _certify_segments(scenario, logs, metrics, true_plant, true_context,
                     row["certificate"] = s["certificate"]["verdict"]
 
 
+def _warn_windup(scenario, logs, metrics) -> None:
+    """RDAC runs without anti-windup whose bounds kept rising while the
+    torque saturated (post_run.windup_warning): a warning on the command
+    line and in summary.md / metrics.json."""
+    saturating = bool(scenario.uncertainty.torque_limits) or any(
+        isinstance(event, Derate) for event in scenario.events or ())
+    for config in scenario.controllers:
+        log = logs.get(config.label)
+        if log is None or config.kind not in ("rdac", "rdac_nominal"):
+            continue
+        params = (config.gains or scenario.gains).to_params()
+        if params.anti_windup_on(saturating):
+            continue
+        entry = metrics["controllers"][config.label]
+        text = guarded(entry, "windup check", windup_warning, log)
+        if text:
+            record_warning(entry, text)
+            _print_warning(f"{config.label}: {text}")
+
+
 def _figures(logs, certificates, limits, kinds=None, true_parameters=None,
              metrics=None):
     """The figures' writer for write_results. A figure that fails is
@@ -333,6 +353,7 @@ def _run(args, compare: bool) -> int:
     if scenario.events:
         _certify_segments(scenario, logs, metrics, true_plant, true_context,
                           nominal)
+    _warn_windup(scenario, logs, metrics)
     write_results(out, scenario, logs, metrics,
                   _figures(logs, certificates, limits,
                            {c.label: c.kind for c in scenario.controllers},
@@ -352,7 +373,8 @@ def _run(args, compare: bool) -> int:
         else:
             print(f"{label}: Theorem 1 not applicable: {cert['reason']}")
     for line in notes_lines(metrics):
-        print(line, file=sys.stderr)
+        if ": warning: " not in line:  # the warnings are printed already
+            print(line, file=sys.stderr)
     print(f"\nwrote {out}/")
     if anything_not_available(metrics):
         # The results are written; what could not be computed is listed.

@@ -129,7 +129,8 @@ def make_controller(kind: str, nominal_plant: MultibodyPlant,
                     sample_period: float | None = None,
                     computation_delay: bool = False,
                     sampling_remedy: bool = True,
-                    slotine_li: SlotineLiGains | None = None):
+                    slotine_li: SlotineLiGains | None = None,
+                    effort_limits=None):
     """A controller system by name: ``rdac`` (eqs. 2, 7-9), ``rdac_nominal``
     (T^n only, robust term off), ``idc`` (Drake's
     InverseDynamicsController on the nominal plant, poles matched to
@@ -139,7 +140,8 @@ def make_controller(kind: str, nominal_plant: MultibodyPlant,
     K_D are always RDAC's μ and k_a).
     ``sample_period``, ``computation_delay`` and ``sampling_remedy`` make the
     RDAC kinds sampled (see :class:`RobustAdaptiveController`); IDC and
-    Slotine-Li are always continuous. ``feedforward`` is a
+    Slotine-Li are always continuous. ``effort_limits`` are RDAC's (its
+    anti-windup, :class:`RobustAdaptiveController`). ``feedforward`` is a
     NominalFeedforwardTable for RDAC, a DesiredRegressorTable for
     ``slotine_li_desired``."""
     if kind in ("rdac", "rdac_nominal"):
@@ -147,7 +149,7 @@ def make_controller(kind: str, nominal_plant: MultibodyPlant,
             nominal_plant, params, feedforward=feedforward,
             use_robust_term=(kind == "rdac"), sample_period=sample_period,
             computation_delay=computation_delay,
-            sampling_remedy=sampling_remedy)
+            sampling_remedy=sampling_remedy, effort_limits=effort_limits)
     if kind == "idc":
         if q_ref is None:
             q_ref = np.zeros(nominal_plant.num_positions())

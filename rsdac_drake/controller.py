@@ -264,6 +264,16 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
             at sample k only from sample k + 1 on (one-sample delay, as a
             real control loop has). ``generalized_force`` and ``actuation``
             are delayed; the diagnostic outputs show sample k's values.
+        effort_limits: the actuators' effort limits (n values > 0, +inf
+            where a joint has none; N m, N for a prismatic joint), or None.
+            With ``params.anti_windup`` None (the default), given limits
+            turn anti-windup on: conditional integration of (7), (8), a
+            deviation from the paper (docs/theory.md): while some commanded
+            |T_i| exceeds its limit in force, the drive R ‖e_s‖ of (7), (8)
+            is 0 and ĝ only leaks, dĝ/dt = −Γ ω ĝ (sampled: ĝ_{k+1} =
+            e^{−λωh} ĝ_k). Where no limit is reached the law is the
+            paper's, to the bit. :meth:`apply_effort_limits` puts an
+            event's (lower) limits in force mid-run.
         sampling_remedy: with ``sample_period``, the remedy of the sampled
             law, a deviation from the paper made for sampling
             (docs/sampled.md). True (the default) or ``"dead_zone"``: the
@@ -309,7 +319,8 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
                  use_robust_term: bool = True,
                  sample_period: float | None = None,
                  computation_delay: bool = False,
-                 sampling_remedy: bool | str = True):
+                 sampling_remedy: bool | str = True,
+                 effort_limits=None):
         Diagram.__init__(self)
         who = "RobustAdaptiveController"
         if not isinstance(params, RdacParams):
@@ -339,6 +350,15 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
             raise ValueError(
                 f"{who}: computation_delay=True needs a sample_period (a "
                 "one-sample delay is defined for the sampled controller)")
+        if effort_limits is not None:
+            limits = np.asarray(effort_limits, dtype=float).reshape(-1)
+            if limits.shape != (n,) or not np.all(limits > 0.0):
+                raise ValueError(
+                    f"{who}: effort_limits must be {n} values > 0 (N m or "
+                    f"N; inf where a joint has none); got {effort_limits!r}")
+            effort_limits = limits
+        self._effort_limits = effort_limits
+        self._anti_windup = params.anti_windup_on(effort_limits is not None)
         mu = params.per_joint("mu", n)
         k_a = params.per_joint("k_a", n)
         self._sample_period = sample_period
@@ -416,7 +436,8 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
             # every sample instant, once, instead of one per sample.
             inertia_grid=(inertia_on_grid(feedforward, sample_period)
                           if feedforward is not None
-                          and self._sampling_remedy else None)))
+                          and self._sampling_remedy else None),
+            effort_limits=effort_limits, anti_windup=self._anti_windup))
         self._leaf = leaf
         assert leaf.num_adaptive_states == m
 
@@ -578,6 +599,37 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
         :data:`rsdac_drake.law.SAMPLING_REMEDIES`, or None (the paper's law,
         and the continuous law)."""
         return self._sampling_remedy_mode
+
+    @property
+    def anti_windup(self) -> bool:
+        """True if the adaptation stops while the torque exceeds a limit
+        (conditional integration, docs/theory.md)."""
+        return self._anti_windup
+
+    @property
+    def effort_limits(self):
+        """The effort limits given at construction (n values, or None)."""
+        return self._effort_limits
+
+    def apply_effort_limits(self, context, limits) -> None:
+        """Puts ``limits`` (n values, +inf: none), e.g. a derated drive's,
+        in force in ``context`` (this controller's context) on top of the
+        controller's own: anti-windup then uses the smaller of the two per
+        joint. No-op without anti-windup."""
+        if not self._anti_windup:
+            return
+        limits = np.asarray(limits, dtype=float).reshape(-1)
+        own = (np.full(self._n, np.inf) if self._effort_limits is None
+               else self._effort_limits)
+        leaf = self.GetMutableSubsystemContext(self._leaf, context)
+        self._leaf.set_effort_limits(leaf, np.minimum(own, limits))
+
+    def effort_limits_in_force(self, context) -> np.ndarray:
+        """The limits anti-windup uses in ``context`` (+inf: none)."""
+        if not self._anti_windup:
+            return np.full(self._n, np.inf)
+        return self._leaf.effort_limits(
+            self.GetSubsystemContext(self._leaf, context))
 
     @property
     def robust_term(self) -> RobustTerm:

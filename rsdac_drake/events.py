@@ -547,8 +547,12 @@ class EventSchedule:
                     reset_controller(controller, root)
             # A derated joint is limited at factor x rated; the others keep
             # what they had (the scenario's TorqueLimiter, if any).
-            self._torque.set_limits(torque_context, np.where(
-                factors < 1.0, self._rated * factors, np.inf))
+            derated = np.where(factors < 1.0, self._rated * factors, np.inf)
+            self._torque.set_limits(torque_context, derated)
+            if hasattr(controller, "apply_effort_limits"):
+                # RDAC's anti-windup follows the limit in force.
+                controller.apply_effort_limits(
+                    controller.GetMyMutableContextFromRoot(root), derated)
             self._torque.set_impact(
                 torque_context,
                 sum(impacts.values()) if impacts else np.zeros(self._n))

@@ -10,6 +10,8 @@ model. Notation follows docs/theory.md:
 - robust part of one bound φ̂:  -φ̂² e_s / (‖e_s‖ φ̂ + ξ), and 0 where the
   denominator is exactly 0
 - adaptation:  d(ĝ)/dt = Γ (Rᵀ ‖e_s‖ - ω ĝ)  for ĝ = â or b̂
+- anti-windup (a deviation from the paper, docs/theory.md): the drive
+  R ‖e_s‖ is 0 while some |T_i| exceeds its effort limit in force
 - sampled controller only (a deviation from the paper, docs/sampled.md):
   the sampling-aware boundary layer along each eigen-direction m_i of
   M₀(q_d,k): ξ_i = max(ξ(t_k), h (φ̂_r² + φ̂_u²) / max(ρ m_i - h k_a,
@@ -98,6 +100,20 @@ def adaptation_rate(gamma_diag: np.ndarray, R: np.ndarray, e_s_norm: float,
     scalar or one leakage per component."""
     return gamma_diag * (R * e_s_norm - omega * g_hat)
 
+
+def exceeds_limits(T, limits) -> bool:
+    """True if some |T_i| > T̄_i: the commanded torque is beyond the limit
+    in force on some joint (``limits``: n values, +inf where none).
+
+    Anti-windup by conditional integration (a deviation from the paper,
+    docs/theory.md): while this holds, eqs. (7), (8) run with the drive
+    R ‖e_s‖ set to 0, i.e. dĝ/dt = −Γ ω ĝ (σ-leakage only). The error the
+    saturated torque cannot remove then no longer raises the bounds; where
+    no limit is reached the law is the paper's, to the bit."""
+    for value, limit in zip(T, limits):
+        if abs(value) > limit:
+            return True
+    return False
 
 
 def sampled_loop_gain(computation_delay: bool = False) -> float:

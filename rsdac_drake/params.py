@@ -17,6 +17,10 @@ field              symbol     meaning
 ``xi_beta``        β          decay rate of ξ(t)
 ``a_hat0``         â(0)       initial bound gains of ΔR_r (3 values)
 ``b_hat0``         b̂(0)       initial bound gains of T_u (p + 1 values)
+``anti_windup``    (none)     not in the paper: conditional integration of
+                              (7), (8) while |T_i| exceeds the limit in force
+                              (docs/theory.md); None: on where the controller
+                              is given effort limits
 =================  =========  ==================================================
 
 ``mu`` and ``k_a`` may be given per joint (a sequence of n values) and
@@ -95,6 +99,7 @@ class RdacParams:
     xi_beta: float = 0.0
     a_hat0: Sequence[float] = (0.0, 0.0, 0.0)
     b_hat0: Sequence[float] | None = None
+    anti_windup: bool | None = None
 
     def __post_init__(self):
         self.validate()
@@ -124,6 +129,12 @@ class RdacParams:
                 _fail(name, value, "must be a scalar")
             if not np.isfinite(array) or array < 0.0:
                 _fail(name, value, "must be finite and >= 0")
+        if self.anti_windup is not None and not isinstance(
+                self.anti_windup, (bool, np.bool_)):
+            _fail("anti_windup", self.anti_windup, "(conditional "
+                  "integration of the bounds while the torque saturates) "
+                  "must be true, false or null (on where the controller "
+                  "knows effort limits)")
         for name, size in (("a_hat0", 3), ("b_hat0", p + 1)):
             value = getattr(self, name)
             if value is None and name == "b_hat0":
@@ -173,6 +184,13 @@ class RdacParams:
     def xi(self, t: float) -> float:
         """ξ(t) = α exp(-β t)."""
         return float(self.xi_alpha) * float(np.exp(-float(self.xi_beta) * t))
+
+    def anti_windup_on(self, has_limits: bool) -> bool:
+        """Whether a controller runs anti-windup: ``anti_windup`` if set,
+        else where it is given effort limits (``has_limits``)."""
+        if self.anti_windup is None:
+            return bool(has_limits)
+        return bool(self.anti_windup)
 
     @property
     def xi_mode(self) -> str:

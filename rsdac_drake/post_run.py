@@ -69,3 +69,51 @@ def notes_markdown(metrics: dict) -> str:
     """The "Notes" section of summary.md, or "" when there is nothing."""
     lines = notes_lines(metrics)
     return "\n".join(["## Notes", ""] + lines) if lines else ""
+
+
+def saturated_samples(log):
+    """Per logged sample, True where the plant did not get the commanded
+    torque because of a limit: ``diagnostics["saturated"]`` (the scenario's
+    limits), or with events the applied torque (less the impact pulses)
+    differing from the commanded one (a derated drive). None if the log
+    says nothing about limits."""
+    import numpy as np
+    flags = None
+    saturated = log.diagnostics.get("saturated")
+    if saturated is not None:
+        flags = np.any(np.asarray(saturated) > 0.5, axis=1)
+    applied = log.diagnostics.get("applied_torque")
+    if applied is not None:
+        impact = log.diagnostics.get("impact", 0.0)
+        clipped = np.any(np.asarray(applied) - impact != log.tau, axis=1)
+        flags = clipped if flags is None else flags | clipped
+    return flags
+
+
+def windup_warning(log) -> str | None:
+    """A warning when the adaptive bounds kept rising while the torque was
+    saturated (integrator windup of eqs. (7), (8)), else None.
+
+    With S = Σ ĝ (``adaptive_state``, [â, b̂]) at the logged samples, the
+    rise while saturated is Σ_k max(0, S_{k+1} − S_k) over the intervals
+    that start at a saturated sample. It warns when that rise is more than
+    half of the bounds' whole rise max S − S_0 (and that is > 0): most of
+    what the bounds learned, they learned from error the torque could not
+    remove."""
+    import numpy as np
+    g = log.diagnostics.get("adaptive_state")
+    flags = saturated_samples(log)
+    if g is None or flags is None or len(log.t) < 2 or not flags.any():
+        return None
+    S = np.asarray(g, dtype=float).sum(axis=1)
+    rise = np.maximum(np.diff(S), 0.0)
+    while_saturated = float(np.sum(rise[flags[:-1]]))
+    total = float(np.max(S) - S[0])
+    if not (total > 0.0 and while_saturated > 0.5 * total):
+        return None
+    fraction = float(np.mean(flags))
+    return (f"the adaptive bounds rose by {while_saturated:.3g} (Σ ĝ from "
+            f"{S[0]:.3g} to {np.max(S):.3g}) while the torque was saturated "
+            f"({fraction:.0%} of the samples): integrator windup of the "
+            "adaptation; set anti_windup: true in the gains (docs/theory.md,"
+            " Anti-windup)")

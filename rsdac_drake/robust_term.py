@@ -33,8 +33,8 @@ from pydrake.systems.framework import (BasicVector, DiscreteStateIndex,
                                        LeafSystem, ValueProducer)
 
 from .dynamics import declare_dynamics_scratch
-from .law import (chatter_dead_zone, dead_zone_drive, robust_gain,
-                  sampled_loop_gain, sampled_robust_torque)
+from .law import (chatter_dead_zone, dead_zone_drive, exceeds_limits,
+                  robust_gain, sampled_loop_gain, sampled_robust_torque)
 from .params import RdacParams
 
 WHO = "RobustAdaptiveController"
@@ -152,6 +152,14 @@ class RobustTerm(LeafSystem):
             t ↦ M₀) if given, else from ``nominal_plant``
             (ManipulatorDynamics, one plant context per system context).
         k_a_max: the largest per-joint k_a (for the remedy).
+        effort_limits: with ``anti_windup``, the effort limits in force at
+            the start (n values, +inf: none), a numeric parameter of this
+            system (:meth:`set_effort_limits` changes it mid-run).
+        anti_windup: conditional integration of (7), (8)
+            (:func:`rsdac_drake.law.exceeds_limits`, docs/theory.md): while
+            some |T_i| exceeds its limit in force, the drive R ‖e_s‖ is 0
+            (the σ-leakage goes on); otherwise the law is exactly the
+            paper's.
         inertia_grid: with ``inertia_table``, the eigen-decomposition of
             M₀ on the sample grid, ``(k_first, m, V)`` as
             :func:`inertia_on_grid` gives it: a sample at
@@ -171,7 +179,9 @@ class RobustTerm(LeafSystem):
                  k_a_max: float = 0.0,
                  nominal_plant=None,
                  inertia_table=None,
-                 inertia_grid=None):
+                 inertia_grid=None,
+                 effort_limits=None,
+                 anti_windup: bool = False):
         super().__init__()
         self.set_name("robust_term")
         self._n = n
@@ -184,6 +194,12 @@ class RobustTerm(LeafSystem):
         self._B_inv = B_inv
         self._time_span = time_span
         self._check_inputs_first = bool(check_inputs_first)
+        # Anti-windup: the effort limits in force, numeric parameter 0.
+        self._anti_windup = bool(anti_windup)
+        if self._anti_windup:
+            limits = (np.full(n, np.inf) if effort_limits is None
+                      else np.asarray(effort_limits, dtype=float))
+            self.DeclareNumericParameter(BasicVector(limits))
         remedy = sampling_remedy if sample_period is not None else None
         self._sampling_remedy = remedy is not None
         self._dead_zone = remedy is not None and "dead_zone" in remedy
@@ -223,11 +239,13 @@ class RobustTerm(LeafSystem):
                 self._guard = self.DeclareVectorInputPort(
                     GUARD, BasicVector(guard_size))
                 self._guard_ones = np.ones(guard_size)
+            tickets = {self.all_input_ports_ticket(), self.time_ticket()}
+            if self._anti_windup:
+                tickets.add(self.all_parameters_ticket())
             self.DeclareVectorOutputPort(
                 TORQUE_AND_DRIVE, BasicVector(n + m),
                 self._calc_torque_and_drive,
-                prerequisites_of_calc={self.all_input_ports_ticket(),
-                                       self.time_ticket()})
+                prerequisites_of_calc=tickets)
             # The diagnostics, computed only when one is evaluated (by a
             # logger, at its period), once per context for all four.
             solution = self.DeclareCacheEntry(
@@ -236,8 +254,7 @@ class RobustTerm(LeafSystem):
                     allocate=lambda: AbstractValue.Make(()),
                     calc=lambda context, value: value.set_value(
                         self._continuous_diagnostics(context))),
-                prerequisites_of_calc={self.all_input_ports_ticket(),
-                                       self.time_ticket()})
+                prerequisites_of_calc=tickets)
             fields = {"sliding_variable": 3, "nominal_torque": 1,
                       "robust_torque": 2, "bound_estimates": 4}
 
@@ -476,6 +493,9 @@ class RobustTerm(LeafSystem):
             y = [a - gain * b for a, b in zip(T_n, e_s)]
         else:
             y = T_n
+        if self._anti_windup and exceeds_limits(
+                y, context.get_numeric_parameter(0).value()):
+            drive = [0.0] * len(drive)  # conditional integration
         y += drive
         # T carries T^n (all inputs) and e_s; the drive carries ‖x_e‖; φ̂
         # carries ĝ: a non-finite value anywhere makes this sum non-finite.
@@ -538,6 +558,29 @@ class RobustTerm(LeafSystem):
         layer, T^r of :func:`~rsdac_drake.law.sampled_robust_torque` (eq. 9
         with ξ raised along the light inertia directions of M₀(q_d,k)) is
         an eighth element."""
+        law = self._remedied_law(context)
+        if self._anti_windup and exceeds_limits(
+                law[0][:self._n], context.get_numeric_parameter(0).value()):
+            # Conditional integration: no drive while T exceeds a limit.
+            law = law[:5] + ([0.0] * self._m,) + law[6:]
+        return law
+
+    def set_effort_limits(self, context, limits) -> None:
+        """Sets the effort limits in force in ``context`` (this system's
+        context), as events change them (a derated drive)."""
+        context.get_mutable_numeric_parameter(0).SetFromVector(
+            np.asarray(limits, dtype=float))
+
+    def effort_limits(self, context) -> np.ndarray:
+        """The effort limits in force in ``context`` (+inf: none)."""
+        return context.get_numeric_parameter(0).CopyToVector()
+
+    @property
+    def anti_windup(self) -> bool:
+        return self._anti_windup
+
+    def _remedied_law(self, context) -> tuple:
+        """:meth:`_law` with the sampled remedy (see :meth:`_sample_law`)."""
         law = self._law(context)
         if not (self._sampling_remedy and self._use_robust_term):
             return law

@@ -172,6 +172,7 @@ class Gains:
     a_hat0: List[float] = dataclasses.field(
         default_factory=lambda: [0.0, 0.0, 0.0])
     b_hat0: List[float] = dataclasses.field(default_factory=list)
+    anti_windup: Optional[bool] = None
 
     def to_params(self) -> RdacParams:
         fields = dataclasses.asdict(self)
@@ -713,10 +714,13 @@ def make_uncertainty(scenario: Scenario, n: int) -> UnstructuredUncertainty:
 
 
 def make_scenario_controller(config: ControllerConfig, nominal, params,
-                             trajectory, q_ref, duration):
+                             trajectory, q_ref, duration,
+                             effort_limits=None):
     """One controller system of a scenario. A ``sample_period`` samples the
     RDAC kinds with their own sampled mode and the baselines with a
-    zero-order hold (:func:`~rsdac_drake.sampling.sample_and_hold`)."""
+    zero-order hold (:func:`~rsdac_drake.sampling.sample_and_hold`).
+    ``effort_limits`` (the limits the actuators saturate at) go to RDAC's
+    anti-windup."""
     if config.kind in ("rdac", "rdac_nominal"):
         table = None
         if config.feedforward_table:
@@ -727,7 +731,8 @@ def make_scenario_controller(config: ControllerConfig, nominal, params,
             config.kind, nominal, params, feedforward=table,
             sample_period=config.sample_period or None,
             computation_delay=config.computation_delay,
-            sampling_remedy=config.sampling_remedy)
+            sampling_remedy=config.sampling_remedy,
+            effort_limits=effort_limits)
     if config.kind.startswith("slotine_li"):
         table = None
         if config.feedforward_table and config.kind == "slotine_li_desired":
@@ -829,11 +834,18 @@ def run_scenario(scenario: Scenario, controllers=None, *, progress=None,
     limits = None
     if scenario.uncertainty.torque_limits:
         limits = effort_limits_of(load_plant(true_url))
+    # Where the actuators saturate (torque limits, or a drive derated by an
+    # event), RDAC knows it: its anti-windup is on by default.
+    saturating = limits
+    if saturating is None and any(isinstance(event, Derate)
+                                  for event in scenario.events or ()):
+        saturating = np.full(n, np.inf)
     logs = {}
     for config in configs:
         params = (config.gains or scenario.gains).to_params()
         controller = make_scenario_controller(
-            config, nominal, params, trajectory, q_ref, scenario.duration)
+            config, nominal, params, trajectory, q_ref, scenario.duration,
+            effort_limits=saturating)
         noise = scenario.uncertainty.sensor_noise
         callback = (None if progress is None else functools.partial(
             _report, progress, config.label, scenario.duration))

@@ -267,10 +267,14 @@ class ReusableLoop:
                              f"robot {n}")
         self.params = (config.gains or scenario.gains).to_params()
         q_ref = self.trajectory.eval(0.0)[0]
+        self.true_url = model_location(scenario, "true_model")
+        self.limits = None
+        if scenario.uncertainty.torque_limits:
+            self.limits = effort_limits_of(load_plant(self.true_url))
+        # RDAC's anti-windup knows the limits, as in run and compare.
         controller = make_scenario_controller(
             config, self.nominal, self.params, self.trajectory, q_ref,
-            scenario.duration)
-        self.true_url = model_location(scenario, "true_model")
+            scenario.duration, effort_limits=self.limits)
         self.mismatch = mismatch
         builder = DiagramBuilder()
         plant, _ = add_plant(builder, self.true_url,
@@ -306,9 +310,7 @@ class ReusableLoop:
         builder.Connect(state, uncertainty.GetInputPort("state"))
         torque = controller.GetOutputPort("generalized_force")
         applied = torque
-        self.limits = None
-        if scenario.uncertainty.torque_limits:
-            self.limits = effort_limits_of(load_plant(self.true_url))
+        if self.limits is not None:
             limiter = builder.AddSystem(TorqueLimiter(self.limits))
             builder.Connect(torque, limiter.GetInputPort("generalized_force"))
             applied = limiter.GetOutputPort("generalized_force")

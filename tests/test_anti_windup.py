@@ -220,3 +220,58 @@ def test_the_command_line_warns_of_windup_only_without_anti_windup(
     assert cert["saturated"] is True
     assert ("saturated run: checked with T − sat(T)" in captured.out
             or "Theorem 1 not applicable" in captured.out)
+
+
+DERATED = """\
+description: "a drive derated below what the pose needs"
+robot:
+  nominal_model: pendulum.urdf
+  true_model: pendulum.urdf
+trajectory: !Sinusoids
+  q0: [1.5707963267948966]
+  amplitude: [0.0]
+  frequency: [0.5]
+gains:
+  a_hat0: [1.0, 0.0, 0.0]
+  b_hat0: [0.5, 0.0, 0.0]
+  anti_windup: {flag}
+events:
+  - !Derate {{at: 0.2, factor: 0.2, joints: [1]}}
+controllers:
+  - {{kind: rdac}}
+  - {{kind: rdac, name: rdac_sampled, sample_period: 0.001}}
+duration: 0.6
+settle_time: 0.1
+"""
+
+
+@pytest.mark.parametrize("flag", ["null", "false"])
+def test_a_derated_drive_puts_its_limit_in_force(tmp_path, flag):
+    # 10 N m rated, 2 N m from t = 0.2 s on: below G(π/2) = 4.9 N m, so
+    # saturated from the derate on. With anti-windup (on by default with a
+    # Derate) ĝ only leaks from then: ĝ(t) = ĝ(t₀) e^{−λω (t − t₀)}.
+    from rsdac_drake.scenarios import load_scenario, run_scenario
+    (tmp_path / "pendulum.urdf").write_text(pendulum_urdf(10.0),
+                                            encoding="utf-8")
+    path = tmp_path / "derated.yaml"
+    path.write_text(DERATED.format(flag=flag), encoding="utf-8")
+    logs = run_scenario(load_scenario(str(path)))
+    params = RdacParams(**PARAMS)
+    rate = np.concatenate([params.gamma_r() * params.omega_r,
+                           params.gamma_u() * params.omega_u])
+    for label, log in logs.items():
+        applied = log.diagnostics["applied_torque"][:, 0]
+        after = log.t >= 0.2 + 1e-9
+        assert np.all(np.abs(applied[after]) <= 2.0 + 1e-12)
+        assert np.all(np.abs(log.tau[after, 0]) > 2.0)  # saturated
+        g = log.diagnostics["adaptive_state"][after]
+        t = log.t[after]
+        if flag == "null":
+            # The first sample after the derate, then pure leakage (the
+            # sampled law: to its period's rounding of the start).
+            expected = g[0] * np.exp(-rate * (t - t[0])[:, None])
+            np.testing.assert_allclose(g, expected, rtol=2e-3, atol=1e-12)
+            assert windup_warning(log) is None
+        else:
+            assert g[-1, 0] > 50.0 * g[0, 0]
+            assert windup_warning(log) is not None

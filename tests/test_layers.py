@@ -11,9 +11,9 @@ FLOORS = {
     "controller": 2, "feedforward": 2, "baselines": 2, "sampling": 2,
     "certificate": 2, "events": 2, "sampling_check": 2, "regressor": 1,
     "slotine_li": 2, "logs": 2,
-    "closed_loop": 3, "plots": 3,
+    "closed_loop": 3, "plots": 3, "post_run": 3,
     "scenarios": 4, "results": 4, "demo": 4, "campaign": 4,
-    "campaign_worker": 4, "campaign_report": 4,
+    "campaign_worker": 4, "campaign_report": 4, "folders": 4,
     "cli": 5, "__main__": 5, "__init__": 5,
 }
 

@@ -29,7 +29,8 @@ from .plots import (parameter_relative_error, plot_adaptive_gains,
                     plot_parameter_errors, plot_torques, plot_tracking,
                     plot_tracking_errors)
 from .post_run import (NOT_AVAILABLE, anything_not_available, guarded,
-                       notes_lines, record_warning, why, windup_warning)
+                       notes_lines, record_warning, saturated_samples, why,
+                       windup_warning)
 from .regressor import InertialParameterRegressor
 from .results import (certificate_summary, check_output_folder,
                       markdown_table, write_results)
@@ -216,15 +217,27 @@ def _certify_segments(scenario, logs, metrics, true_plant, true_context,
                            true_context=true_context)
         if segments is None:
             continue
+        flags = saturated_samples(log)
+        t = np.asarray(log.t)
         entry["segment_certificates"] = [
             {"t0": s["t0"], "t1": s["t1"], "skipped": s["skipped"],
+             "saturated": bool(flags is not None and np.any(
+                 flags[(t >= s["t0"]) & (t < s["t1"])])),
              "certificate": None if s["certificate"] is None
              else certificate_summary(s["certificate"])}
             for s in segments]
         for row in entry.get("events", []):
             for s in entry["segment_certificates"]:
                 if s["t0"] == row["at"] and s["certificate"] is not None:
-                    row["certificate"] = s["certificate"]["verdict"]
+                    row["certificate"] = s["certificate"]["verdict"] + (
+                        SATURATED_SEGMENT if s["saturated"] else "")
+
+
+SATURATED_SEGMENT = (" (saturated: with T − sat(T) in T_u, a bound that "
+                     "says little about tracking)")
+"""Appended to a segment's Theorem 1 verdict in the events table when the
+torque saturated in it (the theorem holds with the clipped torque counted
+as uncertainty, so its bound is as wide as that torque makes it)."""
 
 
 def _warn_windup(scenario, logs, metrics) -> None:

@@ -106,6 +106,10 @@ class RobustTerm(LeafSystem):
         dâ/dt = Γ_r (R_rᵀ ‖e_s‖ - ω_r â)                                  (7)
         db̂/dt = Γ_u (R_uᵀ ‖e_s‖ - ω_u b̂)                                  (8)
 
+    With ``anti_windup`` (not in the paper, docs/theory.md), R ‖e_s‖ in (7),
+    (8) is replaced by 0 while some |T_i| exceeds its effort limit in force
+    (numeric parameter 0): conditional integration.
+
     A term of (9) whose denominator is exactly 0 contributes 0 (so e_s
     exactly 0 gives T^r exactly 0 when ξ = 0). T^n and e_s arrive computed
     (by the Diagram's C++ blocks); this system adds T^n to T^r, so the
@@ -557,7 +561,9 @@ class RobustTerm(LeafSystem):
         (:func:`~rsdac_drake.law.chatter_dead_zone`); with the boundary
         layer, T^r of :func:`~rsdac_drake.law.sampled_robust_torque` (eq. 9
         with ξ raised along the light inertia directions of M₀(q_d,k)) is
-        an eighth element."""
+        an eighth element. With anti-windup, the drive is 0 while some
+        |T_k,i| exceeds its limit in force (:func:`~rsdac_drake.law.
+        exceeds_limits`)."""
         law = self._remedied_law(context)
         if self._anti_windup and exceeds_limits(
                 law[0][:self._n], context.get_numeric_parameter(0).value()):

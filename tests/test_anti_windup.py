@@ -275,3 +275,24 @@ def test_a_derated_drive_puts_its_limit_in_force(tmp_path, flag):
         else:
             assert g[-1, 0] > 50.0 * g[0, 0]
             assert windup_warning(log) is not None
+
+
+def test_the_events_table_says_a_saturated_segment_is_not_informative(
+        tmp_path, capsys):
+    from rsdac_drake import cli
+    (tmp_path / "pendulum.urdf").write_text(pendulum_urdf(10.0),
+                                            encoding="utf-8")
+    path = tmp_path / "derated.yaml"
+    path.write_text(DERATED.format(flag="null"), encoding="utf-8")
+    out = tmp_path / "out"
+    cli.main(["run", str(path), "--out", str(out), "--controller", "rdac"])
+    capsys.readouterr()
+    metrics = json.loads((out / "metrics.json").read_text())
+    rdac = metrics["controllers"]["rdac"]
+    segments = {s["t0"]: s for s in rdac["segment_certificates"]}
+    assert segments[0.2]["saturated"] is True
+    assert segments[0.0]["saturated"] is False   # 4.9 N m of 10: not yet
+    row = next(r for r in rdac["events"] if r["at"] == 0.2)
+    assert segments[0.2]["certificate"] is not None
+    assert "saturated: with T − sat(T) in T_u" in row["certificate"]
+    assert "saturated: with T − sat(T)" in (out / "summary.md").read_text()

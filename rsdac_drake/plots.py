@@ -47,20 +47,30 @@ def kind_colour(kind: str) -> str:
     return _SPARE_COLOURS[zlib.crc32(kind.encode()) % len(_SPARE_COLOURS)]
 
 
-def run_styles(logs, kinds=None) -> dict:
-    """{run name: dict(color=..., linestyle=...)}: the kind's colour; the
-    second, third ... run of one kind dashed, dash-dotted, dotted; a
-    diverged run faint and behind the others."""
+def kind_styles(names, kinds=None) -> dict:
+    """{name: dict(color=..., linestyle=...)} for controllers ``names`` in
+    order (``kinds``: {name: controller kind}; without it a name is its
+    kind): the kind's colour; the second, third ... of one kind dashed,
+    dash-dotted, dotted. The one rule every figure styles controllers
+    by."""
     kinds = kinds or {}
     seen: dict[str, int] = {}
     styles = {}
-    for log in logs:
-        kind = kinds.get(log.name, log.name)
+    for name in names:
+        kind = kinds.get(name, name)
         index = seen.get(kind, 0)
         seen[kind] = index + 1
-        styles[log.name] = dict(color=kind_colour(kind),
-                                linestyle=_LINE_STYLES[index %
-                                                       len(_LINE_STYLES)])
+        styles[name] = dict(color=kind_colour(kind),
+                            linestyle=_LINE_STYLES[index % len(_LINE_STYLES)])
+    return styles
+
+
+def run_styles(logs, kinds=None) -> dict:
+    """{run name: dict(color=..., linestyle=...)}: :func:`kind_styles` of
+    the runs; a diverged run faint and behind the others."""
+    logs = list(logs)
+    styles = kind_styles([log.name for log in logs], kinds)
+    for log in logs:
         if getattr(log, "diverged", False):  # faint, behind the others
             styles[log.name].update(alpha=0.45, zorder=1.5)
     return styles

@@ -265,7 +265,8 @@ def test_faults_are_rows_with_reasons(tmp_path):
     broken = run_task(dict(tasks[0], controller="nobody"))
     assert broken["status"] == "error" and broken["reason"]
     assert broken["draw"] == tasks[0]["draw"]
-    # The summary counts them and leaves them out of the ratios.
+    # The summary counts them; a draw where both diverged has an
+    # undefined ratio (NaN, counted), the others a number.
     from rsdac_drake.campaign_report import ratios, summary_markdown
     frame = cp.make_table(campaign, rows, ["rdac", "idc"])
     summary = summary_markdown(campaign, scenario, frame)
@@ -273,8 +274,10 @@ def test_faults_are_rows_with_reasons(tmp_path):
                 and r["status"] == "diverged")
     assert f"| rdac | {campaign.draws} | {campaign.draws - n_div} | " \
         f"{n_div} | 0 | 0 |" in summary
-    assert set(ratios(frame, "rdac", "idc").index) == {
-        r["draw"] for r in rows if r["error_cap"] == 3.0}
+    per_draw = ratios(frame, "rdac", "idc")
+    assert set(per_draw.index) == {r["draw"] for r in rows}
+    both = {r["draw"] for r in rows if r["error_cap"] == 0.01}
+    assert set(per_draw.index[per_draw["rms_ratio"].isna()]) == both
 
 
 def test_progress_bar_shows_draws_rate_and_eta():

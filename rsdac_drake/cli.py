@@ -24,6 +24,7 @@ import numpy as np
 from .certificate import RunCertificate, certify_run
 from .events import EventError, certify_segments, event_metrics
 from .metrics import all_metrics
+from .joints import joints_of
 from .plots import (parameter_relative_error, plot_adaptive_gains,
                     plot_bound_estimates, plot_certificate, plot_error_norms,
                     plot_parameter_errors, plot_torques, plot_tracking,
@@ -206,19 +207,21 @@ def _certify_segments(scenario, logs, metrics, true_plant, true_context,
                     row["certificate"] = s["certificate"]["verdict"]
 
 
-def _figures(logs, certificates, limits, kinds=None, true_parameters=None):
+def _figures(logs, certificates, limits, kinds=None, true_parameters=None,
+             joints=None):
     def write(folder: Path):
         runs = list(logs.values())
-        plot_tracking(runs, folder / "tracking.png", kinds)
-        plot_tracking_errors(runs, folder / "tracking_error.png", kinds)
+        plot_tracking(runs, folder / "tracking.png", kinds, joints)
+        plot_tracking_errors(runs, folder / "tracking_error.png", kinds,
+                             joints)
         certified = _certified(certificates)
         plot_error_norms(runs, folder / "error_norm.png",
                          {k: c.e_ball for k, c in certified.items()
                           if c.holds},
                          kinds=kinds,
                          events=next((log.events for log in runs
-                                      if log.events), None))
-        plot_torques(runs, folder / "torques.png", limits, kinds)
+                                      if log.events), None), joints=joints)
+        plot_torques(runs, folder / "torques.png", limits, kinds, joints)
         plot_adaptive_gains(runs, folder / "adaptive_gains.png", kinds)
         plot_bound_estimates(runs, certified,
                              folder / "bound_estimates.png", kinds)
@@ -296,10 +299,12 @@ def _run(args, compare: bool) -> int:
     if scenario.events:
         _certify_segments(scenario, logs, metrics, true_plant, true_context,
                           nominal)
+    joints = joints_of(nominal)
+    metrics["joints"] = [joint.as_dict() for joint in joints]
     write_results(out, scenario, logs, metrics,
                   _figures(logs, certificates, limits,
                            {c.label: c.kind for c in scenario.controllers},
-                           theta),
+                           theta, joints),
                   force=args.force)
     print(markdown_table(metrics))
     for label, entry in metrics["controllers"].items():

@@ -8,7 +8,10 @@ in every scenario; a second run of the same kind (say RDAC sampled) gets
 the same colour with another line style. Legends sit outside the axes,
 below the panels, so they cover no curve. ``kinds`` ({run name: controller
 kind}) tells the figures each run's kind; without it a run's name is taken
-as its kind.
+as its kind. ``joints`` (:func:`rsdac_drake.joints.joints_of` of the plant)
+names each joint's panel and gives its units (rad, N m for a revolute
+joint; m, N for a prismatic one); without it the joints are revolute,
+named joint_1 ... joint_n.
 """
 
 from __future__ import annotations
@@ -21,6 +24,8 @@ import matplotlib
 matplotlib.use("Agg")  # noqa: E402  (files only; no screen needed)
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
+from .joints import common_unit, default_joints  # noqa: E402
 
 KIND_COLOURS = {
     "rdac": "#1f77b4",          # blue
@@ -79,17 +84,32 @@ def run_styles(logs, kinds=None) -> dict:
 def _legend_below(fig, axes, ncol=None, **kwargs):
     """One legend for the figure, below the panels (outside every axes, so
     it covers no curve); entries gathered from all ``axes``, each label
-    once."""
+    once. It always fits the figure's width: the columns (at most ``ncol``,
+    default 4) are cut until it does, and the figure grows by the height the
+    legend takes, so the panels keep theirs. Returns the legend (None
+    without entries)."""
     handles, labels = [], []
     for ax in np.atleast_1d(axes).ravel():
         for handle, label in zip(*ax.get_legend_handles_labels()):
             if label not in labels and not label.startswith("_"):
                 handles.append(handle)
                 labels.append(label)
-    if handles:
-        fig.legend(handles, labels, loc="outside lower center",
-                   ncol=ncol or min(len(labels), 4), fontsize="small",
-                   frameon=False, **kwargs)
+    if not handles:
+        return None
+    renderer = fig.canvas.get_renderer()
+    ncol = max(1, min(len(labels), ncol or 4))
+    while True:
+        legend = fig.legend(handles, labels, loc="outside lower center",
+                            ncol=ncol, fontsize="small", frameon=False,
+                            **kwargs)
+        width = legend.get_window_extent(renderer).width
+        if ncol == 1 or width <= 0.97 * fig.bbox.width:
+            break
+        legend.remove()
+        ncol -= 1
+    fig.set_figheight(fig.get_figheight()
+                      + legend.get_window_extent(renderer).height / fig.dpi)
+    return legend
 
 
 def _diverged(log) -> bool:
@@ -99,6 +119,30 @@ def _diverged(log) -> bool:
 def _label(log) -> str:
     """The run's name, marked when the run diverged."""
     return log.name + (" (diverged, stopped)" if _diverged(log) else "")
+
+
+def _joints(joints, n: int) -> list:
+    """``joints`` (n of them) or n default revolute joints."""
+    if joints is None:
+        return default_joints(n)
+    joints = list(joints)
+    if len(joints) != n:
+        raise ValueError(f"plots: {len(joints)} joints given for runs with "
+                         f"{n}; pass joints_of(plant) of the plant run")
+    return joints
+
+
+def _joint_panel(ax, i: int, joint, symbol: str, unit: str) -> None:
+    """Names joint ``i``'s panel (its plant name and type in the title) and
+    labels its y axis ``symbol_i (unit)``."""
+    ax.set_title(f"joint {i + 1}: {joint.name} ({joint.type})",
+                 fontsize="small", loc="left")
+    ax.set_ylabel(f"{symbol}_{i + 1} ({unit})")
+
+
+def _norm_unit(joints) -> str:
+    """The unit of ‖e‖ over ``joints`` (neutral when they mix rad and m)."""
+    return common_unit(j.position_unit for j in joints)
 
 
 def _ylim_without_diverged(ax, logs, values) -> None:
@@ -117,34 +161,66 @@ def _ylim_without_diverged(ax, logs, values) -> None:
     high = max(float(v.max()) for v in kept)
     pad = 0.08 * (high - low) or 0.1 * max(abs(high), 1e-9)
     ax.set_ylim(low - pad, high + pad)
+    off = []
+    for log in logs:
+        if _diverged(log):
+            v = np.asarray(values(log), dtype=float)
+            if np.any(~np.isfinite(v)) or np.any(v > high + pad) \
+                    or np.any(v < low - pad):
+                off.append(log.name)
+    if off:
+        ax.text(0.005, 0.96, f"clipped: {', '.join(off)} (diverged) runs "
+                "off the axis", transform=ax.transAxes, ha="left", va="top",
+                fontsize="x-small", color="0.25", gid="clipped",
+                bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="none",
+                          alpha=0.8))
 
 
-def plot_comparison(logs, path, title: str = "", kinds=None) -> Path:
+def _log_ylim_after_start(ax, logs, values) -> None:
+    """A log y range from the data after each run's first sample (so an
+    e(0) = 0, drawn at 1e-12, does not stretch the axis down), up to the
+    top of the runs that did not diverge (a blow-up runs off the axes)."""
+    later = [np.asarray(values(log), dtype=float)[1:] for log in logs]
+    low = [v[np.isfinite(v) & (v > 1e-12)] for v in later]
+    low = [float(v.min()) for v in low if v.size]
+    kept = [np.asarray(values(log), dtype=float) for log in logs
+            if not _diverged(log)] or [np.asarray(values(log), dtype=float)
+                                       for log in logs]
+    top = [v[np.isfinite(v)] for v in kept]
+    top = [float(v.max()) for v in top if v.size]
+    if low and top and max(top) > 0.0:
+        ax.set_ylim(min(low) / 1.5, max(top) * 1.5)
+
+
+def plot_comparison(logs, path, title: str = "", kinds=None,
+                    joints=None) -> Path:
     """Writes a PNG comparing runs: ‖e(t)‖ on a log scale, each joint's error,
     and each joint's torque T_i(t). ``logs`` is a sequence of
     :class:`~rsdac_drake.closed_loop.ClosedLoopLog`. Returns the path."""
     logs = list(logs)
     styles = run_styles(logs, kinds)
     n = logs[0].q.shape[1]
+    joints = _joints(joints, n)
     fig, axes = plt.subplots(1 + 2 * n, 1, figsize=(9, 2.2 * (1 + 2 * n)),
                              sharex=True, layout="constrained")
     ax = axes[0]
     for log in logs:
         ax.semilogy(log.t, np.maximum(np.linalg.norm(log.e, axis=1), 1e-12),
                     label=_label(log), **styles[log.name])
-    ax.set_ylabel("‖e‖ (rad)")
+    _log_ylim_after_start(ax, logs, lambda log: np.linalg.norm(log.e, axis=1))
+    ax.set_ylabel(f"‖e‖ ({_norm_unit(joints)})")
     ax.grid(True, which="both", alpha=0.3)
     for i in range(n):
         ax = axes[1 + i]
         for log in logs:
             ax.plot(log.t, log.e[:, i], label=_label(log), **styles[log.name])
-        ax.set_ylabel(f"e_{i + 1} (rad)")
+        _joint_panel(ax, i, joints[i], "e", joints[i].position_unit)
         ax.grid(True, alpha=0.3)
     for i in range(n):
         ax = axes[1 + n + i]
         for log in logs:
             ax.plot(log.t, log.tau[:, i], label=_label(log), **styles[log.name])
-        ax.set_ylabel(f"T_{i + 1} (N m)")
+        _joint_panel(ax, i, joints[i], "T", joints[i].effort_unit)
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("t (s)")
     if title:
@@ -187,23 +263,45 @@ def plot_certificate(cert, path) -> Path:
     actual uncertainty ‖ΔR_r + T_u‖ under the bound R_r a + R_u b; the
     ultimate levels as dashed lines, or as an arrow and a note when off the
     data's scale; the verdict (holds / fails / not applicable, and whether
-    the bound is informative) in the title. Returns the path."""
+    the bound is informative) in the title. Where the theorem does not
+    apply (verdict "not applicable" from ``cert.where``) no envelope or
+    ultimate level is drawn from there on (none at all when it does not
+    apply from the start), and each panel says so. Returns the path."""
     fig, axes = plt.subplots(4, 1, figsize=(9, 10.5), sharex=True,
                              constrained_layout=True)
     t = cert.t
     tiny = 1e-12
+    # Where the envelopes mean something: all of the run, the part before
+    # the theorem stops applying, or none of it.
+    applies = np.ones(t.shape, dtype=bool)
+    if cert.verdict == "not applicable":
+        applies = t < (cert.where if cert.where is not None else t[0])
+    none = not applies.any()
+    note = ("no envelope" + ("" if none or applies.all()
+                             else f" from t = {cert.where:.4g} s")
+            + f": Theorem 1 does not apply ({cert.cause})")
 
     def log_panel(ax, value, envelope, ball, value_label, envelope_label,
                   ball_label, ylabel, paper_envelope=None):
         ax.semilogy(t, np.maximum(value, tiny), color="C0", label=value_label)
-        ax.semilogy(t, np.maximum(envelope, tiny), color="C3",
-                    label=envelope_label)
-        top = max(float(np.max(value)), float(np.max(envelope)))
-        if paper_envelope is not None:
-            ax.semilogy(t, np.maximum(paper_envelope, tiny), color="C1",
-                        linestyle=":", label="paper's envelope")
-            top = max(top, float(np.max(paper_envelope)))
-        _mark_level(ax, ball, ball_label, "C2", top)
+        top = float(np.max(value))
+        if not none:
+            ax.semilogy(t[applies], np.maximum(envelope, tiny)[applies],
+                        color="C3", label=envelope_label)
+            top = max(top, float(np.max(envelope[applies])))
+            if paper_envelope is not None:
+                ax.semilogy(t[applies],
+                            np.maximum(paper_envelope, tiny)[applies],
+                            color="C1", linestyle=":",
+                            label="paper's envelope")
+                top = max(top, float(np.max(paper_envelope[applies])))
+        if applies.all():
+            _mark_level(ax, ball, ball_label, "C2", top)
+        else:
+            ax.text(0.99, 0.96, note, transform=ax.transAxes, ha="right",
+                    va="top", fontsize="small", color="0.2",
+                    gid="not-applicable", bbox=dict(
+                        boxstyle="round,pad=0.3", fc="#fff3cd", ec="0.5"))
         if cert.where is not None and cert.verdict != "holds":
             ax.axvline(cert.where, color="k", linestyle=":", linewidth=1.0)
         ax.set_ylabel(ylabel)
@@ -236,13 +334,11 @@ def plot_certificate(cert, path) -> Path:
     verdict = cert.verdict_text
     fig.suptitle(f"Theorem 1 {verdict}\n"
                  f"γ₀′ = {cert.gamma0:.3g} 1/s (sharpened; the paper's γ₀ "
-                 f"= {cert.paper.gamma0:.3g}), γ = {cert.gamma:.3g}, "
-                 f"max V/V_env = {cert.max_ratio:.3g}", fontsize="medium")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+                 f"= {cert.paper.gamma0:.3g}), γ = {cert.gamma:.3g}"
+                 + ("" if none else f", max V/V_env = {cert.max_ratio:.3g}"
+                    + ("" if applies.all() else " (over the whole run)")),
+                 fontsize="medium")
+    return _save(fig, path)
 
 
 # ---- scenario figures --------------------------------------------------------
@@ -254,11 +350,12 @@ def _save(fig, path) -> Path:
     return path
 
 
-def plot_tracking(logs, path, kinds=None) -> Path:
+def plot_tracking(logs, path, kinds=None, joints=None) -> Path:
     """Each joint's q(t) for every run, against q_d(t)."""
     logs = list(logs)
     styles = run_styles(logs, kinds)
     n = logs[0].q.shape[1]
+    joints = _joints(joints, n)
     fig, axes = plt.subplots(n, 1, figsize=(9, 1.9 * n + 1.2), sharex=True,
                              layout="constrained", squeeze=False)
     for i, ax in enumerate(axes[:, 0]):
@@ -269,7 +366,7 @@ def plot_tracking(logs, path, kinds=None) -> Path:
                     **styles[log.name])
         _ylim_without_diverged(ax, logs, lambda log: np.concatenate(
             [log.q[:, i], log.q_d[:, i]]))
-        ax.set_ylabel(f"q_{i + 1} (rad)")
+        _joint_panel(ax, i, joints[i], "q", joints[i].position_unit)
         ax.grid(True, alpha=0.3)
     axes[-1, 0].set_xlabel("t (s)")
     fig.suptitle("Joint tracking (tracking_error.png: the error per joint)")
@@ -277,28 +374,43 @@ def plot_tracking(logs, path, kinds=None) -> Path:
     return _save(fig, path)
 
 
-def plot_tracking_errors(logs, path, kinds=None) -> Path:
+def plot_tracking_errors(logs, path, kinds=None, joints=None) -> Path:
     """Each joint's tracking error e_i(t) = q_i - q_{d,i} for every run:
     where controllers that all look on the trajectory in
     :func:`plot_tracking` differ. The y range is set by the runs after the
-    first tenth of the run (the initial transient may go off the axes)."""
+    first tenth of the run; where the initial transient goes off the axes a
+    note in the panel says so, with its peak."""
     logs = list(logs)
     styles = run_styles(logs, kinds)
     n = logs[0].q.shape[1]
+    joints = _joints(joints, n)
     fig, axes = plt.subplots(n, 1, figsize=(9, 1.9 * n + 1.2), sharex=True,
                              layout="constrained", squeeze=False)
     for i, ax in enumerate(axes[:, 0]):
-        peak = 0.0
+        peak, early, until = 0.0, 0.0, 0.0
         for log in logs:
             ax.plot(log.t, log.e[:, i], lw=0.9, label=_label(log),
                     **styles[log.name])
-            late = log.e[log.t >= log.t[0] + 0.1 * (log.t[-1] - log.t[0]), i]
+            cut = log.t[0] + 0.1 * (log.t[-1] - log.t[0])
+            late = log.e[log.t >= cut, i]
             if late.size and np.all(np.isfinite(late)) and not _diverged(log):
                 peak = max(peak, float(np.max(np.abs(late))))
+                first = np.abs(log.e[log.t < cut, i])
+                if first.size and float(first.max()) > early:
+                    early, until = float(first.max()), float(cut)
+        unit = joints[i].position_unit
         if peak > 0.0:
             ax.set_ylim(-1.15 * peak, 1.15 * peak)
+            if early > 1.15 * peak:
+                ax.text(0.995, 0.96, f"initial transient off the axes: "
+                        f"|e_{i + 1}| up to {early:.3g} {unit} before t = "
+                        f"{until:.3g} s", transform=ax.transAxes, ha="right",
+                        va="top", fontsize="x-small", color="0.25",
+                        gid="transient", bbox=dict(
+                            boxstyle="round,pad=0.2", fc="white", ec="none",
+                            alpha=0.8))
         ax.axhline(0.0, color="k", lw=0.6)
-        ax.set_ylabel(f"e_{i + 1} (rad)")
+        _joint_panel(ax, i, joints[i], "e", unit)
         ax.grid(True, alpha=0.3)
     axes[-1, 0].set_xlabel("t (s)")
     fig.suptitle("Tracking error per joint, e = q - q_d")
@@ -307,14 +419,17 @@ def plot_tracking_errors(logs, path, kinds=None) -> Path:
 
 
 def plot_error_norms(logs, path, ultimate_bounds=None, kinds=None,
-                     events=None) -> Path:
+                     events=None, joints=None) -> Path:
     """‖e(t)‖ on a log scale for every run, and the ultimate ‖e‖ bound of
     Theorem 1 + Lemma 1 where a certificate gives one (``ultimate_bounds``:
     {run name: radius}): dashed if near the data, else an arrow at the top
     with the value (the axis stays on the data). Dotted vertical lines mark
-    the ``events`` (rsdac_drake.events)."""
+    the ``events`` (rsdac_drake.events). The y range is the data's after
+    the first sample (an e(0) = 0 does not stretch it down to 1e-12)."""
     logs = list(logs)
     styles = run_styles(logs, kinds)
+    joints = _joints(joints, logs[0].q.shape[1])
+    unit = _norm_unit(joints)
     fig, ax = plt.subplots(figsize=(9, 4.6), layout="constrained")
     for event in events or []:
         ax.axvline(event.at, color="0.4", ls=":", lw=1.0)
@@ -331,6 +446,7 @@ def plot_error_norms(logs, path, ultimate_bounds=None, kinds=None,
         finite = norm[np.isfinite(norm)]
         if finite.size and not _diverged(log):
             top = max(top, float(np.max(finite)))
+    _log_ylim_after_start(ax, logs, lambda log: np.linalg.norm(log.e, axis=1))
     # The certificates' ultimate ‖e‖ bounds: a line when near the data,
     # else an arrow with the value, so the axis stays on the data.
     marked = [(name, radius) for name, radius in
@@ -339,24 +455,24 @@ def plot_error_norms(logs, path, ultimate_bounds=None, kinds=None,
     slot = 0
     for name, radius in marked:
         slot += _mark_level(ax, radius,
-                            f"{name}: ultimate bound {radius:.3g} rad",
+                            f"{name}: ultimate bound {radius:.3g} {unit}",
                             lines[name].get_color(), top, slot)
     ax.set_xlabel("t (s)")
-    ax.set_ylabel("‖e‖ (rad)")
+    ax.set_ylabel(f"‖e‖ ({unit})")
     ax.grid(True, which="both", alpha=0.3)
     ax.set_title("Tracking error norm")
     _legend_below(fig, [ax])
     return _save(fig, path)
 
 
-def _mark_effort_limit(ax, limit, data) -> None:
+def _mark_effort_limit(ax, limit, data, unit: str = "N m") -> None:
     """±``limit`` as dotted lines when within 2× of the torques plotted
     (``data``), else a note at the top of the panel, so a limit far above
     the torques (the iiwa's 320 N m against tens) does not flatten them."""
     finite = [np.abs(v[np.isfinite(v)]) for v in data]
     top = max((float(v.max()) for v in finite if v.size), default=0.0)
     if top > 0.0 and limit > 2.0 * top:
-        ax.text(0.995, 0.96, f"effort limit ±{limit:.4g} N m (off scale)",
+        ax.text(0.995, 0.96, f"effort limit ±{limit:.4g} {unit} (off scale)",
                 transform=ax.transAxes, ha="right", va="top",
                 fontsize="x-small", color="0.25",
                 bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="none",
@@ -367,27 +483,31 @@ def _mark_effort_limit(ax, limit, data) -> None:
                    label="effort limit")
 
 
-def plot_torques(logs, path, effort_limits=None, kinds=None) -> Path:
+def plot_torques(logs, path, effort_limits=None, kinds=None,
+                 joints=None) -> Path:
     """Each joint's commanded torque for every run, with the effort limits
     when given: dotted lines when within 2× of the torques, else a note
     with the value (the axis stays on the data)."""
     logs = list(logs)
     styles = run_styles(logs, kinds)
     n = logs[0].tau.shape[1]
+    joints = _joints(joints, n)
     fig, axes = plt.subplots(n, 1, figsize=(9, 1.9 * n + 1.2), sharex=True,
                              layout="constrained", squeeze=False)
     for i, ax in enumerate(axes[:, 0]):
+        unit = joints[i].effort_unit
         for log in logs:
             ax.plot(log.t, log.tau[:, i], lw=0.9, label=_label(log),
                     **styles[log.name])
         if effort_limits is not None and np.isfinite(effort_limits[i]):
             _mark_effort_limit(ax, float(effort_limits[i]), [
-                log.tau[:, i] for log in logs if not _diverged(log)])
+                log.tau[:, i] for log in logs if not _diverged(log)], unit)
         _ylim_without_diverged(ax, logs, lambda log: log.tau[:, i])
-        ax.set_ylabel(f"T_{i + 1} (N m)")
+        _joint_panel(ax, i, joints[i], "T", unit)
         ax.grid(True, alpha=0.3)
     axes[-1, 0].set_xlabel("t (s)")
-    fig.suptitle("Commanded torques")
+    fig.suptitle("Commanded torques and forces" if any(
+        j.type == "prismatic" for j in joints) else "Commanded torques")
     _legend_below(fig, axes, ncol=min(len(logs) + 1, 6))
     return _save(fig, path)
 
@@ -484,29 +604,50 @@ def plot_adaptive_gains(logs, path, kinds=None) -> Path | None:
 
 
 def plot_bound_estimates(logs, certificates, path, kinds=None) -> Path | None:
-    """What the adaptation does: φ̂_r + φ̂_u (the bound the robust term uses)
-    against the actual uncertainty ‖ΔR_r + T_u‖ computed from the true plant
-    (``certificates``: {run name: RunCertificate}). None if no run has
-    both."""
-    pairs = [(log, certificates[log.name]) for log in logs
-             if log.name in certificates and "bound_estimates" in
-             log.diagnostics]
-    if not pairs:
+    """What the adaptation does: φ̂_r + φ̂_u (the bound the robust term uses,
+    thick) of every run that logs it, against the actual uncertainty
+    ‖ΔR_r + T_u‖ computed from the true plant (thin, faint) where a
+    certificate gives it (``certificates``: {run name: RunCertificate}; a
+    run without one, e.g. with events, gets the adapted bound only and the
+    title says so). Each run in its style (:func:`run_styles`: a second run
+    of a kind dashed); a diverged run's blow-up runs off the axis, noted.
+    None if no run logs the bound."""
+    logs = [log for log in logs if "bound_estimates" in log.diagnostics]
+    if not logs:
         return None
-    styles = run_styles([log for log, _ in pairs], kinds)
+    certificates = certificates or {}
+    styles = run_styles(logs, kinds)
     fig, ax = plt.subplots(figsize=(9, 4.8), layout="constrained")
-    for log, cert in pairs:
+    for log in logs:
         phi = log.diagnostics["bound_estimates"].sum(axis=1)
-        colour = styles[log.name]["color"]
-        ax.plot(log.t, phi, color=colour, lw=1.4,
-                label=f"{log.name}: φ̂_r + φ̂_u (adapted)")
-        ax.plot(cert.t, cert.uncertainty_norm, color=colour, ls=":", lw=0.9,
-                label=f"{log.name}: ‖ΔR_r + T_u‖ (actual)")
+        style = dict(styles[log.name])
+        ax.plot(log.t, phi, lw=1.6, label=f"{_label(log)}: φ̂_r + φ̂_u "
+                "(adapted)", gid=f"adapted:{log.name}", **style)
+        cert = certificates.get(log.name)
+        if cert is not None:
+            style["alpha"] = 0.5 * style.get("alpha", 1.0)
+            ax.plot(cert.t, cert.uncertainty_norm, lw=0.8,
+                    label=f"{log.name}: ‖ΔR_r + T_u‖ (actual)",
+                    gid=f"actual:{log.name}", **style)
+
+    def values(log):
+        phi = log.diagnostics["bound_estimates"].sum(axis=1)
+        cert = certificates.get(log.name)
+        return phi if cert is None else np.concatenate(
+            [phi, np.asarray(cert.uncertainty_norm, dtype=float)])
+    _ylim_without_diverged(ax, logs, values)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("torque (N m)")
     ax.set_ylim(bottom=0.0)
     ax.grid(True, alpha=0.3)
-    ax.set_title("Adapted bound against the actual uncertainty")
+    title = "Adapted bound against the actual uncertainty"
+    missing = [log.name for log in logs if log.name not in certificates]
+    if missing:
+        import textwrap
+        title += "\n" + textwrap.fill(
+            f"actual not computed for {', '.join(missing)} (no certificate "
+            "for the run: with events, sampled or diverged)", 100)
+    ax.set_title(title, fontsize="medium")
     _legend_below(fig, [ax], ncol=2)
     return _save(fig, path)
 

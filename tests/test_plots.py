@@ -177,3 +177,128 @@ def test_an_effort_limit_far_above_the_torques_does_not_flatten_them(
                     if line.get_label() == "effort limit"]
         assert ax.get_ylim()[1] < 2.0 * float(np.abs(log.tau[:, i]).max()) + 1e-9
         assert any(f"±{far:.4g} N m" in text.get_text() for text in ax.texts)
+
+
+# ---- readable with many controllers, failed runs and any joint type -------------
+SEVEN = {"rdac": "rdac", "rdac_1khz": "rdac", "rdac_1khz_paper": "rdac",
+         "rdac_nominal": "rdac_nominal", "idc": "idc",
+         "pd_gravity": "pd_gravity", "sliding_mode_effort": "sliding_mode"}
+
+
+def _inside(box, fig):
+    return (box.x0 >= -0.5 and box.y0 >= -0.5
+            and box.x1 <= fig.bbox.x1 + 0.5 and box.y1 <= fig.bbox.y1 + 0.5)
+
+
+@pytest.mark.parametrize("count", [1, 3, 7])
+def test_legends_fit_the_figure_with_up_to_seven_controllers(
+        tmp_path, figures, count):
+    logs = [_log(name, seed=k) for k, name in enumerate(list(SEVEN)[:count])]
+    for log in logs[1::3]:
+        log.diverged = True  # the longest labels: "... (diverged, stopped)"
+    kinds = {log.name: SEVEN[log.name] for log in logs}
+    plots.plot_tracking(logs, tmp_path / "tracking.png", kinds)
+    plots.plot_tracking_errors(logs, tmp_path / "tracking_error.png", kinds)
+    plots.plot_torques(logs, tmp_path / "torques.png", None, kinds)
+    plots.plot_error_norms(logs, tmp_path / "error_norm.png", kinds=kinds)
+    for name, fig in figures.items():
+        (box,) = fig.boxes["legends"]
+        assert _inside(box, fig), (name, box, fig.bbox)
+        entries = fig.legends[0].get_texts()
+        assert len(entries) == count + (name == "tracking.png"), name
+        for ax_box in fig.boxes["axes"]:
+            assert not _overlaps(box, ax_box), name
+
+
+def test_bound_estimates_dash_the_second_of_a_kind_and_clip_a_blow_up(
+        tmp_path, figures):
+    logs = [_log("rdac"), _log("rdac_1khz", seed=1),
+            _log("rdac_1khz_paper", seed=2)]
+    bad = logs[2]
+    bad.diverged = True
+    bad.diagnostics["bound_estimates"] = bad.diagnostics[
+        "bound_estimates"].copy()
+    bad.diagnostics["bound_estimates"][-5:] = 6800.0
+    certificates = {log.name: SimpleNamespace(
+        t=log.t, uncertainty_norm=0.5 * log.t) for log in logs[:2]}
+    plots.plot_bound_estimates(logs, certificates, tmp_path / "b.png",
+                               {log.name: "rdac" for log in logs})
+    ax = figures["b.png"].axes[0]
+    lines = {line.get_gid(): line for line in ax.get_lines()}
+    assert [lines[f"adapted:{log.name}"].get_linestyle() for log in logs] \
+        == ["-", "--", "-."]
+    assert lines["actual:rdac_1khz"].get_linestyle() == "--"
+    for line in lines.values():
+        assert matplotlib.colors.same_color(line.get_color(),
+                                            plots.KIND_COLOURS["rdac"])
+    # The healthy runs set the axis (adapted φ̂ ≤ 2 here); the spike is
+    # clipped and noted.
+    assert ax.get_ylim()[1] < 10.0
+    assert any("rdac_1khz_paper (diverged)" in t.get_text()
+               for t in ax.texts)
+    assert lines["adapted:rdac_1khz_paper"].get_label().startswith(
+        "rdac_1khz_paper (diverged, stopped)")
+    # A run without a certificate (events) still gets its adapted bound.
+    assert "actual not computed for rdac_1khz_paper" in ax.get_title()
+    assert plots.plot_bound_estimates(logs[:1], {}, tmp_path / "c.png",
+                                      {"rdac": "rdac"}) is not None
+
+
+def test_error_norm_axis_starts_from_the_data_after_e0(tmp_path, figures):
+    log = _log("rdac")
+    log.e[0] = 0.0  # e(0) = 0: drawn at 1e-12
+    plots.plot_error_norms([log], tmp_path / "n.png")
+    low, high = figures["n.png"].axes[0].get_ylim()
+    norm = np.linalg.norm(log.e, axis=1)
+    assert low == pytest.approx(norm[1:][norm[1:] > 0].min() / 1.5)
+    assert high == pytest.approx(norm.max() * 1.5)
+
+
+def test_tracking_error_notes_a_clipped_initial_transient(tmp_path, figures):
+    log = _log("rdac", n=2)
+    log.e[:5, 1] = 0.2  # far above the rest of the run (≤ 0.01)
+    plots.plot_tracking_errors([log], tmp_path / "e.png")
+    axes = figures["e.png"].axes
+    notes = [t.get_text() for t in axes[1].texts if t.get_gid() == "transient"]
+    assert notes == ["initial transient off the axes: |e_2| up to 0.2 rad "
+                     "before t = 0.2 s"]
+    assert not [t for t in axes[0].texts if t.get_gid() == "transient"]
+
+
+def _certificate(verdict, where):
+    t = np.linspace(0.0, 1.0, 101)
+    V = 2.0 * np.exp(-t)
+    return SimpleNamespace(
+        t=t, V=V, V_envelope=np.exp(-t), V_envelope_paper=1.2 * np.exp(-t),
+        V_r=0.01, e_s_norm=V, e_s_envelope=np.exp(-t), e_s_ball=0.1,
+        e_norm=V, e_envelope=np.exp(-t), e_ball=0.1, informative=True,
+        uncertainty_norm=t, bound=2 * t, hypothesis_end=None,
+        verdict=verdict, where=where, cause="sampled controller",
+        verdict_text=f"{verdict} from t = 0 s (sampled controller)",
+        gamma0=1.0, gamma=1.0, paper=SimpleNamespace(gamma0=0.5),
+        max_ratio=2.0)
+
+
+def test_a_not_applicable_certificate_draws_no_envelope(tmp_path, figures):
+    plots.plot_certificate(_certificate("not applicable", 0.0),
+                           tmp_path / "certificate_a.png")
+    fig = figures["certificate_a.png"]
+    for ax in fig.axes[:3]:
+        labels = [line.get_label() for line in ax.get_lines()]
+        assert not [l for l in labels if "envelope" in l or "sqrt" in l], \
+            labels
+        assert any(t.get_gid() == "not-applicable" and "Theorem 1 does not "
+                   "apply (sampled controller)" in t.get_text()
+                   for t in ax.texts)
+    assert "max V/V_env" not in fig._suptitle.get_text()
+    # Not applicable from t = 0.5: the envelope up to there only.
+    plots.plot_certificate(_certificate("not applicable", 0.5),
+                           tmp_path / "certificate_b.png")
+    ax = figures["certificate_b.png"].axes[0]
+    envelope = [line for line in ax.get_lines()
+                if line.get_label().startswith("envelope")][0]
+    assert envelope.get_xdata().max() < 0.5
+    plots.plot_certificate(_certificate("holds", None),
+                           tmp_path / "certificate_c.png")
+    ax = figures["certificate_c.png"].axes[0]
+    assert not [t for t in ax.texts if t.get_gid() == "not-applicable"]

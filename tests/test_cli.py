@@ -92,6 +92,10 @@ def test_run_one_controller(scenario_file, tmp_path):
     metrics = json.loads((out / "metrics.json").read_text())
     assert list(metrics["controllers"]) == ["idc"]
     assert metrics["duration"] == pytest.approx(0.2)
+    # The plant's joints, in Drake's order, with their units.
+    assert metrics["joints"] == [
+        {"name": f"joint{i}", "type": "revolute", "position_unit": "rad",
+         "velocity_unit": "rad/s", "effort_unit": "N m"} for i in (1, 2)]
     assert not (out / "adaptive_gains.png").exists()  # IDC has no â, b̂
 
 

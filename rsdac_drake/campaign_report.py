@@ -321,11 +321,21 @@ _DIMENSION_NAMES = {
 }
 
 
-def dimension_label(name: str) -> str:
+# Per-joint keys whose unit is the joint's (rsdac_drake.joints.Joint).
+_JOINT_UNITS = {
+    "initial_error": lambda j: j.position_unit,
+    "viscous": lambda j: f"{j.effort_unit} s/{j.position_unit}",
+    "coulomb": lambda j: j.effort_unit,
+}
+
+
+def dimension_label(name: str, joints=None) -> str:
     """An axis label for dimension ``name``: a readable name with its unit,
     then the key path (e.g. "mass scale, l2 (× nominal)" over
     "robot.mismatch.mass_scale[l2]"); the key path alone for a key this
-    table does not know."""
+    table does not know. With the plant's ``joints``
+    (:func:`rsdac_drake.joints.joints_of`) a per-joint key names its joint
+    and takes its unit (m for a prismatic joint's initial error)."""
     from .campaign_worker import parse_path
     try:
         tokens = parse_path(name)
@@ -336,11 +346,18 @@ def dimension_label(name: str) -> str:
     if not known:
         return name
     readable, unit = _DIMENSION_NAMES[tokens[known[-1]]]
+    key = tokens[known[-1]]
     after = tokens[known[-1] + 1:]
     if after:
         which = after[0]
-        readable += (f", joint {which + 1}" if isinstance(which, int)
-                     else f", {which}")
+        if isinstance(which, int) and joints is not None \
+                and which < len(joints):
+            readable += f", joint {which + 1} ({joints[which].name})"
+            if key in _JOINT_UNITS:
+                unit = _JOINT_UNITS[key](joints[which])
+        else:
+            readable += (f", joint {which + 1}" if isinstance(which, int)
+                         else f", {which}")
     return (f"{readable} ({unit})" if unit else readable) + f"\n{name}"
 
 
@@ -396,7 +413,18 @@ def rms_distribution_figure(scenario, frame):
     return fig
 
 
-def ratio_figure(campaign, scenario, frame):
+def _joints(scenario):
+    """The nominal plant's joints (None if the model does not load)."""
+    from .joints import joints_of
+    from .robots import load_plant
+    from .scenarios import model_location
+    try:
+        return joints_of(load_plant(model_location(scenario)))
+    except Exception:  # noqa: BLE001 - labels fall back to the key's unit
+        return None
+
+
+def ratio_figure(campaign, scenario, frame, joints=None):
     """The per-draw RMS ratio RDAC / IDC against each varied dimension (a
     matplotlib Figure, or None without a pair): finite ratios as points, 0
     (only IDC failed) as ▼ on the bottom edge, +∞ (only RDAC failed) as ▲
@@ -440,7 +468,7 @@ def ratio_figure(campaign, scenario, frame):
         if positive.size:
             ax.set_ylim(float(positive.min()) / 1.5,
                         float(positive.max()) * 1.5)
-        ax.set_xlabel(dimension_label(name), fontsize=8)
+        ax.set_xlabel(dimension_label(name, joints), fontsize=8)
         ax.set_ylabel(f"RMS ‖e‖ {rdac} / {idc} (ratio)", fontsize=8)
         ax.grid(True, which="both", alpha=0.3)
     for ax in list(axes.flat)[len(dims):]:
@@ -464,7 +492,8 @@ def write_plots(out: Path, campaign, scenario, frame) -> list[Path]:
     written.append(_save(fig, out, "rms_distribution.png"))
     plt.close(fig)
 
-    fig = ratio_figure(campaign, scenario, frame)
+    joints = _joints(scenario)
+    fig = ratio_figure(campaign, scenario, frame, joints)
     if fig is None:
         return written
     written.append(_save(fig, out, "ratio_vs_dimensions.png"))
@@ -501,8 +530,8 @@ def write_plots(out: Path, campaign, scenario, frame) -> list[Path]:
             ax.legend(fontsize="small", loc="best")
         bar = fig.colorbar(points, ax=ax)
         bar.set_label(f"log10 RMS ratio {rdac} / {idc} (blue: {rdac} wins)")
-        ax.set_xlabel(dimension_label(dims[0]))
-        ax.set_ylabel(dimension_label(dims[1]))
+        ax.set_xlabel(dimension_label(dims[0], joints))
+        ax.set_ylabel(dimension_label(dims[1], joints))
         if log[dims[0]]:
             _log_axis(ax.xaxis, ax.set_xscale)
         if log[dims[1]]:

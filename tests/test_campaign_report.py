@@ -190,3 +190,16 @@ def test_dimension_labels_name_the_unit():
     assert dimension_label("uncertainty.friction.viscous[0]").startswith(
         "viscous friction, joint 1 (N m s/rad)")
     assert dimension_label("something.new") == "something.new"
+
+
+def test_dimension_labels_take_the_joints_name_and_unit():
+    from rsdac_drake.joints import Joint
+    joints = [Joint("shoulder"), Joint("quill", "prismatic")]
+    assert dimension_label("initial_error[1]", joints) == \
+        "initial error, joint 2 (quill) (m)\ninitial_error[1]"
+    assert dimension_label("uncertainty.friction.viscous[1]", joints) == (
+        "viscous friction, joint 2 (quill) (N s/m)\n"
+        "uncertainty.friction.viscous[1]")
+    assert dimension_label("uncertainty.friction.coulomb[0]", joints) == (
+        "Coulomb friction, joint 1 (shoulder) (N m)\n"
+        "uncertainty.friction.coulomb[0]")

@@ -189,8 +189,29 @@ QUANTILE_NOTE = (
     "\"never\". The wall time is as measured for every run.")
 
 
-def summary_markdown(campaign, scenario, frame) -> str:
-    """The text of summary.md."""
+def metric_titles(joints=None) -> list[tuple[str, str]]:
+    """(key, column title) of :data:`SUMMARY_METRICS`, in the units of the
+    plant's ``joints`` (rad and N m without them; m and N for a robot of
+    prismatic joints; "mixed: rad, m" for a norm over both)."""
+    if joints is None:
+        return list(SUMMARY_METRICS)
+    from .joints import common_unit
+    position = common_unit(j.position_unit for j in joints)
+    effort = common_unit(j.effort_unit for j in joints)
+    energy = {"N m": "N² m² s", "N": "N² s"}.get(effort, effort + ", squared, s")
+    units = {"(rad)": f"({position})", "(N m)": f"({effort})",
+             "(N² m² s)": f"({energy})", "(N m/s)": f"({effort}/s)"}
+    titles = []
+    for key, title in SUMMARY_METRICS:
+        for old, new in units.items():
+            title = title.replace(old, new)
+        titles.append((key, title))
+    return titles
+
+
+def summary_markdown(campaign, scenario, frame, joints=None) -> str:
+    """The text of summary.md (units from the plant's ``joints``,
+    :func:`metric_titles`)."""
     order = list(dict.fromkeys(frame["controller"]))
     lines = [f"# Campaign: {campaign.description or 'campaign'}", "",
              f"Base scenario: {md_cell(campaign.scenario)}; {campaign.draws}"
@@ -224,13 +245,13 @@ def summary_markdown(campaign, scenario, frame) -> str:
                           + ["Theorem 1 holds"], rows))
     lines += ["", "## Quantiles (5 / 50 / 95 %) over all runs", "",
               QUANTILE_NOTE, ""]
-    header = (["controller", "runs"]
-              + [title for _, title in SUMMARY_METRICS])
+    titles = metric_titles(joints)
+    header = ["controller", "runs"] + [title for _, title in titles]
     rows = []
     for label in order:
         runs = frame[frame["controller"] == label]
         row = [label, outcome_text(runs)]
-        for key, _ in SUMMARY_METRICS:
+        for key, _ in titles:
             values = ranked(runs, key)
             row.append(" / ".join(_value_text(q, key)
                                   for q in quantiles(values))
@@ -482,8 +503,11 @@ def ratio_figure(campaign, scenario, frame, joints=None):
     return fig
 
 
-def write_plots(out: Path, campaign, scenario, frame) -> list[Path]:
-    """The campaign's PNGs in ``out``; returns their paths."""
+def write_plots(out: Path, campaign, scenario, frame,
+                joints=None) -> list[Path]:
+    """The campaign's PNGs in ``out`` (axis units from the plant's
+    ``joints``, loaded from the scenario when not given); returns their
+    paths."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -492,7 +516,8 @@ def write_plots(out: Path, campaign, scenario, frame) -> list[Path]:
     written.append(_save(fig, out, "rms_distribution.png"))
     plt.close(fig)
 
-    joints = _joints(scenario)
+    if joints is None:
+        joints = _joints(scenario)
     fig = ratio_figure(campaign, scenario, frame, joints)
     if fig is None:
         return written
@@ -545,7 +570,8 @@ def write_plots(out: Path, campaign, scenario, frame) -> list[Path]:
 def write_report(out, campaign, scenario, frame) -> str:
     """Writes summary.md and the plots into ``out``; returns the summary."""
     out = Path(out)
-    text = summary_markdown(campaign, scenario, frame)
+    joints = _joints(scenario)
+    text = summary_markdown(campaign, scenario, frame, joints)
     register_files(out, CAMPAIGN_FOLDER, ["summary.md"])
     atomic_text(out / "summary.md", text)
     rdac, idc = _pair(scenario, frame)
@@ -558,5 +584,5 @@ def write_report(out, campaign, scenario, frame) -> str:
         register_files(out, CAMPAIGN_FOLDER, ["ratios.csv"])
         atomic_write(out / "ratios.csv",
                      lambda tmp: table.to_csv(tmp, index=False))
-    write_plots(out, campaign, scenario, frame)
+    write_plots(out, campaign, scenario, frame, joints)
     return text

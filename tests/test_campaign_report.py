@@ -203,3 +203,18 @@ def test_dimension_labels_take_the_joints_name_and_unit():
     assert dimension_label("uncertainty.friction.coulomb[0]", joints) == (
         "Coulomb friction, joint 1 (shoulder) (N m)\n"
         "uncertainty.friction.coulomb[0]")
+
+
+def test_summary_units_follow_the_joints(hand):
+    from rsdac_drake.joints import Joint
+    campaign, scenario, frame = hand
+    quill = [Joint("quill", "prismatic"), Joint("z", "prismatic")]
+    header = tables(summary_markdown(campaign, scenario, frame, quill))[2][0]
+    assert header[2:7] == ["RMS ‖e‖ after settling (m)",
+                           "max ‖e‖ after settling (m)",
+                           "time into the ball (s)", "peak \\|T\\| (N)",
+                           "∫‖T‖² dt (N² s)"]
+    mixed = [Joint("shoulder"), Joint("quill", "prismatic")]
+    header = tables(summary_markdown(campaign, scenario, frame, mixed))[2][0]
+    assert header[2] == "RMS ‖e‖ after settling (mixed: rad, m)"
+    assert header[5] == "peak \\|T\\| (mixed: N m, N)"

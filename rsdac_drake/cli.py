@@ -23,6 +23,7 @@ from tqdm import tqdm
 
 from .certificate import RunCertificate, certify_run
 from .events import Derate, EventError, certify_segments, event_metrics
+from .joints import joints_of
 from .metrics import METRIC_KEYS, all_metrics
 from .plots import (parameter_relative_error, plot_adaptive_gains,
                     plot_bound_estimates, plot_certificate, plot_error_norms,
@@ -276,7 +277,7 @@ def _warn_windup(scenario, logs, metrics) -> None:
 
 
 def _figures(logs, certificates, limits, kinds=None, true_parameters=None,
-             metrics=None):
+             metrics=None, joints=None):
     """The figures' writer for write_results. A figure that fails is
     recorded as not available in ``metrics`` (a controller's certificate
     plot under that controller, the others at the top level) and the other
@@ -289,13 +290,15 @@ def _figures(logs, certificates, limits, kinds=None, true_parameters=None,
         events = next((log.events for log in runs if log.events), None)
         balls = {k: c.e_ball for k, c in certified.items() if c.holds}
         figures = {
-            "tracking.png": lambda path: plot_tracking(runs, path, kinds),
+            "tracking.png": lambda path: plot_tracking(runs, path, kinds,
+                                                       joints),
             "tracking_error.png": lambda path: plot_tracking_errors(
-                runs, path, kinds),
+                runs, path, kinds, joints),
             "error_norm.png": lambda path: plot_error_norms(
-                runs, path, balls, kinds=kinds, events=events),
+                runs, path, balls, kinds=kinds, events=events,
+                joints=joints),
             "torques.png": lambda path: plot_torques(runs, path, limits,
-                                                     kinds),
+                                                     kinds, joints),
             "adaptive_gains.png": lambda path: plot_adaptive_gains(
                 runs, path, kinds),
             "bound_estimates.png": lambda path: plot_bound_estimates(
@@ -389,10 +392,12 @@ def _run(args, compare: bool) -> int:
         _certify_segments(scenario, logs, metrics, true_plant, true_context,
                           nominal)
     _warn_windup(scenario, logs, metrics)
+    joints = joints_of(nominal)
+    metrics["joints"] = [joint.as_dict() for joint in joints]
     write_results(out, scenario, logs, metrics,
                   _figures(logs, certificates, limits,
                            {c.label: c.kind for c in scenario.controllers},
-                           theta, metrics),
+                           theta, metrics, joints),
                   force=args.force)
     print(markdown_table(metrics))
     for label, entry in metrics["controllers"].items():

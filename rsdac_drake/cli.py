@@ -22,7 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from .certificate import RunCertificate, certify_run
-from .events import EventError, certify_segments, event_metrics
+from .events import (EventError, certify_segments, event_metrics,
+                     limits_in_force)
 from .metrics import all_metrics
 from .plots import (parameter_relative_error, plot_adaptive_gains,
                     plot_bound_estimates, plot_certificate, plot_error_norms,
@@ -132,11 +133,15 @@ def collect_metrics(name, scenario, logs, certificates, limits,
     import pydrake
     controllers = {}
     for label, log in logs.items():
-        settle = min(scenario.settle_time, float(log.t[-1]))
+        torque = log.torque_samples()
+        in_force = (None if limits is None else
+                    limits_in_force(log.events, torque.t, limits))
         entry = {
-            "metrics": all_metrics(log.t, log.e, log.tau, settle,
-                                   scenario.ball_radius, limits,
-                                   scenario.error_cap),
+            "metrics": all_metrics(log.t, log.e, log.tau,
+                                   scenario.settle_time,
+                                   scenario.ball_radius, in_force,
+                                   scenario.error_cap, torque=torque),
+            "torque_metrics": torque_metrics_source(log),
             "diverged": bool(log.diverged),
             "divergence_reason": log.divergence_reason,
             "wall_time": log.wall_time,
@@ -149,6 +154,11 @@ def collect_metrics(name, scenario, logs, certificates, limits,
         entry["metrics"]["diverged"] = bool(
             entry["metrics"]["diverged"] or log.diverged)
         entry["diverged"] = entry["metrics"]["diverged"]
+        entry["status"] = ("faulted" if log.fault else
+                           "diverged" if entry["diverged"] else "finished")
+        entry["stopped_at"] = (None if entry["status"] == "finished" else
+                               float(log.t[-1] if log.end_time is None
+                                     else log.end_time))
         if label in certificates:
             cert = certificates[label]
             entry["certificate"] = (certificate_summary(cert)
@@ -171,6 +181,18 @@ def collect_metrics(name, scenario, logs, certificates, limits,
         "drake": getattr(pydrake, "__version__", None) or _drake_version(),
         "controllers": controllers,
     }
+
+
+def torque_metrics_source(log) -> dict:
+    """Where a run's torque metrics were taken (metrics.json's
+    ``torque_metrics``): ``from`` "holds" (a sampled controller's holds,
+    each once, ``period`` its hold period) or "log" (the logged samples,
+    ``period`` the log period: a continuous torque seen at that rate)."""
+    if log.torque_samples().hold_end is not None:
+        return {"from": "holds", "period": log.hold_period}
+    period = (float(f"{np.median(np.diff(log.t)):.12g}") if log.t.size > 1
+              else None)
+    return {"from": "log", "period": period}
 
 
 def _drake_version():
@@ -313,7 +335,19 @@ def _run(args, compare: bool) -> int:
         else:
             print(f"{label}: Theorem 1 not applicable: {cert['reason']}")
     print(f"\nwrote {out}/")
-    return 0
+    stopped = [label for label, entry in metrics["controllers"].items()
+               if entry["status"] != "finished"]
+    return EXIT_STOPPED if stopped else 0
+
+
+EXIT_STOPPED = 1
+"""``run`` / ``compare``'s exit code when some run diverged or faulted."""
+
+EXIT_CODES = """exit codes:
+  0    every run finished
+  1    some run diverged or faulted (the results folder is still written)
+  2    bad input (a scenario, campaign or model error, a missing file)
+  130  interrupted (Ctrl-C)"""
 
 
 FORCE_HELP = ("replace --out, but only if it is a folder rsdac-drake wrote "
@@ -343,12 +377,15 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
         prog="rsdac-drake",
         description="Robust decentralized adaptive control (RDAC) "
-        "experiments in Drake.")
+        "experiments in Drake.", epilog=EXIT_CODES,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     verbs = parser.add_subparsers(dest="verb", required=True)
     verbs.add_parser("list", help="list the shipped scenarios")
     for verb, text in (("run", "run one controller (or all) of a scenario"),
                        ("compare", "run all controllers side by side")):
-        sub = verbs.add_parser(verb, help=text)
+        sub = verbs.add_parser(
+            verb, help=text, epilog=EXIT_CODES,
+            formatter_class=argparse.RawDescriptionHelpFormatter)
         sub.add_argument("scenario", help="a shipped scenario's name or a "
                          "YAML file")
         sub.add_argument("--out", help="results folder (default "

@@ -27,13 +27,15 @@ from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.analysis import (ApplySimulatorConfig, Simulator,
                                       SimulatorConfig)
 from pydrake.geometry import MeshcatVisualizer
-from pydrake.systems.framework import DiagramBuilder, EventStatus
-from pydrake.systems.primitives import Adder, ConstantVectorSource
+from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
+from pydrake.systems.primitives import (Adder, ConstantVectorSource,
+                                        LogVectorOutput, ZeroOrderHold)
 
 from .baselines import make_idc
 from .controller import RobustAdaptiveController
 from .events import EventSchedule
-from .logs import check_log_mode, make_logs
+from .logs import check_log_mode, evaluate_ports, make_logs
+from .metrics import TorqueSamples
 from .params import RdacParams
 from .robots import Mismatch, add_plant
 from .slotine_li import SlotineLiController, SlotineLiGains
@@ -172,7 +174,13 @@ class ClosedLoopLog:
     output of the T_u block (the true plant's joint damping D q̇, also part
     of the paper's T_u, is not included: see ``certificate.joint_damping``);
     ``diagnostics`` holds RDAC's diagnostic outputs by port name (empty for
-    other controllers). ``wall_time`` and ``cpu_time`` (this process's CPU
+    other controllers). A run that stopped between two samples (diverged:
+    the error cap, a non-finite state) ends with one more sample at the
+    time it stopped, where the state crossed the cap. A sampled
+    controller's torque (``hold_period`` h) is also logged once per hold,
+    exactly: ``tau_holds[j]`` is applied over [``t_holds[j]``,
+    ``t_holds[j+1]``), the last one up to ``hold_end``; ``tau`` at the log's
+    times sees one hold in every log period / h. ``wall_time`` and ``cpu_time`` (this process's CPU
     seconds, which another program's load on the machine affects less) are
     measured around the simulation and its logs, not the diagram's
     construction. ``log_mode`` says how the logs were made (``dense``:
@@ -202,6 +210,28 @@ class ClosedLoopLog:
     fault: str = ""
     log_mode: str = "periodic"
     log_cpu_time: float = 0.0
+    hold_period: float | None = None
+    t_holds: np.ndarray | None = None     # (H,) start of each hold
+    tau_holds: np.ndarray | None = None   # (H, n) each hold once
+    hold_end: float | None = None         # where the last hold ends
+    end_time: float | None = None         # the simulated time it ended at
+
+    @property
+    def status(self) -> str:
+        """How the run ended: ``finished`` (it reached its duration),
+        ``diverged`` (stopped at the error cap, a non-finite state or a
+        failed integration) or ``faulted`` (stopped by a refused NaN)."""
+        if self.fault:
+            return "faulted"
+        return "diverged" if self.diverged else "finished"
+
+    def torque_samples(self) -> TorqueSamples:
+        """The torque the run's torque metrics are computed from: a sampled
+        controller's holds, each exactly once (``t_holds``, ``tau_holds``,
+        up to ``hold_end``), or else the logged samples (``t``, ``tau``)."""
+        if self.tau_holds is not None and self.tau_holds.shape[0]:
+            return TorqueSamples(self.t_holds, self.tau_holds, self.hold_end)
+        return TorqueSamples(self.t, self.tau)
 
     @property
     def e(self) -> np.ndarray:
@@ -367,6 +397,9 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
                      log_mode=log_mode,
                      blocker=("events split the run into segments"
                               if schedule is not None else ""))
+    hold_period = hold_period_of(controller)
+    hold_logger = (None if hold_period is None
+                   else LogVectorOutput(torque, builder, hold_period))
     diagram = builder.Build()
 
     simulator = Simulator(diagram)
@@ -458,6 +491,15 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
             status["diverged"] = True
             status["reason"] = f"simulation stopped: {error}"
     t, data = logs.finish(simulator)
+    if status["diverged"] and t.size and context.get_time() > t[-1]:
+        # The run stopped between two samples: the state that crossed the
+        # cap is the last sample (the divergence message's time).
+        final = evaluate_ports(logged, context)
+        if final is not None:
+            t = np.append(t, context.get_time())
+            data = {key: np.vstack([data[key], final[key]]) for key in data}
+    holds = (None, None, None) if hold_logger is None else _holds(
+        hold_logger.FindLog(context), torque, context)
     if logs.mode == "dense" and logs.error is not None and not (
             status["diverged"] or status["fault"]):
         # A sample's ports raised where a periodic logger's publish would
@@ -488,4 +530,50 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
                 0 if schedule is None else schedule.evaluations_before)),
         diverged=status["diverged"], divergence_reason=status["reason"],
         events=list(events or []), fault=status["fault"],
-        log_mode=logs.mode, log_cpu_time=logs.cpu_time)
+        log_mode=logs.mode, log_cpu_time=logs.cpu_time,
+        hold_period=hold_period, t_holds=holds[0], tau_holds=holds[1],
+        hold_end=holds[2], end_time=float(context.get_time()))
+
+
+def hold_period_of(controller) -> float | None:
+    """The period h over which ``controller`` holds its torque: a sampled
+    RDAC's ``sample_period``, or the period of the zero-order hold(s)
+    inside a diagram (:func:`~rsdac_drake.sampling.sample_and_hold`);
+    None for a continuous controller."""
+    period = getattr(controller, "sample_period", None)
+    if isinstance(period, (int, float)) and period > 0.0:
+        return float(period)
+    if isinstance(controller, Diagram):
+        periods = {float(system.period()) for system in controller.GetSystems()
+                   if isinstance(system, ZeroOrderHold)}
+        if len(periods) == 1:
+            return periods.pop()
+    return None
+
+
+def _holds(log, torque, root_context):
+    """(start times (H,), holds (H, n), end of the last hold) from a logger
+    of ``torque`` at the hold period h. The value published at t_k = k h is
+    the hold applied over [t_{k-1}, t_k) (a publish sees the discrete state
+    before that time's update), so sample k ≥ 1 is hold k - 1; the hold in
+    force when the run ended between two publishes is the torque in the
+    final context."""
+    times = log.sample_times().copy()
+    values = log.data().T.copy()
+    if times.size:
+        # A re-initialization at an event boundary publishes again, after
+        # the event's change (a restart may reset a held torque): the first
+        # of two samples at one time is the hold that ended there.
+        keep = np.insert(np.diff(times) > 0.0, 0, True)
+        times, values = times[keep], values[keep]
+    if times.size < 1:
+        return None, None, None
+    starts, holds, end = times[:-1], values[1:], float(times[-1])
+    t_end = root_context.get_time()
+    if t_end > end:
+        final = evaluate_ports({"tau": torque}, root_context)
+        if final is not None:
+            starts = np.append(starts, end)
+            holds = np.vstack([holds, final["tau"]])
+            end = t_end
+    return starts, holds, end

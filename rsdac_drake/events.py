@@ -510,7 +510,6 @@ class EventSchedule:
         hold_context = (None if self._hold is None else
                         self._hold.GetMyMutableContextFromRoot(root))
         torque_context = self._torque.GetMyMutableContextFromRoot(root)
-        factors = np.ones(self._n)
         impacts = {}
         self.steps_before = self.evaluations_before = 0
         for tb in self.boundaries():
@@ -538,7 +537,7 @@ class EventSchedule:
                     self._hold.hold(hold_context, self._joints(event),
                                     event.mode)
                 elif isinstance(event, Derate):
-                    factors[self._joints(event)] = event.factor
+                    pass  # derate_factors below
                 elif isinstance(event, Impact):
                     impacts[index] = np.broadcast_to(
                         np.asarray(event.torque, dtype=float).reshape(-1),
@@ -547,6 +546,7 @@ class EventSchedule:
                     reset_controller(controller, root)
             # A derated joint is limited at factor x rated; the others keep
             # what they had (the scenario's TorqueLimiter, if any).
+            factors = derate_factors(self.events, tb, self._n)
             self._torque.set_limits(torque_context, np.where(
                 factors < 1.0, self._rated * factors, np.inf))
             self._torque.set_impact(
@@ -564,6 +564,34 @@ class EventSchedule:
 
 
 # ---- per-event metrics ----------------------------------------------------------
+def derate_factors(events, t: float, num_joints: int) -> np.ndarray:
+    """The factor each joint's effort limit is derated by at time ``t``
+    (n,): 1 for a joint no :class:`Derate` with ``at <= t`` names, else the
+    factor of the latest such (at the same ``at``, the later in the list).
+    The run applies exactly these (:meth:`EventSchedule.advance`)."""
+    factors = np.ones(int(num_joints))
+    for event in sorted((e for e in events if isinstance(e, Derate)),
+                        key=lambda e: e.at):
+        if event.at > t:
+            break
+        joints = (np.arange(factors.size) if not event.joints
+                  else np.asarray(event.joints, dtype=int) - 1)
+        factors[joints] = event.factor
+    return factors
+
+
+def limits_in_force(events, times, rated_limits) -> np.ndarray:
+    """The effort limit in force at each of ``times`` (K, n): the rated
+    limits (n,) times :func:`derate_factors` there. At an event time the
+    limit is the one after the change (as the log's sample there is)."""
+    rated = np.asarray(rated_limits, dtype=float).reshape(-1)
+    times = np.asarray(times, dtype=float).reshape(-1)
+    if not any(isinstance(e, Derate) for e in events or ()):
+        return np.broadcast_to(rated, (times.size, rated.size)).copy()
+    return np.array([rated * derate_factors(events, float(t), rated.size)
+                     for t in times]).reshape(times.size, rated.size)
+
+
 def event_windows(events, t_end: float) -> list:
     """(index, event, t0, t1) per event, in time order: its recovery window
     runs from its ``at`` to the next later event's ``at`` (or ``t_end``)."""
@@ -584,7 +612,9 @@ def event_metrics(log, ball_radius: float) -> list[dict]:
 
     - ``peak_error``: max ‖e‖;
     - ``time_to_ball``: the time after ``at`` from which ‖e‖ ≤
-      ``ball_radius`` to the window's end (0 if it never left), or "never";
+      ``ball_radius`` at every sample to the window's end (0 if it never
+      left), or "never" if the window's last sample is outside (a return
+      late in the window counts: no minimum stay);
     - ``torque_energy``: ∫‖T‖² dt; ``peak_torque``: max |T_i|;
     - ``peak_phi_hat``: max (φ̂_r + φ̂_u) for RDAC runs, else None.
 
@@ -606,7 +636,8 @@ def event_metrics(log, ball_radius: float) -> list[dict]:
         if np.count_nonzero(inside) >= 2:
             tw, tau = t[inside], log.tau[inside]
             row["peak_error"] = float(e_norm[inside].max())
-            settle = settling_time(tw, log.e[inside], ball_radius)
+            settle = settling_time(tw, log.e[inside], ball_radius,
+                                   min_stay=0.0)
             row["time_to_ball"] = ("never" if settle is None
                                    else float(settle - t0) if settle > t0
                                    else 0.0)

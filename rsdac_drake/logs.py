@@ -92,6 +92,21 @@ def make_logs(builder, ports: dict, period: float, *, plant,
     return DenseLogs(builder, ports, period, plant=plant)
 
 
+def evaluate_ports(ports: dict, root_context):
+    """{key: (1, m) array} of ``ports`` ({key: OutputPort}) evaluated in
+    ``root_context`` (the simulator's context), or None if one raises (a
+    controller refusing a non-finite state)."""
+    values = {}
+    for key, port in ports.items():
+        try:
+            value = port.Eval(port.get_system().GetMyContextFromRoot(
+                root_context))
+        except RuntimeError:
+            return None
+        values[key] = np.asarray(value, dtype=float).reshape(1, -1)
+    return values
+
+
 def sample_times(period: float, t_start: float, t_end: float) -> np.ndarray:
     """The sample times k·period (k = 0, 1, ...) in [t_start, t_end]: the
     times a Drake periodic logger with this period publishes at (it

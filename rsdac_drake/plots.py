@@ -357,10 +357,19 @@ def _mark_effort_limit(ax, limit, data) -> None:
                    label="effort limit")
 
 
+def _mark_limit_in_force(ax, t, limit) -> None:
+    """±the effort limit in force (a step where an event derates it)."""
+    for sign in (-1, 1):
+        ax.plot(t, sign * limit, color="k", ls=":", lw=1,
+                drawstyle="steps-post", label="effort limit in force")
+
+
 def plot_torques(logs, path, effort_limits=None, kinds=None) -> Path:
     """Each joint's commanded torque for every run, with the effort limits
     when given: dotted lines when within 2× of the torques, else a note
-    with the value (the axis stays on the data)."""
+    with the value (the axis stays on the data). Where events derate a
+    limit (``!Derate``) the line is the limit in force at each time."""
+    from .events import limits_in_force
     logs = list(logs)
     styles = run_styles(logs, kinds)
     n = logs[0].tau.shape[1]
@@ -370,7 +379,13 @@ def plot_torques(logs, path, effort_limits=None, kinds=None) -> Path:
         for log in logs:
             ax.plot(log.t, log.tau[:, i], lw=0.9, label=_label(log),
                     **styles[log.name])
-        if effort_limits is not None and np.isfinite(effort_limits[i]):
+        derated = next((log for log in logs if log.events and np.any(
+            limits_in_force(log.events, log.t, effort_limits)[:, i]
+            != effort_limits[i])), None) if effort_limits is not None else None
+        if derated is not None:
+            _mark_limit_in_force(ax, derated.t, limits_in_force(
+                derated.events, derated.t, effort_limits)[:, i])
+        elif effort_limits is not None and np.isfinite(effort_limits[i]):
             _mark_effort_limit(ax, float(effort_limits[i]), [
                 log.tau[:, i] for log in logs if not _diverged(log)])
         _ylim_without_diverged(ax, logs, lambda log: log.tau[:, i])

@@ -8,7 +8,8 @@ Layout of ``OUT/``:
   Lemma 1 certificate (docs/theory.md)
 - ``summary.md``, ``summary.csv``: the side-by-side table
 - ``logs/<controller>.npz``: every logged signal (t, q, v, q_d, v_d, a_d,
-  tau, tau_u and the diagnostics)
+  tau, tau_u and the diagnostics; for a sampled controller also t_holds,
+  tau_holds, hold_end: each hold of its torque once)
 - ``tracking.png``, ``tracking_error.png``, ``error_norm.png``,
   ``torques.png``,
   ``adaptive_gains.png``, ``bound_estimates.png``,
@@ -47,14 +48,14 @@ from .folders import check_output_folder as _check_folder
 
 SUMMARY_COLUMNS = (
     ("controller", "controller"),
-    ("diverged", "diverged"),
+    ("status", "status"),
     ("rms_error", "RMS ‖e‖ after settling (rad)"),
     ("max_error", "max ‖e‖ after settling (rad)"),
     ("settling_time", "time into the ball (s)"),
     ("peak_torque", "peak |T| (N m)"),
     ("peak_torque_ratio", "peak |T| / limit"),
-    ("saturation_fraction", "time saturated"),
-    ("torque_energy", "∫‖T‖² dt"),
+    ("saturation_fraction", "time saturated (fraction of the run)"),
+    ("torque_energy", "∫‖T‖² dt (N² m² s)"),
     ("torque_total_variation_rate", "TV(T) per s"),
     ("certificate", "Theorem 1"),
     ("wall_time", "wall (s)"),
@@ -168,6 +169,34 @@ def _format(value) -> str:
     return str(value)
 
 
+def status_cell(entry: dict) -> str:
+    """How a run ended, for the summary table: "finished", or "diverged at
+    t = … s" / "faulted at t = … s" (the time it stopped; metrics.json's
+    ``divergence_reason`` and ``fault`` say why)."""
+    status = entry.get("status") or (
+        "faulted" if entry.get("fault") else
+        "diverged" if entry.get("diverged") else "finished")
+    at = entry.get("stopped_at")
+    if status == "finished" or at is None:
+        return status
+    return f"{status} at t = {at:.4g} s"
+
+
+def stopped_markdown(metrics: dict) -> str:
+    """One line per run that did not finish, with why ("" if all did)."""
+    lines = []
+    for label, entry in metrics["controllers"].items():
+        cell = status_cell(entry)
+        if cell == "finished":
+            continue
+        why = entry.get("fault") or entry.get("divergence_reason") or (
+            "a non-finite or capped value in the log")
+        lines.append(f"- {label}: {cell}: {why}")
+    return "\n".join(["Stopped runs (their metrics cover the run up to the "
+                       "stop; \"n/a\" where it ended before settle_time):",
+                       ""] + lines) if lines else ""
+
+
 def summary_rows(metrics: dict) -> list[list[str]]:
     """The summary table's rows (strings), one per controller."""
     rows = []
@@ -178,6 +207,8 @@ def summary_rows(metrics: dict) -> list[list[str]]:
                 row.append(label)
             elif key == "certificate":
                 row.append(certificate_cell(entry.get("certificate")))
+            elif key == "status":
+                row.append(status_cell(entry))
             elif key in ("diverged", "wall_time"):
                 row.append(_format(entry[key]))
             elif key == "settling_time" and entry["metrics"].get(key) is None:
@@ -218,6 +249,10 @@ def write_results(out, scenario, logs: dict, metrics: dict, figures,
             arrays = {key: getattr(log, key) for key in
                       ("t", "q", "v", "q_d", "v_d", "a_d", "tau", "tau_u")}
             arrays.update(log.diagnostics)
+            if getattr(log, "tau_holds", None) is not None:
+                # A sampled controller's torque, each hold once.
+                arrays.update(t_holds=log.t_holds, tau_holds=log.tau_holds,
+                              hold_end=np.float64(log.hold_end))
             np.savez_compressed(staging / "logs" / f"{label}.npz", **arrays)
         plain = dataclasses.replace(scenario)
         (staging / "scenario.yaml").write_text(
@@ -226,10 +261,12 @@ def write_results(out, scenario, logs: dict, metrics: dict, figures,
             json.dumps(_json_value(metrics), indent=2, allow_nan=False),
             encoding="utf-8")
         table = markdown_table(metrics)
+        stopped = stopped_markdown(metrics)
         events = events_markdown(metrics)
         (staging / "summary.md").write_text(
             f"# {metrics['scenario']}\n\n{metrics['description']}\n\n"
-            f"{table}\n" + (f"\n{events}\n" if events else ""),
+            f"{table}\n" + (f"\n{stopped}\n" if stopped else "")
+            + (f"\n{events}\n" if events else ""),
             encoding="utf-8")
         with open(staging / "summary.csv", "w", newline="",
                   encoding="utf-8") as f:

@@ -189,14 +189,33 @@ def test_diverged_run_is_reported_with_partial_logs(scenario_file, tmp_path,
         "duration: 0.4", "duration: 1.5") + "error_cap: 0.1\n"
     scenario_file.write_text(text)
     out = tmp_path / "out"
-    assert cli.main(["compare", str(scenario_file), "--out", str(out)]) == 0
+    # A diverged run makes the exit code 1; the folder is still written.
+    assert cli.main(["compare", str(scenario_file), "--out", str(out)]) == 1
     assert "weak diverged" in capsys.readouterr().out
     metrics = json.loads((out / "metrics.json").read_text())
     weak = metrics["controllers"]["weak"]
     assert weak["diverged"] is True and "cap" in weak["divergence_reason"]
     assert weak["simulated_time"] < 1.5
-    assert len(np.load(out / "logs" / "weak.npz")["t"]) > 1
+    logs = np.load(out / "logs" / "weak.npz")
+    assert len(logs["t"]) > 1
     assert metrics["controllers"]["rdac"]["diverged"] is False
+    # The sample that crossed the cap is the log's last, at the time and
+    # with the ‖e‖ the message gives, and the metrics see it.
+    found = re.search(r"‖e‖ = (\S+) rad exceeded the cap 0.1 at t = (\S+) s",
+                      weak["divergence_reason"])
+    e_last = float(np.linalg.norm(logs["q"][-1] - logs["q_d"][-1]))
+    assert e_last > 0.1
+    assert f"{e_last:.3g}" == found.group(1)
+    assert f"{logs['t'][-1]:.4g}" == found.group(2)
+    assert weak["metrics"]["max_error_whole_run"] == pytest.approx(e_last)
+    assert weak["status"] == "diverged"
+    assert weak["stopped_at"] == pytest.approx(logs["t"][-1])
+    summary = (out / "summary.md").read_text()
+    assert f"| weak | diverged at t = {logs['t'][-1]:.4g} s |" in summary
+    if logs["t"][-1] < 0.2:  # stopped before settle_time: "n/a"
+        assert weak["metrics"]["rms_error"] is None
+        assert weak["metrics"]["max_error"] is None
+    assert metrics["controllers"]["rdac"]["status"] == "finished"
 
 
 def test_bad_scenario_is_an_error_and_runs_nothing(tmp_path, capsys):

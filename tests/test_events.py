@@ -304,12 +304,19 @@ def test_nan_dropout_is_a_reported_fault_with_partial_logs(tmp_path):
     path = tmp_path / "nan.yaml"
     path.write_text(NAN_SCENARIO, encoding="utf-8")
     out = tmp_path / "out"
-    assert cli.main(["compare", str(path), "--out", str(out)]) == 0
+    # A faulted run makes the exit code 1 (the folder is still written).
+    assert cli.main(["compare", str(path), "--out", str(out)]) == 1
     metrics = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
+    summary = (out / "summary.md").read_text(encoding="utf-8")
     for label in ("rdac", "idc", "rdac_1khz"):
         entry = metrics["controllers"][label]
         assert "fault at t = 0.3" in entry["fault"], entry["fault"]
         assert not entry["diverged"]
+        # Its status says it stopped, when, and (below the table) why.
+        assert entry["status"] == "faulted"
+        assert entry["stopped_at"] == pytest.approx(0.3, abs=1e-9)
+        assert f"| {label} | faulted at t = 0.3 s |" in summary
+        assert f"- {label}: faulted at t = 0.3 s: fault at t = 0.3" in summary
         # Logs up to the fault: about 0.3 s of the 0.6 s.
         assert 0.29 <= entry["simulated_time"] <= 0.301
         logs = np.load(out / "logs" / f"{label}.npz")

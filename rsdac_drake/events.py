@@ -7,7 +7,10 @@ change is made in the context (the true plant's parameters, a held sensor
 value, an effort limit, a torque pulse, the controller's state), and the
 simulator is re-initialized (without initialization events) so the
 integrator never steps across a discontinuity. Up to an event's ``at`` a
-run is bit for bit the run without the event.
+run is bit for bit the run without the event logged the same way
+(``log_mode="periodic"``, which a run with events always uses); the
+default mode's run without events is logged densely and agrees within the
+integrator's accuracy (docs/scenarios.md).
 
 - :class:`Payload`: from ``at`` on, ``link`` of the true robot carries a
   solid sphere of ``mass`` kg (radius ``radius``) at ``offset`` (link

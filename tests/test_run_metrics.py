@@ -205,3 +205,42 @@ def test_logged_velocity_is_the_instant_value_of_the_ripple(flip_log):
     np.testing.assert_allclose(log.v[:, 0], 0.0, atol=1e-9)
     dq = np.diff(log.q[:, 0]) / np.diff(log.t)
     np.testing.assert_allclose(dq, A * H / (2 * INERTIA), rtol=1e-6)
+
+
+# ---- what "the same run before the event" means -------------------------------
+def test_before_an_event_the_run_is_the_periodic_run_bit_for_bit():
+    from rsdac_drake.closed_loop import make_controller
+    from rsdac_drake.events import Payload
+    from rsdac_drake.params import RdacParams
+    from rsdac_drake.robots import get_robot, load_plant
+    from rsdac_drake.uncertainty import UnstructuredUncertainty
+    robot = get_robot("two_link")
+    nominal = load_plant(robot.nominal_url)
+    trajectory = SinusoidalTrajectory(q0=[0.3, 0.5], amplitude=[0.6, 0.8],
+                                      frequency=[0.25, 0.35])
+
+    def run(events, log_mode):
+        controller = make_controller("idc", nominal, RdacParams(),
+                                     q_ref=trajectory.eval(0.0)[0])
+        return simulate_closed_loop(
+            robot.true_url, controller, trajectory, duration=0.5,
+            uncertainty=UnstructuredUncertainty(2, viscous=0.5, coulomb=1.0),
+            initial_error=[0.05, -0.05], events=events, log_mode=log_mode)
+
+    at = 0.4
+    with_event = run([Payload(at=at, mass=2.0)], "auto")
+    assert with_event.log_mode == "periodic"  # a run with events always is
+    periodic, dense = run(None, "periodic"), run(None, "auto")
+    assert dense.log_mode == "dense"
+    k = int(np.searchsorted(periodic.t, at))
+    for key in ("t", "q", "v", "tau"):
+        np.testing.assert_array_equal(getattr(with_event, key)[:k],
+                                      getattr(periodic, key)[:k])
+    # The default mode's run without the event takes other integrator
+    # steps: the same within the integrator's accuracy (1e-4), not bit for
+    # bit.
+    np.testing.assert_array_equal(dense.t[:k], periodic.t[:k])
+    dq = np.abs(dense.q[:k] - with_event.q[:k]).max()
+    assert 0.0 < dq < 1e-4
+    assert np.abs(dense.v[:k] - with_event.v[:k]).max() < 1e-3
+    assert np.abs(dense.tau[:k] - with_event.tau[:k]).max() < 0.05

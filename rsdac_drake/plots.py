@@ -364,12 +364,24 @@ def _mark_limit_in_force(ax, t, limit) -> None:
                 drawstyle="steps-post", label="effort limit in force")
 
 
+def _derated_limit(logs, effort_limits, i):
+    """(t, joint i's limit in force) of the first run whose events derate
+    it, or None."""
+    from .events import limits_in_force
+    for log in logs:
+        if getattr(log, "events", None):
+            limit = limits_in_force(log.events, log.t, effort_limits)[:, i]
+            if np.any(limit != effort_limits[i]):
+                return log.t, limit
+    return None
+
+
 def plot_torques(logs, path, effort_limits=None, kinds=None) -> Path:
     """Each joint's commanded torque for every run, with the effort limits
     when given: dotted lines when within 2× of the torques, else a note
     with the value (the axis stays on the data). Where events derate a
-    limit (``!Derate``) the line is the limit in force at each time."""
-    from .events import limits_in_force
+    limit (``!Derate``) the line is the limit in force at each time. A
+    sampled controller's torque is drawn from its holds, as steps."""
     logs = list(logs)
     styles = run_styles(logs, kinds)
     n = logs[0].tau.shape[1]
@@ -377,14 +389,21 @@ def plot_torques(logs, path, effort_limits=None, kinds=None) -> Path:
                              layout="constrained", squeeze=False)
     for i, ax in enumerate(axes[:, 0]):
         for log in logs:
+            holds = getattr(log, "tau_holds", None)
+            if holds is not None and holds.shape[0]:
+                # A sampled controller's holds, each once, as steps (the
+                # log's period would see one hold in every few).
+                ax.plot(np.append(log.t_holds, log.hold_end),
+                        np.append(holds[:, i], holds[-1, i]), lw=0.9,
+                        drawstyle="steps-post", label=_label(log),
+                        **styles[log.name])
+                continue
             ax.plot(log.t, log.tau[:, i], lw=0.9, label=_label(log),
                     **styles[log.name])
-        derated = next((log for log in logs if log.events and np.any(
-            limits_in_force(log.events, log.t, effort_limits)[:, i]
-            != effort_limits[i])), None) if effort_limits is not None else None
+        derated = (None if effort_limits is None
+                   else _derated_limit(logs, effort_limits, i))
         if derated is not None:
-            _mark_limit_in_force(ax, derated.t, limits_in_force(
-                derated.events, derated.t, effort_limits)[:, i])
+            _mark_limit_in_force(ax, *derated)
         elif effort_limits is not None and np.isfinite(effort_limits[i]):
             _mark_effort_limit(ax, float(effort_limits[i]), [
                 log.tau[:, i] for log in logs if not _diverged(log)])

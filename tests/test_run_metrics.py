@@ -244,3 +244,28 @@ def test_before_an_event_the_run_is_the_periodic_run_bit_for_bit():
     assert 0.0 < dq < 1e-4
     assert np.abs(dense.v[:k] - with_event.v[:k]).max() < 1e-3
     assert np.abs(dense.tau[:k] - with_event.tau[:k]).max() < 0.05
+
+
+def test_torques_png_draws_the_limit_in_force_and_the_holds(
+        flip_log, tmp_path, monkeypatch):
+    from rsdac_drake import plots
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig))
+    t = np.linspace(0.0, 1.0, 101)
+    tau = np.column_stack([np.full(t.size, 150.0)])
+    derated = _log(t, np.zeros((t.size, 1)), tau,
+                   [Derate(at=0.5, factor=0.6)])
+    plots.plot_torques([derated], tmp_path / "t.png", np.array([200.0]))
+    ax = figures[-1].axes[0]
+    limit = [line for line in ax.get_lines()
+             if line.get_label() == "effort limit in force"]
+    assert len(limit) == 2
+    upper = max(limit, key=lambda line: line.get_ydata().max())
+    y = np.asarray(upper.get_ydata())
+    assert np.all(y[t < 0.5] == 200.0) and np.all(y[t >= 0.5] == 120.0)
+    # A sampled run: its holds as steps, every hold's sign.
+    plots.plot_torques([flip_log], tmp_path / "f.png", None)
+    line, = [line for line in figures[-1].axes[0].get_lines()
+             if line.get_drawstyle() == "steps-post"]
+    np.testing.assert_array_equal(line.get_ydata()[:-1],
+                                  flip_log.tau_holds[:, 0])

@@ -618,7 +618,8 @@ def event_metrics(log, ball_radius: float) -> list[dict]:
       ``ball_radius`` at every sample to the window's end (0 if it never
       left), or "never" if the window's last sample is outside (a return
       late in the window counts: no minimum stay);
-    - ``torque_energy``: ∫‖T‖² dt; ``peak_torque``: max |T_i|;
+    - ``torque_energy``: ∫‖T‖² dt; ``peak_torque``: max |T_i| (for a
+      sampled controller, of its holds: exact, :func:`_window_of_holds`);
     - ``peak_phi_hat``: max (φ̂_r + φ̂_u) for RDAC runs, else None.
 
     A window the run did not reach (a fault before it) has None values.
@@ -626,6 +627,10 @@ def event_metrics(log, ball_radius: float) -> list[dict]:
     t = np.asarray(log.t, dtype=float)
     e_norm = np.linalg.norm(log.e, axis=1) if t.size else np.zeros(0)
     phi = log.diagnostics.get("bound_estimates")
+    holds = None
+    if getattr(log, "torque_samples", None) is not None:
+        holds = log.torque_samples()
+        holds = None if holds.hold_end is None else holds
     out = []
     windows = event_windows(log.events, float(t[-1]) if t.size else 0.0)
     for position, (index, event, t0, t1) in enumerate(windows):
@@ -644,12 +649,31 @@ def event_metrics(log, ball_radius: float) -> list[dict]:
             row["time_to_ball"] = ("never" if settle is None
                                    else float(settle - t0) if settle > t0
                                    else 0.0)
-            row["torque_energy"] = torque_energy(tw, tau)
-            row["peak_torque"] = peak_torque(tau)
+            if holds is None:
+                row["torque_energy"] = torque_energy(tw, tau)
+                row["peak_torque"] = peak_torque(tau)
+            else:
+                row["torque_energy"], row["peak_torque"] = _window_of_holds(
+                    holds, t0, min(t1, float(t[-1])) if last else t1)
             if phi is not None:
                 row["peak_phi_hat"] = float(phi[inside].sum(axis=1).max())
         out.append(row)
     return out
+
+
+def _window_of_holds(holds, t0: float, t1: float):
+    """(∫‖T‖² dt, max |T_i|) over [t0, t1] of a sampled controller's holds
+    (a :class:`~rsdac_drake.metrics.TorqueSamples` with ``hold_end``): each
+    hold weighted by the part of it inside the window."""
+    starts = np.asarray(holds.t, dtype=float)
+    ends = np.append(starts[1:], holds.hold_end)
+    weights = np.clip(ends, t0, t1) - np.clip(starts, t0, t1)
+    tau = np.asarray(holds.tau, dtype=float)
+    inside = weights > 0.0
+    if not np.any(inside):
+        return None, None
+    return (float(np.sum(np.sum(tau ** 2, axis=1) * weights)),
+            peak_torque(tau[inside]))
 
 
 # ---- certificates per segment -----------------------------------------------------

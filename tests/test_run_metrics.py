@@ -269,3 +269,17 @@ def test_torques_png_draws_the_limit_in_force_and_the_holds(
              if line.get_drawstyle() == "steps-post"]
     np.testing.assert_array_equal(line.get_ydata()[:-1],
                                   flip_log.tau_holds[:, 0])
+
+
+def test_event_window_torque_of_a_sampled_run_is_taken_from_its_holds(
+        flip_log):
+    import copy
+    log = copy.copy(flip_log)
+    log.events = [Impact(at=0.0205, torque=[0.0]), Impact(at=0.04,
+                                                          torque=[0.0])]
+    first, second = event_metrics(log, ball_radius=1.0)
+    # [0.0205, 0.04): half of hold 20, holds 21..39 whole: 19.5 h of A².
+    assert first["torque_energy"] == pytest.approx(A ** 2 * 19.5 * H)
+    assert first["peak_torque"] == A
+    # [0.04, 0.05]: holds 40..49.
+    assert second["torque_energy"] == pytest.approx(A ** 2 * 10 * H)

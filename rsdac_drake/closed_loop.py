@@ -179,9 +179,9 @@ class ClosedLoopLog:
     time it stopped, where the state crossed the cap. A sampled
     controller's torque (``hold_period`` h) is also logged once per hold,
     exactly: ``tau_holds[j]`` is applied over [``t_holds[j]``,
-    ``t_holds[j+1]``), the last one up to ``hold_end``; ``tau`` at the log's
-    times sees one hold in every log period / h. ``wall_time`` and ``cpu_time`` (this process's CPU
-    seconds, which another program's load on the machine affects less) are
+    ``t_holds[j+1]``), the last one up to ``hold_end``; ``tau`` at the
+    log's times sees one hold in every log period / h. ``wall_time`` and
+    ``cpu_time`` (this process's CPU seconds, which another program's load on the machine affects less) are
     measured around the simulation and its logs, not the diagram's
     construction. ``log_mode`` says how the logs were made (``dense``:
     interpolated from the integrator's steps and evaluated at the sample
@@ -491,9 +491,12 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
             status["diverged"] = True
             status["reason"] = f"simulation stopped: {error}"
     t, data = logs.finish(simulator)
-    if status["diverged"] and t.size and context.get_time() > t[-1]:
+    if (status["diverged"] and t.size and context.get_time() > t[-1]
+            and np.all(np.isfinite(plant.GetPositionsAndVelocities(
+                plant_context)))):
         # The run stopped between two samples: the state that crossed the
-        # cap is the last sample (the divergence message's time).
+        # cap is the last sample (the divergence message's time). A
+        # non-finite state is not evaluated (Drake may abort on it).
         final = evaluate_ports(logged, context)
         if final is not None:
             t = np.append(t, context.get_time())

@@ -326,11 +326,13 @@ def test_a_run_stopped_by_the_cap_keeps_its_logs_up_to_the_stop(setup):
         assert log.diverged and "exceeded the cap 0.5" in \
             log.divergence_reason
         assert log.t[-1] < 3.0
-        assert np.linalg.norm(log.e[-1]) > 0.4  # the logs reach the cap
-    stop = float(dense.divergence_reason.split("t = ")[1].split(" s")[0])
-    assert stop - PERIOD <= dense.t[-1] <= stop + 1e-4
-    # Up to where both have samples, the same run.
-    k = min(dense.t.size, periodic.t.size)
+        # The last sample is the state that crossed the cap, at the time
+        # the message gives.
+        assert np.linalg.norm(log.e[-1]) > 0.5
+        stop = float(log.divergence_reason.split("t = ")[1].split(" s")[0])
+        assert f"{log.t[-1]:.4g}" == f"{stop:.4g}"
+    # Up to where both have samples on the log grid, the same run.
+    k = min(dense.t.size, periodic.t.size) - 1
     np.testing.assert_array_equal(dense.t[:k], periodic.t[:k])
     np.testing.assert_allclose(dense.q[:k], periodic.q[:k], rtol=0,
                                atol=1e-4)

@@ -28,6 +28,9 @@ from .certificate import (GuaranteePrediction, RunCertificate, certify_run,
                           predict_guarantee)
 from .sampling_check import (SamplingCheck, StiffnessCheck, check_sampling,
                              check_stiffness)
+from .prerun_checks import (LimitViolation, LoopCheck, TorqueDemand,
+                            check_loop, check_torque_demand,
+                            check_trajectory_limits)
 
 __all__ = [
     # the controller and its model
@@ -55,6 +58,8 @@ __all__ = [
     "inertia_bounds", "joint_damping",
     # design rules before a run (sampled loop, continuous stiffness)
     "check_sampling", "SamplingCheck", "check_stiffness", "StiffnessCheck",
+    "check_loop", "LoopCheck", "check_torque_demand", "TorqueDemand",
+    "check_trajectory_limits", "LimitViolation",
     # the centralized adaptive baseline (docs/comparison.md)
     "InertialParameterRegressor", "SlotineLiController", "SlotineLiGains",
     "DesiredRegressorTable",

@@ -55,8 +55,8 @@ from .metrics import METRIC_KEYS
 from .robots import Mismatch, load_plant
 from .scenarios import (CsvTable, ScenarioError, Scenario,
                         _normalize_mapping, _schema_fields, _TagLoader,
-                        load_scenario, model_location, scenarios_path,
-                        validate_scenario)
+                        design_checks, load_scenario, model_location,
+                        scenarios_path, validate_scenario)
 
 
 class CampaignError(ScenarioError):
@@ -251,6 +251,42 @@ def _check_extremes(scenario: Scenario, dim: Dimension, key: str) -> None:
             raise CampaignError(f"'{key}' ({dim.name}): the value {value:g} "
                                 f"is not valid for the scenario: {error}"
                                 ) from None
+
+
+def campaign_warnings(campaign: Campaign, scenario: Scenario) -> list[str]:
+    """The checks before the run (:func:`rsdac_drake.scenarios.design_checks`:
+    every controller's stiffness, sampled-loop stability, stability on the
+    true arm and torque demand, and the trajectory against the robot's
+    limits) once for the whole campaign, not per draw: on the base
+    scenario, then at each end of every dimension's range (every choice's
+    smallest and largest), one dimension at a time. A check that fails at
+    an end but not on the base scenario is reported once, naming the
+    dimension and value."""
+    def key(check):
+        return (check.label, type(check.check).__name__,
+                getattr(check.check, "failure", None))
+    base = design_checks(scenario)
+    messages = [c.message for c in base if c.message]
+    seen = {key(c) for c in base if c.message}
+    for dim in campaign.dimensions:
+        ends = dim.range or [min(dim.choices), max(dim.choices)]
+        for value in dict.fromkeys(ends):
+            trial = copy.deepcopy(scenario)
+            trial._folder = scenario.folder
+            set_value(trial, dim.name, value)
+            try:
+                found = design_checks(trial)
+            except ScenarioError as error:
+                raise CampaignError(f"at {dim.name} = {value:g} (an end of"
+                                    f" the campaign's range): {error}"
+                                    ) from None
+            for check in found:
+                if check.message and key(check) not in seen:
+                    seen.add(key(check))
+                    messages.append(f"at {dim.name} = {value:g} (an end of "
+                                    f"the campaign's range): "
+                                    f"{check.message}")
+    return messages
 
 
 def _link_names(plant) -> list[str]:
@@ -605,7 +641,7 @@ def run_campaign(campaign: Campaign, scenario: Scenario, out, *,
                  scheduler: str | None = None, resume: bool = False,
                  force: bool = False, progress=None, on_row=None,
                  batch_seconds: float = 5.0, timeout: float | None = None,
-                 report: bool = True):
+                 report: bool = True, warn=None):
     """Runs the campaign on Dask and writes the results folder ``out``.
 
     Args:
@@ -622,11 +658,18 @@ def run_campaign(campaign: Campaign, scenario: Scenario, out, *,
         timeout: seconds after which an unfinished campaign stops
             (TimeoutError), its rows so far written (None: no limit).
         report: write summary.md and the plots at the end.
+        warn: called with each message of :func:`campaign_warnings`, once
+            before the draws (default: a Python ``RuntimeWarning``).
 
     Returns the table (a pandas DataFrame). An interruption (Ctrl-C, an
     exception from ``on_row``) writes the rows so far and re-raises.
     """
     from dask.distributed import as_completed
+    for message in campaign_warnings(campaign, scenario):
+        if warn is None:
+            warnings.warn(message, RuntimeWarning, stacklevel=2)
+        else:
+            warn(message)
     texts = _resolved_texts(campaign, scenario)
     out = prepare_folder(out, texts, resume=resume, force=force)
     order = [c.label for c in scenario.controllers]
@@ -716,6 +759,10 @@ def _is_missing(value) -> bool:
         return False
 
 
+def _print_warning(message: str) -> None:
+    print(f"rsdac-drake: warning: {message}", file=sys.stderr)
+
+
 def main(args) -> int:
     """The ``rsdac-drake campaign`` verb (``args`` from :mod:`argparse`)."""
     campaign, scenario = load_campaign(args.campaign)
@@ -726,7 +773,8 @@ def main(args) -> int:
     try:
         frame = run_campaign(campaign, scenario, out, workers=args.workers,
                              scheduler=args.scheduler, resume=args.resume,
-                             force=args.force, progress=CampaignProgress())
+                             force=args.force, progress=CampaignProgress(),
+                             warn=_print_warning)
     except KeyboardInterrupt:
         done = read_table(out)
         print(f"\ninterrupted: {0 if done is None else len(done)} runs are "

@@ -252,6 +252,11 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
         use_robust_term: if False, T^r ≡ 0 (the "nominal only" baseline);
             [â, b̂] still follow (7), (8) as a diagnostic.
         sample_period: None (default) for the continuous-time law above.
+            On a discrete plant (``MultibodyPlant(time_step=h)``) the
+            continuous law is in effect sampled at the plant's rate (the
+            plant reads its input once per step) without the sampled law's
+            remedy; use ``sample_period=h`` there (docs/sampled.md,
+            "Discrete plants"), and check it with ``check_sampling``.
             A period h > 0 makes the controller sampled, as a robot's torque
             loop runs: at each t_k = k h it reads its inputs, computes T_k
             and holds it (zero-order hold) until t_{k+1}; [â, b̂] becomes

@@ -270,6 +270,7 @@ class Scenario:
         default_factory=default_simulator_config)
     events: List[Union[Payload, SensorDropout, Derate, Impact, Restart]] = (
         dataclasses.field(default_factory=list))
+    strict: bool = False
 
     @property
     def folder(self) -> str:
@@ -751,18 +752,43 @@ def make_scenario_controller(config: ControllerConfig, nominal, params,
     return controller
 
 
-def design_warnings(scenario: Scenario, controllers=None) -> list[str]:
-    """The design rules before the run (docs/sampled.md, docs/scenarios.md)
-    for the scenario's RDAC controllers (or those labelled in
-    ``controllers``): :func:`~rsdac_drake.sampling_check.check_sampling` for
-    a sampled one, :func:`~rsdac_drake.sampling_check.check_stiffness` for
-    a continuous one, with the true robot and its T_u known. Returns one
-    message per controller outside its safe region, each naming the
-    controller and the remedy."""
-    configs = [c for c in scenario.controllers if c.kind == "rdac"
-               and (not controllers or c.label in controllers)]
-    if not configs:
-        return []
+@dataclasses.dataclass
+class DesignCheck:
+    """One finding of :func:`design_checks`: ``label`` the controller (None
+    for the trajectory's own checks), ``check`` the data
+    (:class:`~rsdac_drake.sampling_check.StiffnessCheck`,
+    :class:`~rsdac_drake.sampling_check.SamplingCheck`,
+    :class:`~rsdac_drake.prerun_checks.LoopCheck`,
+    :class:`~rsdac_drake.prerun_checks.TorqueDemand` or
+    :class:`~rsdac_drake.prerun_checks.LimitViolation`), ``message`` the
+    warning (None: the check passed)."""
+
+    label: Optional[str]
+    check: object
+    message: Optional[str]
+
+
+def design_checks(scenario: Scenario, controllers=None) -> list[DesignCheck]:
+    """The checks before the run (docs/sampled.md, docs/comparison.md,
+    docs/scenarios.md), for the scenario's controllers (or those labelled
+    in ``controllers``), with the true robot and its T_u known:
+
+    - RDAC: :func:`~rsdac_drake.sampling_check.check_sampling` when sampled,
+      :func:`~rsdac_drake.sampling_check.check_stiffness` when continuous
+      (and check_sampling at the plant's step, the paper's law, on a
+      discrete plant: a discrete plant samples a continuous law);
+    - every other kind: :func:`~rsdac_drake.prerun_checks.check_loop`
+      (stiffness, stability on the true arm, the sampled loop at its
+      sample_period or at a discrete plant's step);
+    - every kind: :func:`~rsdac_drake.prerun_checks.check_torque_demand`;
+    - once: :func:`~rsdac_drake.prerun_checks.check_trajectory_limits`.
+
+    Returns every check run, passed or not; with ``strict: true`` a
+    trajectory outside the robot's limits raises ScenarioError instead."""
+    from .prerun_checks import (check_loop, check_torque_demand,
+                                check_trajectory_limits)
+    configs = [c for c in scenario.controllers
+               if not controllers or c.label in controllers]
     nominal = load_plant(model_location(scenario))
     n = nominal.num_velocities()
     trajectory = make_trajectory(scenario, n)
@@ -770,22 +796,76 @@ def design_warnings(scenario: Scenario, controllers=None) -> list[str]:
         model_location(scenario, "true_model"), scenario.robot.mismatch)
     if trajectory.num_joints != n or true_plant.num_velocities() != n:
         return []  # run_scenario names the mismatch
+    found = []
+    violations = check_trajectory_limits(trajectory, true_plant, nominal,
+                                         scenario.duration)
+    if violations and scenario.strict:
+        raise ScenarioError(
+            "the desired trajectory leaves the true robot's limits "
+            "(strict: true): " + "; ".join(v.message for v in violations)
+            + ". Change the trajectory, or remove 'strict' to run anyway")
+    found += [DesignCheck(None, v, f"trajectory: {v.message}")
+              for v in violations]
     common = dict(duration=scenario.duration, true_plant=true_plant,
                   true_context=true_context,
                   uncertainty=make_uncertainty(scenario, n))
-    messages = []
+    initial_error = (None if not scenario.initial_error else
+                     _per_joint(scenario.initial_error, n, "initial_error"))
+    q_ref = trajectory.eval(0.0)[0]
+    step = float(scenario.robot.time_step)
     for config in configs:
         params = (config.gains or scenario.gains).to_params()
-        if config.sample_period > 0.0:
-            result = check_sampling(
-                nominal, params, config.sample_period, trajectory,
-                computation_delay=config.computation_delay,
-                sampling_remedy=config.sampling_remedy, **common)
+        label = config.label
+        if config.kind == "rdac":
+            if config.sample_period > 0.0:
+                result = check_sampling(
+                    nominal, params, config.sample_period, trajectory,
+                    computation_delay=config.computation_delay,
+                    sampling_remedy=config.sampling_remedy, **common)
+            else:
+                result = check_stiffness(nominal, params, trajectory,
+                                         **common)
+            found.append(DesignCheck(label, result, None if not
+                                     result.warning else
+                                     f"{label}: {result.warning}"))
+            if config.sample_period == 0.0 and step > 0.0:
+                result = check_sampling(nominal, params, step, trajectory,
+                                        sampling_remedy=False, **common)
+                found.append(DesignCheck(label, result, (
+                    f"{label}: a continuous law on a discrete plant "
+                    f"(robot.time_step: {step:g}) is sampled at the plant's"
+                    f" rate, as the paper's law without the sampled "
+                    f"controller's remedy ({result.summary()}"
+                    + (f"; {result.warning}" if result.warning else "")
+                    + f"). Use 'sample_period: {step:g}' for the sampled "
+                    "law (docs/sampled.md)")))
         else:
-            result = check_stiffness(nominal, params, trajectory, **common)
-        if result.warning:
-            messages.append(f"{config.label}: {result.warning}")
-    return messages
+            result = check_loop(
+                config.kind, nominal, params, trajectory,
+                true_plant=true_plant, true_context=true_context,
+                q_ref=q_ref, sample_period=config.sample_period or None,
+                computation_delay=config.computation_delay,
+                sliding_bound=config.sliding_bound,
+                boundary_layer=config.sliding_boundary_layer,
+                duration=scenario.duration, plant_time_step=step)
+            found.append(DesignCheck(label, result, None if not
+                                     result.warning else
+                                     f"{label}: {result.warning}"))
+        demand = check_torque_demand(
+            config.kind, nominal, params, trajectory, true_plant=true_plant,
+            initial_error=initial_error, q_ref=q_ref,
+            sliding_bound=config.sliding_bound)
+        found.append(DesignCheck(label, demand, None if not demand.warning
+                                 else f"{label}: {demand.warning}"))
+    return found
+
+
+def design_warnings(scenario: Scenario, controllers=None) -> list[str]:
+    """The messages of :func:`design_checks` that are warnings: one per
+    check outside its safe region, each naming the controller (or the
+    trajectory) and the remedy."""
+    return [c.message for c in design_checks(scenario, controllers)
+            if c.message]
 
 
 def _report(progress, label, duration, t):

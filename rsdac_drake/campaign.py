@@ -759,12 +759,9 @@ def _is_missing(value) -> bool:
         return False
 
 
-def _print_warning(message: str) -> None:
-    print(f"rsdac-drake: warning: {message}", file=sys.stderr)
-
-
 def main(args) -> int:
     """The ``rsdac-drake campaign`` verb (``args`` from :mod:`argparse`)."""
+    from .cli import _print_warning
     campaign, scenario = load_campaign(args.campaign)
     name = Path(args.campaign).stem
     out = Path(args.out) if args.out else Path("results") / name

@@ -230,7 +230,8 @@ def _figures(logs, certificates, limits, kinds=None, true_parameters=None):
 
 
 def _print_warning(message: str) -> None:
-    """A design-rule warning (scenarios.design_warnings), before the run."""
+    """A design-rule warning (scenarios.design_warnings, or
+    campaign.campaign_warnings), before the runs."""
     print(f"rsdac-drake: warning: {message}", file=sys.stderr)
 
 

@@ -53,7 +53,7 @@ kind (μ, k_a of the controller's gains, diagonal):
 
 Stiffness is the spectral radius max |λ(A)| (1/s), the rate an explicit
 integrator must resolve, along the trajectory on the true arm; the loop is
-unstable where max Re λ(A) > 0.
+unstable where max Re λ(A) > 0 (reported above :data:`GROWTH_LIMIT`).
 
 The sampled loop
 ----------------
@@ -94,6 +94,14 @@ BASELINE_KINDS = ("idc", "pd_gravity", "sliding_mode", "slotine_li",
                   "slotine_li_desired", "rdac_nominal")
 """Kinds :func:`check_loop` covers (RDAC itself has check_stiffness and
 check_sampling, which see its adaptive bounds)."""
+
+GROWTH_LIMIT = 1.0
+"""(1/s) :func:`check_loop` calls the loop unstable on the true arm when
+an eigenvalue of A has a real part above this: a mode growing by e or more
+per second. Slower growth is the size of the terms the linearization drops
+(gravity's stiffness over the inertia, the desired motion's velocity
+products; the tests find the Drake closed loop's Jacobian within 0.1 1/s
+of A's slowest decay) and of a trajectory that does not stay at one pose."""
 
 LOOP_POINTS = 41
 """Samples of the trajectory at which :func:`check_loop` looks (each a
@@ -174,10 +182,13 @@ class LoopCheck:
       ``everywhere_rate`` above
       :data:`~rsdac_drake.sampling_check.PD_RATE_LIMIT`;
     - ``max_real``: the largest Re λ(A) (1/s): > 0 is a loop unstable on the
-      true arm (``stable_on_true`` False), at ``time``;
+      true arm (``stable_on_true`` False) when above
+      :data:`GROWTH_LIMIT`, at ``time``;
     - ``sample_period``: h when sampled (its own sample_period or a discrete
       plant's step), else None; ``sampled_radius`` ρ(F) at the worst sample
-      (< 1 is stable), ``max_sample_period`` the largest h with ρ(F) < 1;
+      (stable, ``sampled_stable``, when ρ(F) ≤ e^(h GROWTH_LIMIT), the
+      continuous check's tolerance per period), ``max_sample_period`` the
+      largest h that passes;
     - ``gain_scale_limit``: the largest factor on the controller's k_a (the
       gain rule's input) that passes every check (None when all pass as
       they are and no factor is needed);
@@ -353,26 +364,30 @@ def check_loop(kind: str, nominal_plant, params: RdacParams, trajectory, *,
     loop = _Loop(kind, nominal_plant, true, params, poses, q_ref, layer_gain)
     radius, rate, real = loop.continuous(1.0)
     h = sample_period if sample_period else (plant_time_step or None)
-    worst = int(np.argmax(real)) if np.max(real) > 0.0 else int(
+    worst = int(np.argmax(real)) if np.max(real) > GROWTH_LIMIT else int(
         np.argmax(radius))
-    stable_true = bool(np.max(real) <= 0.0)
+    stable_true = bool(np.max(real) <= GROWTH_LIMIT)
     stiff = bool(np.max(radius) > STIFFNESS_LIMIT
                  or np.max(rate) > PD_RATE_LIMIT)
     sampled_radius = sampled_stable = max_h = None
     delay = bool(computation_delay) and bool(sample_period)
+    def sampled_passes(period, scale=1.0):
+        # A mode growing slower than GROWTH_LIMIT (the continuous check's
+        # tolerance) grows by less than e^(GROWTH_LIMIT h) per period.
+        return float(np.max(loop.sampled(scale, period, delay))) <= np.exp(
+            GROWTH_LIMIT * period)
+
     if h:
         rho_f = loop.sampled(1.0, h, delay)
         sampled_radius = float(np.max(rho_f))
-        sampled_stable = sampled_radius < 1.0
-        max_h = _largest_passing(
-            lambda p: float(np.max(loop.sampled(1.0, p, delay))) < 1.0, h,
-            cap=1.0)
+        sampled_stable = sampled_passes(h)
+        max_h = _largest_passing(sampled_passes, h, cap=1.0)
 
     def passes(scale):
         r, e, re = loop.continuous(scale)
-        ok = np.max(re) <= 0.0
+        ok = np.max(re) <= GROWTH_LIMIT
         if h:
-            ok = ok and float(np.max(loop.sampled(scale, h, delay))) < 1.0
+            ok = ok and sampled_passes(h, scale)
         elif not sample_period:
             ok = ok and np.max(r) <= STIFFNESS_LIMIT and \
                 np.max(e) <= PD_RATE_LIMIT
@@ -386,7 +401,8 @@ def check_loop(kind: str, nominal_plant, params: RdacParams, trajectory, *,
                    (kind == "idc" and not stable_true) else None)
     warning = _loop_warning(kind, times[worst], radius, rate, real, stiff,
                             stable_true, h, sample_period, sampled_radius,
-                            max_h, scale_limit, params, delay)
+                            sampled_stable, max_h, scale_limit, params,
+                            delay)
     return LoopCheck(
         kind=kind, stiffness=float(np.max(radius)),
         everywhere_rate=float(np.max(rate)), stiff=stiff,
@@ -398,8 +414,8 @@ def check_loop(kind: str, nominal_plant, params: RdacParams, trajectory, *,
 
 
 def _loop_warning(kind, t, radius, rate, real, stiff, stable_true, h,
-                  own_period, sampled_radius, max_h, scale_limit, params,
-                  delay):
+                  own_period, sampled_radius, sampled_stable, max_h,
+                  scale_limit, params, delay):
     k_a = float(np.max(np.asarray(params.k_a, float)))
     remedy = ("" if not scale_limit else
               f" Remedy: give this controller its own gains with k_a ≤ "
@@ -420,7 +436,7 @@ def _loop_warning(kind, t, radius, rate, real, stiff, stable_true, h,
                 f"part {np.max(real):.3g} 1/s (t = {t:g} s); the gain rule "
                 "matches poles on the nominal model, and the true arm's "
                 "inertia moves them." + remedy)
-    if h and not (sampled_radius < 1.0):
+    if h and not sampled_stable:
         how = (f"sampled at h = {h * 1e3:g} ms" if own_period else
                f"on the discrete plant (time_step {h:g} s), which holds "
                "the continuous law's torque over each step")

@@ -400,3 +400,32 @@ def test_campaign_checks_once_on_the_base_and_the_box_ends(arm):
                    for c in design_checks(scenario) if c.message)
     assert sum("idc: the continuous idc loop will be stiff" in m
                for m in messages) == 1
+
+
+def test_run_campaign_warns_once_before_any_draw(arm, tmp_path):
+    """run_campaign hands each message to ``warn`` once, before it submits
+    the first draw (a client that refuses every task stops it there)."""
+    folder, nominal, _ = arm
+    base = folder / "campaign_smc.yaml"
+    base.write_text(scenario_text(
+        nominal, nominal, "  - {kind: sliding_mode, sample_period: 0.001}",
+        duration=0.2))
+    path = folder / "campaign_smc_c.yaml"
+    path.write_text(CAMPAIGN.format(scenario=base).replace(
+        "robot.mismatch.payload_mass, range: [0.0, 1.0]",
+        "robot.mismatch.mass_scale, range: [0.9, 1.1]"))
+    campaign, scenario = cp.load_campaign(path)
+
+    class Refused(Exception):
+        pass
+
+    class Client:
+        def submit(self, *args, **kwargs):
+            raise Refused
+
+    got = []
+    with pytest.raises(Refused):
+        cp.run_campaign(campaign, scenario, tmp_path / "out", client=Client(),
+                        warn=got.append)
+    assert got == cp.campaign_warnings(campaign, scenario)
+    assert sum("sampled at h = 1 ms is unstable" in m for m in got) == 1

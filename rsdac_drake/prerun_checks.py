@@ -63,12 +63,14 @@ the error is a double integrator under a constant torque, so exactly
     e_{k+1} = e_k + h ė_k − (h²/2) M⁻¹ (K_P e_k + K_D ė_k),
     ė_{k+1} = ė_k − h M⁻¹ (K_P e_k + K_D ė_k),
 
-x_{k+1} = F x_k with F = [[I − h²/2 M⁻¹K_P, h I − h²/2 M⁻¹K_D],
-[−h M⁻¹K_P, I − h M⁻¹K_D]] (a computation delay holds T(x_{k−1}) instead:
-x_{k+1} = Φ x_k + Γ u_k, u_{k+1} = −K x_{k+1}... on the stacked (x_k, u_k)).
-The sampled loop is stable when the spectral radius ρ(F) < 1. For one
-joint with K_P = 0 this is h K_D / m < 2, the limit of RDAC's PD part in
-:func:`~rsdac_drake.sampling_check.check_sampling`. A discrete
+x_{k+1} = F x_k with F = Φ − Γ K, Φ = [[I, h I], [0, I]],
+Γ = [(h²/2) M⁻¹; h M⁻¹], K = [K_P, K_D]. With a one-sample computation
+delay the torque applied over period k is u_k = −K x_{k−1}: on the stacked
+(x_k, u_k), x_{k+1} = Φ x_k + Γ u_k and u_{k+1} = −K x_k. The sampled loop
+is stable when the spectral radius ρ(F) < 1. For one joint with K_P = 0
+the eigenvalues are 1 and 1 − h K_D/m (with the delay, the roots of
+z² − z + h K_D/m): stable for h K_D/m < 2 (1), the limits of RDAC's PD
+part in :func:`~rsdac_drake.sampling_check.check_sampling`. A discrete
 ``MultibodyPlant`` reads its actuation input once per step, so a
 continuous law on it is sampled at the plant's time step: the same check
 applies at that h.

@@ -23,7 +23,9 @@ overshoots, the gain its safety net, the boundary layer, leaves); the
 sampling-aware boundary layer caps the torque loop's gain.
 :func:`check_stiffness` computes the continuous law's stiffness (k_a + Φ̂²/ξ) / m, the rate an explicit
 integrator must resolve. Each returns a verdict and, outside the safe
-region, a warning that names the remedy.
+region, a warning that names the remedy. The other controller kinds get the
+same questions from :mod:`rsdac_drake.prerun_checks`, which also checks the
+desired trajectory against the robot's limits.
 """
 
 from __future__ import annotations

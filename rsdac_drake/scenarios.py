@@ -513,6 +513,7 @@ def load_scenario(source) -> Scenario:
     except (RuntimeError, ValueError, TypeError) as error:
         raise ScenarioError(f"{path}: {error}") from None
     scenario._folder = str(path.parent.resolve())
+    scenario._source = str(path)
     try:
         validate_scenario(scenario)
         _resolve_models(scenario)
@@ -800,7 +801,9 @@ def design_checks(scenario: Scenario, controllers=None) -> list[DesignCheck]:
     violations = check_trajectory_limits(trajectory, true_plant, nominal,
                                          scenario.duration)
     if violations and scenario.strict:
+        source = getattr(scenario, "_source", "")
         raise ScenarioError(
+            (f"{source}: " if source else "") +
             "the desired trajectory leaves the true robot's limits "
             "(strict: true): " + "; ".join(v.message for v in violations)
             + ". Change the trajectory, or remove 'strict' to run anyway")

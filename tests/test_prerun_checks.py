@@ -302,6 +302,7 @@ def test_limit_violation_warns_for_every_controller_and_strict_errors(
                      str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
     assert "rsdac-drake: error:" in err and "'wrist'" in err
+    assert str(strict) in err
     assert not (tmp_path / "out").exists()
 
 

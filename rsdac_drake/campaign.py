@@ -56,6 +56,7 @@ from .robots import Mismatch, load_plant
 from .scenarios import (CsvTable, ScenarioError, Scenario,
                         _normalize_mapping, _schema_fields, _TagLoader,
                         design_checks, load_scenario, model_location,
+                        print_warning,
                         scenarios_path, validate_scenario)
 
 
@@ -761,7 +762,6 @@ def _is_missing(value) -> bool:
 
 def main(args) -> int:
     """The ``rsdac-drake campaign`` verb (``args`` from :mod:`argparse`)."""
-    from .cli import _print_warning
     campaign, scenario = load_campaign(args.campaign)
     name = Path(args.campaign).stem
     out = Path(args.out) if args.out else Path("results") / name
@@ -771,7 +771,7 @@ def main(args) -> int:
         frame = run_campaign(campaign, scenario, out, workers=args.workers,
                              scheduler=args.scheduler, resume=args.resume,
                              force=args.force, progress=CampaignProgress(),
-                             warn=_print_warning)
+                             warn=print_warning)
     except KeyboardInterrupt:
         done = read_table(out)
         print(f"\ninterrupted: {0 if done is None else len(done)} runs are "

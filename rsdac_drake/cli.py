@@ -33,6 +33,7 @@ from .results import (certificate_summary, check_output_folder,
                       markdown_table, write_results)
 from .robots import load_plant, load_true_plant
 from .scenarios import (ScenarioError, list_scenarios, load_scenario,
+                        print_warning,
                         model_location, run_scenario)
 from .uncertainty import effort_limits_of
 
@@ -229,12 +230,6 @@ def _figures(logs, certificates, limits, kinds=None, true_parameters=None):
     return write
 
 
-def _print_warning(message: str) -> None:
-    """A design-rule warning (scenarios.design_warnings, or
-    campaign.campaign_warnings), before the runs."""
-    print(f"rsdac-drake: warning: {message}", file=sys.stderr)
-
-
 def _start_meshcat(quiet: bool):
     """A Meshcat server; ``quiet`` (for an offline --html replay only)
     keeps Drake from announcing the localhost URL nobody needs to open."""
@@ -272,7 +267,7 @@ def _run(args, compare: bool) -> int:
             print(f"Meshcat: open {meshcat.web_url()} to watch the run")
     logs = run_scenario(scenario, controllers, progress=ProgressBar(),
                         meshcat=meshcat, record_meshcat=meshcat is not None,
-                        warn=_print_warning)
+                        warn=print_warning)
     if not compare and args.html:
         Path(args.html).write_text(meshcat.StaticHtml(), encoding="utf-8")
         print(f"wrote the Meshcat replay {args.html}")

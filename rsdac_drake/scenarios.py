@@ -17,6 +17,7 @@ lists what is valid, before anything runs.
 import dataclasses
 import functools
 import re
+import sys
 import typing
 import warnings
 from pathlib import Path
@@ -869,6 +870,12 @@ def design_warnings(scenario: Scenario, controllers=None) -> list[str]:
     trajectory) and the remedy."""
     return [c.message for c in design_checks(scenario, controllers)
             if c.message]
+
+
+def print_warning(message: str) -> None:
+    """A warning of the checks before the runs (:func:`design_warnings`,
+    ``campaign.campaign_warnings``) on stderr, as the CLI prints them."""
+    print(f"rsdac-drake: warning: {message}", file=sys.stderr)
 
 
 def _report(progress, label, duration, t):

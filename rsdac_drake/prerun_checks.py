@@ -143,33 +143,45 @@ def feedback_gains(kind: str, M0: np.ndarray, params: RdacParams, *,
 
 def loop_matrix(M: np.ndarray, K_P: np.ndarray, K_D: np.ndarray):
     """A = [[0, I], [−M⁻¹ K_P, −M⁻¹ K_D]], the linearized error dynamics of
-    x = (e, ė) on an arm of inertia M."""
-    n = M.shape[0]
-    return np.block([[np.zeros((n, n)), np.eye(n)],
-                     [-np.linalg.solve(M, K_P), -np.linalg.solve(M, K_D)]])
+    x = (e, ė) on an arm of inertia M (n × n, or stacks of them:
+    (..., n, n) gives (..., 2n, 2n))."""
+    n = M.shape[-1]
+    A = np.zeros(M.shape[:-2] + (2 * n, 2 * n))
+    A[..., :n, n:] = np.eye(n)
+    A[..., n:, :n] = -np.linalg.solve(M, K_P)
+    A[..., n:, n:] = -np.linalg.solve(M, K_D)
+    return A
 
 
 def sampled_loop_matrix(M: np.ndarray, K_P: np.ndarray, K_D: np.ndarray,
                         h: float, delay: bool = False):
     """The one-period map of the loop sampled at h with a zero-order hold
-    (exact for the linearized loop, module doc): F on x_k = (e_k, ė_k), or
-    with a one-sample delay, on (x_k, T_{k−1}) where T_k = −K x_k is applied
-    during the next period."""
-    n = M.shape[0]
+    (exact for the linearized loop, module doc): F = Φ − Γ K on
+    x_k = (e_k, ė_k), or with a one-sample delay [[Φ, Γ], [−K, 0]] on
+    (x_k, u_k), u_k = −K x_{k−1} the torque applied over period k. Stacks
+    of matrices as :func:`loop_matrix`."""
+    n = M.shape[-1]
+    stack = M.shape[:-2]
     Minv = np.linalg.inv(M)
-    Phi = np.block([[np.eye(n), h * np.eye(n)],
-                    [np.zeros((n, n)), np.eye(n)]])
-    Gamma = np.vstack([0.5 * h * h * Minv, h * Minv])
-    K = np.hstack([K_P, K_D])
+    eye = np.eye(n)
+    size = 3 * n if delay else 2 * n
+    F = np.zeros(stack + (size, size))
+    F[..., :n, :n] = eye
+    F[..., :n, n:2 * n] = h * eye
+    F[..., n:2 * n, n:2 * n] = eye
+    Gamma = np.concatenate([0.5 * h * h * Minv, h * Minv], axis=-2)
+    K = np.concatenate([K_P, K_D], axis=-1)
     if not delay:
-        return Phi - Gamma @ K
-    # x_{k+1} = Φ x_k + Γ u_k, u_{k+1} = −K x_k (computed at k, applied
-    # during the next period).
-    return np.block([[Phi, Gamma], [-K, np.zeros((n, n))]])
+        F[...] -= Gamma @ K
+        return F
+    F[..., :2 * n, 2 * n:] = Gamma
+    F[..., 2 * n:, :2 * n] = -K
+    return F
 
 
-def spectral_radius(matrix: np.ndarray) -> float:
-    return float(np.max(np.abs(np.linalg.eigvals(matrix))))
+def spectral_radius(matrix: np.ndarray):
+    """max |λ| of a matrix (or of each of a stack)."""
+    return np.max(np.abs(np.linalg.eigvals(matrix)), axis=-1)
 
 
 @dataclasses.dataclass
@@ -251,8 +263,7 @@ class _Loop:
         self.q_ref = q_ref
         self.layer_gain = layer_gain
         self.M0 = np.array([nominal.mass_matrix(q) for q in poses])
-        self.Minv = np.linalg.inv(np.array([true.mass_matrix(q)
-                                            for q in poses]))
+        self.M = np.array([true.mass_matrix(q) for q in poses])
         self.nominal_plant = nominal_plant
         self._cache = {}
 
@@ -277,14 +288,8 @@ class _Loop:
         return self._cache[key]
 
     def _eigenvalues(self, scale, layer=True):
-        K_P, K_D = self.gains(scale, layer)
-        n = self.M0.shape[1]
-        count = self.M0.shape[0]
-        A = np.zeros((count, 2 * n, 2 * n))
-        A[:, :n, n:] = np.eye(n)
-        A[:, n:, :n] = -self.Minv @ K_P
-        A[:, n:, n:] = -self.Minv @ K_D
-        return np.linalg.eigvals(A)
+        return np.linalg.eigvals(loop_matrix(self.M, *self.gains(scale,
+                                                                 layer)))
 
     def continuous(self, scale):
         """(stiffness, everywhere rate, max Re λ), each per sample."""
@@ -296,28 +301,9 @@ class _Loop:
             eig.real, axis=1)
 
     def sampled(self, scale, h, delay):
-        """ρ(F) per sample (:func:`sampled_loop_matrix`, stacked)."""
-        K_P, K_D = self.gains(scale)
-        n = self.M0.shape[1]
-        count = self.M0.shape[0]
-        MP, MD = self.Minv @ K_P, self.Minv @ K_D
-        eye = np.eye(n)
-        F = np.zeros((count, 2 * n, 2 * n))
-        if not delay:
-            F[:, :n, :n] = eye - 0.5 * h * h * MP
-            F[:, :n, n:] = h * eye - 0.5 * h * h * MD
-            F[:, n:, :n] = -h * MP
-            F[:, n:, n:] = eye - h * MD
-        else:
-            F = np.zeros((count, 3 * n, 3 * n))
-            F[:, :n, :n] = eye
-            F[:, :n, n:2 * n] = h * eye
-            F[:, n:2 * n, n:2 * n] = eye
-            F[:, :n, 2 * n:] = 0.5 * h * h * self.Minv
-            F[:, n:2 * n, 2 * n:] = h * self.Minv
-            F[:, 2 * n:, :n] = -K_P
-            F[:, 2 * n:, n:2 * n] = -K_D
-        return np.max(np.abs(np.linalg.eigvals(F)), axis=1)
+        """ρ(F) per sample."""
+        return spectral_radius(sampled_loop_matrix(
+            self.M, *self.gains(scale), h, delay))
 
 
 def _largest_passing(passes, start: float, grow: float = 2.0,

@@ -39,7 +39,7 @@ from .results import (certificate_summary, check_output_folder,
 from .robots import ModelError, load_plant, load_true_plant
 from .scenarios import (CONTROLLER_KINDS, ScenarioError, list_scenarios,
                         load_scenario, model_location, model_packages,
-                        run_scenario)
+                        print_warning, run_scenario)
 from .uncertainty import effort_limits_of
 
 
@@ -295,7 +295,7 @@ def _warn_windup(scenario, logs, metrics) -> None:
         text = guarded(entry, "windup check", windup_warning, log)
         if text:
             record_warning(entry, text)
-            _print_warning(f"{config.label}: {text}")
+            print_warning(f"{config.label}: {text}")
 
 
 def _figures(logs, certificates, limits, kinds=None, true_parameters=None,
@@ -339,11 +339,6 @@ def _figures(logs, certificates, limits, kinds=None, true_parameters=None,
     return write
 
 
-def _print_warning(message: str) -> None:
-    """A design-rule warning (scenarios.design_warnings), before the run."""
-    print(f"rsdac-drake: warning: {message}", file=sys.stderr)
-
-
 def _start_meshcat(quiet: bool):
     """A Meshcat server; ``quiet`` (for an offline --html replay only)
     keeps Drake from announcing the localhost URL nobody needs to open."""
@@ -384,7 +379,7 @@ def _run(args, compare: bool) -> int:
         logs = run_scenario(scenario, controllers, progress=bar,
                             meshcat=meshcat,
                             record_meshcat=meshcat is not None,
-                            warn=_print_warning)
+                            warn=print_warning)
     finally:
         bar.close()
     if not compare and args.html:

@@ -30,7 +30,6 @@ import contextlib
 import copy
 import dataclasses
 import hashlib
-import json
 import logging
 import math
 import os

@@ -51,6 +51,7 @@ from .folders import (CAMPAIGN_FOLDER, OutputFolderError, atomic_text,
                       atomic_write, check_output_folder, read_manifest,
                       register_files, remove_our_files, umask,
                       write_manifest)
+from .finite import check_fields
 from .metrics import METRIC_KEYS
 from .robots import Mismatch, load_plant
 from .scenarios import (CsvTable, ScenarioError, Scenario,
@@ -104,6 +105,17 @@ class Campaign:
     @property
     def folder(self) -> str:
         return getattr(self, "_folder", "")
+
+
+CAMPAIGN_RULES = {
+    ("Campaign", "draws"): "> 0",
+    ("Campaign", "seed"): ">= 0",
+    ("Campaign", "duration"): ">= 0",  # 0: the scenario's
+    ("Campaign", "log_period"): ">= 0",  # 0: the scenario's
+    ("Campaign", "draw_time_limit"): "> 0",  # s of wall time per run
+}
+"""The ranges of the campaign's numeric fields (every other number, e.g. a
+dimension's range or choices, must be finite)."""
 
 
 def campaigns_path() -> Path:
@@ -180,17 +192,10 @@ def resolve(campaign: Campaign) -> Scenario:
         raise CampaignError(f"'{key}' {message}")
     if not isinstance(campaign.draws, int) or campaign.draws <= 0:
         fail("draws", f"must be a whole number > 0; got {campaign.draws}")
+    check_fields(campaign, CAMPAIGN_RULES, error=CampaignError)
     if campaign.sampler not in SAMPLERS:
         fail("sampler", f"must be one of {', '.join(SAMPLERS)}; got "
              f"'{campaign.sampler}'")
-    if not (math.isfinite(campaign.draw_time_limit)
-            and campaign.draw_time_limit > 0):
-        fail("draw_time_limit", f"must be > 0 (s of wall time per run); got "
-             f"{campaign.draw_time_limit}")
-    for key in ("duration", "log_period"):
-        value = getattr(campaign, key)
-        if value < 0 or not math.isfinite(value):
-            fail(key, f"must be >= 0 (0: the scenario's); got {value}")
     if not campaign.dimensions:
         fail("dimensions", "must list at least one dimension to vary")
     scenario = _base_scenario(campaign)

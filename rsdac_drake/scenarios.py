@@ -34,6 +34,7 @@ from .events import (Derate, Impact, Payload, Restart,
 from .closed_loop import (ClosedLoopLog, default_simulator_config,
                           make_controller, simulate_closed_loop)
 from .feedforward import NominalFeedforwardTable
+from .finite import check_fields
 from .law import sampling_remedy_mode
 from .logs import LOG_MODES
 from .params import RdacParams
@@ -540,18 +541,61 @@ def _resolve_models(scenario: Scenario) -> None:
                 (Path(scenario.folder or ".") / path).resolve())
 
 
+FIELD_RULES = {
+    ("Scenario", "duration"): "> 0",
+    ("Scenario", "settle_time"): ">= 0",
+    ("Scenario", "ball_radius"): "> 0",
+    ("Scenario", "error_cap"): "> 0",
+    ("Scenario", "log_period"): "> 0",
+    ("Scenario", "seed"): ">= 0",
+    ("RobotConfig", "time_step"): ">= 0",
+    ("Sinusoids", "frequency"): ">= 0",
+    ("MinimumJerk", "durations"): "> 0",
+    ("Friction", "viscous"): ">= 0",
+    ("Friction", "coulomb"): ">= 0",
+    ("Friction", "coulomb_velocity"): "> 0",
+    ("StepTorque", "time"): ">= 0",
+    ("SinusoidalTorque", "frequency"): ">= 0",
+    ("RandomTorque", "std"): ">= 0",
+    ("RandomTorque", "period"): "> 0",
+    ("Noise", "position_std"): ">= 0",
+    ("Noise", "velocity_std"): ">= 0",
+    ("Noise", "period"): "> 0",
+    ("Gains", "mu"): "> 0",
+    ("Gains", "k_a"): "> 0",
+    ("Gains", "lambda_r"): "> 0",
+    ("Gains", "lambda_u"): "> 0",
+    ("Gains", "omega_r"): "> 0",
+    ("Gains", "omega_u"): "> 0",
+    ("Gains", "p"): ">= 0",
+    ("Gains", "xi_alpha"): ">= 0",
+    ("Gains", "xi_beta"): ">= 0",
+    ("Gains", "a_hat0"): ">= 0",
+    ("Gains", "b_hat0"): ">= 0",
+    ("ControllerConfig", "sample_period"): ">= 0",
+    ("ControllerConfig", "sliding_bound"): ">= 0",
+    ("ControllerConfig", "sliding_boundary_layer"): ">= 0",
+    ("SlotineLiConfig", "gamma"): "> 0",
+    ("SlotineLiConfig", "sigma"): ">= 0",
+    ("SlotineLiConfig", "box"): ">= 0",
+    ("SimulatorConfig", "max_step_size"): "> 0",
+    ("SimulatorConfig", "accuracy"): "> 0",
+    ("SimulatorConfig", "start_time"): ">= 0",
+    ("SimulatorConfig", "target_realtime_rate"): ">= 0",
+}
+"""The range of every numeric scenario field that has one, by (class,
+field); every other numeric field must be finite. A per-joint list obeys
+its rule in every entry. (The robot's Mismatch and the events check their
+own ranges, with their own messages, once every number is finite.)"""
+
+
 def validate_scenario(scenario: Scenario) -> None:
-    """Checks the values a schema cannot (ValueError names the key)."""
+    """Checks the values a schema cannot (ValueError names the key): every
+    number finite and in its range (:data:`FIELD_RULES`), and the rules
+    that tie fields together."""
     def fail(key, message):
         raise ValueError(f"'{key}' {message}")
-    if not (np.isfinite(scenario.duration) and scenario.duration > 0):
-        fail("duration", f"must be > 0 (s); got {scenario.duration}")
-    for key in ("settle_time", "ball_radius", "error_cap", "log_period"):
-        value = getattr(scenario, key)
-        if not (np.isfinite(value) and value >= 0) or (
-                key != "settle_time" and value == 0):
-            fail(key, f"must be finite and {'>=' if key == 'settle_time' else '>'}"
-                 f" 0; got {value}")
+    check_fields(scenario, FIELD_RULES)
     if scenario.log_mode not in LOG_MODES:
         fail("log_mode", f"must be one of {', '.join(LOG_MODES)}; got "
              f"{scenario.log_mode!r}")
@@ -586,22 +630,11 @@ def validate_scenario(scenario: Scenario) -> None:
             fail(f"controllers[{index}].name",
                  f"'{config.label}' names two controllers; give each a "
                  "unique name")
-        if config.sample_period < 0:
-            fail(f"controllers[{index}].sample_period", "must be >= 0")
         try:
             sampling_remedy_mode(config.sampling_remedy)
         except ValueError as error:
             fail(f"controllers[{index}].sampling_remedy",
                  "must be " + str(error).split(" must be ", 1)[1])
-        adaptation = config.slotine_li
-        for key, positive in (("gamma", True), ("sigma", False),
-                              ("box", False)):
-            value = getattr(adaptation, key)
-            if not (np.isfinite(value) and (value > 0 if positive
-                                            else value >= 0)):
-                fail(f"controllers[{index}].slotine_li.{key}",
-                     f"must be finite and {'>' if positive else '>='} 0; "
-                     f"got {value}")
     validate_events(scenario.events, scenario.duration)
 
 

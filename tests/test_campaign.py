@@ -100,14 +100,16 @@ BAD = [
     ("dimensions:\n  - {name: robot.mismatch.com_offset, range: [0.0, 1.0]}",
      "is a 3-vector: name an axis"),
     ("dimensions:\n  - {name: gains.mu, range: [-1.0, 2.0]}",
-     "the value -1 is not valid for the scenario: RdacParams.mu"),
+     "the value -1 is not valid for the scenario: 'gains.mu' must be a "
+     "finite number > 0"),
     ("dimensions:\n  - {name: gains.mu}", "give either 'range"),
     ("dimensions:\n  - {name: gains.mu, rnage: [1.0, 2.0]}",
      "unknown key 'dimensions[0].rnage' (Dimension)"),
     ("controllers: [rdac, pd]", "'controllers' names pd, not in the base"),
     ("scenario: nowhere_scenario", "no scenario named 'nowhere_scenario'"),
     ("drwas: 3", "unknown key 'drwas' (Campaign)"),
-    ("log_period: -0.01", "'log_period' must be >= 0"),
+    ("log_period: -0.01",
+     "'log_period' must be a finite number >= 0; got -0.01"),
     ("dimensions:\n  - {name: simulator.acuracy, range: [1e-5, 1e-3]}",
      "'simulator.acuracy' is not a key of SimulatorConfig; valid keys: "
      "integration_scheme, max_step_size, accuracy"),

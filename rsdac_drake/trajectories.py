@@ -48,6 +48,9 @@ class SinusoidalTrajectory:
     def __init__(self, q0, amplitude, frequency, phase=None):
         self.q0 = np.asarray(q0, dtype=float).reshape(-1)
         n = self.q0.size
+        if not np.all(np.isfinite(self.q0)):
+            raise ValueError(f"SinusoidalTrajectory: q0 has non-finite "
+                             f"values; got {self.q0.tolist()}")
         self.amplitude = np.atleast_2d(np.asarray(amplitude, dtype=float))
         self.omega = 2.0 * np.pi * np.atleast_2d(
             np.asarray(frequency, dtype=float))

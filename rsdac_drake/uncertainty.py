@@ -44,6 +44,8 @@ from pydrake.systems.primitives import (Adder, ConstantVectorSource, Gain,
                                         TrajectorySource)
 from pydrake.trajectories import PiecewisePolynomial
 
+from .finite import check_numbers
+
 
 class SinusoidalDisturbance:
     """d(t) = offset + amplitude ⊙ sin(2π frequency t + phase), per joint."""
@@ -53,6 +55,9 @@ class SinusoidalDisturbance:
         self.frequency = np.asarray(frequency, dtype=float)
         self.phase = np.asarray(phase, dtype=float)
         self.offset = np.asarray(offset, dtype=float)
+        for name in ("amplitude", "frequency", "phase", "offset"):
+            check_numbers(getattr(self, name).tolist(),
+                          f"SinusoidalDisturbance.{name}")
 
     def __call__(self, t: float) -> np.ndarray:
         return self.offset + self.amplitude * np.sin(

@@ -245,3 +245,16 @@ def test_check_numbers_and_check_fields():
 
     with pytest.raises(ValueError, match=r"'inner\[1\]\.x' must be"):
         check_fields(Outer(), {})
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf])
+def test_public_api_refuses_non_finite_numbers(value):
+    from rsdac_drake import SinusoidalDisturbance, SinusoidalTrajectory
+    with pytest.raises(ValueError, match="q0"):
+        SinusoidalTrajectory([value, 0.0], [0.1, 0.1], [1.0, 1.0])
+    for name in ("amplitude", "frequency", "phase", "offset"):
+        args = {"amplitude": [1.0], "frequency": [1.0], "phase": 0.0,
+                "offset": 0.0, name: [value]}
+        with pytest.raises(ValueError,
+                           match=f"SinusoidalDisturbance.{name}' must be"):
+            SinusoidalDisturbance(**args)

@@ -33,16 +33,19 @@ import json
 import logging
 import math
 import os
+import re
 import sys
 import time
 import uuid
 import warnings
 from pathlib import Path
-from typing import List
+from typing import List, Optional
 
 import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import BodyIndex
 
 from .campaign_worker import (is_context_dimension, parse_path, run_task,
@@ -53,7 +56,7 @@ from .folders import (CAMPAIGN_FOLDER, OutputFolderError, atomic_text,
                       write_manifest)
 from .finite import check_fields
 from .metrics import METRIC_KEYS
-from .robots import Mismatch, load_plant
+from .robots import Mismatch, add_models_package, load_plant, resolve_model
 from .scenarios import (CsvTable, ScenarioError, Scenario,
                         _normalize_mapping, _schema_fields, _TagLoader,
                         load_scenario, model_location, scenarios_path,
@@ -98,6 +101,7 @@ class Campaign:
     dimensions: List[Dimension] = dataclasses.field(default_factory=list)
     controllers: List[str] = dataclasses.field(default_factory=list)
     duration: float = 0.0
+    settle_time: Optional[float] = None
     log_period: float = 0.0
     draw_time_limit: float = 600.0
     certify: bool = True
@@ -112,10 +116,16 @@ CAMPAIGN_RULES = {
     ("Campaign", "seed"): ">= 0",
     ("Campaign", "duration"): ">= 0",  # 0: the scenario's
     ("Campaign", "log_period"): ">= 0",  # 0: the scenario's
+    ("Campaign", "settle_time"): ">= 0",  # None: the scenario's
     ("Campaign", "draw_time_limit"): "> 0",  # s of wall time per run
 }
 """The ranges of the campaign's numeric fields (every other number, e.g. a
 dimension's range or choices, must be finite)."""
+
+
+UNQUOTED_BRACKETS = re.compile(r"\bname:\s*[^\s\"'][^,}\n]*\[")
+"""A ``name:`` whose value has brackets and no quotes (the usual cause of a
+YAML error in a campaign file)."""
 
 
 def campaigns_path() -> Path:
@@ -148,7 +158,13 @@ def load_campaign(source) -> tuple[Campaign, Scenario]:
     try:
         raw = yaml.load(text, Loader=_TagLoader) or {}
     except yaml.YAMLError as error:
-        raise CampaignError(f"{path}: not valid YAML: {error}") from None
+        hint = ""
+        if UNQUOTED_BRACKETS.search(text):
+            hint = (" (quote a dimension name with brackets in a flow "
+                    'mapping, {name: "robot.mismatch.mass_scale[link]", '
+                    "...}: unquoted, '[' starts a YAML list)")
+        raise CampaignError(f"{path}: not valid YAML: {error}{hint}"
+                            ) from None
     if not isinstance(raw, dict):
         raise CampaignError(f"{path}: the top level must be a mapping; valid "
                             f"keys: {', '.join(_schema_fields(Campaign))}")
@@ -171,15 +187,62 @@ def load_campaign(source) -> tuple[Campaign, Scenario]:
     return campaign, scenario
 
 
+def campaign_scenarios_path() -> Path:
+    """The folder of the scenarios the shipped campaigns run (found by name
+    like the shipped scenarios, but not listed with them)."""
+    return campaigns_path() / "scenarios"
+
+
+def list_campaigns() -> list[tuple[str, str]]:
+    """(name, description) of every shipped campaign, sorted by name."""
+    out = []
+    for path in sorted(campaigns_path().glob("*.yaml")):
+        raw = yaml.load(path.read_text(encoding="utf-8"), Loader=_TagLoader)
+        out.append((path.stem, str((raw or {}).get("description", ""))))
+    return out
+
+
+def _scenario_source(campaign: Campaign):
+    """Where the campaign's ``scenario`` is: a shipped scenario's name, a
+    shipped campaign scenario's name, a package:// or file:// URL, or a
+    path (relative to the campaign file's folder)."""
+    value = campaign.scenario.strip()
+    if value.startswith(("package://", "file://")):
+        kind, where = resolve_model(value, key="scenario")
+        if kind == "file":
+            return Path(where)
+        package, _, inner = value[len("package://"):].partition("/")
+        parser = Parser(MultibodyPlant(0.0))
+        add_models_package(parser)
+        path = Path(parser.package_map().GetPath(package)) / inner
+        if not path.is_file():
+            raise CampaignError(f"'scenario': {value}: no such file ({path})")
+        return path
+    source = Path(value)
+    if source.suffix:
+        return source if source.is_absolute() else (
+            Path(campaign.folder or ".") / source)
+    if (scenarios_path() / f"{value}.yaml").is_file():
+        return value
+    shipped = campaign_scenarios_path() / f"{value}.yaml"
+    if shipped.is_file():
+        return shipped
+    names = sorted({p.stem for folder in (scenarios_path(),
+                                          campaign_scenarios_path())
+                    for p in folder.glob("*.yaml")})
+    raise CampaignError(
+        f"'scenario': no scenario named '{value}'; shipped scenarios: "
+        f"{', '.join(names)} (or give the path of a .yaml file, relative to "
+        "the campaign file, or a package:// URL)")
+
+
 def _base_scenario(campaign: Campaign) -> Scenario:
     if not campaign.scenario:
         raise CampaignError("'scenario' must name the base scenario (a "
                             "shipped scenario's name or a .yaml path)")
-    source = Path(campaign.scenario)
-    if source.suffix and not source.is_absolute():
-        source = Path(campaign.folder or ".") / source
+    source = _scenario_source(campaign)
     try:
-        return load_scenario(source if source.suffix else campaign.scenario)
+        return load_scenario(source)
     except ScenarioError as error:
         raise CampaignError(f"'scenario': {error}") from None
 
@@ -209,6 +272,16 @@ def resolve(campaign: Campaign) -> Scenario:
         scenario.duration = campaign.duration
     if campaign.log_period:
         scenario.log_period = campaign.log_period
+    if campaign.settle_time is not None:
+        scenario.settle_time = campaign.settle_time
+    try:
+        validate_scenario(scenario)
+    except ValueError as error:
+        raise CampaignError(
+            f"the base scenario '{campaign.scenario}' as the campaign runs "
+            f"it (duration {scenario.duration:g} s, settle_time "
+            f"{scenario.settle_time:g} s): {error} (the campaign's "
+            "'duration' and 'settle_time' keys set them)") from None
     labels = [c.label for c in scenario.controllers]
     if campaign.controllers:
         unknown = [c for c in campaign.controllers if c not in labels]
@@ -442,6 +515,7 @@ def draw_values(campaign: Campaign) -> list[dict]:
 def _resolved_texts(campaign: Campaign, scenario: Scenario) -> tuple[str, str]:
     plain = dataclasses.replace(campaign, scenario="scenario.yaml",
                                 duration=0.0, log_period=0.0,
+                                settle_time=None,
                                 controllers=[c.label for c in
                                              scenario.controllers])
     return yaml_dump_typed(plain), yaml_dump_typed(scenario)
@@ -724,6 +798,11 @@ def _is_missing(value) -> bool:
 def main(args) -> int:
     """The ``rsdac-drake campaign`` verb (``args`` from :mod:`argparse`)."""
     campaign, scenario = load_campaign(args.campaign)
+    draws = getattr(args, "draws", None)
+    if draws is not None:
+        if draws < 1:
+            raise CampaignError(f"--draws must be >= 1; got {draws}")
+        campaign.draws = draws
     name = Path(args.campaign).stem
     out = Path(args.out) if args.out else Path("results") / name
     if args.workers is not None and args.workers < 1:

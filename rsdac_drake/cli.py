@@ -33,7 +33,7 @@ from .results import (certificate_summary, check_output_folder,
                       markdown_table, write_results)
 from .robots import load_plant, load_true_plant
 from .scenarios import (ScenarioError, list_scenarios, load_scenario,
-                        model_location, run_scenario)
+                        model_location, run_scenario, validate_scenario)
 from .uncertainty import effort_limits_of
 
 
@@ -258,6 +258,15 @@ def _run(args, compare: bool) -> int:
             raise ScenarioError(f"--duration must be > 0; got "
                                 f"{args.duration}")
         scenario.duration = args.duration
+    if args.settle_time is not None:
+        scenario.settle_time = args.settle_time
+    if args.duration is not None or args.settle_time is not None:
+        try:
+            validate_scenario(scenario)
+        except ValueError as error:
+            raise ScenarioError(
+                f"{args.scenario} with --duration {scenario.duration:g}: "
+                f"{error} (--settle-time S sets it)") from None
     out = Path(args.out) if args.out else Path("results") / name
     check_output_folder(out, args.force)
     controllers = None if compare else (args.controller or None)
@@ -337,6 +346,8 @@ def _add_campaign_verb(verbs) -> None:
     sub.add_argument("--resume", action="store_true", help="finish the "
                      "campaign in --out without redoing finished draws")
     sub.add_argument("--force", action="store_true", help=FORCE_HELP)
+    sub.add_argument("--draws", type=int, help="run this many draws instead "
+                     "of the file's 'draws' (e.g. a shipped campaign, small)")
 
 
 def main(argv=None) -> int:
@@ -345,7 +356,8 @@ def main(argv=None) -> int:
         description="Robust decentralized adaptive control (RDAC) "
         "experiments in Drake.")
     verbs = parser.add_subparsers(dest="verb", required=True)
-    verbs.add_parser("list", help="list the shipped scenarios")
+    verbs.add_parser("list", help="list the shipped scenarios and "
+                     "campaigns")
     for verb, text in (("run", "run one controller (or all) of a scenario"),
                        ("compare", "run all controllers side by side")):
         sub = verbs.add_parser(verb, help=text)
@@ -356,6 +368,10 @@ def main(argv=None) -> int:
         sub.add_argument("--force", action="store_true", help=FORCE_HELP)
         sub.add_argument("--duration", type=float,
                          help="override the scenario's duration (s)")
+        sub.add_argument("--settle-time", type=float,
+                         help="override the scenario's settle_time (s; the "
+                         "metrics 'after settling' start there, before the "
+                         "end of the run)")
         if verb == "run":
             sub.add_argument("--controller", action="append",
                              help="run only this controller (repeatable)")
@@ -369,8 +385,15 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         if args.verb == "list":
-            for scenario_name, description in list_scenarios():
-                print(f"{scenario_name:32} {description}")
+            from .campaign import list_campaigns
+            for title, items in (
+                    ("Scenarios (rsdac-drake run|compare NAME)",
+                     list_scenarios()),
+                    ("\nCampaigns (rsdac-drake campaign NAME)",
+                     list_campaigns())):
+                print(title + ":")
+                for item_name, description in items:
+                    print(f"  {item_name:32} {description}")
             return 0
         if args.verb == "campaign":
             from .campaign import main as campaign_main

@@ -25,11 +25,12 @@ from typing import List, Optional, Union
 import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_load_typed
+from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.analysis import SimulatorConfig
 
 from .baselines import (PdGravityController, SlidingModeController,
                         matched_pd_gains)
-from .events import (Derate, Impact, Payload, Restart,
+from .events import (Derate, EventSchedule, Impact, Payload, Restart,
                      SensorDropout, validate_events)
 from .closed_loop import (ClosedLoopLog, default_simulator_config,
                           make_controller, simulate_closed_loop)
@@ -636,6 +637,11 @@ def validate_scenario(scenario: Scenario) -> None:
             fail(f"controllers[{index}].sampling_remedy",
                  "must be " + str(error).split(" must be ", 1)[1])
     validate_events(scenario.events, scenario.duration)
+    if scenario.settle_time >= scenario.duration:
+        fail("settle_time", f"({scenario.settle_time:g} s) is at or past the "
+             f"end of the run ('duration' {scenario.duration:g} s): the "
+             "metrics after settling would come from the last sample alone; "
+             "set settle_time below the duration, or run longer")
 
 
 # ---- building ---------------------------------------------------------------
@@ -686,6 +692,14 @@ def check_joint_counts(scenario: Scenario) -> None:
     make_uncertainty(scenario, n)
     if scenario.initial_error:
         _per_joint(scenario.initial_error, n, "initial_error")
+    if scenario.events:
+        # Links, joints and torque sizes against the true robot, here (the
+        # file named) rather than when the run is built.
+        true_plant, _ = load_true_plant(model_location(scenario, "true_model"),
+                                        scenario.robot.mismatch)
+        EventSchedule(scenario.events, scenario.duration).check_plant(
+            true_plant,
+            ModelInstanceIndex(true_plant.num_model_instances() - 1))
 
 
 def make_trajectory(scenario: Scenario, n: int):

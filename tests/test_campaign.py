@@ -37,6 +37,7 @@ dimensions:
   - {name: gains.xi_alpha, choices: [0.05, 0.1]}
 controllers: [rdac, idc]
 duration: 0.3
+settle_time: 0.1
 """
 
 

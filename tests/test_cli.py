@@ -50,9 +50,14 @@ def scenario_file(tmp_path):
 
 def test_list_prints_each_shipped_scenario(capsys):
     assert cli.main(["list"]) == 0
-    lines = capsys.readouterr().out.strip().splitlines()
-    assert [line.split()[0] for line in lines] == [
+    scenarios, campaigns = capsys.readouterr().out.strip().split("\n\n")
+    scenarios, campaigns = scenarios.splitlines(), campaigns.splitlines()
+    assert scenarios[0].startswith("Scenarios")
+    assert [line.split()[0] for line in scenarios[1:]] == [
         name for name, _ in list_scenarios()]
+    assert campaigns[0].startswith("Campaigns")
+    assert [line.split()[0] for line in campaigns[1:]] == [
+        "iiwa14_box", "two_link_gain_sweep"]
 
 
 def test_compare_writes_a_complete_results_folder(scenario_file, tmp_path,
@@ -88,7 +93,7 @@ def test_compare_writes_a_complete_results_folder(scenario_file, tmp_path,
 def test_run_one_controller(scenario_file, tmp_path):
     out = tmp_path / "one"
     assert cli.main(["run", str(scenario_file), "--controller", "idc",
-                     "--out", str(out), "--duration", "0.2"]) == 0
+                     "--out", str(out), "--duration", "0.2", "--settle-time", "0.1"]) == 0
     metrics = json.loads((out / "metrics.json").read_text())
     assert list(metrics["controllers"]) == ["idc"]
     assert metrics["duration"] == pytest.approx(0.2)
@@ -97,7 +102,7 @@ def test_run_one_controller(scenario_file, tmp_path):
 
 def _idc(scenario_file, out, *extra):
     return cli.main(["run", str(scenario_file), "--controller", "idc",
-                     "--duration", "0.1", "--out", str(out), *extra])
+                     "--duration", "0.1", "--settle-time", "0.05", "--out", str(out), *extra])
 
 
 def test_existing_results_folder_needs_force(scenario_file, tmp_path,
@@ -212,7 +217,7 @@ def test_bad_scenario_is_an_error_and_runs_nothing(tmp_path, capsys):
 def test_html_replay(scenario_file, tmp_path):
     html = tmp_path / "replay.html"
     assert cli.main(["run", str(scenario_file), "--controller", "rdac",
-                     "--out", str(tmp_path / "out"), "--duration", "0.2",
+                     "--out", str(tmp_path / "out"), "--duration", "0.2", "--settle-time", "0.1",
                      "--html", str(html)]) == 0
     assert html.read_text().startswith("<!DOCTYPE html>")
     assert html.stat().st_size > 100_000
@@ -224,7 +229,7 @@ def test_html_alone_does_not_announce_a_meshcat_server(scenario_file,
     caplog.set_level(logging.INFO, logger="drake")
     html = tmp_path / "replay.html"
     assert cli.main(["run", str(scenario_file), "--controller", "idc",
-                     "--out", str(tmp_path / "out"), "--duration", "0.05",
+                     "--out", str(tmp_path / "out"), "--duration", "0.05", "--settle-time", "0.02",
                      "--html", str(html)]) == 0
     printed = capsys.readouterr()
     text = printed.out + printed.err + caplog.text
@@ -270,7 +275,7 @@ def test_meshcat_live_view_is_paced_and_recorded(scenario_file, tmp_path,
         return real_run(scenario, controllers, **kwargs)
     monkeypatch.setattr(cli, "run_scenario", spy)
     assert cli.main(["run", str(scenario_file), "--controller", "idc",
-                     "--out", str(tmp_path / "out"), "--duration", "0.1",
+                     "--out", str(tmp_path / "out"), "--duration", "0.1", "--settle-time", "0.05",
                      "--meshcat"]) == 0
     assert seen["realtime"] == 1.0 and seen["record"] is True
     assert seen["meshcat"] is not None
@@ -312,7 +317,7 @@ def test_the_scenario_as_run_reloads_from_the_results_folder(tmp_path):
     # A CSV table given relative to the scenario file.
     out = tmp_path / "out"
     assert cli.main(["run", "two_link_csv_table", "--controller", "idc",
-                     "--duration", "0.05", "--out", str(out)]) == 0
+                     "--duration", "0.05", "--settle-time", "0.02", "--out", str(out)]) == 0
     from rsdac_drake.scenarios import load_scenario, make_trajectory
     again = load_scenario(out / "scenario.yaml")
     original = load_scenario("two_link_csv_table")

@@ -361,7 +361,8 @@ def test_shipped_events_scenario():
 
 def _scenario_error(tmp_path, events_yaml, duration=2.0):
     path = tmp_path / "bad.yaml"
-    path.write_text(f"duration: {duration}\ncontrollers: [{{kind: rdac}}]\n"
+    path.write_text(f"duration: {duration}\nsettle_time: {duration / 2}\n"
+                    f"controllers: [{{kind: rdac}}]\n"
                     f"events:\n{events_yaml}", encoding="utf-8")
     scenario = load_scenario(path)
     return run_scenario(scenario)
@@ -401,15 +402,18 @@ def test_bad_events_are_named_when_loading(tmp_path, events_yaml, expected):
 ])
 def test_bad_events_are_named_against_the_robot(tmp_path, events_yaml,
                                                  expected):
-    with pytest.raises(EventError, match=expected):
+    # Found when the file is loaded, and the error names the file.
+    with pytest.raises(ScenarioError, match=expected) as info:
         _scenario_error(tmp_path, events_yaml)
+    assert str(tmp_path / "bad.yaml") in str(info.value)
 
 
 def test_cli_names_an_event_outside_a_shortened_run(capsys):
     assert cli.main(["run", "two_link_events", "--duration", "1.0",
                      "--out", "/nonexistent/never-written"]) == 2
-    assert "events[0] (!Payload at 2 s): 'at' must be inside the run" in (
-        capsys.readouterr().err)
+    error = capsys.readouterr().err
+    assert "two_link_events with --duration 1: events[0] (!Payload at 2 s):" \
+        " 'at' must be inside the run" in error
 
 
 def test_validate_events_python_api():

@@ -364,6 +364,7 @@ def test_chunks_of_steps_change_nothing(setup, nominal, monkeypatch):
 # ---- scenarios and campaigns ----------------------------------------------------
 SCENARIO = """\
 duration: 0.2
+settle_time: 0.1
 log_period: 0.01
 controllers: [{kind: idc}, {kind: rdac, sample_period: 0.001, name: sampled}]
 uncertainty: {friction: {viscous: 0.5, coulomb: 1.0}}

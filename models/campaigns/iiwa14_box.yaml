@@ -1,5 +1,5 @@
 description: "iiwa 14 over the uncertainty box: every link's mass ±30 %, centres of mass ±1 cm, payload 0-3 kg, friction and disturbance ranges; RDAC and IDC on every draw"
-scenario: scenarios/iiwa14_box.yaml
+scenario: iiwa14_box
 draws: 1024
 seed: 14
 sampler: sobol

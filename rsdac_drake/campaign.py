@@ -50,6 +50,7 @@ from pydrake.multibody.tree import BodyIndex
 
 from .campaign_worker import (is_context_dimension, parse_path, run_task,
                               set_value)
+from .events import joint_names, select_joint
 from .folders import (CAMPAIGN_FOLDER, OutputFolderError, atomic_text,
                       atomic_write, check_output_folder, read_manifest,
                       register_files, remove_our_files, umask,
@@ -301,6 +302,9 @@ def resolve(campaign: Campaign) -> Scenario:
     nominal = load_plant(model_location(scenario))
     true_plant = load_plant(model_location(scenario, "true_model")) \
         if scenario.robot.true_model else nominal
+    joints = joint_names(nominal)
+    for index, dim in enumerate(campaign.dimensions):
+        _joint_by_index(dim, f"dimensions[{index}]", joints)
     names = [d.name for d in campaign.dimensions]
     for index, dim in enumerate(campaign.dimensions):
         key = f"dimensions[{index}]"
@@ -310,6 +314,35 @@ def resolve(campaign: Campaign) -> Scenario:
                         true_plant)
         _check_extremes(scenario, dim, key)
     return scenario
+
+
+PER_JOINT_KEYS = re.compile(
+    r"^(initial_error|trajectory\.(q0|amplitude|frequency|phase)|"
+    r"uncertainty\.(friction\.(viscous|coulomb)|random\.std|"
+    r"steps\[\d+\]\.torque|sinusoids\[\d+\]\.(amplitude|frequency|phase|"
+    r"offset)))$")
+"""The scenario's per-joint lists (one value per joint, in Drake's joint
+order): a dimension may select one entry by joint name."""
+
+
+def _joint_by_index(dim: Dimension, key: str, joints: list[str]) -> None:
+    """Rewrites a dimension that selects one joint of a per-joint list by
+    name (``initial_error[shoulder]``) to its 0-based index
+    (``initial_error[0]``), and checks an index of ``initial_error``;
+    CampaignError lists the valid names and says how joints are counted."""
+    head, bracket, last = dim.name.rpartition("[")
+    if not bracket or not last.endswith("]") or not PER_JOINT_KEYS.match(
+            head):
+        return
+    token = last[:-1]
+    try:
+        row = select_joint(token, joints, f"'{key}' ({dim.name})", first=0)
+    except ValueError as error:
+        raise CampaignError(
+            f"{error}; a campaign dimension counts joints from 0, like "
+            "every list index of a scenario key (events and plots count "
+            "from 1)") from None
+    dim.name = f"{head}[{row}]"
 
 
 def _check_extremes(scenario: Scenario, dim: Dimension, key: str) -> None:
@@ -367,8 +400,9 @@ def check_dimension(scenario: Scenario, dim: Dimension, key: str, n: int,
     if tokens[0] == "initial_error":
         if len(tokens) > 2 or (len(tokens) == 2 and not (
                 isinstance(tokens[1], int) and tokens[1] < n)):
-            fail(f"name one joint as initial_error[k], k < {n}, or all as "
-                 "initial_error")
+            fail(f"name one joint as initial_error[k] (k = 0..{n - 1}: a "
+                 "campaign dimension counts joints from 0) or "
+                 "initial_error[JOINT_NAME], or all as initial_error")
         if len(tokens) == 2:
             scenario.initial_error = list(_expand(scenario.initial_error or
                                                   [0.0], n, fail))

@@ -29,17 +29,18 @@ run is bit for bit the run without the event.
   other state of the controller (an integrator, θ̂) to its default; held
   torques of zero-order holds are kept.
 
-Joints are numbered 1 to n, as in the plots (q_1 ... q_n).
+Joints are numbered 1 to n, as in the plots (q_1 ... q_n), in Drake's
+joint order of the model (:func:`joint_names`), or named.
 """
 
 
 import copy
 import dataclasses
 import math
-from typing import List
+from typing import List, Union
 
 import numpy as np
-from pydrake.multibody.tree import SpatialInertia
+from pydrake.multibody.tree import JointIndex, SpatialInertia
 from pydrake.systems.analysis import InitializeParams
 from pydrake.systems.framework import BasicVector, Diagram, LeafSystem
 from pydrake.systems.primitives import ZeroOrderHold
@@ -67,23 +68,24 @@ class Payload:
 @dataclasses.dataclass
 class SensorDropout:
     """For ``duration`` s from ``at``, the controller's ``estimated_state``
-    holds its last value on ``joints`` (1..n; empty: all). ``mode``:
+    holds its last value on ``joints`` (numbers 1..n or joint names;
+    empty: all). ``mode``:
     ``hold`` (default), ``zero`` or ``nan``."""
 
     at: float = 0.0
     duration: float = 0.0
-    joints: List[int] = dataclasses.field(default_factory=list)
+    joints: List[Union[int, str]] = dataclasses.field(default_factory=list)
     mode: str = "hold"
 
 
 @dataclasses.dataclass
 class Derate:
-    """From ``at`` on, the effort limits of ``joints`` (1..n; empty: all)
-    are ``factor`` (0 < factor <= 1) times the rated ones."""
+    """From ``at`` on, the effort limits of ``joints`` (numbers 1..n or
+    joint names; empty: all) are ``factor`` (0 < factor <= 1) times the rated ones."""
 
     at: float = 0.0
     factor: float = 1.0
-    joints: List[int] = dataclasses.field(default_factory=list)
+    joints: List[Union[int, str]] = dataclasses.field(default_factory=list)
 
 
 @dataclasses.dataclass
@@ -147,6 +149,42 @@ def _finite(value) -> bool:
         return False
 
 
+def joint_names(plant) -> list[str]:
+    """The names of ``plant``'s joints, one per velocity, in Drake's joint
+    order of the model (the order of q, q̇, the plots' q_1 ... q_n and
+    every per-joint list of a scenario); a joint with several velocities
+    gives NAME[k]."""
+    names = [""] * plant.num_velocities()
+    for i in range(plant.num_joints()):
+        joint = plant.get_joint(JointIndex(i))
+        count = joint.num_velocities()
+        for k in range(count):
+            names[joint.velocity_start() + k] = (
+                joint.name() if count == 1 else f"{joint.name()}[{k}]")
+    return names
+
+
+def select_joint(joint, names, key: str, *, first: int) -> int:
+    """The 0-based row of ``joint``: a joint name of ``names``
+    (:func:`joint_names`), or a number counted from ``first`` (1 for events
+    and plots, 0 for a campaign's list indices). EventError names ``key``,
+    the convention and the valid names."""
+    n = len(names)
+    if isinstance(joint, str) and not joint.isdigit():
+        if joint in names:
+            return names.index(joint)
+        raise EventError(f"{key}: the robot has no joint {joint!r}; its "
+                         f"joints: {', '.join(names)} (or a number "
+                         f"{first}..{n - 1 + first})")
+    number = int(joint)
+    if not first <= number <= n - 1 + first:
+        raise EventError(
+            f"{key}: joint {number} does not exist; the robot has joints "
+            f"{first}..{n - 1 + first} (counted from {first}) or by name: "
+            f"{', '.join(names)}")
+    return number - first
+
+
 def validate_events(events, duration: float) -> None:
     """Checks what needs no plant: types, times inside the run, values, and
     that no two dropouts overlap on one joint. EventError names the event.
@@ -181,10 +219,12 @@ def validate_events(events, duration: float) -> None:
                      f"{event.duration!r}")
         if isinstance(event, (SensorDropout, Derate)):
             joints = list(event.joints)
-            if any(isinstance(j, bool) or not isinstance(j, int) or j < 1
-                   for j in joints) or len(set(joints)) != len(joints):
-                fail(f"joints must be distinct joint numbers 1..n (empty: "
-                     f"all joints); got {joints!r}")
+            if any(isinstance(j, bool) or not (
+                    (isinstance(j, int) and j >= 1)
+                    or (isinstance(j, str) and j)) for j in joints) or len(
+                        set(joints)) != len(joints):
+                fail(f"joints must be distinct joint numbers 1..n or joint "
+                     f"names (empty: all joints); got {joints!r}")
         if isinstance(event, SensorDropout):
             if event.mode not in DROPOUT_MODES:
                 fail(f"mode must be one of {', '.join(DROPOUT_MODES)}; got "
@@ -407,6 +447,8 @@ class EventSchedule:
         self._n = n
         self._plant = plant
         self._links = {}
+        self._rows = {}
+        names = joint_names(plant)
         for index, event in enumerate(self.events):
             label = event_label(index, event)
             if isinstance(event, Payload):
@@ -425,11 +467,14 @@ class EventSchedule:
                 else:
                     body = _default_link(plant, model_instance)
                 self._links[index] = body
-            joints = getattr(event, "joints", None)
-            if joints and max(joints) > n:
-                raise EventError(
-                    f"{label}: joint {max(joints)} does not exist; the robot "
-                    f"has joints 1..{n}")
+            if getattr(event, "joints", None):
+                rows = [select_joint(j, names, f"{label}: joints", first=1)
+                        for j in event.joints]
+                if len(set(rows)) != len(rows):
+                    raise EventError(
+                        f"{label}: joints {list(event.joints)} name one joint"
+                        " twice")
+                self._rows[index] = np.asarray(rows, dtype=int)
             if isinstance(event, Impact):
                 torque = np.asarray(event.torque, dtype=float).reshape(-1)
                 if torque.size not in (1, n):
@@ -438,8 +483,9 @@ class EventSchedule:
                         f"{list(event.torque)}")
 
     def _joints(self, event) -> np.ndarray:
-        return (np.arange(self._n) if not event.joints
-                else np.asarray(event.joints, dtype=int) - 1)
+        """The 0-based rows of ``event``'s joints (all when it names none)."""
+        index = next(i for i, e in enumerate(self.events) if e is event)
+        return self._rows.get(index, np.arange(self._n))
 
     @property
     def has_dropouts(self) -> bool:

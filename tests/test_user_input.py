@@ -150,3 +150,96 @@ def test_draws_on_the_command_line_overrides_the_file(monkeypatch,
     assert cli.main(["campaign", "two_link_gain_sweep", "--draws", "0",
                      "--out", str(tmp_path / "out")]) == 2
     assert "--draws must be >= 1; got 0" in capsys.readouterr().err
+
+
+# ---- joints by number or by name ------------------------------------------------
+def _named_arm(folder):
+    """The user's three-link arm (tests/user_arm.py) with named joints."""
+    from user_arm import three_link_urdf
+    path = three_link_urdf(folder)
+    text = path.read_text(encoding="utf-8")
+    for old, new in (("j1", "shoulder"), ("j2", "elbow"), ("j3", "wrist")):
+        text = text.replace(f'joint name="{old}"', f'joint name="{new}"')
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+ARM_SCENARIO = """\
+robot: {{nominal_model: {model}}}
+trajectory: !Sinusoids {{q0: [0.1, 0.2, 0.3]}}
+controllers: [{{kind: idc}}]
+duration: 0.5
+settle_time: 0.2
+log_period: 0.01
+"""
+
+
+def test_joint_names_follow_drakes_order(tmp_path):
+    from rsdac_drake import load_plant
+    from rsdac_drake.events import joint_names
+    assert joint_names(load_plant(str(_named_arm(tmp_path)))) == [
+        "shoulder", "elbow", "wrist"]
+
+
+def test_events_select_joints_by_name(tmp_path):
+    from rsdac_drake import load_plant
+    from rsdac_drake.events import EventSchedule
+    model = _named_arm(tmp_path)
+    path = tmp_path / "s.yaml"
+    path.write_text(ARM_SCENARIO.format(model=model) + (
+        "events:\n  - !Derate {at: 0.2, factor: 0.5, joints: [wrist, 1]}\n"),
+        encoding="utf-8")
+    scenario = load_scenario(path)
+    assert scenario.events[0].joints == ["wrist", 1]
+    schedule = EventSchedule(scenario.events, scenario.duration)
+    plant = load_plant(str(model))
+    from pydrake.multibody.tree import ModelInstanceIndex
+    schedule.check_plant(plant, ModelInstanceIndex(2))
+    assert list(schedule._joints(scenario.events[0])) == [2, 0]
+    # An unknown name: the valid ones and the numbering, and the file.
+    path.write_text(ARM_SCENARIO.format(model=model) + (
+        "events:\n  - !SensorDropout {at: 0.2, duration: 0.1, "
+        "joints: [wrist_3]}\n"), encoding="utf-8")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    message = str(info.value)
+    assert str(path) in message
+    assert "the robot has no joint 'wrist_3'; its joints: shoulder, elbow, " \
+        "wrist (or a number 1..3)" in message
+    path.write_text(ARM_SCENARIO.format(model=model) + (
+        "events:\n  - !SensorDropout {at: 0.2, duration: 0.1, "
+        "joints: [wrist, 3]}\n"), encoding="utf-8")
+    with pytest.raises(ScenarioError, match=r"name one joint twice"):
+        load_scenario(path)
+
+
+def _arm_campaign(tmp_path, name):
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(ARM_SCENARIO.format(model=_named_arm(tmp_path)),
+                        encoding="utf-8")
+    path = tmp_path / "c.yaml"
+    path.write_text(f"scenario: s.yaml\ndraws: 2\ndimensions:\n"
+                    f"  - {{name: \"{name}\", range: [0.0, 0.1]}}\n",
+                    encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize("name, index", [
+    ("initial_error[elbow]", "initial_error[1]"),
+    ("initial_error[2]", "initial_error[2]"),
+    ("trajectory.q0[wrist]", "trajectory.q0[2]")])
+def test_campaign_dimensions_select_joints_by_name(tmp_path, name, index):
+    campaign, scenario = load_campaign(_arm_campaign(tmp_path, name))
+    assert campaign.dimensions[0].name == index
+    assert len(scenario.initial_error or [0, 0, 0]) == 3
+
+
+@pytest.mark.parametrize("name, message", [
+    ("initial_error[wrist_3]", r"no joint 'wrist_3'; its joints: shoulder, "
+     r"elbow, wrist \(or a number 0..2\); a campaign dimension counts joints "
+     r"from 0"),
+    ("initial_error[3]", r"joint 3 does not exist; the robot has joints 0..2 "
+     r"\(counted from 0\) or by name: shoulder, elbow, wrist")])
+def test_campaign_joint_errors_say_the_convention(tmp_path, name, message):
+    with pytest.raises(CampaignError, match=message):
+        load_campaign(_arm_campaign(tmp_path, name))

@@ -33,6 +33,7 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource
 from .baselines import make_idc
 from .controller import RobustAdaptiveController
 from .events import EventSchedule
+from .finite import SIMULATOR_RULES, check_fields, check_numbers
 from .logs import check_log_mode, make_logs
 from .params import RdacParams
 from .robots import Mismatch, add_plant
@@ -291,6 +292,9 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         raise ValueError(f"log_period must be finite and > 0; got "
                          f"{log_period!r}")
     check_log_mode(log_mode)
+    check_numbers(time_step, "time_step", ">= 0")
+    if simulator_config is not None:
+        check_fields(simulator_config, SIMULATOR_RULES, "simulator_config.")
     if error_cap is not None and not (np.isfinite(error_cap)
                                       and error_cap > 0.0):
         raise ValueError(f"error_cap must be finite and > 0, or None; got "

@@ -81,3 +81,13 @@ def check_fields(obj, rules: dict, where: str = "", *, error=ValueError):
         else:
             check_numbers(value, key, rules.get((name, field), "finite"),
                           error=error)
+
+
+SIMULATOR_RULES = {
+    ("SimulatorConfig", "max_step_size"): "> 0",
+    ("SimulatorConfig", "accuracy"): "> 0",
+    ("SimulatorConfig", "start_time"): ">= 0",
+    ("SimulatorConfig", "target_realtime_rate"): ">= 0",
+}
+"""The ranges of Drake's ``SimulatorConfig`` (a scenario's ``simulator``,
+``simulate_closed_loop``'s ``simulator_config``)."""

@@ -35,7 +35,7 @@ from .events import (Derate, EventSchedule, Impact, Payload, Restart,
 from .closed_loop import (ClosedLoopLog, default_simulator_config,
                           make_controller, simulate_closed_loop)
 from .feedforward import NominalFeedforwardTable
-from .finite import check_fields
+from .finite import SIMULATOR_RULES, check_fields
 from .law import sampling_remedy_mode
 from .logs import LOG_MODES
 from .params import RdacParams
@@ -579,10 +579,7 @@ FIELD_RULES = {
     ("SlotineLiConfig", "gamma"): "> 0",
     ("SlotineLiConfig", "sigma"): ">= 0",
     ("SlotineLiConfig", "box"): ">= 0",
-    ("SimulatorConfig", "max_step_size"): "> 0",
-    ("SimulatorConfig", "accuracy"): "> 0",
-    ("SimulatorConfig", "start_time"): ">= 0",
-    ("SimulatorConfig", "target_realtime_rate"): ">= 0",
+    **SIMULATOR_RULES,
 }
 """The range of every numeric scenario field that has one, by (class,
 field); every other numeric field must be finite. A per-joint list obeys

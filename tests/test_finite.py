@@ -258,3 +258,24 @@ def test_public_api_refuses_non_finite_numbers(value):
         with pytest.raises(ValueError,
                            match=f"SinusoidalDisturbance.{name}' must be"):
             SinusoidalDisturbance(**args)
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf, -1.0])
+def test_simulate_closed_loop_checks_its_numbers_before_drake(tmp_path,
+                                                              value):
+    from user_arm import three_link_urdf
+
+    from rsdac_drake import (PdGravityController, SinusoidalTrajectory,
+                             load_plant, simulate_closed_loop)
+    url = str(three_link_urdf(tmp_path))
+    controller = PdGravityController(load_plant(url), [10.0] * 3, [1.0] * 3)
+    trajectory = SinusoidalTrajectory([0.0] * 3, [0.1] * 3, [0.5] * 3)
+    with pytest.raises(ValueError, match=r"'simulator_config.accuracy' must "
+                       r"be a finite number > 0"):
+        simulate_closed_loop(url, controller, trajectory, duration=0.1,
+                             simulator_config=SimulatorConfig(
+                                 accuracy=value))
+    with pytest.raises(ValueError, match=r"'time_step' must be a finite "
+                       r"number >= 0"):
+        simulate_closed_loop(url, controller, trajectory, duration=0.1,
+                             time_step=value)

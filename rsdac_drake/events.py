@@ -481,6 +481,20 @@ class EventSchedule:
                     raise EventError(
                         f"{label}: torque needs 1 or {n} values (N m); got "
                         f"{list(event.torque)}")
+        # Dropouts on one joint named two ways (a number and a name).
+        dropouts = [(i, e) for i, e in enumerate(self.events)
+                    if isinstance(e, SensorDropout)]
+        for k, (i, event) in enumerate(dropouts):
+            for j, other in dropouts[:k]:
+                shared = set(self._rows.get(i, range(n))) & set(
+                    self._rows.get(j, range(n)))
+                if shared and event.at < other.at + other.duration and (
+                        other.at < event.at + event.duration):
+                    raise EventError(
+                        f"{event_label(i, event)}: overlaps "
+                        f"{event_label(j, other)} on joint(s) "
+                        f"{_joints_text(sorted(r + 1 for r in shared))}; "
+                        "one joint's sensor drops out once at a time")
 
     def _joints(self, event) -> np.ndarray:
         """The 0-based rows of ``event``'s joints (all when it names none)."""

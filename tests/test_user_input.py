@@ -211,6 +211,14 @@ def test_events_select_joints_by_name(tmp_path):
         "joints: [wrist, 3]}\n"), encoding="utf-8")
     with pytest.raises(ScenarioError, match=r"name one joint twice"):
         load_scenario(path)
+    # One joint by number and by name in two overlapping dropouts.
+    path.write_text(ARM_SCENARIO.format(model=model) + (
+        "events:\n  - !SensorDropout {at: 0.2, duration: 0.1, joints: [3]}\n"
+        "  - !SensorDropout {at: 0.25, duration: 0.1, joints: [wrist]}\n"),
+        encoding="utf-8")
+    with pytest.raises(ScenarioError, match=r"events\[1\] .*overlaps "
+                       r"events\[0\] .* on joint\(s\) 3"):
+        load_scenario(path)
 
 
 def _arm_campaign(tmp_path, name):

@@ -97,7 +97,8 @@ BAD = [
     ("dimensions:\n  - {name: 'robot.mismatch.mass_scale[link9]', "
      "range: [0.7, 1.3]}", "one link name of the true model"),
     ("dimensions:\n  - {name: 'uncertainty.friction.viscous[2]', "
-     "range: [0.0, 1.0]}", "index 2 is out of range"),
+     "range: [0.0, 1.0]}", "joint 2 does not exist; the robot has joints "
+     "0..1 (counted from 0) or by name: joint1, joint2"),
     ("dimensions:\n  - {name: robot.mismatch.com_offset, range: [0.0, 1.0]}",
      "is a 3-vector: name an axis"),
     ("dimensions:\n  - {name: gains.mu, range: [-1.0, 2.0]}",

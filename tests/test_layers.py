@@ -8,6 +8,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "rsdac_drake"
 FLOORS = {
     "params": 1, "law": 1, "dynamics": 1, "trajectories": 1,
     "uncertainty": 1, "robots": 1, "metrics": 1, "robust_term": 1,
+    "finite": 1,
     "controller": 2, "feedforward": 2, "baselines": 2, "sampling": 2,
     "certificate": 2, "events": 2, "sampling_check": 2, "regressor": 1,
     "slotine_li": 2, "logs": 2,

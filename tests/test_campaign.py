@@ -37,6 +37,7 @@ dimensions:
   - {name: gains.xi_alpha, choices: [0.05, 0.1]}
 controllers: [rdac, idc]
 duration: 0.3
+settle_time: 0.1
 """
 
 
@@ -93,18 +94,21 @@ BAD = [
     ("dimensions:\n  - {name: 'robot.mismatch.mass_scale[link9]', "
      "range: [0.7, 1.3]}", "one link name of the true model"),
     ("dimensions:\n  - {name: 'uncertainty.friction.viscous[2]', "
-     "range: [0.0, 1.0]}", "index 2 is out of range"),
+     "range: [0.0, 1.0]}", "joint 2 does not exist; the robot has joints "
+     "0..1 (counted from 0) or by name: joint1, joint2"),
     ("dimensions:\n  - {name: robot.mismatch.com_offset, range: [0.0, 1.0]}",
      "is a 3-vector: name an axis"),
     ("dimensions:\n  - {name: gains.mu, range: [-1.0, 2.0]}",
-     "the value -1 is not valid for the scenario: RdacParams.mu"),
+     "the value -1 is not valid for the scenario: 'gains.mu' must be a "
+     "finite number > 0"),
     ("dimensions:\n  - {name: gains.mu}", "give either 'range"),
     ("dimensions:\n  - {name: gains.mu, rnage: [1.0, 2.0]}",
      "unknown key 'dimensions[0].rnage' (Dimension)"),
     ("controllers: [rdac, pd]", "'controllers' names pd, not in the base"),
     ("scenario: nowhere_scenario", "no scenario named 'nowhere_scenario'"),
     ("drwas: 3", "unknown key 'drwas' (Campaign)"),
-    ("log_period: -0.01", "'log_period' must be >= 0"),
+    ("log_period: -0.01",
+     "'log_period' must be a finite number >= 0; got -0.01"),
     ("dimensions:\n  - {name: simulator.acuracy, range: [1e-5, 1e-3]}",
      "'simulator.acuracy' is not a key of SimulatorConfig; valid keys: "
      "integration_scheme, max_step_size, accuracy"),

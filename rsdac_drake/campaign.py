@@ -486,7 +486,8 @@ def table_columns(campaign: Campaign) -> list[str]:
             + [k for k in METRIC_KEYS if k != "diverged"]
             + ["certificate_verdict", "certificate_holds",
                "certificate_max_ratio",
-               "certificate_e_ball", "steps", "simulated_time", "wall_time",
+               "certificate_e_ball", "steps", "integrator", "simulated_time",
+               "wall_time",
                "task_time", "cpu_time", "worker_pid", "error"])
 
 
@@ -502,7 +503,7 @@ def make_table(campaign: Campaign, rows: list[dict], order: list[str]):
     frame = frame.sort_values(["draw", "_rank"], kind="stable").drop(
         columns="_rank").reset_index(drop=True)
     text = ("controller", "status", "reason", "error",
-            "certificate_verdict")
+            "certificate_verdict", "integrator")
     for column in columns:
         if column in text:
             frame[column] = frame[column].fillna("").astype(str)

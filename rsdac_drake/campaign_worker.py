@@ -32,6 +32,7 @@ from __future__ import annotations
 import collections
 import copy
 import hashlib
+import math
 import os
 import time
 import traceback
@@ -40,13 +41,15 @@ import numpy as np
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.tree import ModelInstanceIndex, SpatialInertia, \
     UnitInertia
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource
 
 from .certificate import certify_run
 from .closed_loop import (ClosedLoopLog, logged_ports,
                           step_counting_monitor, uncertainty_in_loop)
+from .integrator_choice import (apply_simulator_config, inertia_ratio,
+                               is_auto, predicted_rate)
 from .logs import make_logs
 from .metrics import METRIC_KEYS, all_metrics
 from .robots import Mismatch, add_plant, load_plant, load_true_plant
@@ -336,6 +339,8 @@ class ReusableLoop:
         self.logs = make_logs(builder, logged, scenario.log_period,
                               plant=plant, log_mode=scenario.log_mode)
         self.diagram = builder.Build()
+        self.controller = controller
+        self.uncertainty = uncertainty
 
     def run(self, draw: TrueRobotDraw, time_limit: float) -> dict:
         """Simulates one draw on a fresh context; returns its row fields."""
@@ -343,13 +348,22 @@ class ReusableLoop:
         diagram, plant = self.diagram, self.plant
         context = diagram.CreateDefaultContext()
         simulator = Simulator(diagram, context)
-        ApplySimulatorConfig(scenario.simulator, simulator)
         plant_context = plant.GetMyMutableContextFromRoot(context)
         draw.apply(plant, plant_context, self.model_instance)
         q_d0, v_d0, _ = self.trajectory.eval(0.0)
         e0 = draw.initial_error_of(scenario, n)
         plant.SetPositions(plant_context, q_d0 + e0)
         plant.SetVelocities(plant_context, v_d0)
+        # This draw's robot decides the loop's rates (auto).
+        auto = is_auto(scenario.simulator)
+        integrator = apply_simulator_config(
+            scenario.simulator, simulator,
+            robust=(predicted_rate(self.controller, self.trajectory,
+                                   scenario.duration, plant, plant_context,
+                                   self.uncertainty)
+                    if auto else math.nan),
+            scale=(inertia_ratio(plant, plant_context, self.trajectory,
+                                 scenario.duration) if auto else 1.0))
 
         status = {"status": "ok", "reason": ""}
         cap = scenario.error_cap
@@ -416,6 +430,7 @@ class ReusableLoop:
         row = {"status": status["status"], "reason": status["reason"],
                "wall_time": wall,
                "steps": int(simulator.get_num_steps_taken()),
+               "integrator": integrator.scheme,
                "simulated_time": float(t[-1]) if t.size else 0.0}
         log = ClosedLoopLog(
             name=self.config.label, t=t, q=x[:, :n], v=x[:, n:],
@@ -425,7 +440,8 @@ class ReusableLoop:
                          if self.certify else {}),
             wall_time=wall, num_steps=row["steps"],
             diverged=status["status"] == "diverged",
-            divergence_reason=status["reason"], log_mode=logs.mode)
+            divergence_reason=status["reason"], log_mode=logs.mode,
+            integrator=integrator)
         row.update(_metrics(log, scenario, self.limits))
         if row["diverged"] and row["status"] == "ok":
             row["status"] = "diverged"

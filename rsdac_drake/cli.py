@@ -30,7 +30,7 @@ from .plots import (parameter_relative_error, plot_adaptive_gains,
                     plot_tracking_errors)
 from .regressor import InertialParameterRegressor
 from .results import (certificate_summary, check_output_folder,
-                      markdown_table, write_results)
+                      integrator_lines, markdown_table, write_results)
 from .robots import load_plant, load_true_plant
 from .scenarios import (ScenarioError, list_scenarios, load_scenario,
                         model_location, run_scenario)
@@ -142,6 +142,8 @@ def collect_metrics(name, scenario, logs, certificates, limits,
             "wall_time": log.wall_time,
             "num_steps": log.num_steps,
             "simulated_time": float(log.t[-1]),
+            "integrator": (None if log.integrator is None
+                           else log.integrator.as_dict()),
         }
         if log.events:
             entry["fault"] = log.fault
@@ -302,6 +304,7 @@ def _run(args, compare: bool) -> int:
                            theta),
                   force=args.force)
     print(markdown_table(metrics))
+    print(integrator_lines(metrics))
     for label, entry in metrics["controllers"].items():
         if entry["diverged"]:
             print(f"{label} diverged: {entry['divergence_reason']}")

@@ -24,8 +24,7 @@ from typing import Callable
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
-from pydrake.systems.analysis import (ApplySimulatorConfig, Simulator,
-                                      SimulatorConfig)
+from pydrake.systems.analysis import Simulator, SimulatorConfig
 from pydrake.geometry import MeshcatVisualizer
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import Adder, ConstantVectorSource
@@ -33,6 +32,9 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource
 from .baselines import make_idc
 from .controller import RobustAdaptiveController
 from .events import EventSchedule
+from .integrator_choice import (AUTO, IntegratorChoice,
+                               apply_simulator_config, inertia_ratio,
+                               predicted_rate)
 from .logs import check_log_mode, make_logs
 from .params import RdacParams
 from .robots import Mismatch, add_plant
@@ -115,12 +117,15 @@ def logged_ports(state, source, torque, uncertainty) -> dict:
 
 
 def default_simulator_config() -> SimulatorConfig:
-    """Error-controlled RK3 at accuracy 1e-4, max step 10 ms.
+    """Error-controlled integration at accuracy 1e-4, max step 10 ms, the
+    scheme chosen from the loop's stiffness (``auto``: RK3 where the loop
+    is not stiff, Radau3 where it is; :mod:`rsdac_drake.integrator_choice`,
+    docs/performance.md "Stiff loops").
 
     docs/performance.md shows the tracking metrics of the demo set-ups are
     the same to 4 significant digits at accuracy 1e-5, at about half the
     cost."""
-    return SimulatorConfig(integration_scheme="runge_kutta3", accuracy=1e-4,
+    return SimulatorConfig(integration_scheme=AUTO, accuracy=1e-4,
                            max_step_size=0.01)
 
 
@@ -180,6 +185,8 @@ class ClosedLoopLog:
     times, every 1024 steps and after the run, which took ``log_cpu_time``
     of the ``cpu_time``; ``periodic``: Drake's periodic loggers, whose cost
     is inside the run, ``log_cpu_time`` 0; :mod:`rsdac_drake.logs`).
+    ``integrator`` says which integration scheme ran and why
+    (:class:`~rsdac_drake.integrator_choice.IntegratorChoice`).
     """
 
     name: str
@@ -202,6 +209,7 @@ class ClosedLoopLog:
     fault: str = ""
     log_mode: str = "periodic"
     log_cpu_time: float = 0.0
+    integrator: IntegratorChoice | None = None
 
     @property
     def e(self) -> np.ndarray:
@@ -244,7 +252,11 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         initial_error: e(0) = q(0) - q_d(0); ė(0) = 0. Default zero.
         time_step: 0 for a continuous plant, > 0 for a discrete one.
         simulator_config: integrator settings; default
-            :func:`default_simulator_config`.
+            :func:`default_simulator_config`. ``integration_scheme:
+            auto`` chooses the scheme from the loop's stiffness at the
+            initial state and, for the continuous RDAC law, at the bounds
+            the run can reach (:mod:`rsdac_drake.integrator_choice`); a
+            named scheme is used as named.
         log_period: sampling period of the logs (s).
         log_mode: ``auto`` (default): where every state of the diagram is
             continuous and there are no ``events``, the logs are
@@ -370,8 +382,6 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
     diagram = builder.Build()
 
     simulator = Simulator(diagram)
-    ApplySimulatorConfig(simulator_config or default_simulator_config(),
-                         simulator)
     context = simulator.get_mutable_context()
     plant_context = plant.GetMyMutableContextFromRoot(context)
     if mismatch is not None:
@@ -387,6 +397,15 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
     q0 = q_d0 + e0
     plant.SetPositions(plant_context, q0)
     plant.SetVelocities(plant_context, v_d0)
+    config = simulator_config or default_simulator_config()
+    auto = config.integration_scheme == AUTO
+    integrator = apply_simulator_config(
+        config, simulator,
+        robust=(predicted_rate(controller, trajectory, duration, plant,
+                               plant_context, uncertainty) if auto
+                else math.nan),
+        scale=(inertia_ratio(plant, plant_context, trajectory, duration)
+               if auto else 1.0))
 
     status = {"diverged": False, "reason": "", "fault": ""}
     source_port = source.GetOutputPort("desired_state")
@@ -469,6 +488,7 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
                             f"t = {logs.error_time:.6g} s)")
     wall_time = _time.perf_counter() - start
     cpu_time = _time.process_time() - cpu_start
+    integrator.record_statistics(simulator.get_integrator())
     if visualizer is not None and record_meshcat:
         visualizer.StopRecording()
         visualizer.PublishRecording()
@@ -488,4 +508,5 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
                 0 if schedule is None else schedule.evaluations_before)),
         diverged=status["diverged"], divergence_reason=status["reason"],
         events=list(events or []), fault=status["fault"],
-        log_mode=logs.mode, log_cpu_time=logs.cpu_time)
+        log_mode=logs.mode, log_cpu_time=logs.cpu_time,
+        integrator=integrator)

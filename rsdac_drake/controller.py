@@ -562,6 +562,16 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
         return self._n
 
     @property
+    def nominal_plant(self) -> MultibodyPlant:
+        """The nominal model the law computes with."""
+        return self._plant
+
+    @property
+    def use_robust_term(self) -> bool:
+        """False for the "nominal only" baseline (T^r ≡ 0)."""
+        return self._leaf._use_robust_term
+
+    @property
     def sample_period(self) -> float | None:
         """The sampling period h, or None for the continuous law."""
         return self._sample_period

@@ -195,6 +195,18 @@ def markdown_table(metrics: dict) -> str:
                          summary_rows(metrics))
 
 
+def integrator_lines(metrics: dict) -> str:
+    """Which integration scheme each controller's run used and why
+    (metrics.json's ``integrator``), one line per controller."""
+    lines = []
+    for label, entry in metrics["controllers"].items():
+        choice = entry.get("integrator")
+        if choice:
+            lines.append(f"{label}: integrator {choice['scheme']} "
+                         f"({choice['reason']})")
+    return "\n".join(lines)
+
+
 def write_results(out, scenario, logs: dict, metrics: dict, figures,
                   *, force: bool = False) -> Path:
     """Writes the results folder atomically.
@@ -227,10 +239,13 @@ def write_results(out, scenario, logs: dict, metrics: dict, figures,
             encoding="utf-8")
         table = markdown_table(metrics)
         events = events_markdown(metrics)
+        integrators = "\n".join(
+            f"- {line}" for line in integrator_lines(metrics).splitlines())
         (staging / "summary.md").write_text(
             f"# {metrics['scenario']}\n\n{metrics['description']}\n\n"
-            f"{table}\n" + (f"\n{events}\n" if events else ""),
-            encoding="utf-8")
+            f"{table}\n" + (f"\n{events}\n" if events else "")
+            + (f"\nIntegrators:\n\n{integrators}\n" if integrators
+               else ""), encoding="utf-8")
         with open(staging / "summary.csv", "w", newline="",
                   encoding="utf-8") as f:
             writer = csv.writer(f)

@@ -40,7 +40,9 @@ from .params import RdacParams
 from .robots import (Mismatch, ModelNotFoundError, load_plant,
                      load_true_plant, models_path, resolve_model)
 from .sampling import sample_and_hold
-from .sampling_check import check_sampling, check_stiffness
+from .integrator_choice import design_note, is_auto
+from .sampling_check import (PD_RATE_LIMIT, check_sampling,
+                             check_stiffness)
 from .slotine_li import DesiredRegressorTable, SlotineLiGains
 from .trajectories import (MinimumJerkTrajectory, SinusoidalTrajectory,
                            TabulatedTrajectory)
@@ -783,6 +785,9 @@ def design_warnings(scenario: Scenario, controllers=None) -> list[str]:
                 sampling_remedy=config.sampling_remedy, **common)
         else:
             result = check_stiffness(nominal, params, trajectory, **common)
+            if result.warning and is_auto(scenario.simulator):
+                result.warning += "; " + design_note(
+                    result.stiffness, result.pd_rate > PD_RATE_LIMIT)
         if result.warning:
             messages.append(f"{config.label}: {result.warning}")
     return messages

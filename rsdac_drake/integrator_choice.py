@@ -1,0 +1,276 @@
+"""``integration_scheme: auto``: the integrator chosen from the loop's
+stiffness (docs/performance.md, "Stiff loops").
+
+An explicit Runge-Kutta scheme is stable only while h |λ| stays inside its
+stability region (RK3: h |λ| ≤ 2.51 on the negative real axis), so on a
+stiff loop its error control is not what sets the step: the fastest mode
+does, at any accuracy. An implicit scheme (Drake's Radau3, with its
+finite-difference Jacobian, which works with Python systems) is stable at
+any step and pays a Newton solve per step instead. ``auto`` takes, before
+the run:
+
+- the closed loop's fastest rate, the spectral radius of the
+  finite-difference Jacobian of the whole diagram's continuous dynamics at
+  its initial state (the plant's own modes and whatever controller is in
+  the loop: RDAC's PD part k_a / m, IDC's and PD+G's gains, a sliding-mode
+  layer, Slotine-Li's), :func:`loop_rate`, scaled to the smallest inertia
+  along the trajectory (:func:`inertia_ratio`: a gain over the inertia is
+  fastest where the inertia is smallest);
+- for the continuous RDAC law, the rate its robust term reaches near
+  e_s = 0 once the bounds have adapted, (k_a + Φ̂²/ξ_min) / λ_min(M₀) at
+  the bounds' σ-leakage level along the trajectory
+  (:func:`~rsdac_drake.sampling_check.check_stiffness`), since Φ̂ grows
+  during the run and the initial Jacobian does not see it,
+  :func:`predicted_rate`;
+
+and runs RK3 unless one of them says the loop is stiff
+(:data:`LOOP_RATE_LIMIT`, :data:`ROBUST_RATE_LIMIT`), Radau3 where it is,
+at the configured accuracy and maximum step. The discontinuous law (ξ = 0)
+stays on RK3: on its switching surface an implicit scheme's Newton
+iterations fail step after step, and it runs slower than RK3 (measured in
+docs/performance.md); only the sampled law has a bounded cost per
+simulated second there. A scheme named by the user is
+used as named. :class:`IntegratorChoice` records which scheme ran and why.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, SimulatorConfig
+
+AUTO = "auto"
+"""The ``integration_scheme`` that lets :func:`apply_simulator_config`
+choose."""
+
+EXPLICIT = "runge_kutta3"
+"""What ``auto`` runs where the loop is not stiff (today's default)."""
+
+IMPLICIT = "radau3"
+"""What ``auto`` runs where the loop is stiff. Implicit Euler takes about
+as long on the stiff arm of docs/performance.md but its first-order
+solution is 1 to 2 % off the accurate RMS error at accuracy 1e-3 where
+Radau3's is within 0.1 %."""
+
+RK3_STABILITY = 2.51
+"""h |λ| at the edge of RK3's stability region on the negative real axis."""
+
+LOOP_RATE_LIMIT = 5.0e3
+"""(1/s) The closed loop's fastest rate at its initial state above which
+``auto`` runs :data:`IMPLICIT`: RK3 would need more than 2,000 steps per
+simulated second for stability alone, wherever the run goes (the rate of
+a PD gain acts everywhere). The same number as
+:data:`~rsdac_drake.sampling_check.PD_RATE_LIMIT`."""
+
+ROBUST_RATE_LIMIT = 1.0e6
+"""(1/s) The continuous RDAC law's predicted stiffness (k_a + Φ̂²/ξ_min) /
+λ_min(M₀) above which ``auto`` runs :data:`IMPLICIT`. The robust term's
+rate acts only inside the boundary layer, so RK3's step count grows with
+it more slowly than the rate itself (measured: about rate / 50 steps per
+second); docs/performance.md "Stiff loops" has the measurements that put
+the limit here."""
+
+
+def is_auto(config: SimulatorConfig | None) -> bool:
+    """True if ``config`` asks for the automatic choice."""
+    return config is not None and config.integration_scheme == AUTO
+
+
+@dataclasses.dataclass
+class IntegratorChoice:
+    """Which integration scheme a run used and why.
+
+    ``requested`` is the configured ``integration_scheme`` (``auto`` or a
+    name), ``scheme`` the one that ran; ``loop_rate`` and ``predicted_rate``
+    (1/s, NaN where not computed) the numbers ``auto`` read;
+    ``statistics`` the integrator's work counts of the run."""
+
+    scheme: str
+    requested: str
+    reason: str
+    accuracy: float
+    max_step_size: float
+    loop_rate: float = math.nan
+    predicted_rate: float = math.nan
+    statistics: dict = dataclasses.field(default_factory=dict)
+
+    def record_statistics(self, integrator) -> None:
+        """Keeps the integrator's work counts after the run (for an
+        implicit scheme: Jacobian evaluations and the derivative
+        evaluations they took, Newton iterations, matrix factorizations;
+        docs/performance.md "Stiff loops")."""
+        summary = getattr(integrator, "GetStatisticsSummary", None)
+        if summary is None:
+            return
+        self.statistics = {
+            name.removeprefix("integrator_"): value
+            for name, value in summary()
+            if name.startswith("integrator_num_") and "error_estimator"
+            not in name and "integrator_integrator" not in name}
+
+    def as_dict(self) -> dict:
+        """The choice as plain values (metrics.json's ``integrator``)."""
+        return {key: (None if isinstance(value, float)
+                      and not math.isfinite(value) else value)
+                for key, value in dataclasses.asdict(self).items()}
+
+    def summary(self) -> str:
+        """One line: the scheme and why."""
+        return f"{self.scheme} ({self.reason})"
+
+
+def loop_rate(diagram, context) -> float:
+    """The spectral radius (1/s) of the forward-difference Jacobian of
+    ``diagram``'s continuous dynamics at ``context`` (not changed): the
+    closed loop's fastest mode there. 0 without continuous state."""
+    x0 = context.get_continuous_state_vector().CopyToVector()
+    if x0.size == 0:
+        return 0.0
+    scratch = context.Clone()
+    f0 = diagram.EvalTimeDerivatives(scratch).CopyToVector()
+    jacobian = np.empty((x0.size, x0.size))
+    for i in range(x0.size):
+        x = x0.copy()
+        dx = 1e-7 * max(1.0, abs(x0[i]))
+        x[i] += dx
+        scratch.SetContinuousState(x)
+        jacobian[:, i] = (diagram.EvalTimeDerivatives(scratch)
+                          .CopyToVector() - f0) / dx
+    if not np.all(np.isfinite(jacobian)):
+        return math.inf
+    return float(np.max(np.abs(np.linalg.eigvals(jacobian))))
+
+
+def inertia_ratio(plant, plant_context, trajectory, duration: float,
+                  num_points: int = 50) -> float:
+    """λ_min(M(q(0))) / min_t λ_min(M(q_d(t))) of ``plant`` (at
+    ``plant_context``'s parameters; its positions are restored) over
+    [0, ``duration``]: how much faster than at the start a gain over the
+    inertia (a PD part, a baseline's gains) gets along the trajectory,
+    ≥ 1."""
+    q0 = plant.GetPositions(plant_context).copy()
+
+    def smallest(q):
+        plant.SetPositions(plant_context, q)
+        return float(np.linalg.eigvalsh(
+            plant.CalcMassMatrix(plant_context))[0])
+
+    try:
+        start = smallest(q0)
+        along = min(smallest(np.asarray(trajectory.eval(float(t))[0],
+                                        float))
+                    for t in np.linspace(0.0, duration, num_points))
+    finally:
+        plant.SetPositions(plant_context, q0)
+    return max(1.0, start / along) if along > 0.0 else math.inf
+
+
+def predicted_rate(controller, trajectory, duration: float, plant=None,
+                   plant_context=None, uncertainty=None) -> float:
+    """The continuous RDAC law's stiffness at the bounds its run can reach
+    (:func:`~rsdac_drake.sampling_check.check_stiffness`, with the true
+    ``plant`` at ``plant_context`` and the T_u block ``uncertainty`` where
+    given, as the scenario's design check; the context's state is
+    restored); inf for ξ_min = 0, the discontinuous law; NaN for any other
+    controller, whose rates :func:`loop_rate` sees."""
+    from .controller import RobustAdaptiveController
+    from .sampling_check import check_stiffness
+    if not (isinstance(controller, RobustAdaptiveController)
+            and controller.sample_period is None
+            and controller.use_robust_term):
+        return math.nan
+    if plant is None:
+        return float(check_stiffness(controller.nominal_plant,
+                                     controller.params, trajectory,
+                                     duration=duration).stiffness)
+    x = plant.GetPositionsAndVelocities(plant_context).copy()
+    try:
+        return float(check_stiffness(
+            controller.nominal_plant, controller.params, trajectory,
+            duration=duration, true_plant=plant, true_context=plant_context,
+            uncertainty=uncertainty).stiffness)
+    finally:
+        plant.SetPositionsAndVelocities(plant_context, x)
+
+
+def design_note(stiffness: float, pd_part: bool = False) -> str:
+    """What ``auto`` does about a stiffness the design check warns of
+    (:func:`~rsdac_drake.sampling_check.check_stiffness`'s ``stiffness``;
+    ``pd_part``: the warning is the PD part's), for the warning's text."""
+    if pd_part:
+        return (f"integration_scheme auto runs {IMPLICIT} (implicit) where "
+                f"the closed loop's own fastest rate exceeds "
+                f"{LOOP_RATE_LIMIT:.3g} 1/s; the run's output names the "
+                "scheme it used")
+    if math.isinf(stiffness):
+        return (f"integration_scheme auto keeps {EXPLICIT}: implicit "
+                "schemes are slower on the discontinuous law")
+    if stiffness > ROBUST_RATE_LIMIT:
+        return (f"integration_scheme auto integrates this loop with "
+                f"{IMPLICIT} (implicit), which is not held to tiny steps")
+    return (f"integration_scheme auto keeps {EXPLICIT} (the stiffness is "
+            f"under its implicit limit {ROBUST_RATE_LIMIT:.3g} 1/s, where "
+            f"RK3 is measured faster); simulator: {{integration_scheme: "
+            f"{IMPLICIT}}} forces the implicit scheme")
+
+
+def choose(config: SimulatorConfig, rate: float,
+           robust: float = math.nan) -> IntegratorChoice:
+    """The scheme ``auto`` picks for a loop whose fastest rate at its start
+    is ``rate`` and whose continuous RDAC law is predicted to reach
+    ``robust`` (NaN: no such law). ``config`` gives the accuracy and the
+    maximum step."""
+    common = dict(requested=config.integration_scheme,
+                  accuracy=config.accuracy,
+                  max_step_size=config.max_step_size, loop_rate=rate,
+                  predicted_rate=robust)
+    if rate == 0.0 and math.isnan(robust):
+        return IntegratorChoice(EXPLICIT, reason="auto: no continuous "
+                                "state to integrate stiffly", **common)
+    if math.isinf(robust):
+        return IntegratorChoice(EXPLICIT, reason=(
+            "auto: ξ = 0, the discontinuous law: an implicit scheme's "
+            "Newton iterations fail on its switching surface (slower than "
+            "RK3, measured); run it sampled for a bounded cost per "
+            "simulated second"), **common)
+    if rate > LOOP_RATE_LIMIT:
+        return IntegratorChoice(IMPLICIT, reason=(
+            f"auto: stiff, the loop's fastest rate {rate:.3g} 1/s exceeds "
+            f"{LOOP_RATE_LIMIT:.3g}; RK3 would need steps under "
+            f"{RK3_STABILITY / rate * 1e3:.2g} ms"), **common)
+    if robust > ROBUST_RATE_LIMIT:
+        return IntegratorChoice(IMPLICIT, reason=(
+            f"auto: stiff, the robust term's predicted rate {robust:.3g} "
+            f"1/s exceeds {ROBUST_RATE_LIMIT:.3g}"), **common)
+    what = f"the loop's fastest rate {rate:.3g} 1/s" + (
+        "" if math.isnan(robust) else
+        f", the robust term's predicted {robust:.3g} 1/s")
+    return IntegratorChoice(EXPLICIT, reason=f"auto: not stiff ({what})",
+                            **common)
+
+
+def apply_simulator_config(config: SimulatorConfig, simulator, *,
+                           robust: float = math.nan,
+                           scale: float = 1.0) -> IntegratorChoice:
+    """Drake's ``ApplySimulatorConfig`` with ``auto`` resolved: for a named
+    scheme, exactly that; for ``auto``, :func:`choose` from
+    :func:`loop_rate` at the simulator's context as it is now (set the
+    initial state first) times ``scale`` (:func:`inertia_ratio`) and the
+    predicted ``robust`` rate (:func:`predicted_rate`). Returns the
+    choice."""
+    if not is_auto(config):
+        ApplySimulatorConfig(config, simulator)
+        return IntegratorChoice(
+            config.integration_scheme, requested=config.integration_scheme,
+            reason="named in the simulator configuration",
+            accuracy=config.accuracy, max_step_size=config.max_step_size)
+    system = simulator.get_system()
+    choice = choose(config, scale * loop_rate(system, simulator.get_context()),
+                    robust)
+    resolved = copy.copy(config)
+    resolved.integration_scheme = choice.scheme
+    ApplySimulatorConfig(resolved, simulator)
+    return choice

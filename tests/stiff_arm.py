@@ -1,0 +1,96 @@
+"""An unseen four-joint arm written as a new user would: uniform rods, no
+reflected rotor inertia, a light wrist (the last link's inertia about its
+joint is 0.004 kg m²), so the continuous closed loop is stiff. The true
+arm carries a 1 kg tool at the wrist's end that the model does not know,
+and its links are heavier. No shipped robot or scenario uses it; the
+integrator-choice tests and scripts/benchmark.py's "stiff loops" table run
+on it.
+
+Planar, vertical (x-z plane, joint axes (0, -1, 0), gravity -z).
+"""
+
+from pathlib import Path
+
+MASSES = (3.0, 2.0, 1.0, 0.3)
+LENGTHS = (0.5, 0.4, 0.3, 0.2)
+TRUE_SCALES = (1.2, 1.3, 1.5, 1.6)
+TOOL_MASS = 1.0          # kg, at the wrist's end, in the true arm only
+DAMPING = 0.1            # N m s/rad, true arm only
+
+
+def _link(i: int, mass: float, length: float, tool: float = 0.0) -> str:
+    # A uniform rod (centre at length / 2) plus a point mass ``tool`` at its
+    # end, as one body: the combined centre of mass and inertia about it.
+    total = mass + tool
+    com = (mass * length / 2 + tool * length) / total
+    izz = (mass * length ** 2 / 12 + mass * (length / 2 - com) ** 2
+           + tool * (length - com) ** 2)
+    return f"""
+  <link name="link{i}">
+    <inertial>
+      <origin xyz="{com} 0 0"/>
+      <mass value="{total}"/>
+      <inertia ixx="{1e-4 * total}" ixy="0" ixz="0" iyy="{izz}" iyz="0"
+               izz="{izz}"/>
+    </inertial>
+  </link>"""
+
+
+def _joint(i: int, parent: str, offset: float, damping: float) -> str:
+    return f"""
+  <joint name="joint{i}" type="revolute">
+    <parent link="{parent}"/>
+    <child link="link{i}"/>
+    <origin xyz="{offset} 0 0"/>
+    <axis xyz="0 -1 0"/>
+    <limit effort="500" velocity="20"/>
+    <dynamics damping="{damping}"/>
+  </joint>
+  <transmission type="SimpleTransmission" name="t{i}">
+    <actuator name="motor{i}"/>
+    <joint name="joint{i}"/>
+    <mechanicalReduction>1</mechanicalReduction>
+  </transmission>"""
+
+
+def stiff_arm_urdf(name: str, scales=(1.0,) * 4, damping: float = 0.0,
+                   tool: float = 0.0) -> str:
+    """The arm's URDF text; ``scales`` multiply each link's mass and
+    inertia, ``tool`` (kg) is a point mass at the last link's end."""
+    body = ['<?xml version="1.0"?>', f'<robot name="{name}">',
+            '  <link name="base"/>',
+            '  <joint name="weld" type="fixed"><parent link="world"/>'
+            '<child link="base"/></joint>']
+    parent, offset = "base", 0.0
+    for i, (mass, length, k) in enumerate(zip(MASSES, LENGTHS, scales),
+                                          start=1):
+        body.append(_link(i, k * mass, length,
+                          tool if i == len(MASSES) else 0.0))
+        body.append(_joint(i, parent, offset, damping))
+        parent, offset = f"link{i}", length
+    body.append("</robot>")
+    return "\n".join(body)
+
+
+def write_stiff_arm(folder):
+    """Writes stiff4_nominal.urdf and stiff4_true.urdf into ``folder``;
+    returns their file:// URLs (nominal, true)."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    urls = []
+    for name, text in (
+            ("stiff4_nominal", stiff_arm_urdf("stiff4_nominal")),
+            ("stiff4_true", stiff_arm_urdf("stiff4_true", TRUE_SCALES,
+                                           DAMPING, TOOL_MASS))):
+        path = folder / f"{name}.urdf"
+        path.write_text(text)
+        urls.append(path.resolve().as_uri())
+    return tuple(urls)
+
+
+def stiff_arm_trajectory():
+    """Sinusoids on every joint (a SinusoidalTrajectory)."""
+    from rsdac_drake.trajectories import SinusoidalTrajectory
+    return SinusoidalTrajectory(q0=[0.2, 0.4, -0.3, 0.2],
+                                amplitude=[0.4, 0.4, 0.5, 0.6],
+                                frequency=[0.25, 0.3, 0.4, 0.5])

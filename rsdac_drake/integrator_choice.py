@@ -26,7 +26,7 @@ the run:
 and runs RK3 unless one of them says the loop is stiff
 (:data:`LOOP_RATE_LIMIT`, :data:`ROBUST_RATE_LIMIT`), Radau3 where it is,
 at the configured accuracy and maximum step. The discontinuous law (ξ = 0)
-stays on RK3: on its switching surface an implicit scheme's Newton
+and ξ → 0 (β > 0) stay on RK3: on its switching surface an implicit scheme's Newton
 iterations fail step after step, and it runs slower than RK3 (measured in
 docs/performance.md); only the sampled law has a bounded cost per
 simulated second there. A scheme named by the user is
@@ -40,7 +40,8 @@ import dataclasses
 import math
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, SimulatorConfig
+from pydrake.systems.analysis import (ApplySimulatorConfig,
+                                      GetIntegrationSchemes, SimulatorConfig)
 
 AUTO = "auto"
 """The ``integration_scheme`` that lets :func:`apply_simulator_config`
@@ -72,6 +73,39 @@ rate acts only inside the boundary layer, so RK3's step count grows with
 it more slowly than the rate itself (measured: about rate / 50 steps per
 second); docs/performance.md "Stiff loops" has the measurements that put
 the limit here."""
+
+
+CHOICE_POINTS = 50
+"""Points along the trajectory :func:`predicted_rate` and
+:func:`inertia_ratio` look at (a few milliseconds before the run)."""
+
+
+def integration_schemes() -> list[str]:
+    """The valid ``integration_scheme`` names: ``auto`` and Drake's."""
+    return [AUTO] + list(GetIntegrationSchemes())
+
+
+def check_simulator_config(config: SimulatorConfig, where: str) -> None:
+    """ValueError naming ``where`` (e.g. ``'simulator.integration_scheme'``)
+    for a scheme Drake does not know, or an accuracy or maximum step that
+    is not finite and > 0, before Drake sees them."""
+    schemes = integration_schemes()
+    if config.integration_scheme not in schemes:
+        raise ValueError(
+            f"'{where}.integration_scheme' must be one of "
+            f"{', '.join(schemes)}; got {config.integration_scheme!r}")
+    for key in ("accuracy", "max_step_size"):
+        value = getattr(config, key)
+        if not (math.isfinite(value) and value > 0.0):
+            raise ValueError(f"'{where}.{key}' must be finite and > 0; got "
+                             f"{value!r}")
+
+
+def with_scheme(config: SimulatorConfig, scheme: str) -> SimulatorConfig:
+    """A copy of ``config`` that names ``scheme``."""
+    resolved = copy.copy(config)
+    resolved.integration_scheme = scheme
+    return resolved
 
 
 def is_auto(config: SimulatorConfig | None) -> bool:
@@ -145,7 +179,7 @@ def loop_rate(diagram, context) -> float:
 
 
 def inertia_ratio(plant, plant_context, trajectory, duration: float,
-                  num_points: int = 50) -> float:
+                  num_points: int = CHOICE_POINTS) -> float:
     """λ_min(M(q(0))) / min_t λ_min(M(q_d(t))) of ``plant`` (at
     ``plant_context``'s parameters; its positions are restored) over
     [0, ``duration``]: how much faster than at the start a gain over the
@@ -174,24 +208,30 @@ def predicted_rate(controller, trajectory, duration: float, plant=None,
     (:func:`~rsdac_drake.sampling_check.check_stiffness`, with the true
     ``plant`` at ``plant_context`` and the T_u block ``uncertainty`` where
     given, as the scenario's design check; the context's state is
-    restored); inf for ξ_min = 0, the discontinuous law; NaN for any other
-    controller, whose rates :func:`loop_rate` sees."""
+    restored); inf for ξ_min = 0, the discontinuous law, and for β > 0,
+    ξ → 0, its limit; NaN for any other controller, whose rates
+    :func:`loop_rate` sees."""
     from .controller import RobustAdaptiveController
     from .sampling_check import check_stiffness
     if not (isinstance(controller, RobustAdaptiveController)
             and controller.sample_period is None
             and controller.use_robust_term):
         return math.nan
+    if controller.params.xi_beta > 0.0:
+        return math.inf  # ξ → 0: the discontinuous law in the limit
     if plant is None:
         return float(check_stiffness(controller.nominal_plant,
                                      controller.params, trajectory,
-                                     duration=duration).stiffness)
+                                     duration=duration,
+                                     num_points=CHOICE_POINTS).stiffness)
     x = plant.GetPositionsAndVelocities(plant_context).copy()
     try:
         return float(check_stiffness(
             controller.nominal_plant, controller.params, trajectory,
-            duration=duration, true_plant=plant, true_context=plant_context,
-            uncertainty=uncertainty).stiffness)
+            duration=duration, num_points=CHOICE_POINTS, true_plant=plant,
+            true_context=plant_context,
+            uncertainty=(uncertainty if hasattr(uncertainty, "T_u")
+                         else None)).stiffness)
     finally:
         plant.SetPositionsAndVelocities(plant_context, x)
 
@@ -200,17 +240,17 @@ def design_note(stiffness: float, pd_part: bool = False) -> str:
     """What ``auto`` does about a stiffness the design check warns of
     (:func:`~rsdac_drake.sampling_check.check_stiffness`'s ``stiffness``;
     ``pd_part``: the warning is the PD part's), for the warning's text."""
+    if math.isinf(stiffness):
+        return (f"integration_scheme auto keeps {EXPLICIT}: implicit "
+                "schemes are slower on the discontinuous law and as ξ → 0")
+    if stiffness > ROBUST_RATE_LIMIT:
+        return (f"integration_scheme auto integrates this loop with "
+                f"{IMPLICIT} (implicit), which is not held to tiny steps")
     if pd_part:
         return (f"integration_scheme auto runs {IMPLICIT} (implicit) where "
                 f"the closed loop's own fastest rate exceeds "
                 f"{LOOP_RATE_LIMIT:.3g} 1/s; the run's output names the "
                 "scheme it used")
-    if math.isinf(stiffness):
-        return (f"integration_scheme auto keeps {EXPLICIT}: implicit "
-                "schemes are slower on the discontinuous law")
-    if stiffness > ROBUST_RATE_LIMIT:
-        return (f"integration_scheme auto integrates this loop with "
-                f"{IMPLICIT} (implicit), which is not held to tiny steps")
     return (f"integration_scheme auto keeps {EXPLICIT} (the stiffness is "
             f"under its implicit limit {ROBUST_RATE_LIMIT:.3g} 1/s, where "
             f"RK3 is measured faster); simulator: {{integration_scheme: "
@@ -232,10 +272,10 @@ def choose(config: SimulatorConfig, rate: float,
                                 "state to integrate stiffly", **common)
     if math.isinf(robust):
         return IntegratorChoice(EXPLICIT, reason=(
-            "auto: ξ = 0, the discontinuous law: an implicit scheme's "
-            "Newton iterations fail on its switching surface (slower than "
-            "RK3, measured); run it sampled for a bounded cost per "
-            "simulated second"), **common)
+            "auto: ξ = 0 or ξ → 0 (β > 0), the discontinuous law or its "
+            "limit: an implicit scheme's Newton iterations fail on its "
+            "switching surface (slower than RK3, measured); run it sampled "
+            "for a bounded cost per simulated second"), **common)
     if rate > LOOP_RATE_LIMIT:
         return IntegratorChoice(IMPLICIT, reason=(
             f"auto: stiff, the loop's fastest rate {rate:.3g} 1/s exceeds "
@@ -261,6 +301,7 @@ def apply_simulator_config(config: SimulatorConfig, simulator, *,
     initial state first) times ``scale`` (:func:`inertia_ratio`) and the
     predicted ``robust`` rate (:func:`predicted_rate`). Returns the
     choice."""
+    check_simulator_config(config, "simulator")
     if not is_auto(config):
         ApplySimulatorConfig(config, simulator)
         return IntegratorChoice(
@@ -270,7 +311,5 @@ def apply_simulator_config(config: SimulatorConfig, simulator, *,
     system = simulator.get_system()
     choice = choose(config, scale * loop_rate(system, simulator.get_context()),
                     robust)
-    resolved = copy.copy(config)
-    resolved.integration_scheme = choice.scheme
-    ApplySimulatorConfig(resolved, simulator)
+    ApplySimulatorConfig(with_scheme(config, choice.scheme), simulator)
     return choice

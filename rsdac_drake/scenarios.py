@@ -16,6 +16,7 @@ lists what is valid, before anything runs.
 
 import dataclasses
 import functools
+import math
 import re
 import typing
 import warnings
@@ -40,7 +41,7 @@ from .params import RdacParams
 from .robots import (Mismatch, ModelNotFoundError, load_plant,
                      load_true_plant, models_path, resolve_model)
 from .sampling import sample_and_hold
-from .integrator_choice import design_note, is_auto
+from .integrator_choice import check_simulator_config, design_note, is_auto
 from .sampling_check import (PD_RATE_LIMIT, check_sampling,
                              check_stiffness)
 from .slotine_li import DesiredRegressorTable, SlotineLiGains
@@ -604,6 +605,7 @@ def validate_scenario(scenario: Scenario) -> None:
                 fail(f"controllers[{index}].slotine_li.{key}",
                      f"must be finite and {'>' if positive else '>='} 0; "
                      f"got {value}")
+    check_simulator_config(scenario.simulator, "simulator")
     validate_events(scenario.events, scenario.duration)
 
 
@@ -787,7 +789,8 @@ def design_warnings(scenario: Scenario, controllers=None) -> list[str]:
             result = check_stiffness(nominal, params, trajectory, **common)
             if result.warning and is_auto(scenario.simulator):
                 result.warning += "; " + design_note(
-                    result.stiffness, result.pd_rate > PD_RATE_LIMIT)
+                    math.inf if params.xi_beta > 0.0 else result.stiffness,
+                    result.pd_rate > PD_RATE_LIMIT)
         if result.warning:
             messages.append(f"{config.label}: {result.warning}")
     return messages

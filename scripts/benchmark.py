@@ -28,7 +28,11 @@ it goes (each table's header first, then its rows as they are measured):
    callback floor (C++ inverse dynamics held by one trivial Python update
    per sample) and the loop with the Coulomb block's constant state kept,
    and the pieces of one sample timed alone;
-8. the issue's targets, measured and met or not.
+8. stiff loops: ``integration_scheme: auto`` (the default) against
+   today's RK3 at 1e-4 and an accurate RK3 at 1e-7 on the stiff
+   light-wrist arm of tests/stiff_arm.py, then against RK3 on every
+   shipped scenario and the two demos (ratios, RMS ‖e‖ differences);
+9. the issue's targets, measured and met or not.
 
 The floor is what the simulation costs with no project code at all: the
 true plant with its own joint damping (no other T_u), Drake's
@@ -60,7 +64,8 @@ import sys
 import time
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.analysis import (ApplySimulatorConfig, Simulator,
+                                      SimulatorConfig)
 from pydrake.systems.framework import (BasicVector, DiagramBuilder,
                                        DiscreteStateIndex, LeafSystem)
 from pydrake.systems.controllers import InverseDynamics
@@ -74,13 +79,14 @@ from rsdac_drake import (NominalFeedforwardTable, RobustAdaptiveController,
                          simulate_closed_loop)
 from rsdac_drake.baselines import matched_idc_gains
 from rsdac_drake.closed_loop import default_simulator_config
+from rsdac_drake.integrator_choice import EXPLICIT, with_scheme
 from rsdac_drake.demo import iiwa_params, iiwa_setup, two_link_setup
 from rsdac_drake.params import RdacParams
 from rsdac_drake.robots import add_plant
 
 CONTROLLERS = ("rdac", "rdac_table", "rdac_1khz", "idc")
 TABLES = ("harness", "closed_loop", "evaluation", "duration", "sampled",
-          "anatomy", "sampled_discrete")
+          "anatomy", "sampled_discrete", "stiff")
 LOG_PERIOD = 0.01
 TARGETS = {
     "harness": 1.3,          # project's IDC loop / floor
@@ -152,7 +158,8 @@ def _floor(setup, params, nominal, duration, time_step):
     builder.Connect(zero.get_output_port(), plant.get_actuation_input_port())
     diagram = builder.Build()
     simulator = Simulator(diagram)
-    ApplySimulatorConfig(default_simulator_config(), simulator)
+    ApplySimulatorConfig(with_scheme(default_simulator_config(), EXPLICIT),
+                         simulator)
     plant_context = plant.GetMyMutableContextFromRoot(
         simulator.get_mutable_context())
     q_d0, v_d0, _ = trajectory.eval(0.0)
@@ -922,6 +929,125 @@ def targets_table(measured):
     return table
 
 
+# ---------------------------------------------------------------------------
+# Stiff loops: integration_scheme auto against today's RK3
+# ---------------------------------------------------------------------------
+RK3_TODAY = SimulatorConfig(integration_scheme="runge_kutta3", accuracy=1e-4,
+                            max_step_size=0.01)
+RK3_REFERENCE = SimulatorConfig(integration_scheme="runge_kutta3",
+                                accuracy=1e-7, max_step_size=0.01)
+STIFF_TARGETS = {"speed_up": 10.0, "rms": 0.005, "shipped": 1.1}
+
+
+def _timed(function):
+    """(result, this process's CPU seconds of the whole call: the
+    integrator's choice and the diagram's construction included)."""
+    gc.collect()
+    start = time.process_time()
+    result = function()
+    return result, time.process_time() - start
+
+
+def _stiff_arm_run(kind, duration, config):
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(
+        os.path.abspath(__file__))), "tests"))
+    from stiff_arm import stiff_arm_trajectory, write_stiff_arm
+    import tempfile
+    folder = tempfile.mkdtemp(prefix="stiff_arm-")
+    nominal_url, true_url = write_stiff_arm(folder)
+    trajectory = stiff_arm_trajectory()
+    nominal = load_plant(nominal_url)
+    controller = (make_idc(nominal, RdacParams(), trajectory.eval(0.0)[0])
+                  if kind == "idc" else RobustAdaptiveController(
+                      nominal, RdacParams()))
+    return simulate_closed_loop(
+        true_url, controller, trajectory, duration=duration,
+        uncertainty=UnstructuredUncertainty(4, viscous=0.5, coulomb=1.0),
+        initial_error=np.full(4, 0.02), simulator_config=config,
+        log_period=LOG_PERIOD)
+
+
+def stiff_table(duration, scenario_duration, measured):
+    """``auto`` (the default) against today's RK3 at 1e-4 and an accurate
+    RK3 at 1e-7: on the stiff light-wrist arm of tests/stiff_arm.py, then
+    on every shipped scenario (at most ``scenario_duration`` simulated
+    seconds each, all its controllers) and the two demos. CPU seconds of
+    the whole call, one run each, interleaved."""
+    from rsdac_drake.scenarios import (list_scenarios, load_scenario,
+                                       run_scenario, scenarios_path)
+    table = _Table(f"Stiff loops: auto against RK3 ({duration:g} s, the "
+                   "stiff arm of tests/stiff_arm.py)",
+                   ["loop", "auto ran", "auto (s)", "steps",
+                    "RK3 1e-4 (s)", "steps", "RK3 / auto",
+                    "RMS ‖e‖ auto", "RMS ‖e‖ RK3 1e-7", "RMS off by",
+                    "met"])
+    for kind in ("rdac", "idc"):
+        auto, t_auto = _timed(lambda: _stiff_arm_run(kind, duration, None))
+        rk3, t_rk3 = _timed(lambda: _stiff_arm_run(kind, duration,
+                                                   RK3_TODAY))
+        ref = _stiff_arm_run(kind, duration, RK3_REFERENCE)
+        rms, rms_ref = (_rms_second_half(log, duration) for log in
+                        (auto, ref))
+        off = abs(rms / rms_ref - 1.0)
+        ratio = t_rk3 / t_auto
+        met = off <= STIFF_TARGETS["rms"] and (
+            kind != "rdac" or ratio >= STIFF_TARGETS["speed_up"])
+        measured[f"stiff arm {kind} RK3 / auto"] = ratio
+        table.row(f"stiff arm, {kind}", auto.integrator.scheme,
+                  f"{t_auto:.2f}", auto.num_steps, f"{t_rk3:.2f}",
+                  rk3.num_steps, f"{ratio:.1f}", f"{rms:.6g}",
+                  f"{rms_ref:.6g}", f"{100 * off:.3f} %",
+                  "yes" if met else "no")
+    table = _Table(f"Stiff loops: auto against today's RK3 on the shipped "
+                   f"scenarios (at most {scenario_duration:g} s each) and "
+                   f"the demos ({duration:g} s)",
+                   ["set-up", "auto ran", "auto (s)", "RK3 1e-4 (s)",
+                    "auto / RK3", "largest RMS ‖e‖ difference", "met"])
+
+    def scenario_runs(name, config):
+        scenario = load_scenario(scenarios_path() / f"{name}.yaml")
+        if not scenario.events:  # events are placed in the full run
+            scenario.duration = min(scenario.duration, scenario_duration)
+        if config is not None:
+            scenario.simulator = config
+        return run_scenario(scenario, warn=lambda message: None)
+
+    def demo_runs(robot, config):
+        setup, params = _cases()[robot]
+        nominal = load_plant(setup.robot.nominal_url)
+        logs = {}
+        for kind in ("rdac", "idc"):
+            logs[kind] = simulate_closed_loop(
+                setup.robot.true_url,
+                _make(kind, nominal, params, setup, duration),
+                setup.trajectory, duration=duration,
+                uncertainty=setup.make_uncertainty(),
+                initial_error=setup.initial_error, simulator_config=config)
+        return logs
+
+    cases = [(f"demo {robot}", lambda config, robot=robot:
+              demo_runs(robot, config)) for robot in ("two_link", "iiwa14")]
+    cases += [(name, lambda config, name=name: scenario_runs(name, config))
+              for name, _ in list_scenarios()]
+    worst = 0.0
+    for label, runs in cases:
+        auto, t_auto = _timed(lambda: runs(None))
+        rk3, t_rk3 = _timed(lambda: runs(RK3_TODAY))
+        span = {key: float(log.t[-1]) for key, log in rk3.items()}
+        off = max(abs(_rms_second_half(auto[key], span[key])
+                      / _rms_second_half(rk3[key], span[key]) - 1.0)
+                  for key in rk3)
+        ratio = t_auto / t_rk3
+        worst = max(worst, ratio)
+        schemes = sorted({log.integrator.scheme for log in auto.values()})
+        table.row(label, ", ".join(schemes), f"{t_auto:.2f}", f"{t_rk3:.2f}",
+                  f"{ratio:.2f}", f"{100 * off:.3g} %",
+                  "yes" if ratio <= STIFF_TARGETS["shipped"]
+                  and off <= STIFF_TARGETS["rms"] else "no")
+    measured["shipped auto / RK3, worst"] = worst
+    return table
+
+
 def campaign_section(quick: bool) -> str:
     """The campaign benchmark (scripts/benchmark_campaign.py)."""
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -939,6 +1065,9 @@ def main(argv=None) -> int:
                         default=list(TABLES),
                         help="the tables to measure (default: all); the "
                         "targets table follows from them")
+    parser.add_argument("--scenario-duration", type=float, default=3.0,
+                        help="the stiff table runs each shipped scenario "
+                        "for at most this many simulated seconds")
     parser.add_argument("--campaign", action="store_true",
                         help="also run the campaign section "
                         "(scripts/benchmark_campaign.py)")
@@ -967,6 +1096,9 @@ def main(argv=None) -> int:
         anatomy_table(500 if not args.quick else 200, measured)
     if "sampled_discrete" in args.tables:
         sampled_discrete_table(reps, duration, measured)
+    if "stiff" in args.tables:
+        stiff_table(duration, 2.0 if args.quick else args.scenario_duration,
+                    measured)
     targets_table(measured)
     if args.campaign:
         print("\n## Campaigns\n")

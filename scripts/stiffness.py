@@ -39,6 +39,7 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource
 from rsdac_drake import (NominalFeedforwardTable, RobustAdaptiveController,
                          load_plant, make_idc)
 from rsdac_drake.closed_loop import default_simulator_config
+from rsdac_drake.integrator_choice import EXPLICIT, with_scheme
 from rsdac_drake.demo import iiwa_params, iiwa_setup
 from rsdac_drake.robots import add_plant
 from rsdac_drake.trajectories import DesiredTrajectorySource
@@ -113,7 +114,8 @@ def run(kind, setup, params, nominal, duration, accuracy=1e-4,
     diagram, plant, controller = build(kind, setup, params, nominal,
                                        duration)
     simulator = Simulator(diagram)
-    config = default_simulator_config()
+    # RK3's stability is what this script studies.
+    config = with_scheme(default_simulator_config(), EXPLICIT)
     config.accuracy = accuracy
     ApplySimulatorConfig(config, simulator)
     context = simulator.get_mutable_context()

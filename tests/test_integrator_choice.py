@@ -1,0 +1,220 @@
+"""integration_scheme: auto (rsdac_drake.integrator_choice): the scheme
+chosen from the loop's stiffness, on a stiff unseen arm (tests/stiff_arm.py)
+and on the demo set-ups; named schemes used as named; the choice reported."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator, SimulatorConfig
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, LinearSystem
+
+from rsdac_drake import cli
+from rsdac_drake.closed_loop import (default_simulator_config,
+                                     make_controller, simulate_closed_loop)
+from rsdac_drake.demo import iiwa_params, iiwa_setup, two_link_setup
+from rsdac_drake.integrator_choice import (AUTO, LOOP_RATE_LIMIT,
+                                           ROBUST_RATE_LIMIT, choose,
+                                           loop_rate)
+from rsdac_drake.params import RdacParams
+from rsdac_drake.robots import load_plant
+from rsdac_drake.scenarios import ScenarioError, load_scenario
+from rsdac_drake.uncertainty import UnstructuredUncertainty
+from stiff_arm import stiff_arm_trajectory, write_stiff_arm
+
+
+@pytest.fixture(scope="module")
+def stiff_arm(tmp_path_factory):
+    return write_stiff_arm(tmp_path_factory.mktemp("stiff4"))
+
+
+def _run_stiff(arm, kind="rdac", duration=0.2, config=None):
+    nominal_url, true_url = arm
+    trajectory = stiff_arm_trajectory()
+    controller = make_controller(kind, load_plant(nominal_url),
+                                 RdacParams(), q_ref=trajectory.eval(0)[0])
+    return simulate_closed_loop(
+        true_url, controller, trajectory, duration=duration,
+        uncertainty=UnstructuredUncertainty(4, viscous=0.5, coulomb=1.0),
+        initial_error=np.full(4, 0.02), simulator_config=config)
+
+
+def _run_demo(setup, params, kind, duration, config=None):
+    controller = make_controller(kind, load_plant(setup.robot.nominal_url),
+                                 params, q_ref=setup.trajectory.eval(0)[0])
+    return simulate_closed_loop(
+        setup.robot.true_url, controller, setup.trajectory,
+        duration=duration, uncertainty=setup.make_uncertainty(),
+        initial_error=setup.initial_error, simulator_config=config)
+
+
+def test_auto_is_the_default():
+    assert default_simulator_config().integration_scheme == AUTO
+
+
+def test_loop_rate_is_the_fastest_eigenvalue_of_a_linear_system():
+    # ẋ = A x with eigenvalues -3 and -2000 ± 500 i: |λ|max = 2061.55.
+    a = np.array([[-3.0, 0.0, 0.0], [0.0, -2000.0, 500.0],
+                  [0.0, -500.0, -2000.0]])
+    builder = DiagramBuilder()
+    system = builder.AddSystem(LinearSystem(a, np.zeros((3, 1)), np.eye(3),
+                                            np.zeros((3, 1))))
+    zero = builder.AddSystem(ConstantVectorSource([0.0]))
+    builder.Connect(zero.get_output_port(), system.get_input_port())
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    context.SetContinuousState([0.3, -0.2, 0.1])
+    assert loop_rate(diagram, context) == pytest.approx(
+        math.hypot(2000.0, 500.0), rel=1e-6)
+    # The context is not changed.
+    np.testing.assert_array_equal(
+        context.get_continuous_state_vector().CopyToVector(),
+        [0.3, -0.2, 0.1])
+
+
+def test_the_rule_at_its_limits():
+    config = default_simulator_config()
+    assert choose(config, 0.9 * LOOP_RATE_LIMIT).scheme == "runge_kutta3"
+    assert choose(config, 1.1 * LOOP_RATE_LIMIT).scheme == "radau3"
+    assert choose(config, 100.0, 0.9 * ROBUST_RATE_LIMIT).scheme == \
+        "runge_kutta3"
+    assert choose(config, 100.0, 1.1 * ROBUST_RATE_LIMIT).scheme == "radau3"
+    # The discontinuous law (ξ = 0): implicit schemes are slower there.
+    choice = choose(config, 100.0, math.inf)
+    assert choice.scheme == "runge_kutta3" and "ξ = 0" in choice.reason
+
+
+def test_auto_runs_radau3_on_the_stiff_arm_and_agrees_with_an_accurate_run(
+        stiff_arm):
+    auto = _run_stiff(stiff_arm)
+    assert auto.integrator.scheme == "radau3"
+    assert auto.integrator.requested == AUTO
+    assert "stiff" in auto.integrator.reason
+    # Drake's own counts say an implicit scheme ran.
+    assert auto.integrator.statistics["num_newton_raphson_iterations"] > 0
+    reference = _run_stiff(stiff_arm, config=SimulatorConfig(
+        integration_scheme="runge_kutta3", accuracy=1e-7,
+        max_step_size=0.01))
+    assert reference.integrator.scheme == "runge_kutta3"
+    np.testing.assert_allclose(auto.t, reference.t)
+    # Accuracy 1e-4 against 1e-7: the tracking error agrees to a few
+    # 1e-4 of its size, the joint angles to 1e-5 rad.
+    e_auto = np.linalg.norm(auto.e, axis=1)
+    e_ref = np.linalg.norm(reference.e, axis=1)
+    assert np.max(np.abs(e_auto - e_ref)) < 1e-3 * np.max(e_ref)
+    assert np.max(np.abs(auto.q - reference.q)) < 1e-5
+    # RK3 is held to its stability limit here: many more steps.
+    assert reference.num_steps > 20 * auto.num_steps
+
+
+@pytest.mark.parametrize("name", ["two_link", "iiwa"])
+def test_auto_runs_rk3_on_the_demos_with_the_same_numbers(name):
+    setup, params = ((two_link_setup(), RdacParams()) if name == "two_link"
+                     else (iiwa_setup(), iiwa_params()))
+    for kind in ("rdac", "idc"):
+        auto = _run_demo(setup, params, kind, 0.1)
+        assert auto.integrator.scheme == "runge_kutta3", auto.integrator
+        assert auto.integrator.reason.startswith("auto: not stiff")
+        named = _run_demo(setup, params, kind, 0.1, SimulatorConfig(
+            integration_scheme="runge_kutta3", accuracy=1e-4,
+            max_step_size=0.01))
+        assert named.integrator.reason == \
+            "named in the simulator configuration"
+        assert auto.num_steps == named.num_steps
+        np.testing.assert_array_equal(auto.q, named.q)
+        np.testing.assert_array_equal(auto.tau, named.tau)
+
+
+def test_a_named_scheme_is_used_as_named(stiff_arm):
+    # Explicit on the stiff arm: RK3 as asked (no Newton iterations).
+    rk3 = _run_stiff(stiff_arm, duration=0.01, config=SimulatorConfig(
+        integration_scheme="runge_kutta3", accuracy=1e-4,
+        max_step_size=0.01))
+    assert rk3.integrator.scheme == rk3.integrator.requested == \
+        "runge_kutta3"
+    assert "num_newton_raphson_iterations" not in rk3.integrator.statistics
+    # Implicit on the two-link demo, where auto would take RK3.
+    euler = _run_demo(two_link_setup(), RdacParams(), "rdac", 0.05,
+                      SimulatorConfig(integration_scheme="implicit_euler",
+                                      accuracy=1e-4, max_step_size=0.01))
+    assert euler.integrator.scheme == "implicit_euler"
+    assert euler.integrator.statistics["num_newton_raphson_iterations"] > 0
+
+
+@pytest.mark.parametrize("params", [RdacParams(xi_alpha=0.0),
+                                    RdacParams(xi_beta=2.0)],
+                         ids=["alpha0", "beta"])
+def test_the_discontinuous_law_and_its_limit_stay_on_rk3(params):
+    log = _run_demo(two_link_setup(), params, "rdac", 0.02)
+    assert log.integrator.scheme == "runge_kutta3"
+    assert "ξ = 0 or ξ → 0" in log.integrator.reason
+    assert log.integrator.predicted_rate == math.inf
+
+
+def _stiff_scenario(folder, arm, extra=""):
+    nominal_url, true_url = arm
+    path = folder / "stiff.yaml"
+    path.write_text(f"""\
+description: "the stiff arm"
+robot:
+  nominal_model: {nominal_url.removeprefix("file://")}
+  true_model: {true_url.removeprefix("file://")}
+trajectory: !Sinusoids
+  q0: [0.2, 0.4, -0.3, 0.2]
+  amplitude: [0.4, 0.4, 0.5, 0.6]
+  frequency: [0.25, 0.3, 0.4, 0.5]
+uncertainty:
+  friction: {{viscous: [0.5], coulomb: [1.0]}}
+controllers:
+  - {{kind: rdac}}
+  - {{kind: idc}}
+duration: 0.05
+settle_time: 0.02
+initial_error: [0.02]
+{extra}""", encoding="utf-8")
+    return path
+
+
+def test_metrics_summary_and_cli_report_the_scheme(stiff_arm, tmp_path,
+                                                   capsys):
+    path = _stiff_scenario(tmp_path, stiff_arm)
+    out = tmp_path / "out"
+    assert cli.main(["compare", str(path), "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    metrics = json.loads((out / "metrics.json").read_text())
+    rdac = metrics["controllers"]["rdac"]["integrator"]
+    idc = metrics["controllers"]["idc"]["integrator"]
+    assert (rdac["scheme"], rdac["requested"]) == ("radau3", "auto")
+    assert rdac["predicted_rate"] > ROBUST_RATE_LIMIT
+    assert rdac["statistics"]["num_newton_raphson_iterations"] > 0
+    assert idc["scheme"] == "runge_kutta3"
+    assert idc["predicted_rate"] is None and idc["loop_rate"] > 0
+    summary = (out / "summary.md").read_text()
+    for label, choice in (("rdac", rdac), ("idc", idc)):
+        line = f"{label}: integrator {choice['scheme']} ({choice['reason']})"
+        assert f"- {line}" in summary
+        assert line in captured.out
+    # The stiffness warning says what auto did about it.
+    assert "integration_scheme auto integrates this loop with radau3" in \
+        captured.err
+
+
+def test_a_named_scheme_in_a_scenario_and_a_bad_one(stiff_arm, tmp_path,
+                                                    capsys):
+    path = _stiff_scenario(
+        tmp_path, stiff_arm,
+        "simulator: {integration_scheme: runge_kutta3, accuracy: 1e-4, "
+        "max_step_size: 0.01}\n")
+    assert load_scenario(path).simulator.integration_scheme == "runge_kutta3"
+    path = _stiff_scenario(tmp_path, stiff_arm,
+                           "simulator: {integration_scheme: rk3}\n")
+    with pytest.raises(ScenarioError, match=(
+            r"stiff.yaml: 'simulator.integration_scheme' must be one of "
+            r"auto, .*runge_kutta3.*; got 'rk3'")):
+        load_scenario(path)
+    out = tmp_path / "out"
+    assert cli.main(["run", str(path), "--out", str(out)]) == 2
+    assert not out.exists()
+    assert "rsdac-drake: error:" in capsys.readouterr().err

@@ -75,7 +75,7 @@ second); docs/performance.md "Stiff loops" has the measurements that put
 the limit here."""
 
 
-CHOICE_POINTS = 50
+CHOICE_POINTS = 25
 """Points along the trajectory :func:`predicted_rate` and
 :func:`inertia_ratio` look at (a few milliseconds before the run)."""
 
@@ -308,8 +308,19 @@ def apply_simulator_config(config: SimulatorConfig, simulator, *,
             config.integration_scheme, requested=config.integration_scheme,
             reason="named in the simulator configuration",
             accuracy=config.accuracy, max_step_size=config.max_step_size)
-    system = simulator.get_system()
-    choice = choose(config, scale * loop_rate(system, simulator.get_context()),
-                    robust)
+    try:
+        rate = scale * loop_rate(simulator.get_system(),
+                                 simulator.get_context())
+    except RuntimeError as error:
+        # A system refused the initial state (a NaN, ...): the run itself
+        # reports it, on the scheme of old.
+        choice = IntegratorChoice(
+            EXPLICIT, requested=AUTO, accuracy=config.accuracy,
+            max_step_size=config.max_step_size, predicted_rate=robust,
+            reason=f"auto: the loop's derivatives at the start raised "
+            f"({str(error).splitlines()[0][:80]}...), so no stiffness to "
+            "read")
+    else:
+        choice = choose(config, rate, robust)
     ApplySimulatorConfig(with_scheme(config, choice.scheme), simulator)
     return choice

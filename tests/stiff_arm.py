@@ -11,6 +11,8 @@ Planar, vertical (x-z plane, joint axes (0, -1, 0), gravity -z).
 
 from pathlib import Path
 
+from light_arm import _joint  # the same joint, without rotor inertia
+
 MASSES = (3.0, 2.0, 1.0, 0.3)
 LENGTHS = (0.5, 0.4, 0.3, 0.2)
 TRUE_SCALES = (1.2, 1.3, 1.5, 1.6)
@@ -36,28 +38,12 @@ def _link(i: int, mass: float, length: float, tool: float = 0.0) -> str:
   </link>"""
 
 
-def _joint(i: int, parent: str, offset: float, damping: float) -> str:
-    return f"""
-  <joint name="joint{i}" type="revolute">
-    <parent link="{parent}"/>
-    <child link="link{i}"/>
-    <origin xyz="{offset} 0 0"/>
-    <axis xyz="0 -1 0"/>
-    <limit effort="500" velocity="20"/>
-    <dynamics damping="{damping}"/>
-  </joint>
-  <transmission type="SimpleTransmission" name="t{i}">
-    <actuator name="motor{i}"/>
-    <joint name="joint{i}"/>
-    <mechanicalReduction>1</mechanicalReduction>
-  </transmission>"""
-
-
 def stiff_arm_urdf(name: str, scales=(1.0,) * 4, damping: float = 0.0,
                    tool: float = 0.0) -> str:
     """The arm's URDF text; ``scales`` multiply each link's mass and
     inertia, ``tool`` (kg) is a point mass at the last link's end."""
-    body = ['<?xml version="1.0"?>', f'<robot name="{name}">',
+    body = ['<?xml version="1.0"?>',
+            f'<robot name="{name}" xmlns:drake="http://drake.mit.edu">',
             '  <link name="base"/>',
             '  <joint name="weld" type="fixed"><parent link="world"/>'
             '<child link="base"/></joint>']
@@ -66,7 +52,7 @@ def stiff_arm_urdf(name: str, scales=(1.0,) * 4, damping: float = 0.0,
                                           start=1):
         body.append(_link(i, k * mass, length,
                           tool if i == len(MASSES) else 0.0))
-        body.append(_joint(i, parent, offset, damping))
+        body.append(_joint(i, parent, offset, damping, rotor_inertia=0.0))
         parent, offset = f"link{i}", length
     body.append("</robot>")
     return "\n".join(body)

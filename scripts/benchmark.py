@@ -973,8 +973,12 @@ def stiff_table(duration, scenario_duration, measured):
     on every shipped scenario (at most ``scenario_duration`` simulated
     seconds each, all its controllers) and the two demos. CPU seconds of
     the whole call, one run each, interleaved."""
-    from rsdac_drake.scenarios import (list_scenarios, load_scenario,
-                                       run_scenario, scenarios_path)
+    stiff_arm_table(duration, measured)
+    return shipped_table(duration, scenario_duration, measured)
+
+
+def stiff_arm_table(duration, measured):
+    """The stiff arm's rows of :func:`stiff_table`."""
     table = _Table(f"Stiff loops: auto against RK3 ({duration:g} s, the "
                    "stiff arm of tests/stiff_arm.py)",
                    ["loop", "auto ran", "auto (s)", "steps",
@@ -998,6 +1002,13 @@ def stiff_table(duration, scenario_duration, measured):
                   rk3.num_steps, f"{ratio:.1f}", f"{rms:.6g}",
                   f"{rms_ref:.6g}", f"{100 * off:.3f} %",
                   "yes" if met else "no")
+    return table
+
+
+def shipped_table(duration, scenario_duration, measured):
+    """The shipped scenarios' and the demos' rows of :func:`stiff_table`."""
+    from rsdac_drake.scenarios import (list_scenarios, load_scenario,
+                                       run_scenario, scenarios_path)
     table = _Table(f"Stiff loops: auto against today's RK3 on the shipped "
                    f"scenarios (at most {scenario_duration:g} s each) and "
                    f"the demos ({duration:g} s)",

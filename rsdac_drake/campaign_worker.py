@@ -363,7 +363,8 @@ class ReusableLoop:
                                    self.uncertainty)
                     if auto else math.nan),
             scale=(inertia_ratio(plant, plant_context, self.trajectory,
-                                 scenario.duration) if auto else 1.0))
+                                 scenario.duration) if auto else 1.0),
+            plant=plant)
 
         status = {"status": "ok", "reason": ""}
         cap = scenario.error_cap

@@ -405,7 +405,7 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
                                plant_context, uncertainty) if auto
                 else math.nan),
         scale=(inertia_ratio(plant, plant_context, trajectory, duration)
-               if auto else 1.0))
+               if auto else 1.0), plant=plant)
 
     status = {"diverged": False, "reason": "", "fault": ""}
     source_port = source.GetOutputPort("desired_state")

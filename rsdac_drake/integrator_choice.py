@@ -10,9 +10,9 @@ any step and pays a Newton solve per step instead. ``auto`` takes, before
 the run:
 
 - the closed loop's fastest rate, the spectral radius of the
-  finite-difference Jacobian of the whole diagram's continuous dynamics at
-  its initial state (the plant's own modes and whatever controller is in
-  the loop: RDAC's PD part k_a / m, IDC's and PD+G's gains, a sliding-mode
+  finite-difference Jacobian of the true plant's dynamics in the closed
+  loop at its initial state (the plant's own modes and whatever controller
+  is in the loop: RDAC's PD part k_a / m, IDC's and PD+G's gains, a sliding-mode
   layer, Slotine-Li's), :func:`loop_rate`, scaled to the smallest inertia
   along the trajectory (:func:`inertia_ratio`: a gain over the inertia is
   fastest where the inertia is smallest);
@@ -120,7 +120,8 @@ class IntegratorChoice:
     ``requested`` is the configured ``integration_scheme`` (``auto`` or a
     name), ``scheme`` the one that ran; ``loop_rate`` and ``predicted_rate``
     (1/s, NaN where not computed) the numbers ``auto`` read;
-    ``statistics`` the integrator's work counts of the run."""
+    ``statistics`` the integrator's work counts of the run (with events,
+    of its last segment: each segment's initialization resets them)."""
 
     scheme: str
     requested: str
@@ -156,23 +157,46 @@ class IntegratorChoice:
         return f"{self.scheme} ({self.reason})"
 
 
-def loop_rate(diagram, context) -> float:
+def loop_rate(diagram, context, plant=None) -> float:
     """The spectral radius (1/s) of the forward-difference Jacobian of
     ``diagram``'s continuous dynamics at ``context`` (not changed): the
-    closed loop's fastest mode there. 0 without continuous state."""
-    x0 = context.get_continuous_state_vector().CopyToVector()
+    closed loop's fastest mode there. With ``plant`` (a MultibodyPlant in
+    the diagram), of the plant's own block ∂(q̇, v̇)/∂(q, v) with the rest
+    of the loop responding (the controller's torque, T_u): the modes of a
+    gain over the inertia, at 2 n + 1 evaluations whatever the
+    controller's state (Slotine-Li adapts 10 parameters per body). 0
+    without continuous state."""
+    scratch = context.Clone()
+    if plant is None:
+        system, sub = diagram, scratch
+
+        def get():
+            return sub.get_continuous_state_vector().CopyToVector()
+
+        def put(x):
+            sub.SetContinuousState(x)
+    else:
+        system, sub = plant, plant.GetMyMutableContextFromRoot(scratch)
+        if plant.num_continuous_states() == 0:
+            return 0.0
+
+        def get():
+            return plant.GetPositionsAndVelocities(sub).copy()
+
+        def put(x):
+            plant.SetPositionsAndVelocities(sub, x)
+    x0 = get()
     if x0.size == 0:
         return 0.0
-    scratch = context.Clone()
-    f0 = diagram.EvalTimeDerivatives(scratch).CopyToVector()
+    f0 = system.EvalTimeDerivatives(sub).CopyToVector()
     jacobian = np.empty((x0.size, x0.size))
     for i in range(x0.size):
         x = x0.copy()
         dx = 1e-7 * max(1.0, abs(x0[i]))
         x[i] += dx
-        scratch.SetContinuousState(x)
-        jacobian[:, i] = (diagram.EvalTimeDerivatives(scratch)
-                          .CopyToVector() - f0) / dx
+        put(x)
+        jacobian[:, i] = (system.EvalTimeDerivatives(sub).CopyToVector()
+                          - f0) / dx
     if not np.all(np.isfinite(jacobian)):
         return math.inf
     return float(np.max(np.abs(np.linalg.eigvals(jacobian))))
@@ -293,12 +317,12 @@ def choose(config: SimulatorConfig, rate: float,
 
 
 def apply_simulator_config(config: SimulatorConfig, simulator, *,
-                           robust: float = math.nan,
-                           scale: float = 1.0) -> IntegratorChoice:
+                           robust: float = math.nan, scale: float = 1.0,
+                           plant=None) -> IntegratorChoice:
     """Drake's ``ApplySimulatorConfig`` with ``auto`` resolved: for a named
     scheme, exactly that; for ``auto``, :func:`choose` from
     :func:`loop_rate` at the simulator's context as it is now (set the
-    initial state first) times ``scale`` (:func:`inertia_ratio`) and the
+    initial state first; of ``plant``'s block where given) times ``scale`` (:func:`inertia_ratio`) and the
     predicted ``robust`` rate (:func:`predicted_rate`). Returns the
     choice."""
     check_simulator_config(config, "simulator")
@@ -310,7 +334,7 @@ def apply_simulator_config(config: SimulatorConfig, simulator, *,
             accuracy=config.accuracy, max_step_size=config.max_step_size)
     try:
         rate = scale * loop_rate(simulator.get_system(),
-                                 simulator.get_context())
+                                 simulator.get_context(), plant)
     except RuntimeError as error:
         # A system refused the initial state (a NaN, ...): the run itself
         # reports it, on the scheme of old.

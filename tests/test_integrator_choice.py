@@ -17,7 +17,7 @@ from rsdac_drake.closed_loop import (default_simulator_config,
 from rsdac_drake.demo import iiwa_params, iiwa_setup, two_link_setup
 from rsdac_drake.integrator_choice import (AUTO, LOOP_RATE_LIMIT,
                                            ROBUST_RATE_LIMIT, choose,
-                                           loop_rate)
+                                           design_note, loop_rate)
 from rsdac_drake.params import RdacParams
 from rsdac_drake.robots import load_plant
 from rsdac_drake.scenarios import ScenarioError, load_scenario
@@ -141,6 +141,17 @@ def test_a_named_scheme_is_used_as_named(stiff_arm):
                                       accuracy=1e-4, max_step_size=0.01))
     assert euler.integrator.scheme == "implicit_euler"
     assert euler.integrator.statistics["num_newton_raphson_iterations"] > 0
+
+
+def test_the_stiffness_warning_says_what_auto_does():
+    assert "integrates this loop with radau3" in design_note(
+        2 * ROBUST_RATE_LIMIT)
+    assert "keeps runge_kutta3" in design_note(math.inf)
+    kept = design_note(0.5 * ROBUST_RATE_LIMIT)
+    assert "keeps runge_kutta3" in kept and "integration_scheme: radau3" in \
+        kept
+    assert "runs radau3 (implicit) where the closed loop's own fastest " \
+        "rate exceeds 5e+03" in design_note(1e5, pd_part=True)
 
 
 @pytest.mark.parametrize("params", [RdacParams(xi_alpha=0.0),

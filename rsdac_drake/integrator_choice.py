@@ -43,6 +43,9 @@ import numpy as np
 from pydrake.systems.analysis import (ApplySimulatorConfig,
                                       GetIntegrationSchemes, SimulatorConfig)
 
+from .controller import RobustAdaptiveController
+from .sampling_check import check_stiffness
+
 AUTO = "auto"
 """The ``integration_scheme`` that lets :func:`apply_simulator_config`
 choose."""
@@ -235,8 +238,6 @@ def predicted_rate(controller, trajectory, duration: float, plant=None,
     restored); inf for ξ_min = 0, the discontinuous law, and for β > 0,
     ξ → 0, its limit; NaN for any other controller, whose rates
     :func:`loop_rate` sees."""
-    from .controller import RobustAdaptiveController
-    from .sampling_check import check_stiffness
     if not (isinstance(controller, RobustAdaptiveController)
             and controller.sample_period is None
             and controller.use_robust_term):

@@ -10,7 +10,7 @@ FLOORS = {
     "uncertainty": 1, "robots": 1, "metrics": 1, "robust_term": 1,
     "controller": 2, "feedforward": 2, "baselines": 2, "sampling": 2,
     "certificate": 2, "events": 2, "sampling_check": 2, "regressor": 1,
-    "slotine_li": 2, "logs": 2,
+    "slotine_li": 2, "logs": 2, "integrator_choice": 2,
     "closed_loop": 3, "plots": 3,
     "scenarios": 4, "results": 4, "demo": 4, "campaign": 4,
     "campaign_worker": 4, "campaign_report": 4,

@@ -24,8 +24,7 @@ from typing import Callable
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
-from pydrake.systems.analysis import (ApplySimulatorConfig, Simulator,
-                                      SimulatorConfig)
+from pydrake.systems.analysis import Simulator, SimulatorConfig
 from pydrake.geometry import MeshcatVisualizer
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import (Adder, ConstantVectorSource,
@@ -35,6 +34,9 @@ from .baselines import make_idc
 from .controller import RobustAdaptiveController
 from .events import EventSchedule
 from .finite import SIMULATOR_RULES, check_fields, check_numbers
+from .integrator_choice import (AUTO, IntegratorChoice,
+                               apply_simulator_config, inertia_ratio,
+                               predicted_rate)
 from .logs import check_log_mode, evaluate_ports, make_logs
 from .metrics import TorqueSamples
 from .params import RdacParams
@@ -118,12 +120,15 @@ def logged_ports(state, source, torque, uncertainty) -> dict:
 
 
 def default_simulator_config() -> SimulatorConfig:
-    """Error-controlled RK3 at accuracy 1e-4, max step 10 ms.
+    """Error-controlled integration at accuracy 1e-4, max step 10 ms, the
+    scheme chosen from the loop's stiffness (``auto``: RK3 where the loop
+    is not stiff, Radau3 where it is; :mod:`rsdac_drake.integrator_choice`,
+    docs/performance.md "Stiff loops").
 
     docs/performance.md shows the tracking metrics of the demo set-ups are
     the same to 4 significant digits at accuracy 1e-5, at about half the
     cost."""
-    return SimulatorConfig(integration_scheme="runge_kutta3", accuracy=1e-4,
+    return SimulatorConfig(integration_scheme=AUTO, accuracy=1e-4,
                            max_step_size=0.01)
 
 
@@ -191,6 +196,8 @@ class ClosedLoopLog:
     times, every 1024 steps and after the run, which took ``log_cpu_time``
     of the ``cpu_time``; ``periodic``: Drake's periodic loggers, whose cost
     is inside the run, ``log_cpu_time`` 0; :mod:`rsdac_drake.logs`).
+    ``integrator`` says which integration scheme ran and why
+    (:class:`~rsdac_drake.integrator_choice.IntegratorChoice`).
     """
 
     name: str
@@ -218,6 +225,7 @@ class ClosedLoopLog:
     tau_holds: np.ndarray | None = None   # (H, n) each hold once
     hold_end: float | None = None         # where the last hold ends
     end_time: float | None = None         # the simulated time it ended at
+    integrator: IntegratorChoice | None = None
 
     @property
     def status(self) -> str:
@@ -278,7 +286,11 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         initial_error: e(0) = q(0) - q_d(0); ė(0) = 0. Default zero.
         time_step: 0 for a continuous plant, > 0 for a discrete one.
         simulator_config: integrator settings; default
-            :func:`default_simulator_config`.
+            :func:`default_simulator_config`. ``integration_scheme:
+            auto`` chooses the scheme from the loop's stiffness at the
+            initial state and, for the continuous RDAC law, at the bounds
+            the run can reach (:mod:`rsdac_drake.integrator_choice`); a
+            named scheme is used as named.
         log_period: sampling period of the logs (s).
         log_mode: ``auto`` (default): where every state of the diagram is
             continuous and there are no ``events``, the logs are
@@ -413,8 +425,6 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
     diagram = builder.Build()
 
     simulator = Simulator(diagram)
-    ApplySimulatorConfig(simulator_config or default_simulator_config(),
-                         simulator)
     context = simulator.get_mutable_context()
     plant_context = plant.GetMyMutableContextFromRoot(context)
     if mismatch is not None:
@@ -430,6 +440,15 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
     q0 = q_d0 + e0
     plant.SetPositions(plant_context, q0)
     plant.SetVelocities(plant_context, v_d0)
+    config = simulator_config or default_simulator_config()
+    auto = config.integration_scheme == AUTO
+    integrator = apply_simulator_config(
+        config, simulator,
+        robust=(predicted_rate(controller, trajectory, duration, plant,
+                               plant_context, uncertainty) if auto
+                else math.nan),
+        scale=(inertia_ratio(plant, plant_context, trajectory, duration)
+               if auto else 1.0), plant=plant)
 
     status = {"diverged": False, "reason": "", "fault": ""}
     source_port = source.GetOutputPort("desired_state")
@@ -524,6 +543,7 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
                             f"t = {logs.error_time:.6g} s)")
     wall_time = _time.perf_counter() - start
     cpu_time = _time.process_time() - cpu_start
+    integrator.record_statistics(simulator.get_integrator())
     if visualizer is not None and record_meshcat:
         visualizer.StopRecording()
         visualizer.PublishRecording()
@@ -545,7 +565,8 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         events=list(events or []), fault=status["fault"],
         log_mode=logs.mode, log_cpu_time=logs.cpu_time,
         hold_period=hold_period, t_holds=holds[0], tau_holds=holds[1],
-        hold_end=holds[2], end_time=float(context.get_time()))
+        hold_end=holds[2], end_time=float(context.get_time()),
+        integrator=integrator)
 
 
 def hold_period_of(controller) -> float | None:

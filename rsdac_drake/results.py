@@ -227,6 +227,18 @@ def markdown_table(metrics: dict) -> str:
                          summary_rows(metrics))
 
 
+def integrator_lines(metrics: dict) -> str:
+    """Which integration scheme each controller's run used and why
+    (metrics.json's ``integrator``), one line per controller."""
+    lines = []
+    for label, entry in metrics["controllers"].items():
+        choice = entry.get("integrator")
+        if choice:
+            lines.append(f"{label}: integrator {choice['scheme']} "
+                         f"({choice['reason']})")
+    return "\n".join(lines)
+
+
 def write_results(out, scenario, logs: dict, metrics: dict, figures,
                   *, force: bool = False) -> Path:
     """Writes the results folder atomically.
@@ -268,10 +280,13 @@ def write_results(out, scenario, logs: dict, metrics: dict, figures,
         stopped = stopped_markdown(metrics)
         events = events_markdown(metrics)
         notes = notes_markdown(metrics)
+        integrators = "\n".join(
+            f"- {line}" for line in integrator_lines(metrics).splitlines())
         (staging / "summary.md").write_text(
             f"# {metrics['scenario']}\n\n{metrics['description']}\n\n"
             f"{table}\n" + (f"\n{stopped}\n" if stopped else "")
             + (f"\n{events}\n" if events else "")
+            + (f"\nIntegrators:\n\n{integrators}\n" if integrators else "")
             + (f"\n{notes}\n" if notes else ""),
             encoding="utf-8")
         with open(staging / "summary.csv", "w", newline="",

@@ -16,6 +16,7 @@ lists what is valid, before anything runs.
 
 import dataclasses
 import functools
+import math
 import re
 import sys
 import typing
@@ -44,7 +45,9 @@ from .robots import (Mismatch, ModelNotFoundError, check_package_folder,
                      check_same_joints, load_plant, load_true_plant,
                      models_path, resolve_model, validate_model)
 from .sampling import sample_and_hold
-from .sampling_check import check_sampling, check_stiffness
+from .integrator_choice import check_simulator_config, design_note, is_auto
+from .sampling_check import (PD_RATE_LIMIT, check_sampling,
+                             check_stiffness)
 from .slotine_li import DesiredRegressorTable, SlotineLiGains
 from .trajectories import (MinimumJerkTrajectory, SinusoidalTrajectory,
                            TabulatedTrajectory)
@@ -645,6 +648,7 @@ def validate_scenario(scenario: Scenario) -> None:
         except ValueError as error:
             fail(f"controllers[{index}].sampling_remedy",
                  "must be " + str(error).split(" must be ", 1)[1])
+    check_simulator_config(scenario.simulator, "simulator")
     validate_events(scenario.events, scenario.duration)
     if scenario.settle_time >= scenario.duration:
         fail("settle_time", f"({scenario.settle_time:g} s) is at or past the "
@@ -909,6 +913,12 @@ def design_checks(scenario: Scenario, controllers=None) -> list[DesignCheck]:
             else:
                 result = check_stiffness(nominal, params, trajectory,
                                          **common)
+                if result.warning and is_auto(scenario.simulator):
+                    # What integration_scheme: auto does about it.
+                    result.warning += "; " + design_note(
+                        math.inf if params.xi_beta > 0.0
+                        else result.stiffness,
+                        result.pd_rate > PD_RATE_LIMIT)
             found.append(DesignCheck(label, result, None if not
                                      result.warning else
                                      f"{label}: {result.warning}"))

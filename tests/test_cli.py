@@ -471,7 +471,7 @@ def test_a_failing_certificate_and_plot_lose_no_results(scenario_file,
     monkeypatch.setattr(cli, "plot_torques", failing_plot)
     out = tmp_path / "out"
     assert cli.main(["compare", str(scenario_file), "--out", str(out),
-                     "--duration", "0.2"]) == 1
+                     "--duration", "0.2", "--settle-time", "0.1"]) == 1
     captured = capsys.readouterr()
     assert "the quadratic program failed (test)" in captured.out
     metrics = json.loads((out / "metrics.json").read_text())
@@ -504,15 +504,15 @@ def test_a_failing_metric_is_recorded_for_its_controller(scenario_file,
 
     calls = []
 
-    def failing_for_the_second_run(*args):
+    def failing_for_the_second_run(*args, **kwargs):
         calls.append(1)
         if len(calls) == 2:  # the second run, idc
             raise FloatingPointError("overflow (test)")
-        return real(*args)
+        return real(*args, **kwargs)
     monkeypatch.setattr(cli, "all_metrics", failing_for_the_second_run)
     out = tmp_path / "out"
     assert cli.main(["compare", str(scenario_file), "--out", str(out),
-                     "--duration", "0.2"]) == 1
+                     "--duration", "0.2", "--settle-time", "0.1"]) == 1
     metrics = json.loads((out / "metrics.json").read_text())
     idc = metrics["controllers"]["idc"]
     assert idc["not_available"] == {

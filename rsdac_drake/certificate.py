@@ -67,7 +67,8 @@ from pydrake.solvers import MathematicalProgram, Solve
 from .dynamics import ManipulatorDynamics
 from .law import tracking_signals
 from .params import RdacParams
-from .uncertainty import effort_limits_of
+from .plant_facts import effort_limits_of
+from .plant_facts import joint_damping  # noqa: F401 (re-exported)
 
 _LOG_FIELDS = ("t", "q", "v", "q_d", "v_d", "a_d", "tau", "tau_u")
 
@@ -728,28 +729,6 @@ class RunCertificate:
         if self.note:
             lines.append(self.note)
         return "\n".join(lines)
-
-
-def joint_damping(plant: MultibodyPlant) -> np.ndarray:
-    """The default joint damping of ``plant`` per generalized velocity (a
-    diagonal D; the damping torque is −D q̇). Reads
-    ``default_damping_vector()`` where the joint has it, else
-    ``default_damping()``."""
-    D = np.zeros(plant.num_velocities())
-    for i in range(plant.num_joints()):
-        joint = plant.get_joint(JointIndex(i))
-        nv = joint.num_velocities()
-        if nv == 0:
-            continue
-        if hasattr(joint, "default_damping_vector"):
-            value = np.asarray(joint.default_damping_vector(), dtype=float)
-        elif hasattr(joint, "default_damping"):
-            value = np.full(nv, float(joint.default_damping()))
-        else:
-            continue
-        start = joint.velocity_start()
-        D[start:start + nv] = value.reshape(-1)[:nv]
-    return D
 
 
 def _check_plant(plant, name: str) -> None:

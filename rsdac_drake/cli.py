@@ -40,7 +40,7 @@ from .robots import ModelError, load_plant, load_true_plant
 from .scenarios import (CONTROLLER_KINDS, ScenarioError, list_scenarios,
                         load_scenario, model_location, model_packages,
                         print_warning, run_scenario, validate_scenario)
-from .uncertainty import effort_limits_of
+from .plant_facts import effort_limits_of
 
 
 class ProgressBar:

@@ -25,7 +25,7 @@ from .dynamics import declare_dynamics_scratch
 from .feedforward import NominalFeedforwardTable
 from .law import sampling_remedy_mode
 from .params import RdacParams
-from .robots import check_model
+from .model_checks import check_model
 from .robust_term import (APPLIED_TORQUE, CHECKED, CHECKED_INPUTS,
                           DIAGNOSTICS, GUARD, HELD_SAMPLE, SIGNALS,
                           TORQUE_AND_DRIVE, RobustTerm, inertia_on_grid)

@@ -86,7 +86,7 @@ from .baselines import matched_idc_gains, matched_pd_gains
 from .dynamics import ManipulatorDynamics
 from .params import RdacParams
 from .sampling_check import PD_RATE_LIMIT, STIFFNESS_LIMIT, _times
-from .uncertainty import effort_limits_of
+from .plant_facts import effort_limits_of
 
 TDC_KINDS = ("rdac", "rdac_nominal", "sliding_mode", "slotine_li",
              "slotine_li_desired")

@@ -35,7 +35,7 @@ import dataclasses
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
-from .certificate import joint_damping
+from .plant_facts import joint_damping
 from .controller import check_nominal_plant
 from .dynamics import ManipulatorDynamics
 from .law import pd_loop_limit, sampled_loop_gain, sampling_remedy_mode

@@ -45,6 +45,7 @@ from pydrake.systems.primitives import (Adder, ConstantVectorSource, Gain,
 from pydrake.trajectories import PiecewisePolynomial
 
 from .finite import check_numbers
+from .plant_facts import effort_limits_of  # noqa: F401 (re-exported)
 
 
 class SinusoidalDisturbance:
@@ -535,25 +536,6 @@ class SensorNoise(LeafSystem):
         k = sample_index(t, self.period)
         return self._std * _standard_normal(self.seed, _STREAM_SENSOR_NOISE,
                                             k, 2 * self._n)
-
-
-def effort_limits_of(plant) -> np.ndarray:
-    """The per-joint effort limits of ``plant``'s actuators, in
-    generalized-velocity order (N m for revolute joints; a URDF's
-    ``<limit effort=...>``). A velocity with no actuator gets +inf.
-
-    Drake's actuation matrix B has one 1 per actuator (gear ratios only add
-    reflected inertia), so a limit on an actuator's u is the same limit on
-    the generalized force of its joint.
-    """
-    if not plant.is_finalized():
-        raise ValueError("effort_limits_of: the plant is not finalized; call "
-                         "plant.Finalize() first")
-    limits = np.full(plant.num_velocities(), np.inf)
-    for index in plant.GetJointActuatorIndices():
-        actuator = plant.get_joint_actuator(index)
-        limits[actuator.joint().velocity_start()] = actuator.effort_limit()
-    return limits
 
 
 class TorqueLimiter(LeafSystem):

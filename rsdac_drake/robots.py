@@ -35,7 +35,7 @@ from pydrake.geometry import SceneGraph
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import PackageMap, Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.multibody.tree import BodyIndex, SpatialInertia
+from pydrake.multibody.tree import SpatialInertia
 
 from .model_checks import (  # noqa: F401 (re-exported)
     ModelError, _joints, check_model, check_same_joints, transmission_snippet)

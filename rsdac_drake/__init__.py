@@ -1,34 +1,34 @@
 """rsdac-drake: robust decentralized adaptive trajectory tracking (RDAC) for
 robot arms, as Drake systems. See README.md for the public API."""
 
-from .params import RdacParams
-from .dynamics import ManipulatorDynamics
-from .feedforward import NominalFeedforwardTable
-from .controller import RobustAdaptiveController
-from .trajectories import (DesiredTrajectorySource, DrakeTrajectory,
+from .control.params import RdacParams
+from .control.dynamics import ManipulatorDynamics
+from .control.feedforward import NominalFeedforwardTable
+from .control.controller import RobustAdaptiveController
+from .sim.trajectories import (DesiredTrajectorySource, DrakeTrajectory,
                            MinimumJerkTrajectory, SinusoidalTrajectory,
                            TabulatedTrajectory)
-from .uncertainty import (RandomDisturbance, SensorNoise,
+from .sim.uncertainty import (RandomDisturbance, SensorNoise,
                           SinusoidalDisturbance, StepDisturbance,
                           SumOfDisturbances, TorqueLimiter,
                           UnstructuredUncertainty, effort_limits_of)
-from .robots import (ROBOTS, Mismatch, add_models_package, add_plant,
+from .sim.robots import (ROBOTS, Mismatch, add_models_package, add_plant,
                      get_robot, load_plant, load_true_plant, models_path)
-from .baselines import (PdGravityController, SlidingModeController,
+from .baselines.classical import (PdGravityController, SlidingModeController,
                         make_idc, matched_idc_gains, matched_pd_gains)
-from .sampling import sample_and_hold
-from .closed_loop import (CONTROLLERS, ClosedLoopLog, make_controller,
+from .control.sampling import sample_and_hold
+from .sim.closed_loop import (CONTROLLERS, ClosedLoopLog, make_controller,
                           simulate_closed_loop)
-from .regressor import InertialParameterRegressor
-from .slotine_li import (DesiredRegressorTable, SlotineLiController,
+from .baselines.regressor import InertialParameterRegressor
+from .baselines.slotine_li import (DesiredRegressorTable, SlotineLiController,
                          SlotineLiGains)
-from .certificate import (GuaranteePrediction, RunCertificate, certify_run,
+from .analysis.certificate import (GuaranteePrediction, RunCertificate, certify_run,
                           fit_uncertainty_bounds, inertia_bounds,
                           joint_damping, lyapunov_envelope,
                           predict_guarantee)
-from .sampling_check import (SamplingCheck, StiffnessCheck, check_sampling,
+from .analysis.sampling_check import (SamplingCheck, StiffnessCheck, check_sampling,
                              check_stiffness)
-from .prerun_checks import (LimitViolation, LoopCheck, TorqueDemand,
+from .analysis.prerun_checks import (LimitViolation, LoopCheck, TorqueDemand,
                             check_loop, check_torque_demand,
                             check_trajectory_limits)
 

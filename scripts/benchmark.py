@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Benchmark: RDAC against Drake's InverseDynamicsController and a floor.
 
-Runs the same closed loop (the demo set-ups of rsdac_drake.demo: the
+Runs the same closed loop (the demo set-ups of rsdac_drake.study.demo: the
 mismatched two-link arm and the mismatched iiwa 14, boundary-layer ξ) with
 each controller, interleaved, several times, and prints Markdown tables as
 it goes (each table's header first, then its rows as they are measured):
@@ -77,12 +77,12 @@ from pydrake.trajectories import PiecewisePolynomial
 from rsdac_drake import (NominalFeedforwardTable, RobustAdaptiveController,
                          UnstructuredUncertainty, load_plant, make_idc,
                          simulate_closed_loop)
-from rsdac_drake.baselines import matched_idc_gains
-from rsdac_drake.closed_loop import default_simulator_config
-from rsdac_drake.integrator_choice import EXPLICIT, with_scheme
-from rsdac_drake.demo import iiwa_params, iiwa_setup, two_link_setup
-from rsdac_drake.params import RdacParams
-from rsdac_drake.robots import add_plant
+from rsdac_drake.baselines.classical import matched_idc_gains
+from rsdac_drake.sim.closed_loop import default_simulator_config
+from rsdac_drake.sim.integrator_choice import EXPLICIT, with_scheme
+from rsdac_drake.study.demo import iiwa_params, iiwa_setup, two_link_setup
+from rsdac_drake.control.params import RdacParams
+from rsdac_drake.sim.robots import add_plant
 
 CONTROLLERS = ("rdac", "rdac_table", "rdac_1khz", "idc")
 TABLES = ("harness", "closed_loop", "evaluation", "duration", "sampled",
@@ -495,7 +495,7 @@ def _two_inverse_dynamics(nominal):
     online controller's nominal part without the rest."""
     from pydrake.systems.controllers import InverseDynamics
     from pydrake.systems.primitives import MatrixGain, Multiplexer
-    from rsdac_drake.controller import undamped_context
+    from rsdac_drake.control.controller import undamped_context
     n = nominal.num_velocities()
     builder = DiagramBuilder()
     rows = builder.AddSystem(MatrixGain(np.eye(5 * n)))
@@ -525,7 +525,7 @@ def _idc_loop_derivatives(setup, params, nominal, python_leaf):
     state and adding zero to the torque: what one Python callback costs
     inside a closed loop, not alone."""
     from pydrake.systems.primitives import Adder
-    from rsdac_drake.trajectories import DesiredTrajectorySource
+    from rsdac_drake.sim.trajectories import DesiredTrajectorySource
     builder = DiagramBuilder()
     plant, _ = add_plant(builder, setup.robot.true_url, 0.0)
     n = plant.num_velocities()
@@ -572,7 +572,7 @@ def anatomy_table(count, measured):
     joints), everything interleaved in one run; costs with the input
     updates subtracted, medians over blocks of ``count`` calls."""
     from pydrake.systems.controllers import InverseDynamics
-    from rsdac_drake.controller import undamped_context
+    from rsdac_drake.control.controller import undamped_context
     setup, params = _cases()["iiwa14"]
     nominal = load_plant(setup.robot.nominal_url)
     n = nominal.num_velocities()
@@ -824,9 +824,9 @@ def sample_pieces_table(setup, params, nominal):
     callback is the sum of the rest, plus the law's own Python (eq. 9's
     gain, φ̂, the drive and the checks) and the writes of the held values
     and of [â, b̂]."""
-    from rsdac_drake.dynamics import ManipulatorDynamics
-    from rsdac_drake.law import sampled_robust_torque
-    from rsdac_drake.robust_term import symmetric_eigen
+    from rsdac_drake.control.dynamics import ManipulatorDynamics
+    from rsdac_drake.control.law import sampled_robust_torque
+    from rsdac_drake.control.robust_term import symmetric_eigen
     n = nominal.num_velocities()
     controller = RobustAdaptiveController(nominal, params,
                                           sample_period=1e-3)
@@ -1007,7 +1007,7 @@ def stiff_arm_table(duration, measured):
 
 def shipped_table(duration, scenario_duration, measured):
     """The shipped scenarios' and the demos' rows of :func:`stiff_table`."""
-    from rsdac_drake.scenarios import (list_scenarios, load_scenario,
+    from rsdac_drake.study.scenarios import (list_scenarios, load_scenario,
                                        run_scenario, scenarios_path)
     table = _Table(f"Stiff loops: auto against today's RK3 on the shipped "
                    f"scenarios (at most {scenario_duration:g} s each) and "

@@ -24,8 +24,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from rsdac_drake import campaign as cp
-from rsdac_drake.campaign_worker import STATS, run_task
+from rsdac_drake.study import campaign as cp
+from rsdac_drake.study.campaign_worker import STATS, run_task
 
 TWO_LINK = """\
 description: benchmark campaign
@@ -86,7 +86,7 @@ def scaling_table(folder, draws: int, duration: float, certify: bool) -> str:
     for workers in (1, 2):
         client, cluster = cp.start_client(workers)
         try:
-            client.run(lambda: __import__("rsdac_drake.campaign_worker"))
+            client.run(lambda: __import__("rsdac_drake.study.campaign_worker"))
             out = Path(folder) / f"scale_{workers}_{certify}"
             start = time.perf_counter()
             frame = cp.run_campaign(campaign, scenario, out, client=client,
@@ -113,7 +113,7 @@ def iiwa_table(folder, draws: int) -> str:
     prefix._folder = campaign.folder
     client, cluster = cp.start_client(2)
     try:
-        client.run(lambda: __import__("rsdac_drake.campaign_worker"))
+        client.run(lambda: __import__("rsdac_drake.study.campaign_worker"))
         start = time.perf_counter()
         frame = cp.run_campaign(prefix, scenario, Path(folder) / "iiwa",
                                 client=client, force=True, report=False)

@@ -23,13 +23,13 @@ from pathlib import Path
 
 import numpy as np
 
-from rsdac_drake import cli
-from rsdac_drake.closed_loop import make_controller
-from rsdac_drake.feedforward import NominalFeedforwardTable
-from rsdac_drake.params import RdacParams
-from rsdac_drake.robots import get_robot, load_plant
-from rsdac_drake.slotine_li import DesiredRegressorTable
-from rsdac_drake.trajectories import SinusoidalTrajectory
+from rsdac_drake.study import cli
+from rsdac_drake.sim.closed_loop import make_controller
+from rsdac_drake.control.feedforward import NominalFeedforwardTable
+from rsdac_drake.control.params import RdacParams
+from rsdac_drake.sim.robots import get_robot, load_plant
+from rsdac_drake.baselines.slotine_li import DesiredRegressorTable
+from rsdac_drake.sim.trajectories import SinusoidalTrajectory
 
 SCENARIOS = ("compare_two_link_parametric", "compare_two_link_friction",
              "compare_two_link_noise", "compare_iiwa14_parametric",

@@ -11,8 +11,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from rsdac_drake.demo import metrics_table, run_demo, two_link_setup
-from rsdac_drake.plots import plot_comparison
+from rsdac_drake.study.demo import metrics_table, run_demo, two_link_setup
+from rsdac_drake.study.plots import plot_comparison
 
 
 def main(argv=None) -> int:

@@ -26,9 +26,9 @@ import time
 
 import numpy as np
 
-from rsdac_drake.dynamics import ManipulatorDynamics
-from rsdac_drake.regressor import InertialParameterRegressor
-from rsdac_drake.robots import get_robot, load_plant
+from rsdac_drake.control.dynamics import ManipulatorDynamics
+from rsdac_drake.baselines.regressor import InertialParameterRegressor
+from rsdac_drake.sim.robots import get_robot, load_plant
 
 
 def _point(n, seed=0):

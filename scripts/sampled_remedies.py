@@ -37,15 +37,15 @@ from pathlib import Path
 
 import numpy as np
 
-import rsdac_drake.law as law
-import rsdac_drake.robust_term as robust_term
+import rsdac_drake.control.law as law
+import rsdac_drake.control.robust_term as robust_term
 from rsdac_drake import (RdacParams, RobustAdaptiveController,
                          SinusoidalTrajectory, UnstructuredUncertainty,
                          load_plant, simulate_closed_loop)
-from rsdac_drake.demo import iiwa_params, iiwa_setup, two_link_setup
-from rsdac_drake.dynamics import ManipulatorDynamics
-from rsdac_drake.metrics import rms_error, max_error, torque_total_variation
-from rsdac_drake.scenarios import load_scenario, run_scenario, scenarios_path
+from rsdac_drake.study.demo import iiwa_params, iiwa_setup, two_link_setup
+from rsdac_drake.control.dynamics import ManipulatorDynamics
+from rsdac_drake.analysis.metrics import rms_error, max_error, torque_total_variation
+from rsdac_drake.study.scenarios import load_scenario, run_scenario, scenarios_path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from light_arm import write_four_link_arm, write_light_arm  # noqa: E402
@@ -202,7 +202,7 @@ def main(argv=None) -> int:
 
 
 def _trajectory_of(scenario):
-    from rsdac_drake.scenarios import make_trajectory
+    from rsdac_drake.study.scenarios import make_trajectory
     n = load_plant(scenario.robot.nominal_model).num_velocities()
     return make_trajectory(scenario, n)
 

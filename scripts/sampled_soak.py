@@ -31,8 +31,8 @@ import numpy as np
 from rsdac_drake import (RdacParams, RobustAdaptiveController,
                          SinusoidalTrajectory, UnstructuredUncertainty,
                          check_sampling, load_plant, simulate_closed_loop)
-from rsdac_drake.demo import two_link_setup
-from rsdac_drake.scenarios import (load_scenario, make_trajectory,
+from rsdac_drake.study.demo import two_link_setup
+from rsdac_drake.study.scenarios import (load_scenario, make_trajectory,
                                    make_uncertainty, scenarios_path)
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))

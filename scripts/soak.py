@@ -33,8 +33,8 @@ import time
 
 import numpy as np
 
-from rsdac_drake.events import event_metrics
-from rsdac_drake.scenarios import load_scenario, run_scenario
+from rsdac_drake.sim.events import event_metrics
+from rsdac_drake.study.scenarios import load_scenario, run_scenario
 
 
 GAIN_TOLERANCE = 0.01

@@ -38,11 +38,11 @@ from pydrake.systems.primitives import Adder, ConstantVectorSource
 
 from rsdac_drake import (NominalFeedforwardTable, RobustAdaptiveController,
                          load_plant, make_idc)
-from rsdac_drake.closed_loop import default_simulator_config
-from rsdac_drake.integrator_choice import EXPLICIT, with_scheme
-from rsdac_drake.demo import iiwa_params, iiwa_setup
-from rsdac_drake.robots import add_plant
-from rsdac_drake.trajectories import DesiredTrajectorySource
+from rsdac_drake.sim.closed_loop import default_simulator_config
+from rsdac_drake.sim.integrator_choice import EXPLICIT, with_scheme
+from rsdac_drake.study.demo import iiwa_params, iiwa_setup
+from rsdac_drake.sim.robots import add_plant
+from rsdac_drake.sim.trajectories import DesiredTrajectorySource
 
 
 def rk3_stability_radius(lam: complex) -> float:

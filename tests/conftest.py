@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from rsdac_drake.robots import ROBOTS, get_robot, load_plant
+from rsdac_drake.sim.robots import ROBOTS, get_robot, load_plant
 
 KINDS = ("nominal", "true")
 

@@ -1,7 +1,7 @@
 """The RobustAdaptiveController as one Python LeafSystem, before it became
 a Diagram, kept verbatim as the reference (with the sampling-aware boundary
 layer): one Python LeafSystem evaluating the whole law with
-ManipulatorDynamics and the rsdac_drake.law functions. Tests pin
+ManipulatorDynamics and the rsdac_drake.control.law functions. Tests pin
 the Diagram to it (tests/test_controller_diagram.py). Not part of the
 package."""
 
@@ -14,15 +14,15 @@ from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from rsdac_drake.controller import (ControllerPorts, actuation_inverse,
+from rsdac_drake.control.controller import (ControllerPorts, actuation_inverse,
                                     check_nominal_plant, eval_finite_inputs)
-from rsdac_drake.dynamics import ManipulatorDynamics
-from rsdac_drake.feedforward import NominalFeedforwardTable
-from rsdac_drake.law import (adaptation_rate, chatter_dead_zone,
+from rsdac_drake.control.dynamics import ManipulatorDynamics
+from rsdac_drake.control.feedforward import NominalFeedforwardTable
+from rsdac_drake.control.law import (adaptation_rate, chatter_dead_zone,
                              sampling_remedy_mode, regressor_powers, robust_term,
                              sampled_loop_gain, sampled_robust_torque,
                              tracking_signals)
-from rsdac_drake.params import RdacParams
+from rsdac_drake.control.params import RdacParams
 
 
 class _Solution:

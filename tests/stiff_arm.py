@@ -76,7 +76,7 @@ def write_stiff_arm(folder):
 
 def stiff_arm_trajectory():
     """Sinusoids on every joint (a SinusoidalTrajectory)."""
-    from rsdac_drake.trajectories import SinusoidalTrajectory
+    from rsdac_drake.sim.trajectories import SinusoidalTrajectory
     return SinusoidalTrajectory(q0=[0.2, 0.4, -0.3, 0.2],
                                 amplitude=[0.4, 0.4, 0.5, 0.6],
                                 frequency=[0.25, 0.3, 0.4, 0.5])

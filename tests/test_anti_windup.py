@@ -19,12 +19,12 @@ import numpy as np
 import pytest
 
 from rsdac_drake import RdacParams
-from rsdac_drake.closed_loop import simulate_closed_loop
-from rsdac_drake.controller import RobustAdaptiveController
-from rsdac_drake.law import exceeds_limits
-from rsdac_drake.post_run import windup_warning
-from rsdac_drake.robots import load_plant
-from rsdac_drake.trajectories import SinusoidalTrajectory
+from rsdac_drake.sim.closed_loop import simulate_closed_loop
+from rsdac_drake.control.controller import RobustAdaptiveController
+from rsdac_drake.control.law import exceeds_limits
+from rsdac_drake.study.post_run import windup_warning
+from rsdac_drake.sim.robots import load_plant
+from rsdac_drake.sim.trajectories import SinusoidalTrajectory
 
 MASS, LENGTH, G = 1.0, 0.5, 9.81
 LIMIT = 2.0
@@ -195,7 +195,7 @@ settle_time: 0.2
 @pytest.mark.parametrize("flag", ["false", "null"])
 def test_the_command_line_warns_of_windup_only_without_anti_windup(
         tmp_path, capsys, flag):
-    from rsdac_drake import cli
+    from rsdac_drake.study import cli
     (tmp_path / "pendulum.urdf").write_text(pendulum_urdf(LIMIT),
                                             encoding="utf-8")
     path = tmp_path / "pose.yaml"
@@ -250,7 +250,7 @@ def test_a_derated_drive_puts_its_limit_in_force(tmp_path, flag):
     # 10 N m rated, 2 N m from t = 0.2 s on: below G(π/2) = 4.9 N m, so
     # saturated from the derate on. With anti-windup (on by default with a
     # Derate) ĝ only leaks from then: ĝ(t) = ĝ(t₀) e^{−λω (t − t₀)}.
-    from rsdac_drake.scenarios import load_scenario, run_scenario
+    from rsdac_drake.study.scenarios import load_scenario, run_scenario
     (tmp_path / "pendulum.urdf").write_text(pendulum_urdf(10.0),
                                             encoding="utf-8")
     path = tmp_path / "derated.yaml"
@@ -279,7 +279,7 @@ def test_a_derated_drive_puts_its_limit_in_force(tmp_path, flag):
 
 def test_the_events_table_says_a_saturated_segment_is_not_informative(
         tmp_path, capsys):
-    from rsdac_drake import cli
+    from rsdac_drake.study import cli
     (tmp_path / "pendulum.urdf").write_text(pendulum_urdf(10.0),
                                             encoding="utf-8")
     path = tmp_path / "derated.yaml"

@@ -16,18 +16,18 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import (FixedOffsetFrame, RevoluteJoint,
                                     SpatialInertia)
 
-from rsdac_drake.baselines import (PdGravityController, SlidingModeController,
+from rsdac_drake.baselines.classical import (PdGravityController, SlidingModeController,
                                    make_idc, matched_idc_gains,
                                    matched_pd_gains)
-from rsdac_drake.closed_loop import simulate_closed_loop
-from rsdac_drake.controller import RobustAdaptiveController
-from rsdac_drake.metrics import (max_error, rms_error, settling_time,
+from rsdac_drake.sim.closed_loop import simulate_closed_loop
+from rsdac_drake.control.controller import RobustAdaptiveController
+from rsdac_drake.analysis.metrics import (max_error, rms_error, settling_time,
                                  torque_total_variation_rate)
-from rsdac_drake.params import RdacParams
-from rsdac_drake.robots import get_robot
-from rsdac_drake.trajectories import (MinimumJerkTrajectory,
+from rsdac_drake.control.params import RdacParams
+from rsdac_drake.sim.robots import get_robot
+from rsdac_drake.sim.trajectories import (MinimumJerkTrajectory,
                                       SinusoidalTrajectory)
-from rsdac_drake.uncertainty import StepDisturbance, UnstructuredUncertainty
+from rsdac_drake.sim.uncertainty import StepDisturbance, UnstructuredUncertainty
 from spong import coriolis_matrix as cf_C  # closed form, tests/spong.py
 from spong import gravity as cf_G
 from spong import mass_matrix as cf_M

@@ -1,4 +1,4 @@
-"""Campaigns (rsdac_drake.campaign): strict files, sampling, a real Dask
+"""Campaigns (rsdac_drake.study.campaign): strict files, sampling, a real Dask
 LocalCluster on 127.0.0.1 (1 and 2 workers, a killed worker, an interrupted
 client and --resume), diagram reuse, fault rows and the CLI verb.
 
@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 
 from markdown_tables import check_table, tables
-from rsdac_drake import campaign as cp
-from rsdac_drake.campaign_worker import STATS, run_task
-from rsdac_drake.closed_loop import simulate_closed_loop
-from rsdac_drake.metrics import rms_error
-from rsdac_drake.robots import Mismatch
-from rsdac_drake.scenarios import (make_scenario_controller, make_trajectory,
+from rsdac_drake.study import campaign as cp
+from rsdac_drake.study.campaign_worker import STATS, run_task
+from rsdac_drake.sim.closed_loop import simulate_closed_loop
+from rsdac_drake.analysis.metrics import rms_error
+from rsdac_drake.sim.robots import Mismatch
+from rsdac_drake.study.scenarios import (make_scenario_controller, make_trajectory,
                                    make_uncertainty)
 
 distributed = pytest.importorskip("dask.distributed")
@@ -230,7 +230,7 @@ def test_reused_diagram_equals_fresh_build_and_simulate_closed_loop(tmp_path):
     params = sc.gains.to_params()
     params = type(params)(**{**params.__dict__,
                              "xi_alpha": values["gains.xi_alpha"]})
-    from rsdac_drake.robots import load_plant
+    from rsdac_drake.sim.robots import load_plant
     nominal = load_plant(sc.robot.nominal_model)
     trajectory = make_trajectory(sc, 2)
     controller = make_scenario_controller(config, nominal, params,
@@ -268,7 +268,7 @@ def test_faults_are_rows_with_reasons(tmp_path):
     assert broken["draw"] == tasks[0]["draw"]
     # The summary counts them; a draw where both diverged has an
     # undefined ratio (NaN, counted), the others a number.
-    from rsdac_drake.campaign_report import ratios, summary_markdown
+    from rsdac_drake.study.campaign_report import ratios, summary_markdown
     frame = cp.make_table(campaign, rows, ["rdac", "idc"])
     summary = summary_markdown(campaign, scenario, frame)
     n_div = sum(1 for r in rows if r["controller"] == "rdac"
@@ -514,7 +514,7 @@ def test_force_replaces_only_campaign_folders(reference, tmp_path):
 
 def test_cli_campaign_verb_on_an_existing_scheduler(client2, tmp_path,
                                                     capsys):
-    from rsdac_drake.cli import main
+    from rsdac_drake.study.cli import main
     path = _write(tmp_path, TINY.replace("draws: 6", "draws: 2").replace(
         "  - {name: gains.xi_alpha, choices: [0.05, 0.1]}\n", ""))
     out = tmp_path / "cli"

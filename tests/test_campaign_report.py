@@ -6,11 +6,11 @@ wall-time limit or never entered the ball count, at +∞)."""
 import numpy as np
 import pytest
 
-from rsdac_drake import campaign as cp
-from rsdac_drake.campaign_report import (dimension_label, ratio_figure,
+from rsdac_drake.study import campaign as cp
+from rsdac_drake.study.campaign_report import (dimension_label, ratio_figure,
                                          ratios, rms_distribution_figure,
                                          summary_markdown)
-from rsdac_drake.scenarios import ControllerConfig, Scenario
+from rsdac_drake.study.scenarios import ControllerConfig, Scenario
 
 from markdown_tables import check_table, tables
 
@@ -193,7 +193,7 @@ def test_dimension_labels_name_the_unit():
 
 
 def test_dimension_labels_take_the_joints_name_and_unit():
-    from rsdac_drake.joints import Joint
+    from rsdac_drake.control.joints import Joint
     joints = [Joint("shoulder"), Joint("quill", "prismatic")]
     assert dimension_label("initial_error[1]", joints) == \
         "initial error, joint 2 (quill) (m)\ninitial_error[1]"
@@ -206,7 +206,7 @@ def test_dimension_labels_take_the_joints_name_and_unit():
 
 
 def test_summary_units_follow_the_joints(hand):
-    from rsdac_drake.joints import Joint
+    from rsdac_drake.control.joints import Joint
     campaign, scenario, frame = hand
     quill = [Joint("quill", "prismatic"), Joint("z", "prismatic")]
     header = tables(summary_markdown(campaign, scenario, frame, quill))[2][0]

@@ -1,4 +1,4 @@
-"""Theorem 1 and Lemma 1 checked along runs (rsdac_drake.certificate).
+"""Theorem 1 and Lemma 1 checked along runs (rsdac_drake.analysis.certificate).
 
 Every expected number here is computed in the test, by another route than
 the code under test: an RK4 integration of eq. (15), Lagrange-multiplier
@@ -14,17 +14,18 @@ import pytest
 
 from rsdac_drake import (ManipulatorDynamics, RdacParams, make_controller,
                          simulate_closed_loop)
-from rsdac_drake import certificate
-from rsdac_drake.certificate import (certify_run, fit_uncertainty_bounds,
+from rsdac_drake.analysis import certificate
+from rsdac_drake.analysis.certificate import (certify_run, fit_uncertainty_bounds,
                                      inertia_bounds, lyapunov_envelope,
                                      predict_guarantee)
-from rsdac_drake.demo import two_link_setup
-from rsdac_drake.closed_loop import default_simulator_config
-from rsdac_drake import cli, plots
-from rsdac_drake.plots import plot_certificate
-from rsdac_drake.robots import load_plant, load_true_plant
-from rsdac_drake.scenarios import list_scenarios, load_scenario, run_scenario
-from rsdac_drake.uncertainty import SensorNoise, effort_limits_of
+from rsdac_drake.study.demo import two_link_setup
+from rsdac_drake.sim.closed_loop import default_simulator_config
+from rsdac_drake.study import cli
+from rsdac_drake.study import plots
+from rsdac_drake.study.plots import plot_certificate
+from rsdac_drake.sim.robots import load_plant, load_true_plant
+from rsdac_drake.study.scenarios import list_scenarios, load_scenario, run_scenario
+from rsdac_drake.sim.uncertainty import SensorNoise, effort_limits_of
 from spong import mass_matrix as spong_M
 
 RUN = 3.0            # seconds of each certified demo run

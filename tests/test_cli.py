@@ -12,9 +12,11 @@ import sys
 import numpy as np
 import pytest
 
-from rsdac_drake import cli, results
-from rsdac_drake.metrics import METRIC_KEYS
-from rsdac_drake.scenarios import list_scenarios
+from rsdac_drake.study import cli
+
+from rsdac_drake.study import results
+from rsdac_drake.analysis.metrics import METRIC_KEYS
+from rsdac_drake.study.scenarios import list_scenarios
 
 SCENARIO = """\
 description: "short CLI test"
@@ -360,7 +362,7 @@ settle_time: 0.25
     log = np.load(tmp_path / "res" / "logs" / "rdac.npz")
     assert log["q"].shape[1] == 3
     # The scenario as run reproduces from the results folder, from anywhere.
-    from rsdac_drake.scenarios import load_scenario
+    from rsdac_drake.study.scenarios import load_scenario
     again = load_scenario(tmp_path / "res" / "scenario.yaml")
     assert again.robot.nominal_model == str(folder / "arm3_nominal.urdf")
     assert again.robot.true_model == str(true)
@@ -371,7 +373,7 @@ def test_the_scenario_as_run_reloads_from_the_results_folder(tmp_path):
     out = tmp_path / "out"
     assert cli.main(["run", "two_link_csv_table", "--controller", "idc",
                      "--duration", "0.05", "--settle-time", "0.02", "--out", str(out)]) == 0
-    from rsdac_drake.scenarios import load_scenario, make_trajectory
+    from rsdac_drake.study.scenarios import load_scenario, make_trajectory
     again = load_scenario(out / "scenario.yaml")
     original = load_scenario("two_link_csv_table")
     np.testing.assert_array_equal(make_trajectory(again, 2).eval(1.0)[0],
@@ -416,7 +418,7 @@ def test_version_names_this_package_and_drake(capsys):
 
 
 def test_controller_help_says_it_takes_a_label_and_lists_the_kinds(capsys):
-    from rsdac_drake.scenarios import CONTROLLER_KINDS
+    from rsdac_drake.study.scenarios import CONTROLLER_KINDS
     with pytest.raises(SystemExit):
         cli.main(["run", "--help"])
     text = " ".join(capsys.readouterr().out.split())

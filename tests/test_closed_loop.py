@@ -11,9 +11,9 @@ from rsdac_drake import (NominalFeedforwardTable, RdacParams,
                          SinusoidalDisturbance, StepDisturbance,
                          SumOfDisturbances, UnstructuredUncertainty,
                          simulate_closed_loop)
-from rsdac_drake.closed_loop import make_controller
-from rsdac_drake.demo import run_demo, two_link_setup
-from rsdac_drake.metrics import max_error, rms_error
+from rsdac_drake.sim.closed_loop import make_controller
+from rsdac_drake.study.demo import run_demo, two_link_setup
+from rsdac_drake.analysis.metrics import max_error, rms_error
 
 DURATION = 20.0
 
@@ -135,7 +135,7 @@ def test_default_integrator_accuracy_does_not_change_the_metrics(setup,
                                                                  params):
     # docs/performance.md: the default RK3 accuracy (1e-4) gives the same
     # tracking metrics as 1e-6 to well inside 1 %, at a fraction of the cost.
-    from rsdac_drake.closed_loop import default_simulator_config
+    from rsdac_drake.sim.closed_loop import default_simulator_config
     nominal = load_plant(setup.robot.nominal_url)
     metrics = []
     for accuracy in (default_simulator_config().accuracy, 1e-6):
@@ -155,7 +155,7 @@ def test_default_integrator_accuracy_does_not_change_the_metrics(setup,
 
 
 def test_rdac_beats_idc_on_the_seven_joint_arm():
-    from rsdac_drake.demo import iiwa_params, iiwa_setup
+    from rsdac_drake.study.demo import iiwa_params, iiwa_setup
     setup, params = iiwa_setup(), iiwa_params()
     logs = run_demo(duration=3.0, params=params, setup=setup,
                     controllers=("rdac", "idc"))

@@ -8,10 +8,10 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 
 from rsdac_drake import (RdacParams, RobustAdaptiveController, load_plant,
                          simulate_closed_loop)
-from rsdac_drake.demo import two_link_setup
-from rsdac_drake.dynamics import ManipulatorDynamics
-from rsdac_drake.robots import Mismatch, add_plant, get_robot
-from rsdac_drake.uncertainty import SensorNoise
+from rsdac_drake.study.demo import two_link_setup
+from rsdac_drake.control.dynamics import ManipulatorDynamics
+from rsdac_drake.sim.robots import Mismatch, add_plant, get_robot
+from rsdac_drake.sim.uncertainty import SensorNoise
 
 G = 9.81
 
@@ -191,7 +191,7 @@ def test_bad_initial_error(setup, nominal, bad):
 def test_divergence_is_checked_at_the_end_of_a_short_run(setup):
     """A run of fewer steps than closed_loop.MONITOR_STEPS still has its
     divergence checked (once, at the end), and progress reaches the end."""
-    from rsdac_drake.closed_loop import MONITOR_STEPS
+    from rsdac_drake.sim.closed_loop import MONITOR_STEPS
     times = []
     log = simulate_closed_loop(
         setup.robot.true_url, _FallingController(2), setup.trajectory,

@@ -14,7 +14,7 @@ import pytest
 
 from rsdac_drake import (NominalFeedforwardTable, RdacParams,
                          RobustAdaptiveController, SinusoidalTrajectory)
-from rsdac_drake.robust_term import CHECKED, GUARD, SIGNALS
+from rsdac_drake.control.robust_term import CHECKED, GUARD, SIGNALS
 
 INPUTS = ("estimated_state", "desired_state", "desired_acceleration")
 
@@ -76,7 +76,7 @@ def test_overflowing_error_signals_raise_instead_of_aborting():
     script = textwrap.dedent("""
         import numpy as np
         from rsdac_drake import RdacParams, RobustAdaptiveController
-        from rsdac_drake.robots import get_robot, load_plant
+        from rsdac_drake.sim.robots import get_robot, load_plant
         plant = load_plant(get_robot("two_link").nominal_url)
         ctrl = RobustAdaptiveController(plant, RdacParams())
         context = ctrl.CreateDefaultContext()

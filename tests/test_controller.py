@@ -1,7 +1,7 @@
 """Tests of RobustAdaptiveController against an independent evaluation of the
 law (eqs. 2, 7-9 as docs/theory.md restates them).
 
-Expected values never come from rsdac_drake.law or ManipulatorDynamics:
+Expected values never come from rsdac_drake.control.law or ManipulatorDynamics:
 
 - two-link: the closed-form textbook model (Spong, Robot Modeling and
   Control) with the shipped nominal parameters (docs/models.md);
@@ -23,9 +23,9 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import (FixedOffsetFrame, MultibodyForces,
                                     RevoluteJoint, SpatialInertia)
 
-from rsdac_drake.baselines import make_idc
-from rsdac_drake.controller import RobustAdaptiveController
-from rsdac_drake.params import RdacParams
+from rsdac_drake.baselines.classical import make_idc
+from rsdac_drake.control.controller import RobustAdaptiveController
+from rsdac_drake.control.params import RdacParams
 
 RTOL = 1e-9
 ATOL = 1e-10
@@ -746,7 +746,7 @@ def test_iiwa_law_random(iiwa, iiwa_model, mode):
 
 
 def test_robust_gain_is_eq_9_by_hand():
-    from rsdac_drake.law import robust_gain
+    from rsdac_drake.control.law import robust_gain
     # T^r = -g e_s with g = φ̂_r²/(‖e_s‖φ̂_r + ξ) + φ̂_u²/(‖e_s‖φ̂_u + ξ).
     assert robust_gain(2.0, 3.0, 0.5, 0.1) == pytest.approx(
         4.0 / 1.1 + 9.0 / 1.6, rel=1e-15)

@@ -1,7 +1,7 @@
 """RobustAdaptiveController as a Diagram of C++ blocks around one Python
 RobustTerm leaf, pinned to the reference: the pure-Python
 LeafSystem it replaced (tests/rdac_reference.py, ManipulatorDynamics and
-the rsdac_drake.law functions), and checked against models independent of
+the rsdac_drake.control.law functions), and checked against models independent of
 both (tests/test_controller.py: the closed-form two-link arm, autodiff of
 Drake's mass matrix for the iiwa).
 """
@@ -24,9 +24,9 @@ from rdac_reference import ReferenceRdac
 from rsdac_drake import (NominalFeedforwardTable, RdacParams,
                          RobustAdaptiveController, SinusoidalTrajectory,
                          simulate_closed_loop)
-from rsdac_drake.controller import undamped_context
-from rsdac_drake.demo import two_link_setup
-from rsdac_drake.robust_term import RobustTerm
+from rsdac_drake.control.controller import undamped_context
+from rsdac_drake.study.demo import two_link_setup
+from rsdac_drake.control.robust_term import RobustTerm
 from test_controller import DrakeIndependentModel, TwoLinkClosedForm
 
 PIN = 1e-9
@@ -379,7 +379,7 @@ def test_sampled_evaluates_the_law_at_samples_only(monkeypatch):
     """Sampled: T^n and T^r are computed once per sample (plus the
     initialization event), however many steps the integrator takes."""
     setup = two_link_setup()
-    from rsdac_drake.robots import load_plant
+    from rsdac_drake.sim.robots import load_plant
     nominal = load_plant(setup.robot.nominal_url)
     calls = []
     law = RobustTerm._law
@@ -410,7 +410,7 @@ def test_sampled_evaluates_the_law_at_samples_only(monkeypatch):
                          ids=["online", "table", "sampled"])
 def test_closed_loop_equals_reference(kwargs):
     setup = two_link_setup()
-    from rsdac_drake.robots import load_plant
+    from rsdac_drake.sim.robots import load_plant
     nominal = load_plant(setup.robot.nominal_url)
     duration = 0.6
     if kwargs.get("feedforward") == "table":

@@ -22,8 +22,8 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import SpatialInertia
 
 import rsdac_drake
-from rsdac_drake.dynamics import ManipulatorDynamics
-from rsdac_drake.robots import ROBOTS
+from rsdac_drake.control.dynamics import ManipulatorDynamics
+from rsdac_drake.sim.robots import ROBOTS
 
 MODELS = [(name, kind) for name in ROBOTS for kind in ("nominal", "true")]
 SEEDS = [0, 1, 2]
@@ -35,8 +35,8 @@ SEEDS = [0, 1, 2]
 # ---------------------------------------------------------------------------
 _AUTODIFF_PROBE = textwrap.dedent("""
     import numpy as np
-    from rsdac_drake.dynamics import ManipulatorDynamics
-    from rsdac_drake.robots import get_robot, load_plant
+    from rsdac_drake.control.dynamics import ManipulatorDynamics
+    from rsdac_drake.sim.robots import get_robot, load_plant
     d = ManipulatorDynamics(load_plant(get_robot("two_link").nominal_url))
     C = d.coriolis_matrix_autodiff(np.array([0.3, -0.4]), np.array([1.0, 2.0]))
     assert np.all(np.isfinite(C)) and C.shape == (2, 2), C

@@ -1,4 +1,4 @@
-"""Events mid-run (rsdac_drake.events): each changes what it should, at the
+"""Events mid-run (rsdac_drake.sim.events): each changes what it should, at the
 right time and only then; recovery after a payload pick-up against closed
 forms; NaN dropouts end as faults; bad events are named; a 60 s soak."""
 
@@ -11,20 +11,20 @@ import numpy as np
 import pytest
 from pydrake.systems.controllers import InverseDynamicsController
 
-from rsdac_drake import cli
-from rsdac_drake.closed_loop import make_controller, simulate_closed_loop
-from rsdac_drake.dynamics import ManipulatorDynamics
-from rsdac_drake.events import (Derate, EventError, Impact, Payload, Restart,
+from rsdac_drake.study import cli
+from rsdac_drake.sim.closed_loop import make_controller, simulate_closed_loop
+from rsdac_drake.control.dynamics import ManipulatorDynamics
+from rsdac_drake.sim.events import (Derate, EventError, Impact, Payload, Restart,
                                 SensorDropout, event_metrics,
                                 reset_controller, validate_events)
-from rsdac_drake.params import RdacParams
-from rsdac_drake.robots import (Mismatch, get_robot, load_plant,
+from rsdac_drake.control.params import RdacParams
+from rsdac_drake.sim.robots import (Mismatch, get_robot, load_plant,
                                 load_true_plant)
-from rsdac_drake.baselines import matched_idc_gains
-from rsdac_drake.scenarios import (ScenarioError, load_scenario,
+from rsdac_drake.baselines.classical import matched_idc_gains
+from rsdac_drake.study.scenarios import (ScenarioError, load_scenario,
                                    run_scenario)
-from rsdac_drake.trajectories import SinusoidalTrajectory
-from rsdac_drake.uncertainty import UnstructuredUncertainty, effort_limits_of
+from rsdac_drake.sim.trajectories import SinusoidalTrajectory
+from rsdac_drake.sim.uncertainty import UnstructuredUncertainty, effort_limits_of
 
 ROBOT = get_robot("two_link")
 TRAJECTORY = SinusoidalTrajectory(q0=[0.3, 0.5], amplitude=[0.6, 0.8],

@@ -7,10 +7,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rsdac_drake.controller import RobustAdaptiveController
-from rsdac_drake.feedforward import NominalFeedforwardTable
-from rsdac_drake.params import RdacParams
-from rsdac_drake.trajectories import SinusoidalTrajectory
+from rsdac_drake.control.controller import RobustAdaptiveController
+from rsdac_drake.control.feedforward import NominalFeedforwardTable
+from rsdac_drake.control.params import RdacParams
+from rsdac_drake.sim.trajectories import SinusoidalTrajectory
 from spong import coriolis_matrix as cf_C  # closed form, tests/spong.py
 from spong import gravity as cf_G
 from spong import mass_matrix as cf_M

@@ -13,9 +13,9 @@ import pytest
 import yaml
 from pydrake.systems.analysis import SimulatorConfig
 
-from rsdac_drake.campaign import CAMPAIGN_RULES, Campaign, load_campaign
-from rsdac_drake.finite import check_fields, check_numbers
-from rsdac_drake.scenarios import (FIELD_RULES, Scenario, ScenarioError,
+from rsdac_drake.study.campaign import CAMPAIGN_RULES, Campaign, load_campaign
+from rsdac_drake.control.finite import check_fields, check_numbers
+from rsdac_drake.study.scenarios import (FIELD_RULES, Scenario, ScenarioError,
                                    load_scenario)
 
 

@@ -1,4 +1,4 @@
-"""integration_scheme: auto (rsdac_drake.integrator_choice): the scheme
+"""integration_scheme: auto (rsdac_drake.sim.integrator_choice): the scheme
 chosen from the loop's stiffness, on a stiff unseen arm (tests/stiff_arm.py)
 and on the demo set-ups; named schemes used as named; the choice reported."""
 
@@ -11,17 +11,17 @@ from pydrake.systems.analysis import Simulator, SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LinearSystem
 
-from rsdac_drake import cli
-from rsdac_drake.closed_loop import (default_simulator_config,
+from rsdac_drake.study import cli
+from rsdac_drake.sim.closed_loop import (default_simulator_config,
                                      make_controller, simulate_closed_loop)
-from rsdac_drake.demo import iiwa_params, iiwa_setup, two_link_setup
-from rsdac_drake.integrator_choice import (AUTO, LOOP_RATE_LIMIT,
+from rsdac_drake.study.demo import iiwa_params, iiwa_setup, two_link_setup
+from rsdac_drake.sim.integrator_choice import (AUTO, LOOP_RATE_LIMIT,
                                            ROBUST_RATE_LIMIT, choose,
                                            design_note, loop_rate)
-from rsdac_drake.params import RdacParams
-from rsdac_drake.robots import load_plant
-from rsdac_drake.scenarios import ScenarioError, load_scenario
-from rsdac_drake.uncertainty import UnstructuredUncertainty
+from rsdac_drake.control.params import RdacParams
+from rsdac_drake.sim.robots import load_plant
+from rsdac_drake.study.scenarios import ScenarioError, load_scenario
+from rsdac_drake.sim.uncertainty import UnstructuredUncertainty
 from stiff_arm import stiff_arm_trajectory, write_stiff_arm
 
 

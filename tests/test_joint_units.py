@@ -9,9 +9,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from rsdac_drake import plots
-from rsdac_drake.joints import Joint, common_unit, joints_of
-from rsdac_drake.robots import load_plant
+from rsdac_drake.study import plots
+from rsdac_drake.control.joints import Joint, common_unit, joints_of
+from rsdac_drake.sim.robots import load_plant
 
 URDF = """<?xml version="1.0"?>
 <robot name="quill_arm">

@@ -1,4 +1,4 @@
-"""Logs that do not cut steps (rsdac_drake.logs): the interpolated logs
+"""Logs that do not cut steps (rsdac_drake.sim.logs): the interpolated logs
 against the periodic loggers and an accurate reference, the steps, the
 fall-back to periodic loggers, stopped runs and long runs' chunks."""
 
@@ -7,16 +7,16 @@ import pytest
 from pydrake.systems.analysis import SimulatorConfig
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-import rsdac_drake.logs as logs_module
+import rsdac_drake.sim.logs as logs_module
 from rsdac_drake import (NominalFeedforwardTable, RdacParams,
                          RandomDisturbance, RobustAdaptiveController,
                          SensorNoise, SinusoidalDisturbance, SumOfDisturbances,
                          UnstructuredUncertainty, load_plant,
                          simulate_closed_loop)
-from rsdac_drake.closed_loop import make_controller
-from rsdac_drake.demo import two_link_setup
-from rsdac_drake.events import Payload
-from rsdac_drake.logs import interpolate_steps, sample_times
+from rsdac_drake.sim.closed_loop import make_controller
+from rsdac_drake.study.demo import two_link_setup
+from rsdac_drake.sim.events import Payload
+from rsdac_drake.sim.logs import interpolate_steps, sample_times
 
 from user_arm import three_link_urdf
 
@@ -231,7 +231,7 @@ def test_unseen_three_link_arm_state_is_read_where_the_plant_keeps_it(
     """The plant's [q, v] are found in the diagram's state (here after the
     controller's adaptive state and the friction block's constant state)
     on a robot of the user's own."""
-    from rsdac_drake.trajectories import SinusoidalTrajectory
+    from rsdac_drake.sim.trajectories import SinusoidalTrajectory
     url = three_link_urdf(tmp_path).as_uri()
     nominal = load_plant(url)
     trajectory = SinusoidalTrajectory(q0=[0.2, -0.3, 0.4],
@@ -378,8 +378,8 @@ uncertainty: {friction: {viscous: 0.5, coulomb: 1.0}}
     ("log_mode: periodic\n", {"idc": "periodic", "sampled": "periodic"})])
 def test_scenarios_and_campaign_runs_choose_their_logs(tmp_path, log_mode,
                                                        expected):
-    from rsdac_drake.campaign_worker import ReusableLoop
-    from rsdac_drake.scenarios import load_scenario, run_scenario
+    from rsdac_drake.study.campaign_worker import ReusableLoop
+    from rsdac_drake.study.scenarios import load_scenario, run_scenario
     path = tmp_path / "s.yaml"
     path.write_text(SCENARIO + log_mode)
     scenario = load_scenario(path)
@@ -392,7 +392,7 @@ def test_scenarios_and_campaign_runs_choose_their_logs(tmp_path, log_mode,
 
 
 def test_a_scenario_refuses_an_unknown_log_mode(tmp_path):
-    from rsdac_drake.scenarios import ScenarioError, load_scenario
+    from rsdac_drake.study.scenarios import ScenarioError, load_scenario
     path = tmp_path / "s.yaml"
     path.write_text(SCENARIO + "log_mode: sparse\n")
     with pytest.raises(ScenarioError, match="'log_mode' must be one of auto"):

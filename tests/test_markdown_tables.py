@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from markdown_tables import cells, check_table, tables
-from rsdac_drake.demo import metrics_table
-from rsdac_drake.metrics import METRIC_KEYS
-from rsdac_drake.results import (SUMMARY_COLUMNS, markdown_cell,
+from rsdac_drake.study.demo import metrics_table
+from rsdac_drake.analysis.metrics import METRIC_KEYS
+from rsdac_drake.study.results import (SUMMARY_COLUMNS, markdown_cell,
                                  markdown_rows, markdown_table)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -62,7 +62,7 @@ def test_the_demo_table_is_valid():
 
 def test_the_results_folder_and_printed_tables_are_valid(tmp_path, capsys):
     # summary.md and the printed table, from a real (short) run.
-    from rsdac_drake import cli
+    from rsdac_drake.study import cli
     scenario = tmp_path / "s.yaml"
     scenario.write_text("controllers: [{kind: idc}, {kind: pd_gravity}]\n"
                         "duration: 0.05\nsettle_time: 0.0\n")

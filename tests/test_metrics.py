@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rsdac_drake.metrics import (DEFAULT_ERROR_CAP, METRIC_KEYS, all_metrics,
+from rsdac_drake.analysis.metrics import (DEFAULT_ERROR_CAP, METRIC_KEYS, all_metrics,
                                  diverged, final_error, max_error,
                                  peak_torque, peak_torque_ratio, rms_error,
                                  saturation_fraction, settling_time,

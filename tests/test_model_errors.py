@@ -19,14 +19,14 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
 from arm4 import WRIST_INERTIA, write_arm4, write_arm4_scenario
-from rsdac_drake import cli
-from rsdac_drake.closed_loop import simulate_closed_loop
-from rsdac_drake.controller import RobustAdaptiveController
-from rsdac_drake.params import RdacParams
-from rsdac_drake.robots import (ModelError, ModelNotFoundError,
+from rsdac_drake.study import cli
+from rsdac_drake.sim.closed_loop import simulate_closed_loop
+from rsdac_drake.control.controller import RobustAdaptiveController
+from rsdac_drake.control.params import RdacParams
+from rsdac_drake.sim.robots import (ModelError, ModelNotFoundError,
                                 check_same_joints, load_plant, validate_model)
-from rsdac_drake.scenarios import load_scenario, run_scenario
-from rsdac_drake.trajectories import SinusoidalTrajectory
+from rsdac_drake.study.scenarios import load_scenario, run_scenario
+from rsdac_drake.sim.trajectories import SinusoidalTrajectory
 
 NEGATIVE_MASS = ('<mass value="0.4"/>', '<mass value="-0.4"/>')
 
@@ -317,7 +317,7 @@ def _package(root, name="my_robot"):
 
 def _mesh_files(url, packages=()):
     """The mesh files of the plant add_plant builds from ``url``."""
-    from rsdac_drake.robots import add_plant
+    from rsdac_drake.sim.robots import add_plant
     from pydrake.systems.framework import DiagramBuilder
     _, scene_graph = add_plant(DiagramBuilder(), url, packages=packages)
     inspector = scene_graph.model_inspector()
@@ -402,7 +402,7 @@ def test_a_missing_mesh_drake_would_defer_is_named(tmp_path):
     from pydrake.geometry import Mesh, SceneGraph
     from pydrake.math import RigidTransform
     from pydrake.multibody.tree import SpatialInertia
-    from rsdac_drake.robots import _check_visual_files
+    from rsdac_drake.sim.robots import _check_visual_files
     plant = MultibodyPlant(0.0)
     scene_graph = SceneGraph()
     plant.RegisterAsSourceForSceneGraph(scene_graph)

@@ -1,4 +1,4 @@
-"""One folder rule for every verb that writes (rsdac_drake.folders): ``run``
+"""One folder rule for every verb that writes (rsdac_drake.study.folders): ``run``
 and ``campaign`` refuse, replace and keep exactly the same folders, and a
 user's file is never touched, even with --force."""
 
@@ -10,8 +10,9 @@ import textwrap
 
 import pytest
 
-from rsdac_drake import campaign as cp
-from rsdac_drake import cli, folders
+from rsdac_drake.study import campaign as cp
+from rsdac_drake.study import cli
+from rsdac_drake.study import folders
 
 distributed = pytest.importorskip("dask.distributed")
 

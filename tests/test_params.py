@@ -7,7 +7,7 @@ import re
 import numpy as np
 import pytest
 
-from rsdac_drake.params import RdacParams
+from rsdac_drake.control.params import RdacParams
 
 NAN, INF = float("nan"), float("inf")
 FIELDS = [f.name for f in dataclasses.fields(RdacParams)]

@@ -8,7 +8,7 @@ import matplotlib
 import numpy as np
 import pytest
 
-from rsdac_drake import plots
+from rsdac_drake.study import plots
 
 
 def _log(name, n=3, scale=1.0, robust=True, seed=0):

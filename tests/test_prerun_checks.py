@@ -1,5 +1,5 @@
 """The checks before a run for every controller kind
-(rsdac_drake.prerun_checks, scenarios.design_checks, campaign
+(rsdac_drake.analysis.prerun_checks, scenarios.design_checks, campaign
 .campaign_warnings), on an unseen four-joint arm with a light wrist
 (tests/light_wrist_arm.py).
 
@@ -19,27 +19,27 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from light_wrist_arm import (TOOL_MASS, WRIST_INERTIA, scenario_text,
                              write_light_wrist_arm)
-from rsdac_drake import campaign as cp
-from rsdac_drake import cli
-from rsdac_drake.baselines import (PdGravityController, SlidingModeController,
+from rsdac_drake.study import campaign as cp
+from rsdac_drake.study import cli
+from rsdac_drake.baselines.classical import (PdGravityController, SlidingModeController,
                                    make_idc, matched_idc_gains,
                                    matched_pd_gains)
-from rsdac_drake.closed_loop import make_controller
-from rsdac_drake.dynamics import ManipulatorDynamics
-from rsdac_drake.params import RdacParams
-from rsdac_drake.prerun_checks import (LimitViolation, LoopCheck,
+from rsdac_drake.sim.closed_loop import make_controller
+from rsdac_drake.control.dynamics import ManipulatorDynamics
+from rsdac_drake.control.params import RdacParams
+from rsdac_drake.analysis.prerun_checks import (LimitViolation, LoopCheck,
                                        TorqueDemand, check_loop,
                                        check_torque_demand,
                                        check_trajectory_limits,
                                        feedback_gains, loop_matrix,
                                        sampled_loop_matrix)
-from rsdac_drake.robots import Mismatch, add_plant, load_plant, load_true_plant
-from rsdac_drake.sampling_check import SamplingCheck
-from rsdac_drake.scenarios import (ScenarioError, design_checks,
+from rsdac_drake.sim.robots import Mismatch, add_plant, load_plant, load_true_plant
+from rsdac_drake.analysis.sampling_check import SamplingCheck
+from rsdac_drake.study.scenarios import (ScenarioError, design_checks,
                                    design_warnings, load_scenario,
                                    run_scenario)
-from rsdac_drake.slotine_li import SlotineLiGains
-from rsdac_drake.trajectories import SinusoidalTrajectory
+from rsdac_drake.baselines.slotine_li import SlotineLiGains
+from rsdac_drake.sim.trajectories import SinusoidalTrajectory
 
 POSE = np.array([0.0, 0.5, -0.8, 0.3])
 TOOL = dict(payload_mass=TOOL_MASS, payload_link="wrist_link",

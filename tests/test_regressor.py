@@ -10,10 +10,10 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import (MultibodyForces, SpatialInertia,
                                     UnitInertia)
 
-from rsdac_drake.dynamics import ManipulatorDynamics
-from rsdac_drake.regressor import (InertialParameterRegressor,
+from rsdac_drake.control.dynamics import ManipulatorDynamics
+from rsdac_drake.baselines.regressor import (InertialParameterRegressor,
                                    parameter_scales)
-from rsdac_drake.robots import Mismatch, get_robot, load_true_plant
+from rsdac_drake.sim.robots import Mismatch, get_robot, load_true_plant
 
 # An arm the defaults were never tuned on: three revolute joints about z, y
 # and x, off-axis centres of mass, products of inertia, a tool welded to the

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from pydrake.multibody.tree import BodyIndex
 
-from rsdac_drake.robots import (PACKAGE_NAME, ROBOTS, get_robot, load_plant,
+from rsdac_drake.sim.robots import (PACKAGE_NAME, ROBOTS, get_robot, load_plant,
                                 models_path)
 
 MODELS = [(name, kind) for name in ROBOTS for kind in ("nominal", "true")]
@@ -353,7 +353,7 @@ def test_shipped_models_load_by_package_url_and_by_path():
 def test_a_missing_model_names_the_path_and_what_exists(
         tmp_path, monkeypatch, name, expected):
     from user_arm import three_link_urdf
-    from rsdac_drake.robots import ModelNotFoundError
+    from rsdac_drake.sim.robots import ModelNotFoundError
     three_link_urdf(tmp_path)
     monkeypatch.chdir(tmp_path)
     with pytest.raises(ModelNotFoundError, match=expected):

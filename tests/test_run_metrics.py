@@ -9,17 +9,17 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from rsdac_drake import cli
-from rsdac_drake.closed_loop import (ClosedLoopLog, hold_period_of,
+from rsdac_drake.study import cli
+from rsdac_drake.sim.closed_loop import (ClosedLoopLog, hold_period_of,
                                      simulate_closed_loop)
-from rsdac_drake.events import (Derate, Impact, derate_factors,
+from rsdac_drake.sim.events import (Derate, Impact, derate_factors,
                                 event_metrics, limits_in_force)
-from rsdac_drake.metrics import (TorqueSamples, all_metrics,
+from rsdac_drake.analysis.metrics import (TorqueSamples, all_metrics,
                                  peak_torque_ratio, saturation_fraction,
                                  torque_energy, torque_total_variation)
-from rsdac_drake.results import markdown_table
-from rsdac_drake.sampling import sample_and_hold
-from rsdac_drake.trajectories import SinusoidalTrajectory
+from rsdac_drake.study.results import markdown_table
+from rsdac_drake.control.sampling import sample_and_hold
+from rsdac_drake.sim.trajectories import SinusoidalTrajectory
 
 # A rotor about a vertical axis (no gravity torque, no damping): one joint,
 # I = 0.01 kg m², an effort limit of 1 N m.
@@ -209,11 +209,11 @@ def test_logged_velocity_is_the_instant_value_of_the_ripple(flip_log):
 
 # ---- what "the same run before the event" means -------------------------------
 def test_before_an_event_the_run_is_the_periodic_run_bit_for_bit():
-    from rsdac_drake.closed_loop import make_controller
-    from rsdac_drake.events import Payload
-    from rsdac_drake.params import RdacParams
-    from rsdac_drake.robots import get_robot, load_plant
-    from rsdac_drake.uncertainty import UnstructuredUncertainty
+    from rsdac_drake.sim.closed_loop import make_controller
+    from rsdac_drake.sim.events import Payload
+    from rsdac_drake.control.params import RdacParams
+    from rsdac_drake.sim.robots import get_robot, load_plant
+    from rsdac_drake.sim.uncertainty import UnstructuredUncertainty
     robot = get_robot("two_link")
     nominal = load_plant(robot.nominal_url)
     trajectory = SinusoidalTrajectory(q0=[0.3, 0.5], amplitude=[0.6, 0.8],
@@ -248,7 +248,7 @@ def test_before_an_event_the_run_is_the_periodic_run_bit_for_bit():
 
 def test_torques_png_draws_the_limit_in_force_and_the_holds(
         flip_log, tmp_path, monkeypatch):
-    from rsdac_drake import plots
+    from rsdac_drake.study import plots
     figures = []
     monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig))
     t = np.linspace(0.0, 1.0, 101)

@@ -8,7 +8,7 @@ from pydrake.systems.framework import DiagramBuilder
 from rsdac_drake import (DesiredTrajectorySource, RdacParams,
                          RobustAdaptiveController, add_plant, load_plant,
                          simulate_closed_loop)
-from rsdac_drake.demo import two_link_setup
+from rsdac_drake.study.demo import two_link_setup
 
 
 @pytest.fixture(scope="module")

@@ -16,9 +16,9 @@ from rsdac_drake import (NominalFeedforwardTable, RdacParams,
                          RobustAdaptiveController, SinusoidalTrajectory,
                          UnstructuredUncertainty, load_plant, make_idc,
                          simulate_closed_loop)
-import rsdac_drake.robust_term as robust_term
-from rsdac_drake.demo import two_link_setup
-from rsdac_drake.robust_term import (RobustTerm, inertia_on_grid,
+import rsdac_drake.control.robust_term as robust_term
+from rsdac_drake.study.demo import two_link_setup
+from rsdac_drake.control.robust_term import (RobustTerm, inertia_on_grid,
                                      symmetric_eigen)
 
 INPUTS = ("estimated_state", "desired_state", "desired_acceleration")
@@ -247,7 +247,7 @@ def test_finite_but_huge_inputs_raise_instead_of_aborting():
     code = textwrap.dedent("""
         import numpy as np
         from rsdac_drake import RdacParams, RobustAdaptiveController, load_plant
-        from rsdac_drake.demo import two_link_setup
+        from rsdac_drake.study.demo import two_link_setup
         plant = load_plant(two_link_setup().robot.nominal_url)
         for kwargs in ({"sample_period": 1e-3}, {}):
             ctrl = RobustAdaptiveController(plant, RdacParams(), **kwargs)

@@ -15,8 +15,8 @@ from rsdac_drake import (RdacParams, RobustAdaptiveController,
                          SinusoidalTrajectory, UnstructuredUncertainty,
                          check_sampling, check_stiffness, load_plant,
                          simulate_closed_loop)
-from rsdac_drake.demo import two_link_setup
-from rsdac_drake.law import (DEFAULT_SAMPLING_REMEDY, SAMPLING_REMEDIES,
+from rsdac_drake.study.demo import two_link_setup
+from rsdac_drake.control.law import (DEFAULT_SAMPLING_REMEDY, SAMPLING_REMEDIES,
                              chatter_dead_zone, chatter_loop_gain,
                              chatter_scale, dead_zone_drive, robust_term,
                              sampled_loop_gain, sampled_robust_torque,
@@ -259,7 +259,7 @@ def test_remedy_flag_values(arm):
 
 
 def test_scenario_key_sampling_remedy(tmp_path):
-    from rsdac_drake.scenarios import ScenarioError, load_scenario
+    from rsdac_drake.study.scenarios import ScenarioError, load_scenario
     path = _scenario_yaml(tmp_path, "[{kind: rdac, name: a, sample_period: "
                           "0.001, sampling_remedy: boundary_layer}, "
                           "{kind: rdac, name: b, sample_period: 0.001}, "
@@ -509,7 +509,7 @@ settle_time: 0.0
 
 
 def test_design_warnings_of_a_scenario(tmp_path):
-    from rsdac_drake.scenarios import design_warnings, load_scenario
+    from rsdac_drake.study.scenarios import design_warnings, load_scenario
     path = _scenario_yaml(tmp_path, "[{kind: rdac}, {kind: idc}, "
                           "{kind: rdac, name: rdac_1khz, sample_period: "
                           "0.001}, {kind: rdac, name: paper_1khz, "
@@ -527,7 +527,7 @@ def test_design_warnings_of_a_scenario(tmp_path):
     assert "stiff" in messages[0] and "sample_period" in messages[0]
     assert "sampling_remedy=True" in messages[1]
     assert "h ≤" in messages[2]
-    from rsdac_drake.scenarios import make_scenario_controller
+    from rsdac_drake.study.scenarios import make_scenario_controller
     nominal = load_plant(scenario.robot.nominal_model)
     built = {c.label: make_scenario_controller(
         c, nominal, scenario.gains.to_params(), TRAJECTORY, np.zeros(3), 1.0)
@@ -536,13 +536,13 @@ def test_design_warnings_of_a_scenario(tmp_path):
     assert not built["paper_1khz"].sampling_remedy
     assert design_warnings(scenario, ["idc"]) == []
     got = []
-    from rsdac_drake.scenarios import run_scenario
+    from rsdac_drake.study.scenarios import run_scenario
     run_scenario(scenario, ["idc", "rdac_4ms"], warn=got.append)
     assert [m.split(":")[0] for m in got] == ["rdac_4ms"]
 
 
 def test_cli_prints_the_warning_before_the_run(tmp_path, capsys):
-    from rsdac_drake import cli
+    from rsdac_drake.study import cli
     path = _scenario_yaml(tmp_path, "[{kind: rdac, name: rdac_4ms, "
                           "sample_period: 0.004}]")
     assert cli.main(["run", str(path), "--out", str(tmp_path / "out")]) == 0
@@ -573,9 +573,9 @@ def test_check_stiffness_of_a_stiff_pd_part(tmp_path):
 # paper's law is not running away (docs/sampled.md, "What was tried")
 # ---------------------------------------------------------------------------
 def test_default_remedy_keeps_the_tracking_of_shipped_set_ups():
-    from rsdac_drake.demo import iiwa_params, iiwa_setup
-    from rsdac_drake.metrics import rms_error
-    from rsdac_drake.scenarios import (load_scenario, run_scenario,
+    from rsdac_drake.study.demo import iiwa_params, iiwa_setup
+    from rsdac_drake.analysis.metrics import rms_error
+    from rsdac_drake.study.scenarios import (load_scenario, run_scenario,
                                        scenarios_path)
     # The demo set-ups at 1 kHz, 4 s, RMS over the second half (as
     # scripts/benchmark.py's closed-loop table): equal to 1 %.

@@ -5,7 +5,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from rsdac_drake.scenarios import (CONTROLLER_KINDS, CsvTable, MinimumJerk,
+from rsdac_drake.study.scenarios import (CONTROLLER_KINDS, CsvTable, MinimumJerk,
                                    ScenarioError, Sinusoids, list_scenarios,
                                    load_scenario, make_trajectory,
                                    make_uncertainty, run_scenario,
@@ -145,8 +145,8 @@ def test_every_key_is_documented():
     import dataclasses
     from pathlib import Path
 
-    from rsdac_drake import scenarios
-    from rsdac_drake.robots import Mismatch
+    from rsdac_drake.study import scenarios
+    from rsdac_drake.sim.robots import Mismatch
     text = (Path(__file__).resolve().parents[1] / "docs" /
             "scenarios.md").read_text(encoding="utf-8")
     schemas = [scenarios.Scenario, scenarios.RobotConfig, Mismatch,

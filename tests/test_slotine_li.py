@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import SimulatorConfig
 
-from rsdac_drake.closed_loop import make_controller, simulate_closed_loop
-from rsdac_drake.dynamics import ManipulatorDynamics
-from rsdac_drake.params import RdacParams
-from rsdac_drake.robots import Mismatch, get_robot, load_true_plant
-from rsdac_drake.slotine_li import (DesiredRegressorTable,
+from rsdac_drake.sim.closed_loop import make_controller, simulate_closed_loop
+from rsdac_drake.control.dynamics import ManipulatorDynamics
+from rsdac_drake.control.params import RdacParams
+from rsdac_drake.sim.robots import Mismatch, get_robot, load_true_plant
+from rsdac_drake.baselines.slotine_li import (DesiredRegressorTable,
                                     SlotineLiController, SlotineLiGains)
-from rsdac_drake.trajectories import SinusoidalTrajectory
-from rsdac_drake.uncertainty import (StepDisturbance,
+from rsdac_drake.sim.trajectories import SinusoidalTrajectory
+from rsdac_drake.sim.uncertainty import (StepDisturbance,
                                      UnstructuredUncertainty)
 
 NOMINAL_URL = get_robot("two_link").nominal_url
@@ -91,7 +91,7 @@ def test_desired_compensation_evaluates_on_the_desired_trajectory(two_link):
 def _run(gains, duration, *, uncertainty=None, accuracy=1e-4,
          trajectory=TRAJECTORY, initial_error=(0.05, -0.05), kind=None,
          log_period=0.01):
-    from rsdac_drake.robots import load_plant
+    from rsdac_drake.sim.robots import load_plant
     nominal = load_plant(NOMINAL_URL)
     controller = SlotineLiController(nominal, gains,
                                      desired_compensation=kind == "desired")
@@ -277,7 +277,7 @@ settle_time: 0.1
 def test_cli_logs_theta_hat_against_the_true_parameters(tmp_path):
     import json
 
-    from rsdac_drake import cli
+    from rsdac_drake.study import cli
     path = tmp_path / "sl.yaml"
     path.write_text(SCENARIO, encoding="utf-8")
     out = tmp_path / "out"
@@ -295,7 +295,7 @@ def test_cli_logs_theta_hat_against_the_true_parameters(tmp_path):
 
 
 def test_scenario_refuses_bad_adaptation_gains(tmp_path):
-    from rsdac_drake.scenarios import ScenarioError, load_scenario
+    from rsdac_drake.study.scenarios import ScenarioError, load_scenario
     path = tmp_path / "bad.yaml"
     path.write_text(SCENARIO.replace("gamma: 5.0", "gamma: 0.0"),
                     encoding="utf-8")

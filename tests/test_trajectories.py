@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from pydrake.trajectories import PiecewisePolynomial
 
-from rsdac_drake.trajectories import (DesiredTrajectorySource,
+from rsdac_drake.sim.trajectories import (DesiredTrajectorySource,
                                       DrakeTrajectory, MinimumJerkTrajectory,
                                       SinusoidalTrajectory,
                                       TabulatedTrajectory)

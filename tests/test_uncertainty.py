@@ -14,8 +14,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Integrator
 
-from rsdac_drake.robots import get_robot, load_plant
-from rsdac_drake.uncertainty import (RandomDisturbance, SensorNoise,
+from rsdac_drake.sim.robots import get_robot, load_plant
+from rsdac_drake.sim.uncertainty import (RandomDisturbance, SensorNoise,
                                      SinusoidalDisturbance, StepDisturbance,
                                      SumOfDisturbances, TorqueLimiter,
                                      UnstructuredUncertainty,

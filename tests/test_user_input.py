@@ -7,9 +7,9 @@ import textwrap
 
 import pytest
 
-from rsdac_drake import cli
-from rsdac_drake.campaign import CampaignError, load_campaign
-from rsdac_drake.scenarios import ScenarioError, load_scenario
+from rsdac_drake.study import cli
+from rsdac_drake.study.campaign import CampaignError, load_campaign
+from rsdac_drake.study.scenarios import ScenarioError, load_scenario
 
 SCENARIO = """\
 duration: 0.5
@@ -70,7 +70,7 @@ def test_a_campaign_duration_is_checked_against_settle_time(tmp_path):
 
 # ---- campaign files --------------------------------------------------------------
 def test_a_copied_shipped_campaign_still_finds_its_scenario(tmp_path):
-    from rsdac_drake.campaign import campaigns_path
+    from rsdac_drake.study.campaign import campaigns_path
     copy = tmp_path / "iiwa14_box.yaml"
     copy.write_text((campaigns_path() / "iiwa14_box.yaml").read_text(
         encoding="utf-8"), encoding="utf-8")
@@ -131,7 +131,7 @@ def test_unquoted_brackets_get_the_quoting_hint(tmp_path):
 
 def test_draws_on_the_command_line_overrides_the_file(monkeypatch,
                                                       tmp_path, capsys):
-    import rsdac_drake.campaign as campaign_module
+    import rsdac_drake.study.campaign as campaign_module
     seen = {}
 
     class Stop(Exception):
@@ -176,14 +176,14 @@ log_period: 0.01
 
 def test_joint_names_follow_drakes_order(tmp_path):
     from rsdac_drake import load_plant
-    from rsdac_drake.events import joint_names
+    from rsdac_drake.sim.events import joint_names
     assert joint_names(load_plant(str(_named_arm(tmp_path)))) == [
         "shoulder", "elbow", "wrist"]
 
 
 def test_events_select_joints_by_name(tmp_path):
     from rsdac_drake import load_plant
-    from rsdac_drake.events import EventSchedule
+    from rsdac_drake.sim.events import EventSchedule
     model = _named_arm(tmp_path)
     path = tmp_path / "s.yaml"
     path.write_text(ARM_SCENARIO.format(model=model) + (

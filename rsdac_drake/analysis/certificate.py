@@ -48,7 +48,7 @@ bounds before any simulation (a design aid).
 
 Layering: this module imports only params, law, dynamics, uncertainty
 (lower floors); a log is any object with the attributes of
-:class:`~rsdac_drake.closed_loop.ClosedLoopLog` it reads (``t``, ``q``,
+:class:`~rsdac_drake.sim.closed_loop.ClosedLoopLog` it reads (``t``, ``q``,
 ``v``, ``q_d``, ``v_d``, ``a_d``, ``tau``, ``tau_u`` and
 ``diagnostics["adaptive_state"]``; ``diagnostics["sliding_variable"]`` and
 ``["saturated"]`` where present).
@@ -64,11 +64,11 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JointIndex
 from pydrake.solvers import MathematicalProgram, Solve
 
-from .dynamics import ManipulatorDynamics
-from .law import tracking_signals
-from .params import RdacParams
-from .plant_facts import effort_limits_of
-from .plant_facts import joint_damping  # noqa: F401 (re-exported)
+from ..control.dynamics import ManipulatorDynamics
+from ..control.law import tracking_signals
+from ..control.params import RdacParams
+from ..control.plant_facts import effort_limits_of
+from ..control.plant_facts import joint_damping  # noqa: F401 (re-exported)
 
 _LOG_FIELDS = ("t", "q", "v", "q_d", "v_d", "a_d", "tau", "tau_u")
 
@@ -854,8 +854,8 @@ def certify_run(log, true_plant: MultibodyPlant,
     says whether the theorem applies to it.
 
     Args:
-        log: the run, a :class:`~rsdac_drake.closed_loop.ClosedLoopLog` of a
-            :class:`~rsdac_drake.controller.RobustAdaptiveController` (any
+        log: the run, a :class:`~rsdac_drake.sim.closed_loop.ClosedLoopLog` of a
+            :class:`~rsdac_drake.control.controller.RobustAdaptiveController` (any
             object with its attributes t, q, v, q_d, v_d, a_d, tau, tau_u
             and diagnostics["adaptive_state"]).
         true_plant: the simulated robot (M, C, G, joint damping D, position
@@ -868,7 +868,7 @@ def certify_run(log, true_plant: MultibodyPlant,
             applicable" (``bound_ratio``, ``hypothesis_end``).
         true_context: a context of ``true_plant`` whose parameters (masses,
             inertias) differ from its defaults, e.g. after
-            :meth:`~rsdac_drake.robots.Mismatch.apply`; default: the
+            :meth:`~rsdac_drake.sim.robots.Mismatch.apply`; default: the
             plant's default parameters.
         rtol, atol: the verdict's tolerance, V ≤ V_env (1 + rtol) + atol, for
             the integrator's error in the logged states (the simulator's

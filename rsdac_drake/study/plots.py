@@ -8,7 +8,7 @@ in every scenario; a second run of the same kind (say RDAC sampled) gets
 the same colour with another line style. Legends sit outside the axes,
 below the panels, so they cover no curve. ``kinds`` ({run name: controller
 kind}) tells the figures each run's kind; without it a run's name is taken
-as its kind. ``joints`` (:func:`rsdac_drake.joints.joints_of` of the plant)
+as its kind. ``joints`` (:func:`rsdac_drake.control.joints.joints_of` of the plant)
 names each joint's panel and gives its units (rad, N m for a revolute
 joint; m, N for a prismatic one); without it the joints are revolute,
 named joint_1 ... joint_n.
@@ -25,7 +25,7 @@ matplotlib.use("Agg")  # noqa: E402  (files only; no screen needed)
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .joints import common_unit, default_joints  # noqa: E402
+from ..control.joints import common_unit, default_joints  # noqa: E402
 
 KIND_COLOURS = {
     "rdac": "#1f77b4",          # blue
@@ -196,7 +196,7 @@ def plot_comparison(logs, path, title: str = "", kinds=None,
                     joints=None) -> Path:
     """Writes a PNG comparing runs: ‖e(t)‖ on a log scale, each joint's error,
     and each joint's torque T_i(t). ``logs`` is a sequence of
-    :class:`~rsdac_drake.closed_loop.ClosedLoopLog`. Returns the path."""
+    :class:`~rsdac_drake.sim.closed_loop.ClosedLoopLog`. Returns the path."""
     logs = list(logs)
     styles = run_styles(logs, kinds)
     n = logs[0].q.shape[1]
@@ -257,7 +257,7 @@ def _mark_level(ax, level, label, color, data_top, slot=0) -> bool:
 
 
 def plot_certificate(cert, path) -> Path:
-    """Writes a PNG of a :class:`~rsdac_drake.certificate.RunCertificate`:
+    """Writes a PNG of a :class:`~rsdac_drake.analysis.certificate.RunCertificate`:
     V(t) under its Theorem 1 envelope (sharpened constants; the paper's
     dotted), ‖e_s‖ and ‖e‖ under theirs (Theorem 1 and Lemma 1), and the
     actual uncertainty ‖ΔR_r + T_u‖ under the bound R_r a + R_u b; the
@@ -424,7 +424,7 @@ def plot_error_norms(logs, path, ultimate_bounds=None, kinds=None,
     Theorem 1 + Lemma 1 where a certificate gives one (``ultimate_bounds``:
     {run name: radius}): dashed if near the data, else an arrow at the top
     with the value (the axis stays on the data). Dotted vertical lines mark
-    the ``events`` (rsdac_drake.events). The y range is the data's after
+    the ``events`` (rsdac_drake.sim.events). The y range is the data's after
     the first sample (an e(0) = 0 does not stretch it down to 1e-12)."""
     logs = list(logs)
     styles = run_styles(logs, kinds)
@@ -493,7 +493,7 @@ def _mark_limit_in_force(ax, t, limit) -> None:
 def _derated_limit(logs, effort_limits, i):
     """(t, joint i's limit in force) of the first run whose events derate
     it, or None."""
-    from .events import limits_in_force
+    from ..sim.events import limits_in_force
     for log in logs:
         if getattr(log, "events", None):
             limit = limits_in_force(log.events, log.t, effort_limits)[:, i]

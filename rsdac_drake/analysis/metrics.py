@@ -17,7 +17,7 @@ over joints); docs/metrics.md has one line per metric with its unit:
 - ``diverged``: a NaN or inf anywhere, or max_k ‖e‖ > a cap
 
 :func:`all_metrics` computes all of them; :func:`tracking_metrics` the first
-four for a :class:`~rsdac_drake.closed_loop.ClosedLoopLog`.
+four for a :class:`~rsdac_drake.sim.closed_loop.ClosedLoopLog`.
 
 Arrays are (K, n) (one row per sample) or (K,) for one joint; ``t`` is (K,)
 and increasing.
@@ -103,7 +103,7 @@ def torque_energy(t, tau, hold_end: float | None = None) -> float:
 
 
 def tracking_metrics(log, settle_time: float) -> dict:
-    """The four metrics above for a :class:`~rsdac_drake.closed_loop.
+    """The four metrics above for a :class:`~rsdac_drake.sim.closed_loop.
     ClosedLoopLog`."""
     return {
         "rms_error": rms_error(log.t, log.e, settle_time),

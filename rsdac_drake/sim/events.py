@@ -48,9 +48,9 @@ from pydrake.systems.analysis import InitializeParams
 from pydrake.systems.framework import BasicVector, Diagram, LeafSystem
 from pydrake.systems.primitives import ZeroOrderHold
 
-from .certificate import certify_run
-from .controller import ControllerPorts
-from .metrics import peak_torque, settling_time, torque_energy
+from ..analysis.certificate import certify_run
+from ..control.controller import ControllerPorts
+from ..analysis.metrics import peak_torque, settling_time, torque_energy
 
 
 # ---- the events (also the scenario schema: the YAML tags) -------------------
@@ -727,7 +727,7 @@ def event_metrics(log, ball_radius: float) -> list[dict]:
 
 def _window_of_holds(holds, t0: float, t1: float):
     """(∫‖T‖² dt, max |T_i|) over [t0, t1] of a sampled controller's holds
-    (a :class:`~rsdac_drake.metrics.TorqueSamples` with ``hold_end``): each
+    (a :class:`~rsdac_drake.analysis.metrics.TorqueSamples` with ``hold_end``): each
     hold weighted by the part of it inside the window."""
     starts = np.asarray(holds.t, dtype=float)
     ends = np.append(starts[1:], holds.hold_end)
@@ -779,7 +779,7 @@ def segment_boundaries(events, t_end: float) -> list[float]:
 def certify_segments(log, true_plant, nominal_plant, params, *,
                      true_context=None) -> list[dict]:
     """Theorem 1 assumes fixed parameters: each segment between events is
-    certified on its own with :func:`~rsdac_drake.certificate.certify_run`,
+    certified on its own with :func:`~rsdac_drake.analysis.certificate.certify_run`,
     on the true plant as it was in that segment (payloads applied) and with
     what the plant got instead of T (impact pulses, derated or saturated
     torque) counted in T_u. A segment during a sensor dropout is

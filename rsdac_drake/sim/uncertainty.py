@@ -44,8 +44,8 @@ from pydrake.systems.primitives import (Adder, ConstantVectorSource, Gain,
                                         TrajectorySource)
 from pydrake.trajectories import PiecewisePolynomial
 
-from .finite import check_numbers
-from .plant_facts import effort_limits_of  # noqa: F401 (re-exported)
+from ..control.finite import check_numbers
+from ..control.plant_facts import effort_limits_of  # noqa: F401 (re-exported)
 
 
 class SinusoidalDisturbance:
@@ -98,7 +98,7 @@ class UnstructuredUncertainty(Diagram):
       state next to the plant's continuous state; ``coulomb_state=False``
       leaves it out, for a diagram with no other continuous state, where
       the simulator would otherwise integrate that constant alone:
-      :func:`~rsdac_drake.closed_loop.simulate_closed_loop` does that on a
+      :func:`~rsdac_drake.sim.closed_loop.simulate_closed_loop` does that on a
       discrete plant under a controller with no continuous state);
     - d(t): :class:`SinusoidalDisturbance` is Drake's ``Sine`` plus a
       constant, :class:`StepDisturbance` a zero-order-hold

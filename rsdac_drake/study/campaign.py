@@ -7,7 +7,7 @@ A campaign file (YAML, loaded strictly with Drake's ``yaml_load_typed`` into
 dimensions to vary (each a ``range`` or a list of ``choices``) and the
 controllers to run on every draw. :func:`run_campaign` ships one task per
 (draw, controller) as plain data to Dask workers
-(:func:`rsdac_drake.campaign_worker.run_task` builds the diagrams there) and
+(:func:`rsdac_drake.study.campaign_worker.run_task` builds the diagrams there) and
 writes the results folder:
 
 - ``runs.parquet`` and ``runs.csv``: one row per (draw, controller), written
@@ -15,7 +15,7 @@ writes the results folder:
 - ``campaign.yaml`` and ``scenario.yaml``: the campaign as resolved (it runs
   again as ``rsdac-drake campaign DIR/campaign.yaml``);
 - ``summary.md``, ``ratios.csv`` and plots
-  (:mod:`rsdac_drake.campaign_report`);
+  (:mod:`rsdac_drake.study.campaign_report`);
 - ``campaign-manifest.json``: the marker that makes the folder a campaign
   results folder (``--force`` replaces nothing else; ``--resume`` checks the
   campaign is the same).
@@ -53,14 +53,14 @@ from pydrake.multibody.tree import BodyIndex
 
 from .campaign_worker import (is_context_dimension, parse_path, run_task,
                               set_value)
-from .events import joint_names, select_joint
+from ..sim.events import joint_names, select_joint
 from .folders import (CAMPAIGN_FOLDER, OutputFolderError, atomic_text,
                       atomic_write, check_output_folder, read_manifest,
                       register_files, remove_our_files, umask,
                       write_manifest)
-from .finite import check_fields
-from .metrics import METRIC_KEYS
-from .robots import Mismatch, add_models_package, load_plant, resolve_model
+from ..control.finite import check_fields
+from ..analysis.metrics import METRIC_KEYS
+from ..sim.robots import Mismatch, add_models_package, load_plant, resolve_model
 from .scenarios import (CsvTable, ScenarioError, Scenario,
                         _normalize_mapping, _schema_fields, _TagLoader,
                         design_checks, load_scenario, model_location,
@@ -371,7 +371,7 @@ def _check_extremes(scenario: Scenario, dim: Dimension, key: str) -> None:
 
 
 def campaign_warnings(campaign: Campaign, scenario: Scenario) -> list[str]:
-    """The checks before the run (:func:`rsdac_drake.scenarios.design_checks`:
+    """The checks before the run (:func:`rsdac_drake.study.scenarios.design_checks`:
     every controller's stiffness, sampled-loop stability, stability on the
     true arm and torque demand, and the trajectory against the robot's
     limits) once for the whole campaign, not per draw: on the base
@@ -603,7 +603,7 @@ def _fingerprint(texts) -> str:
 
 def prepare_folder(out, texts, *, resume: bool, force: bool) -> Path:
     """Creates or checks the results folder, by the rule ``run`` follows too
-    (:func:`rsdac_drake.folders.check_output_folder`); raises
+    (:func:`rsdac_drake.study.folders.check_output_folder`); raises
     :class:`CampaignError` (before anything runs, nothing touched) when it
     exists and neither ``--resume`` nor ``--force`` applies, when it is not
     a campaign results folder, when ``--force`` finds files this program did

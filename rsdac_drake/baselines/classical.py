@@ -50,11 +50,11 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from .controller import (ControllerPorts, actuation_inverse,
+from ..control.controller import (ControllerPorts, actuation_inverse,
                          check_nominal_plant, eval_finite_inputs)
-from .dynamics import ManipulatorDynamics
-from .law import tracking_signals
-from .params import RdacParams
+from ..control.dynamics import ManipulatorDynamics
+from ..control.law import tracking_signals
+from ..control.params import RdacParams
 
 
 def matched_idc_gains(nominal_plant: MultibodyPlant, params: RdacParams,
@@ -323,7 +323,7 @@ class SlidingModeController(_JointTorqueController):
 
     The classical robust design the paper argues against: the bound on the
     uncertainty must be known in advance and is not adapted. With the signals
-    of :func:`rsdac_drake.law.tracking_signals`,
+    of :func:`rsdac_drake.control.law.tracking_signals`,
 
         T   = T^n + T^r
         T^n = M₀(q_d) ë_r + C₀(q_d, q̇_d) ė_r + G₀(q_d) - k_a e_s   (eq. 2)

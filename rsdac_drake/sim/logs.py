@@ -24,7 +24,7 @@ sensor hold), and runs with events keep periodic loggers too. Every other
 system's outputs must be pure functions of the time, the state and the
 parameters, which a continuous integrator already assumes (it evaluates
 them at trial times and discards rejected steps); the project's
-disturbances and sensor noise are (``rsdac_drake.uncertainty``).
+disturbances and sensor noise are (``rsdac_drake.sim.uncertainty``).
 
 :class:`PeriodicLogs` is Drake's periodic loggers behind the same
 interface; :func:`make_logs` picks one of the two.

@@ -7,7 +7,7 @@ before the run:
     M₀(q_d(t_k)),  C₀(q_d(t_k), q̇_d(t_k)),  G₀(q_d(t_k))   at knots t_k.
 
 :class:`NominalFeedforwardTable` holds them; a
-:class:`~rsdac_drake.controller.RobustAdaptiveController` built with
+:class:`~rsdac_drake.control.controller.RobustAdaptiveController` built with
 ``feedforward=table`` reads them (linearly interpolated in time between
 knots, exact at the knots) instead of calling the nominal plant online.
 The table must cover every time the controller is evaluated at, and it must
@@ -107,7 +107,7 @@ class NominalFeedforwardTable:
     def from_trajectory(cls, nominal_plant: MultibodyPlant, trajectory,
                         times):
         """Tabulates along ``trajectory`` (anything with ``eval(t) -> (q_d,
-        q̇_d, q̈_d)``, e.g. :class:`~rsdac_drake.trajectories.
+        q̇_d, q̈_d)``, e.g. :class:`~rsdac_drake.sim.trajectories.
         SinusoidalTrajectory`) at ``times``."""
         times = np.asarray(times, dtype=float)
         samples = [trajectory.eval(t) for t in times]

@@ -13,10 +13,10 @@ Diagram reuse. A draw's values split in two:
   masses, rotational inertias and centres of mass (``robot.mismatch.
   mass_scale``, ``com_offset``, their per-link forms, ``payload_mass``) and the
   initial error. They are set on a fresh context of a diagram built once, as
-  :meth:`~rsdac_drake.robots.Mismatch.apply` does;
+  :meth:`~rsdac_drake.sim.robots.Mismatch.apply` does;
 - *structural values*, everything else (gains, which are baked into the
   controller; friction and disturbance amplitudes, which
-  :class:`~rsdac_drake.uncertainty.UnstructuredUncertainty` takes at
+  :class:`~rsdac_drake.sim.uncertainty.UnstructuredUncertainty` takes at
   construction; a sample period; the joint damping, a default the
   certificate reads). A change of one of them builds a new diagram.
 
@@ -45,19 +45,19 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource
 
-from .certificate import certify_run
-from .closed_loop import (ClosedLoopLog, logged_ports,
+from ..analysis.certificate import certify_run
+from ..sim.closed_loop import (ClosedLoopLog, logged_ports,
                           step_counting_monitor, uncertainty_in_loop)
-from .integrator_choice import (apply_simulator_config, inertia_ratio,
+from ..sim.integrator_choice import (apply_simulator_config, inertia_ratio,
                                is_auto, predicted_rate)
-from .logs import make_logs
-from .metrics import METRIC_KEYS, all_metrics
-from .robots import Mismatch, add_plant, load_plant, load_true_plant
+from ..sim.logs import make_logs
+from ..analysis.metrics import METRIC_KEYS, all_metrics
+from ..sim.robots import Mismatch, add_plant, load_plant, load_true_plant
 from .scenarios import (Scenario, _per_joint, make_scenario_controller,
                         make_trajectory, make_uncertainty, model_location,
                         model_packages)
-from .trajectories import DesiredTrajectorySource
-from .uncertainty import SensorNoise, TorqueLimiter, effort_limits_of
+from ..sim.trajectories import DesiredTrajectorySource
+from ..sim.uncertainty import SensorNoise, TorqueLimiter, effort_limits_of
 
 CACHE_SIZE = 4
 """Diagrams a worker keeps (least recently used goes first)."""
@@ -111,7 +111,7 @@ def set_value(scenario: Scenario, name: str, value) -> None:
     A bare per-joint list (``uncertainty.friction.viscous``) gets one value
     for every joint; ``[k]`` sets element k of a list (padding a one-value
     list to ``size`` first is the caller's job, see
-    :func:`rsdac_drake.campaign.check_dimension`); ``controllers[label]``
+    :func:`rsdac_drake.study.campaign.check_dimension`); ``controllers[label]``
     picks a controller by label. Raises ValueError/KeyError/IndexError when
     the path does not exist.
     """
@@ -251,7 +251,7 @@ class TrueRobotDraw:
 
 # ---- one reusable closed loop -------------------------------------------------
 class ReusableLoop:
-    """The closed loop of :func:`~rsdac_drake.closed_loop.
+    """The closed loop of :func:`~rsdac_drake.sim.closed_loop.
     simulate_closed_loop` (true plant, controller, desired trajectory, T_u,
     optional sensor noise and torque limits), built once and run on fresh
     contexts."""
@@ -343,7 +343,7 @@ class ReusableLoop:
             self.true_plant, _ = load_true_plant(self.true_url, mismatch,
                                                  self.packages)
         # The logs of simulate_closed_loop: interpolated from the steps
-        # where the diagram allows it (rsdac_drake.logs).
+        # where the diagram allows it (rsdac_drake.sim.logs).
         self.logs = make_logs(builder, logged, scenario.log_period,
                               plant=plant, log_mode=scenario.log_mode)
         self.diagram = builder.Build()

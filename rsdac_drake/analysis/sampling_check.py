@@ -24,7 +24,7 @@ sampling-aware boundary layer caps the torque loop's gain.
 :func:`check_stiffness` computes the continuous law's stiffness (k_a + Φ̂²/ξ) / m, the rate an explicit
 integrator must resolve. Each returns a verdict and, outside the safe
 region, a warning that names the remedy. The other controller kinds get the
-same questions from :mod:`rsdac_drake.prerun_checks`, which also checks the
+same questions from :mod:`rsdac_drake.analysis.prerun_checks`, which also checks the
 desired trajectory against the robot's limits.
 """
 
@@ -35,11 +35,11 @@ import dataclasses
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
-from .plant_facts import joint_damping
-from .controller import check_nominal_plant
-from .dynamics import ManipulatorDynamics
-from .law import pd_loop_limit, sampled_loop_gain, sampling_remedy_mode
-from .params import RdacParams
+from ..control.plant_facts import joint_damping
+from ..control.controller import check_nominal_plant
+from ..control.dynamics import ManipulatorDynamics
+from ..control.law import pd_loop_limit, sampled_loop_gain, sampling_remedy_mode
+from ..control.params import RdacParams
 
 DEFAULT_MODEL_ERROR = 0.5
 """Without a true plant or an ``uncertainty_bound``, the uncertainty is
@@ -177,7 +177,7 @@ class SamplingCheck:
       min(paper_gain, max(ρ, h k_a/m₀ + ρ/2) m₀/m) (ρ = 1, ½ with a delay),
       stable below the limit. With the dead zone (``sampling_remedy`` True
       or ``"dead_zone"``) the chattering can raise the bounds by a loop
-      gain of at most L* < 1 (:func:`~rsdac_drake.law.chatter_loop_gain`),
+      gain of at most L* < 1 (:func:`~rsdac_drake.control.law.chatter_loop_gain`),
       so the deciding gain is the PD part's, pd_gain, stable below the
       limit; where the PD part alone overshoots (h k_a/m₀ > ρ) the dead
       zone's safety net, the boundary layer, caps it as above. Without a remedy, the paper's law is stable
@@ -318,7 +318,7 @@ def check_sampling(nominal_plant: MultibodyPlant, params: RdacParams,
         num_points: samples of the trajectory.
         uncertainty_bound: d, a bound on ‖ΔR_r + T_u‖ (N m), if known.
         true_plant, true_context, uncertainty: the true robot (and its
-            :class:`~rsdac_drake.uncertainty.UnstructuredUncertainty`), if
+            :class:`~rsdac_drake.sim.uncertainty.UnstructuredUncertainty`), if
             known (a simulation): then d is eq. (4) at e = 0 plus its joint
             damping and T_u, along the trajectory.
         model_error: else d = this fraction of ‖M₀ q̈_d + C₀ q̇_d + G₀‖

@@ -12,7 +12,7 @@ Bo:
 (m the mass, c the centre of mass, I the rotational inertia about Bo; the
 order of Drake's ``UnitInertia``), and, with ``viscous_friction``, one
 viscous coefficient F_v,j per joint (columns diag(b)). C is the
-Christoffel-symbol Coriolis matrix (as in :mod:`rsdac_drake.dynamics`).
+Christoffel-symbol Coriolis matrix (as in :mod:`rsdac_drake.control.dynamics`).
 I_r is the reflected rotor inertia of the drives (gear ratio² × rotor
 inertia), which Drake adds to M's diagonal: a drive property, not a body's,
 so it is a known term by default; ``adapt_reflected_inertia`` makes it n
@@ -23,7 +23,7 @@ exactly. An AutoDiffXd copy of the plant holds θ₀ in its context, seeded
 with the identity (each body's spatial inertia is built from its 10 seeded
 parameters as SpatialInertia(m, h/m, I/m)); inverse dynamics evaluated at
 float (q, v, a, b) then carries Y in its derivatives. The Coriolis product
-with b ≠ v comes from the polarization of :mod:`rsdac_drake.dynamics`,
+with b ≠ v comes from the polarization of :mod:`rsdac_drake.control.dynamics`,
 
     M a + C(q, v) b = ¼ [ID(q, v + b, 2a) − ID(q, v − b, −2a)],
 

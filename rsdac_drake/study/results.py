@@ -72,7 +72,7 @@ MANIFEST_PROGRAM = RUN_FOLDER.program
 def check_output_folder(out, force: bool) -> Path:
     """Checks that ``out`` can be written by ``run`` / ``compare`` (call it
     before running anything); returns it as an absolute path. The rule is
-    :func:`rsdac_drake.folders.check_output_folder`'s, shared with
+    :func:`rsdac_drake.study.folders.check_output_folder`'s, shared with
     ``campaign``."""
     return _check_folder(out, force, kind=RUN_FOLDER)
 
@@ -247,7 +247,7 @@ def write_results(out, scenario, logs: dict, metrics: dict, figures,
         out: the folder to create.
         scenario: the Scenario that ran (dumped as scenario.yaml).
         logs: {controller label: ClosedLoopLog}.
-        metrics: the metrics.json content (see :mod:`rsdac_drake.cli`).
+        metrics: the metrics.json content (see :mod:`rsdac_drake.study.cli`).
         figures: a callable ``figures(folder)`` that writes the PNGs into
             the folder it is given.
         force: replace an existing folder.
@@ -268,7 +268,7 @@ def write_results(out, scenario, logs: dict, metrics: dict, figures,
                               hold_end=np.float64(log.hold_end))
             np.savez_compressed(staging / "logs" / f"{label}.npz", **arrays)
         # The figures first: a figure that fails is recorded in
-        # ``metrics`` (rsdac_drake.post_run) before metrics.json is written.
+        # ``metrics`` (rsdac_drake.study.post_run) before metrics.json is written.
         figures(staging)
         plain = dataclasses.replace(scenario)
         (staging / "scenario.yaml").write_text(
@@ -318,7 +318,7 @@ def write_results(out, scenario, logs: dict, metrics: dict, figures,
     return out
 
 
-# ---- events (rsdac_drake.events) ----------------------------------------------
+# ---- events (rsdac_drake.sim.events) ----------------------------------------------
 EVENT_COLUMNS = (
     ("controller", "controller"), ("title", "event"),
     ("peak_error", "peak ‖e‖ after (rad)"),

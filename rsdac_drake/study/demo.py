@@ -13,13 +13,13 @@ import dataclasses
 
 import numpy as np
 
-from .closed_loop import ClosedLoopLog, make_controller, simulate_closed_loop
-from .metrics import tracking_metrics
-from .params import RdacParams
+from ..sim.closed_loop import ClosedLoopLog, make_controller, simulate_closed_loop
+from ..analysis.metrics import tracking_metrics
+from ..control.params import RdacParams
 from .results import markdown_rows
-from .robots import Robot, get_robot, load_plant
-from .trajectories import SinusoidalTrajectory
-from .uncertainty import SinusoidalDisturbance, UnstructuredUncertainty
+from ..sim.robots import Robot, get_robot, load_plant
+from ..sim.trajectories import SinusoidalTrajectory
+from ..sim.uncertainty import SinusoidalDisturbance, UnstructuredUncertainty
 
 DEMO_CONTROLLERS = ("rdac", "idc", "rdac_nominal")
 
@@ -98,7 +98,7 @@ def run_demo(duration: float = 10.0, params: RdacParams | None = None,
 
 
 def metrics_table(logs: dict[str, ClosedLoopLog], settle_time: float) -> str:
-    """A Markdown table of :func:`~rsdac_drake.metrics.tracking_metrics`."""
+    """A Markdown table of :func:`~rsdac_drake.analysis.metrics.tracking_metrics`."""
     header = ["controller", "RMS ‖e‖ after settling (rad)",
               "max ‖e‖ after settling (rad)", "peak torque (N m)",
               "∫‖T‖² dt (N² m² s)", "wall time (s)"]

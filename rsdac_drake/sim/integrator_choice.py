@@ -19,7 +19,7 @@ the run:
 - for the continuous RDAC law, the rate its robust term reaches near
   e_s = 0 once the bounds have adapted, (k_a + Φ̂²/ξ_min) / λ_min(M₀) at
   the bounds' σ-leakage level along the trajectory
-  (:func:`~rsdac_drake.sampling_check.check_stiffness`), since Φ̂ grows
+  (:func:`~rsdac_drake.analysis.sampling_check.check_stiffness`), since Φ̂ grows
   during the run and the initial Jacobian does not see it,
   :func:`predicted_rate`;
 
@@ -43,8 +43,8 @@ import numpy as np
 from pydrake.systems.analysis import (ApplySimulatorConfig,
                                       GetIntegrationSchemes, SimulatorConfig)
 
-from .controller import RobustAdaptiveController
-from .sampling_check import check_stiffness
+from ..control.controller import RobustAdaptiveController
+from ..analysis.sampling_check import check_stiffness
 
 AUTO = "auto"
 """The ``integration_scheme`` that lets :func:`apply_simulator_config`
@@ -67,7 +67,7 @@ LOOP_RATE_LIMIT = 5.0e3
 ``auto`` runs :data:`IMPLICIT`: RK3 would need more than 2,000 steps per
 simulated second for stability alone, wherever the run goes (the rate of
 a PD gain acts everywhere). The same number as
-:data:`~rsdac_drake.sampling_check.PD_RATE_LIMIT`."""
+:data:`~rsdac_drake.analysis.sampling_check.PD_RATE_LIMIT`."""
 
 ROBUST_RATE_LIMIT = 1.0e6
 """(1/s) The continuous RDAC law's predicted stiffness (k_a + Φ̂²/ξ_min) /
@@ -232,7 +232,7 @@ def inertia_ratio(plant, plant_context, trajectory, duration: float,
 def predicted_rate(controller, trajectory, duration: float, plant=None,
                    plant_context=None, uncertainty=None) -> float:
     """The continuous RDAC law's stiffness at the bounds its run can reach
-    (:func:`~rsdac_drake.sampling_check.check_stiffness`, with the true
+    (:func:`~rsdac_drake.analysis.sampling_check.check_stiffness`, with the true
     ``plant`` at ``plant_context`` and the T_u block ``uncertainty`` where
     given, as the scenario's design check; the context's state is
     restored); inf for ξ_min = 0, the discontinuous law, and for β > 0,
@@ -263,7 +263,7 @@ def predicted_rate(controller, trajectory, duration: float, plant=None,
 
 def design_note(stiffness: float, pd_part: bool = False) -> str:
     """What ``auto`` does about a stiffness the design check warns of
-    (:func:`~rsdac_drake.sampling_check.check_stiffness`'s ``stiffness``;
+    (:func:`~rsdac_drake.analysis.sampling_check.check_stiffness`'s ``stiffness``;
     ``pd_part``: the warning is the PD part's), for the warning's text."""
     if math.isinf(stiffness):
         return (f"integration_scheme auto keeps {EXPLICIT}: implicit "

@@ -1,6 +1,6 @@
 """The report of a campaign: ``summary.md`` and the plots (docs/campaigns.md).
 
-From the table of :mod:`rsdac_drake.campaign` (one row per (draw,
+From the table of :mod:`rsdac_drake.study.campaign` (one row per (draw,
 controller)). No run is left out of a statistic: a run that diverged,
 faulted, raised or hit the wall-time limit, and a finished run that never
 entered the ball, counts as +∞ (worse than any finished value; "never" for
@@ -67,7 +67,7 @@ def md_cell(value) -> str:
 
 
 def md_table(header, rows) -> str:
-    """A valid Markdown table (:func:`rsdac_drake.results.markdown_rows`)."""
+    """A valid Markdown table (:func:`rsdac_drake.study.results.markdown_rows`)."""
     return markdown_rows([_text(h) for h in header],
                          [[_text(v) for v in row] for row in rows])
 
@@ -195,7 +195,7 @@ def metric_titles(joints=None) -> list[tuple[str, str]]:
     prismatic joints; "mixed: rad, m" for a norm over both)."""
     if joints is None:
         return list(SUMMARY_METRICS)
-    from .joints import common_unit
+    from ..control.joints import common_unit
     position = common_unit(j.position_unit for j in joints)
     effort = common_unit(j.effort_unit for j in joints)
     energy = {"N m": "N² m² s", "N": "N² s"}.get(effort, effort + ", squared, s")
@@ -342,7 +342,7 @@ _DIMENSION_NAMES = {
 }
 
 
-# Per-joint keys whose unit is the joint's (rsdac_drake.joints.Joint).
+# Per-joint keys whose unit is the joint's (rsdac_drake.control.joints.Joint).
 _JOINT_UNITS = {
     "initial_error": lambda j: j.position_unit,
     "viscous": lambda j: f"{j.effort_unit} s/{j.position_unit}",
@@ -355,7 +355,7 @@ def dimension_label(name: str, joints=None) -> str:
     then the key path (e.g. "mass scale, l2 (× nominal)" over
     "robot.mismatch.mass_scale[l2]"); the key path alone for a key this
     table does not know. With the plant's ``joints``
-    (:func:`rsdac_drake.joints.joints_of`) a per-joint key names its joint
+    (:func:`rsdac_drake.control.joints.joints_of`) a per-joint key names its joint
     and takes its unit (m for a prismatic joint's initial error)."""
     from .campaign_worker import parse_path
     try:
@@ -436,8 +436,8 @@ def rms_distribution_figure(scenario, frame):
 
 def _joints(scenario):
     """The nominal plant's joints (None if the model does not load)."""
-    from .joints import joints_of
-    from .robots import load_plant
+    from ..control.joints import joints_of
+    from ..sim.robots import load_plant
     from .scenarios import model_location
     try:
         return joints_of(load_plant(model_location(scenario)))

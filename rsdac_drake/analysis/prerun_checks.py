@@ -1,8 +1,8 @@
 """The checks before a run, for every controller kind (docs/comparison.md,
 docs/sampled.md, docs/scenarios.md).
 
-RDAC's own checks are :func:`~rsdac_drake.sampling_check.check_stiffness`
-and :func:`~rsdac_drake.sampling_check.check_sampling`. This module gives
+RDAC's own checks are :func:`~rsdac_drake.analysis.sampling_check.check_stiffness`
+and :func:`~rsdac_drake.analysis.sampling_check.check_sampling`. This module gives
 every other kind the same three questions, and every kind the checks of
 the desired trajectory against the robot:
 
@@ -19,7 +19,7 @@ the desired trajectory against the robot:
 
 Every check returns data (a dataclass with the numbers, and a ``warning``
 text or None); the scenario runner turns the warnings into messages
-(:func:`rsdac_drake.scenarios.design_warnings`).
+(:func:`rsdac_drake.study.scenarios.design_warnings`).
 
 The linearized loop
 -------------------
@@ -70,7 +70,7 @@ delay the torque applied over period k is u_k = −K x_{k−1}: on the stacked
 is stable when the spectral radius ρ(F) < 1. For one joint with K_P = 0
 the eigenvalues are 1 and 1 − h K_D/m (with the delay, the roots of
 z² − z + h K_D/m): stable for h K_D/m < 2 (1), the limits of RDAC's PD
-part in :func:`~rsdac_drake.sampling_check.check_sampling`. A discrete
+part in :func:`~rsdac_drake.analysis.sampling_check.check_sampling`. A discrete
 ``MultibodyPlant`` reads its actuation input once per step, so a
 continuous law on it is sampled at the plant's time step: the same check
 applies at that h.
@@ -82,11 +82,11 @@ import dataclasses
 
 import numpy as np
 
-from .baselines import matched_idc_gains, matched_pd_gains
-from .dynamics import ManipulatorDynamics
-from .params import RdacParams
+from ..baselines.classical import matched_idc_gains, matched_pd_gains
+from ..control.dynamics import ManipulatorDynamics
+from ..control.params import RdacParams
 from .sampling_check import PD_RATE_LIMIT, STIFFNESS_LIMIT, _times
-from .plant_facts import effort_limits_of
+from ..control.plant_facts import effort_limits_of
 
 TDC_KINDS = ("rdac", "rdac_nominal", "sliding_mode", "slotine_li",
              "slotine_li_desired")
@@ -192,9 +192,9 @@ class LoopCheck:
     - ``stiffness``: max |λ(A)| (1/s), the largest along the trajectory,
       ``everywhere_rate`` the same without the robust term's gain near
       e_s = 0 (the part that acts at every error); ``stiff`` above
-      :data:`~rsdac_drake.sampling_check.STIFFNESS_LIMIT`, or
+      :data:`~rsdac_drake.analysis.sampling_check.STIFFNESS_LIMIT`, or
       ``everywhere_rate`` above
-      :data:`~rsdac_drake.sampling_check.PD_RATE_LIMIT`;
+      :data:`~rsdac_drake.analysis.sampling_check.PD_RATE_LIMIT`;
     - ``max_real``: the largest Re λ(A) (1/s): > 0 is a loop unstable on the
       true arm (``stable_on_true`` False) when above
       :data:`GROWTH_LIMIT`, at ``time``;

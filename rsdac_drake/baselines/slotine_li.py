@@ -1,9 +1,9 @@
 """The centralized adaptive baseline: Slotine-Li parameter adaptation, with
-the regressor of :mod:`rsdac_drake.regressor`, as a Drake LeafSystem.
+the regressor of :mod:`rsdac_drake.baselines.regressor`, as a Drake LeafSystem.
 
 RDAC adapts bounds on the uncertainty; Slotine-Li adapts the robot's lumped
 inertial parameters θ (the paper's point iii). Both read the same signals
-(:func:`rsdac_drake.law.tracking_signals`), so the two laws sit side by side
+(:func:`rsdac_drake.control.law.tracking_signals`), so the two laws sit side by side
 in docs/theory.md.
 """
 
@@ -19,10 +19,10 @@ from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from .controller import (ControllerPorts, actuation_inverse,
+from ..control.controller import (ControllerPorts, actuation_inverse,
                          check_nominal_plant, eval_finite_inputs)
-from .law import tracking_signals
-from .params import RdacParams
+from ..control.law import tracking_signals
+from ..control.params import RdacParams
 from .regressor import InertialParameterRegressor, parameter_scales
 
 Gain = Union[float, Sequence[float]]
@@ -57,7 +57,7 @@ class SlotineLiGains:
             joint). Matched to RDAC: K_D = k_a (:meth:`from_rdac`).
         gamma: γ > 0, the adaptation gain (a number or one per parameter).
             With ``scale_gamma`` (default) Γ = diag(γ s²), s the parameter
-            sizes of :func:`~rsdac_drake.regressor.parameter_scales`, so one
+            sizes of :func:`~rsdac_drake.baselines.regressor.parameter_scales`, so one
             γ adapts a 5 kg mass and a 0.01 kg m² inertia at comparable
             relative rates; otherwise Γ = diag(γ).
         sigma: σ >= 0, the σ-modification: dθ̂/dt gets -σ Γ (θ̂ - θ₀), a
@@ -384,7 +384,7 @@ class SlotineLiController(ControllerPorts, LeafSystem):
 class DesiredRegressorTable:
     """Y_d(t) = Y(q_d, q̇_d, q̈_d, q̇_d) and q̈_d at knots of a desired
     trajectory, for the desired-compensation variant (like RDAC's
-    :class:`~rsdac_drake.feedforward.NominalFeedforwardTable`: exact at the
+    :class:`~rsdac_drake.control.feedforward.NominalFeedforwardTable`: exact at the
     knots, linear in between; memory K n p floats).
 
     Build it with :meth:`from_trajectory`.

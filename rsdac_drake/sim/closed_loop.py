@@ -30,18 +30,18 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import (Adder, ConstantVectorSource,
                                         LogVectorOutput, ZeroOrderHold)
 
-from .baselines import make_idc
-from .controller import RobustAdaptiveController
+from ..baselines.classical import make_idc
+from ..control.controller import RobustAdaptiveController
 from .events import EventSchedule
-from .finite import SIMULATOR_RULES, check_fields, check_numbers
+from ..control.finite import SIMULATOR_RULES, check_fields, check_numbers
 from .integrator_choice import (AUTO, IntegratorChoice,
                                apply_simulator_config, inertia_ratio,
                                predicted_rate)
 from .logs import check_log_mode, evaluate_ports, make_logs
-from .metrics import TorqueSamples
-from .params import RdacParams
+from ..analysis.metrics import TorqueSamples
+from ..control.params import RdacParams
 from .robots import Mismatch, add_plant
-from .slotine_li import SlotineLiController, SlotineLiGains
+from ..baselines.slotine_li import SlotineLiController, SlotineLiGains
 from .trajectories import DesiredTrajectorySource
 from .uncertainty import (SensorNoise, TorqueLimiter, UnstructuredUncertainty,
                           effort_limits_of)
@@ -65,7 +65,7 @@ def step_counting_monitor(diagram, check, reason, every_step=None):
     (steps shrinking in a stiff divergence) still stops soon after the
     check first fails. Call ``check`` once more after the run for the steps
     since the last check. ``every_step(root_context)``, if given, is called
-    after every step (:class:`~rsdac_drake.logs.DenseLogs` records the
+    after every step (:class:`~rsdac_drake.sim.logs.DenseLogs` records the
     step's end)."""
     did_nothing = EventStatus.DidNothing()
     steps = [0]
@@ -122,7 +122,7 @@ def logged_ports(state, source, torque, uncertainty) -> dict:
 def default_simulator_config() -> SimulatorConfig:
     """Error-controlled integration at accuracy 1e-4, max step 10 ms, the
     scheme chosen from the loop's stiffness (``auto``: RK3 where the loop
-    is not stiff, Radau3 where it is; :mod:`rsdac_drake.integrator_choice`,
+    is not stiff, Radau3 where it is; :mod:`rsdac_drake.sim.integrator_choice`,
     docs/performance.md "Stiff loops").
 
     docs/performance.md shows the tracking metrics of the demo set-ups are
@@ -142,7 +142,7 @@ def make_controller(kind: str, nominal_plant: MultibodyPlant,
     """A controller system by name: ``rdac`` (eqs. 2, 7-9), ``rdac_nominal``
     (T^n only, robust term off), ``idc`` (Drake's
     InverseDynamicsController on the nominal plant, poles matched to
-    ``params`` at ``q_ref``, see :mod:`rsdac_drake.baselines`),
+    ``params`` at ``q_ref``, see :mod:`rsdac_drake.baselines.classical`),
     ``slotine_li`` or ``slotine_li_desired`` (:class:`SlotineLiController`,
     plain or desired-compensation, with ``slotine_li`` gains; their μ and
     K_D are always RDAC's μ and k_a).
@@ -195,9 +195,9 @@ class ClosedLoopLog:
     interpolated from the integrator's steps and evaluated at the sample
     times, every 1024 steps and after the run, which took ``log_cpu_time``
     of the ``cpu_time``; ``periodic``: Drake's periodic loggers, whose cost
-    is inside the run, ``log_cpu_time`` 0; :mod:`rsdac_drake.logs`).
+    is inside the run, ``log_cpu_time`` 0; :mod:`rsdac_drake.sim.logs`).
     ``integrator`` says which integration scheme ran and why
-    (:class:`~rsdac_drake.integrator_choice.IntegratorChoice`).
+    (:class:`~rsdac_drake.sim.integrator_choice.IntegratorChoice`).
     """
 
     name: str
@@ -289,7 +289,7 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
             :func:`default_simulator_config`. ``integration_scheme:
             auto`` chooses the scheme from the loop's stiffness at the
             initial state and, for the continuous RDAC law, at the bounds
-            the run can reach (:mod:`rsdac_drake.integrator_choice`); a
+            the run can reach (:mod:`rsdac_drake.sim.integrator_choice`); a
             named scheme is used as named.
         log_period: sampling period of the logs (s).
         log_mode: ``auto`` (default): where every state of the diagram is
@@ -301,12 +301,12 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
             which do. ``dense`` insists on the first (ValueError where the
             diagram does not allow it), ``periodic`` forces the second.
             The values agree within the integrator's accuracy
-            (:mod:`rsdac_drake.logs`, docs/performance.md "The logs").
-        mismatch: a :class:`~rsdac_drake.robots.Mismatch` applied to the
+            (:mod:`rsdac_drake.sim.logs`, docs/performance.md "The logs").
+        mismatch: a :class:`~rsdac_drake.sim.robots.Mismatch` applied to the
             model at ``true_url`` (e.g. a nominal URDF plus a recipe).
         packages: folders of ROS packages the model refers to
-            (:func:`~rsdac_drake.robots.add_packages`).
-        sensor_noise: a :class:`~rsdac_drake.uncertainty.SensorNoise` between
+            (:func:`~rsdac_drake.sim.robots.add_packages`).
+        sensor_noise: a :class:`~rsdac_drake.sim.uncertainty.SensorNoise` between
             the plant's state and the controller's ``estimated_state``.
         torque_limits: per-joint effort limits (N m); the commanded torque
             is clipped to them before it reaches the plant. ``tau`` logs the
@@ -326,7 +326,7 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         record_meshcat: with ``meshcat``, record the run and publish the
             recording at the end (``meshcat.StaticHtml()`` then saves a
             self-contained replay).
-        events: events mid-run (:mod:`rsdac_drake.events`); the run is
+        events: events mid-run (:mod:`rsdac_drake.sim.events`); the run is
             simulated in segments between them. A controller that refuses a
             NaN from a ``mode: nan`` dropout ends the run as a ``fault``
             (logs kept up to it). ``diagnostics["impact"]`` logs the pulses,
@@ -572,7 +572,7 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
 def hold_period_of(controller) -> float | None:
     """The period h over which ``controller`` holds its torque: a sampled
     RDAC's ``sample_period``, or the period of the zero-order hold(s)
-    inside a diagram (:func:`~rsdac_drake.sampling.sample_and_hold`);
+    inside a diagram (:func:`~rsdac_drake.control.sampling.sample_and_hold`);
     None for a continuous controller."""
     period = getattr(controller, "sample_period", None)
     if isinstance(period, (int, float)) and period > 0.0:

@@ -2,7 +2,7 @@
 ``yaml_load_typed`` and turned into closed loops.
 
 A scenario names the robot (true and nominal models, or a nominal model
-plus a :class:`~rsdac_drake.robots.Mismatch` recipe), the desired
+plus a :class:`~rsdac_drake.sim.robots.Mismatch` recipe), the desired
 trajectory, the unstructured uncertainty T_u, the controllers and their
 gains, the duration, the integrator and the seed. docs/scenarios.md lists
 every key; the shipped library lives in ``models/scenarios/`` (installed as
@@ -30,28 +30,28 @@ from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.analysis import SimulatorConfig
 
-from .baselines import (PdGravityController, SlidingModeController,
+from ..baselines.classical import (PdGravityController, SlidingModeController,
                         matched_pd_gains)
-from .events import (Derate, EventSchedule, Impact, Payload, Restart,
+from ..sim.events import (Derate, EventSchedule, Impact, Payload, Restart,
                      SensorDropout, validate_events)
-from .closed_loop import (ClosedLoopLog, default_simulator_config,
+from ..sim.closed_loop import (ClosedLoopLog, default_simulator_config,
                           make_controller, simulate_closed_loop)
-from .feedforward import NominalFeedforwardTable
-from .finite import SIMULATOR_RULES, check_fields
-from .law import sampling_remedy_mode
-from .logs import LOG_MODES
-from .params import RdacParams
-from .robots import (Mismatch, ModelNotFoundError, check_package_folder,
+from ..control.feedforward import NominalFeedforwardTable
+from ..control.finite import SIMULATOR_RULES, check_fields
+from ..control.law import sampling_remedy_mode
+from ..sim.logs import LOG_MODES
+from ..control.params import RdacParams
+from ..sim.robots import (Mismatch, ModelNotFoundError, check_package_folder,
                      check_same_joints, load_plant, load_true_plant,
                      models_path, resolve_model, validate_model)
-from .sampling import sample_and_hold
-from .integrator_choice import check_simulator_config, design_note, is_auto
-from .sampling_check import (PD_RATE_LIMIT, check_sampling,
+from ..control.sampling import sample_and_hold
+from ..sim.integrator_choice import check_simulator_config, design_note, is_auto
+from ..analysis.sampling_check import (PD_RATE_LIMIT, check_sampling,
                              check_stiffness)
-from .slotine_li import DesiredRegressorTable, SlotineLiGains
-from .trajectories import (MinimumJerkTrajectory, SinusoidalTrajectory,
+from ..baselines.slotine_li import DesiredRegressorTable, SlotineLiGains
+from ..sim.trajectories import (MinimumJerkTrajectory, SinusoidalTrajectory,
                            TabulatedTrajectory)
-from .uncertainty import (RandomDisturbance, SensorNoise,
+from ..sim.uncertainty import (RandomDisturbance, SensorNoise,
                           SinusoidalDisturbance, StepDisturbance,
                           SumOfDisturbances, UnstructuredUncertainty,
                           effort_limits_of)
@@ -168,7 +168,7 @@ class UncertaintyConfig:
 
 @dataclasses.dataclass
 class Gains:
-    """The scalar :class:`~rsdac_drake.params.RdacParams` (per-joint gains
+    """The scalar :class:`~rsdac_drake.control.params.RdacParams` (per-joint gains
     are available from Python). ``b_hat0`` empty means zeros."""
 
     mu: float = 10.0
@@ -229,7 +229,7 @@ class ControllerConfig:
     sliding-mode baseline and ``sliding_boundary_layer`` its ε (0: the
     discontinuous law, stiff in continuous time). ``sampling_remedy``
     (sampled RDAC): true (the default remedy), false (the paper's law), or
-    a name of :data:`rsdac_drake.law.SAMPLING_REMEDIES`."""
+    a name of :data:`rsdac_drake.control.law.SAMPLING_REMEDIES`."""
 
     kind: str = "rdac"
     name: str = ""
@@ -693,9 +693,9 @@ def model_packages(scenario: Scenario) -> list[str]:
 
 def check_models(scenario: Scenario) -> int:
     """Parses the nominal and the true model (with the mismatch) exactly as
-    the runs will, visuals included (:func:`~rsdac_drake.robots.
+    the runs will, visuals included (:func:`~rsdac_drake.sim.robots.
     validate_model`), and checks that they are the same robot
-    (:func:`~rsdac_drake.robots.check_same_joints`); returns the number of
+    (:func:`~rsdac_drake.sim.robots.check_same_joints`); returns the number of
     joints. ModelError names the file, the element and the fix."""
     packages = model_packages(scenario)
     nominal = validate_model(model_location(scenario), packages=packages)
@@ -798,7 +798,7 @@ def make_scenario_controller(config: ControllerConfig, nominal, params,
                              effort_limits=None):
     """One controller system of a scenario. A ``sample_period`` samples the
     RDAC kinds with their own sampled mode and the baselines with a
-    zero-order hold (:func:`~rsdac_drake.sampling.sample_and_hold`).
+    zero-order hold (:func:`~rsdac_drake.control.sampling.sample_and_hold`).
     ``effort_limits`` (the limits the actuators saturate at) go to RDAC's
     anti-windup."""
     if config.kind in ("rdac", "rdac_nominal"):
@@ -840,11 +840,11 @@ def make_scenario_controller(config: ControllerConfig, nominal, params,
 class DesignCheck:
     """One finding of :func:`design_checks`: ``label`` the controller (None
     for the trajectory's own checks), ``check`` the data
-    (:class:`~rsdac_drake.sampling_check.StiffnessCheck`,
-    :class:`~rsdac_drake.sampling_check.SamplingCheck`,
-    :class:`~rsdac_drake.prerun_checks.LoopCheck`,
-    :class:`~rsdac_drake.prerun_checks.TorqueDemand` or
-    :class:`~rsdac_drake.prerun_checks.LimitViolation`), ``message`` the
+    (:class:`~rsdac_drake.analysis.sampling_check.StiffnessCheck`,
+    :class:`~rsdac_drake.analysis.sampling_check.SamplingCheck`,
+    :class:`~rsdac_drake.analysis.prerun_checks.LoopCheck`,
+    :class:`~rsdac_drake.analysis.prerun_checks.TorqueDemand` or
+    :class:`~rsdac_drake.analysis.prerun_checks.LimitViolation`), ``message`` the
     warning (None: the check passed)."""
 
     label: Optional[str]
@@ -857,19 +857,19 @@ def design_checks(scenario: Scenario, controllers=None) -> list[DesignCheck]:
     docs/scenarios.md), for the scenario's controllers (or those labelled
     in ``controllers``), with the true robot and its T_u known:
 
-    - RDAC: :func:`~rsdac_drake.sampling_check.check_sampling` when sampled,
-      :func:`~rsdac_drake.sampling_check.check_stiffness` when continuous
+    - RDAC: :func:`~rsdac_drake.analysis.sampling_check.check_sampling` when sampled,
+      :func:`~rsdac_drake.analysis.sampling_check.check_stiffness` when continuous
       (and check_sampling at the plant's step, the paper's law, on a
       discrete plant: a discrete plant samples a continuous law);
-    - every other kind: :func:`~rsdac_drake.prerun_checks.check_loop`
+    - every other kind: :func:`~rsdac_drake.analysis.prerun_checks.check_loop`
       (stiffness, stability on the true arm, the sampled loop at its
       sample_period or at a discrete plant's step);
-    - every kind: :func:`~rsdac_drake.prerun_checks.check_torque_demand`;
-    - once: :func:`~rsdac_drake.prerun_checks.check_trajectory_limits`.
+    - every kind: :func:`~rsdac_drake.analysis.prerun_checks.check_torque_demand`;
+    - once: :func:`~rsdac_drake.analysis.prerun_checks.check_trajectory_limits`.
 
     Returns every check run, passed or not; with ``strict: true`` a
     trajectory outside the robot's limits raises ScenarioError instead."""
-    from .prerun_checks import (check_loop, check_torque_demand,
+    from ..analysis.prerun_checks import (check_loop, check_torque_demand,
                                 check_trajectory_limits)
     configs = [c for c in scenario.controllers
                if not controllers or c.label in controllers]

@@ -2,7 +2,7 @@
 
 Like Drake's own ``InverseDynamicsController``, the controller is a Diagram
 of C++ blocks (the error signals, the nominal torque T^n) around one lean
-Python system, :class:`~rsdac_drake.robust_term.RobustTerm`, for the robust
+Python system, :class:`~rsdac_drake.control.robust_term.RobustTerm`, for the robust
 adaptive term T^r and its adaptive state. docs/theory.md ("Where the law is
 evaluated") draws the diagram.
 """
@@ -34,7 +34,7 @@ from .robust_term import (APPLIED_TORQUE, CHECKED, CHECKED_INPUTS,
 def check_nominal_plant(plant, who: str) -> None:
     """Raises ValueError unless ``plant`` is a finalized, fully actuated float
     MultibodyPlant with nq == nv, saying why ``who`` needs that (the model's
-    own rules: :func:`~rsdac_drake.robots.check_model`, a ModelError)."""
+    own rules: :func:`~rsdac_drake.sim.robots.check_model`, a ModelError)."""
     if not isinstance(plant, MultibodyPlant):
         raise ValueError(
             f"{who}: nominal_plant must be a MultibodyPlant (float); got "
@@ -222,7 +222,7 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
     - T^n with ``feedforward``: a C++ ``TrajectoryAffineSystem``
       (:meth:`NominalFeedforwardTable.affine_system`);
     - T^r, T = T^n + T^r and the drive R ‖e_s‖ of (7), (8): one Python
-      LeafSystem, :class:`~rsdac_drake.robust_term.RobustTerm`, one
+      LeafSystem, :class:`~rsdac_drake.control.robust_term.RobustTerm`, one
       callback per evaluation, which checks every value before a torque
       leaves the controller (online, the inverse dynamics' inputs before
       they are evaluated: Drake aborts on a non-finite state);
@@ -602,7 +602,7 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
     @property
     def sampling_remedy_mode(self) -> str | None:
         """The sampled law's remedy, a name of
-        :data:`rsdac_drake.law.SAMPLING_REMEDIES`, or None (the paper's law,
+        :data:`rsdac_drake.control.law.SAMPLING_REMEDIES`, or None (the paper's law,
         and the continuous law)."""
         return self._sampling_remedy_mode
 

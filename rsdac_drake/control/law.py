@@ -1,7 +1,7 @@
 """The control law's signals and its robust term, as plain numpy functions.
 
 These are the pieces of eqs. (2), (7)-(9) that do not need a robot model; the
-LeafSystem in :mod:`rsdac_drake.controller` composes them with the nominal
+LeafSystem in :mod:`rsdac_drake.control.controller` composes them with the nominal
 model. Notation follows docs/theory.md:
 
 - e = q - q_d,  ė = q̇ - q̇_d,  x_e = (e, ė)
@@ -257,7 +257,7 @@ def sampling_boundary_layer(xi: float, phi_r: float, phi_u: float,
     (no chattering), the residual e_s ≈ h d / (ρ m) no longer grows with φ̂,
     and the adaptation, driven by ‖e_s‖, can no longer feed on its own
     chattering. (When h k_a > ρ m_i/2 the robust part's share is capped at
-    h κ/m_i ≤ ρ/2; :func:`rsdac_drake.sampling_check.check_sampling` flags
+    h κ/m_i ≤ ρ/2; :func:`rsdac_drake.analysis.sampling_check.check_sampling` flags
     such a rate.)
 
     The raise is O(h): as h → 0 it vanishes and ξ_i = ξ(t_k), the paper's

@@ -37,7 +37,7 @@ from pydrake.multibody.parsing import PackageMap, Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import SpatialInertia
 
-from .model_checks import (  # noqa: F401 (re-exported)
+from ..control.model_checks import (  # noqa: F401 (re-exported)
     ModelError, _joints, check_model, check_same_joints, transmission_snippet)
 
 PACKAGE_NAME = "rsdac_drake"
@@ -46,7 +46,7 @@ PACKAGE_NAME = "rsdac_drake"
 def models_path() -> Path:
     """The folder holding ``package.xml`` and the URDFs (installed as package
     data ``rsdac_drake/models``; in a source checkout, ``models/``)."""
-    here = Path(__file__).resolve().parent
+    here = Path(__file__).resolve().parents[1]  # the package's root
     for candidate in (here / "models", here.parent / "models"):
         if (candidate / "package.xml").is_file():
             return candidate

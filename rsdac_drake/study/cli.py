@@ -11,7 +11,7 @@
 SCENARIO is a shipped scenario's name (``rsdac-drake list``) or the path of
 a YAML file (docs/scenarios.md). ``run`` runs one controller or all of them;
 ``compare`` runs all of them side by side. Both write a results folder
-(:mod:`rsdac_drake.results`) and print the summary table.
+(:mod:`rsdac_drake.study.results`) and print the summary table.
 """
 
 import argparse
@@ -21,11 +21,11 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from .certificate import RunCertificate, certify_run
-from .events import (Derate, EventError, certify_segments, event_metrics,
+from ..analysis.certificate import RunCertificate, certify_run
+from ..sim.events import (Derate, EventError, certify_segments, event_metrics,
                      limits_in_force)
-from .joints import joints_of
-from .metrics import METRIC_KEYS, all_metrics
+from ..control.joints import joints_of
+from ..analysis.metrics import METRIC_KEYS, all_metrics
 from .plots import (parameter_relative_error, plot_adaptive_gains,
                     plot_bound_estimates, plot_certificate, plot_error_norms,
                     plot_parameter_errors, plot_torques, plot_tracking,
@@ -33,14 +33,14 @@ from .plots import (parameter_relative_error, plot_adaptive_gains,
 from .post_run import (NOT_AVAILABLE, anything_not_available, guarded,
                        notes_lines, record_warning, saturated_samples, why,
                        windup_warning)
-from .regressor import InertialParameterRegressor
+from ..baselines.regressor import InertialParameterRegressor
 from .results import (certificate_summary, check_output_folder,
                       integrator_lines, markdown_table, write_results)
-from .robots import ModelError, load_plant, load_true_plant
+from ..sim.robots import ModelError, load_plant, load_true_plant
 from .scenarios import (CONTROLLER_KINDS, ScenarioError, list_scenarios,
                         load_scenario, model_location, model_packages,
                         print_warning, run_scenario, validate_scenario)
-from .plant_facts import effort_limits_of
+from ..control.plant_facts import effort_limits_of
 
 
 class ProgressBar:
@@ -243,7 +243,7 @@ def _drake_version():
 def _certify_segments(scenario, logs, metrics, true_plant, true_context,
                       nominal):
     """With events, Theorem 1 (fixed parameters) is checked per segment
-    between events (:func:`~rsdac_drake.events.certify_segments`), for the
+    between events (:func:`~rsdac_drake.sim.events.certify_segments`), for the
     continuous RDAC runs; the verdicts go in metrics.json."""
     for config in scenario.controllers:
         log = logs.get(config.label)

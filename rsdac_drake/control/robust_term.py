@@ -1,7 +1,7 @@
 """The robust adaptive term T^r of the RDAC law, as a lean Python LeafSystem.
 
 :class:`RobustTerm` is the one Python system inside
-:class:`~rsdac_drake.controller.RobustAdaptiveController` (a Diagram). The
+:class:`~rsdac_drake.control.controller.RobustAdaptiveController` (a Diagram). The
 Diagram's C++ blocks compute the nominal torque T^n and the error signals;
 this system computes the robust term (eq. 9), the drive R ‖e_s‖ of the
 adaptation (eqs. 7, 8), adds T^n, and checks every value before a torque
@@ -148,10 +148,10 @@ class RobustTerm(LeafSystem):
             no such port), checked before ``signals`` is read.
         sampling_remedy: sampled law only, a deviation from the paper made
             for sampling (docs/sampled.md): None (the paper's law) or a
-            name of :data:`rsdac_drake.law.SAMPLING_REMEDIES`: the dead
-            zone of the adaptation (:func:`rsdac_drake.law.
+            name of :data:`rsdac_drake.control.law.SAMPLING_REMEDIES`: the dead
+            zone of the adaptation (:func:`rsdac_drake.control.law.
             chatter_dead_zone`) or the sampling-aware boundary layer
-            (:func:`rsdac_drake.law.sampled_robust_torque`). Both need
+            (:func:`rsdac_drake.control.law.sampled_robust_torque`). Both need
             M₀(q_d,k) at each sample: from ``inertia_table`` (a function
             t ↦ M₀) if given, else from ``nominal_plant``
             (ManipulatorDynamics, one plant context per system context).
@@ -160,7 +160,7 @@ class RobustTerm(LeafSystem):
             the start (n values, +inf: none), a numeric parameter of this
             system (:meth:`set_effort_limits` changes it mid-run).
         anti_windup: conditional integration of (7), (8)
-            (:func:`rsdac_drake.law.exceeds_limits`, docs/theory.md): while
+            (:func:`rsdac_drake.control.law.exceeds_limits`, docs/theory.md): while
             some |T_i| exceeds its limit in force, the drive R ‖e_s‖ is 0
             (the σ-leakage goes on); otherwise the law is exactly the
             paper's.
@@ -558,11 +558,11 @@ class RobustTerm(LeafSystem):
     def _sample_law(self, context) -> tuple:
         """The law at a sample instant t_k (see :meth:`_law`). With the
         dead zone, the drive R ‖e_s,k‖ becomes R max(0, ‖e_s,k‖ − δ_k)
-        (:func:`~rsdac_drake.law.chatter_dead_zone`); with the boundary
-        layer, T^r of :func:`~rsdac_drake.law.sampled_robust_torque` (eq. 9
+        (:func:`~rsdac_drake.control.law.chatter_dead_zone`); with the boundary
+        layer, T^r of :func:`~rsdac_drake.control.law.sampled_robust_torque` (eq. 9
         with ξ raised along the light inertia directions of M₀(q_d,k)) is
         an eighth element. With anti-windup, the drive is 0 while some
-        |T_k,i| exceeds its limit in force (:func:`~rsdac_drake.law.
+        |T_k,i| exceeds its limit in force (:func:`~rsdac_drake.control.law.
         exceeds_limits`)."""
         law = self._remedied_law(context)
         if self._anti_windup and exceeds_limits(

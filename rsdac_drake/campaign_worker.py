@@ -310,10 +310,13 @@ class ReusableLoop:
         builder.Connect(state, uncertainty.GetInputPort("state"))
         torque = controller.GetOutputPort("generalized_force")
         applied = torque
+        # The true robot's effort limits: the metrics' T̄ (as `run` and
+        # `compare` report them), and the limiter's when torques are limited.
+        self.effort_limits = effort_limits_of(load_plant(
+            self.true_url, packages=self.packages))
         self.limits = None
         if scenario.uncertainty.torque_limits:
-            self.limits = effort_limits_of(load_plant(self.true_url,
-                                                      packages=self.packages))
+            self.limits = self.effort_limits
             limiter = builder.AddSystem(TorqueLimiter(self.limits))
             builder.Connect(torque, limiter.GetInputPort("generalized_force"))
             applied = limiter.GetOutputPort("generalized_force")
@@ -432,7 +435,7 @@ class ReusableLoop:
             wall_time=wall, num_steps=row["steps"],
             diverged=status["status"] == "diverged",
             divergence_reason=status["reason"], log_mode=logs.mode)
-        row.update(_metrics(log, scenario, self.limits))
+        row.update(_metrics(log, scenario, self.effort_limits))
         if row["diverged"] and row["status"] == "ok":
             row["status"] = "diverged"
             row["reason"] = "a metric crossed the divergence cap"

@@ -1,5 +1,5 @@
-"""The command line: ``rsdac-drake list | run | compare | campaign`` (also
-``python -m rsdac_drake``).
+"""The command line: ``rsdac-drake list | run | compare | campaign | tune``
+(also ``python -m rsdac_drake``).
 
     rsdac-drake list
     rsdac-drake run SCENARIO [--controller NAME ...] [--out DIR] [--force]
@@ -7,6 +7,8 @@
     rsdac-drake compare SCENARIO [--out DIR] [--force] [--duration S]
     rsdac-drake campaign FILE [--out DIR] [--workers N | --scheduler ADDR]
                               [--resume | --force]
+    rsdac-drake tune FILE --out DIR [--trials N] [--workers N | --scheduler
+                     ADDR] [--storage URL] [--resume | --force]
 
 SCENARIO is a shipped scenario's name (``rsdac-drake list``) or the path of
 a YAML file (docs/scenarios.md). ``run`` runs one controller or all of them;
@@ -341,6 +343,25 @@ def _add_campaign_verb(verbs) -> None:
     sub.add_argument("--force", action="store_true", help=FORCE_HELP)
 
 
+def _add_tune_verb(verbs) -> None:
+    sub = verbs.add_parser("tune", help="tune every controller's gains over "
+                           "a campaign's box with the same budget (Optuna on "
+                           "Dask, docs/tuning.md)")
+    sub.add_argument("tune", help="a tune YAML file or a shipped tune's name")
+    sub.add_argument("--out", help="results folder (default results/TUNE)")
+    sub.add_argument("--trials", type=int, help="trials per controller "
+                     "(overrides the file's)")
+    sub.add_argument("--workers", type=int, help="local worker processes "
+                     "(default: the number of cores)")
+    sub.add_argument("--scheduler", help="the address of an existing Dask "
+                     "scheduler (tcp://host:8786) instead of local workers")
+    sub.add_argument("--storage", help="an Optuna storage URL for the "
+                     "studies (default: sqlite, OUT/study.db)")
+    sub.add_argument("--resume", action="store_true", help="continue the "
+                     "studies in --out (unfinished trials are re-run)")
+    sub.add_argument("--force", action="store_true", help=FORCE_HELP)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
         prog="rsdac-drake",
@@ -368,6 +389,7 @@ def main(argv=None) -> int:
             sub.add_argument("--html", help="save a self-contained Meshcat "
                              "replay to this HTML file")
     _add_campaign_verb(verbs)
+    _add_tune_verb(verbs)
     args = parser.parse_args(argv)
     try:
         if args.verb == "list":
@@ -377,6 +399,9 @@ def main(argv=None) -> int:
         if args.verb == "campaign":
             from .campaign import main as campaign_main
             return campaign_main(args)
+        if args.verb == "tune":
+            from .tune import main as tune_main
+            return tune_main(args)
         return _run(args, compare=args.verb == "compare")
     except (ScenarioError, EventError, ModelError, FileExistsError,
             FileNotFoundError) as error:

@@ -1,5 +1,5 @@
 """The one rule for every folder this program writes (``run``, ``compare``,
-``campaign``): a user's files are never touched.
+``campaign``, ``tune``): a user's files are never touched.
 
 A folder is *ours* when it holds a manifest (a JSON file with a
 ``program`` and the ``files`` this program wrote into it). Then:
@@ -49,6 +49,10 @@ CAMPAIGN_FOLDER = FolderKind("campaign-manifest.json",
                              "rsdac-drake campaign results",
                              "campaign results folder")
 """``campaign``."""
+
+TUNE_FOLDER = FolderKind("tune-manifest.json", "rsdac-drake tune results",
+                         "tune results folder")
+"""``tune``."""
 
 
 def read_manifest(folder: Path, kind: FolderKind):
@@ -143,7 +147,8 @@ def check_output_folder(out, force: bool, *, kind: FolderKind = RUN_FOLDER,
         raise OutputFolderError(
             f"{kind.noun} {out} exists; choose another --out or pass "
             "--force to replace it" + (
-                " (or --resume to finish it)" if kind is CAMPAIGN_FOLDER
+                " (or --resume to finish it)" if kind in (CAMPAIGN_FOLDER,
+                                                         TUNE_FOLDER)
                 else ""))
     return out
 

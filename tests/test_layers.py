@@ -13,7 +13,7 @@ FLOORS = {
     "slotine_li": 2, "logs": 2,
     "closed_loop": 3, "plots": 3,
     "scenarios": 4, "results": 4, "demo": 4, "campaign": 4,
-    "campaign_worker": 4, "campaign_report": 4, "folders": 4,
+    "campaign_worker": 4, "campaign_report": 4, "folders": 4, "tune": 4,
     "cli": 5, "__main__": 5, "__init__": 5,
 }
 

@@ -1,0 +1,968 @@
+"""Tuning: every controller's gains tuned over a campaign's uncertainty box
+with the same budget, by Optuna, the runs on Dask (docs/tuning.md).
+
+A tune file (YAML, loaded strictly like a campaign file into :class:`Tune`)
+names a campaign (its box, sampler and seed), ``draws`` per trial (the same
+draws for every trial and every controller: common random numbers),
+``validation_draws`` (held out, drawn with another seed), ``trials`` per
+controller and the controllers to tune, each with a search space (default:
+:func:`default_space` for its kind). :func:`run_tune` keeps one Optuna study
+per controller (TPE, seeded) in ``DIR/study.db`` (or any Optuna storage URL)
+and evaluates each trial, its gains applied to the controller's config, on
+every draw through :func:`rsdac_drake.campaign_worker.run_task`, in rounds of
+ask-and-tell. The results folder holds:
+
+- ``study.db``: the studies (``--resume`` continues them);
+- ``trials.parquet``: one row per (controller, trial, draw);
+- ``validation.parquet``: the shipped and the tuned gains of every
+  controller on the held-out draws;
+- ``best/<label>.yaml``: a scenario with the tuned gains (``rsdac-drake run``
+  and ``compare`` accept it as is);
+- ``summary.md`` and ``history_<label>.png``;
+- ``tune.yaml``, ``scenario.yaml`` and ``tune-manifest.json``.
+
+Determinism. A trial's gains depend only on its study's earlier, finished
+trials and on (seed, controller, trial number): the sampler is re-seeded for
+every ask, and a round asks ``batch`` trials per controller before telling
+any. So the studies do not depend on the number of workers, and a study
+resumed after an interruption (its unfinished trials re-run with their own
+gains) is the study an uninterrupted run makes.
+"""
+
+
+import copy
+import dataclasses
+import hashlib
+import math
+import sys
+import time
+import uuid
+from pathlib import Path
+from typing import List, Optional
+
+import numpy as np
+import yaml
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+
+from .campaign import (CampaignError, _check_extremes, _fingerprint,
+                       _frame_rows, campaigns_path, draw_values,
+                       load_campaign, start_client)
+from .campaign_worker import is_context_dimension, run_task, set_value
+from .folders import (TUNE_FOLDER, OutputFolderError, atomic_text,
+                      atomic_write, check_output_folder, read_manifest,
+                      register_files, remove_our_files, umask,
+                      write_manifest)
+from .metrics import METRIC_KEYS
+from .scenarios import (Scenario, _normalize_mapping, _schema_fields,
+                        _TagLoader)
+
+
+class TuneError(CampaignError):
+    """A tune file or tune results folder that cannot be used; the message
+    says why and what is valid."""
+
+
+# ---- the schema ---------------------------------------------------------------
+@dataclasses.dataclass
+class SearchParameter:
+    """One tuned gain: ``name`` a key of the controller's config
+    (``gains.mu``, ``slotine_li.gamma``, ``sliding_bound[0]``, ...; see
+    :func:`tunable_names`), ``range: [lo, hi]`` with lo < hi, ``log: true``
+    for a log-uniform search (lo > 0)."""
+
+    name: str = ""
+    range: List[float] = dataclasses.field(default_factory=list)
+    log: bool = False
+
+
+@dataclasses.dataclass
+class TunedController:
+    """A controller of the campaign to tune (by its label) and its search
+    space (empty: :func:`default_space` of its kind)."""
+
+    label: str = ""
+    space: List[SearchParameter] = dataclasses.field(default_factory=list)
+
+
+@dataclasses.dataclass
+class Objective:
+    """The ``quantile`` over the draws of a per-draw ``metric`` (a key of
+    docs/metrics.md); a diverged, faulted or timed-out draw counts as +inf."""
+
+    metric: str = "rms_error"
+    quantile: float = 0.9
+
+
+@dataclasses.dataclass
+class Constraints:
+    """Per-draw pass/fail checks: ``peak_torque`` (peak |T_i| within the true
+    robot's effort limits), ``torque_energy`` (∫‖T‖² dt at most this, N² m²
+    s; 0: no budget). A trial failing one on any draw is infeasible."""
+
+    peak_torque: bool = True
+    torque_energy: float = 0.0
+
+
+@dataclasses.dataclass
+class Tune:
+    """A tuning study (docs/tuning.md)."""
+
+    description: str = ""
+    campaign: str = ""
+    draws: int = 0
+    validation_draws: int = 0
+    validation_seed: Optional[int] = None
+    seed: int = 0
+    trials: int = 0
+    batch: int = 1
+    draw_time_limit: float = 0.0
+    controllers: List[TunedController] = dataclasses.field(
+        default_factory=list)
+    objective: Objective = dataclasses.field(default_factory=Objective)
+    constraints: Constraints = dataclasses.field(default_factory=Constraints)
+
+
+# ---- search spaces --------------------------------------------------------------
+DECADE = 10.0
+"""A relative default range is [v / DECADE, v · DECADE] (log-uniform) about
+the scenario's own value v of the gain."""
+
+_POLES = ("gains.mu", "gains.k_a")
+_RELATIVE = {
+    "rdac": _POLES + ("gains.lambda_r", "gains.lambda_u", "gains.omega_r",
+                      "gains.omega_u", "gains.xi_alpha"),
+    "rdac_nominal": _POLES,
+    "idc": _POLES,
+    "pd_gravity": _POLES,
+    "sliding_mode": _POLES + ("sliding_bound[0]",),
+    "slotine_li": _POLES + ("slotine_li.gamma",),
+    "slotine_li_desired": _POLES + ("slotine_li.gamma",),
+}
+_ABSOLUTE = {
+    "sliding_mode": {"sliding_boundary_layer": ([1e-3, 0.3], True)},
+    "slotine_li": {"slotine_li.sigma": ([0.0, 1.0], False)},
+    "slotine_li_desired": {"slotine_li.sigma": ([0.0, 1.0], False)},
+}
+_EXTRA = {"rdac": ("gains.xi_beta",),
+          "slotine_li": ("slotine_li.box",),
+          "slotine_li_desired": ("slotine_li.box",)}
+
+
+def tunable_names(config) -> list[str]:
+    """The config keys a controller of ``config.kind`` reads and a tune file
+    may search over (its ``sliding_bound[k]``, k < the list's length)."""
+    names = list(_RELATIVE[config.kind]) + list(_ABSOLUTE.get(config.kind,
+                                                              {}))
+    names += list(_EXTRA.get(config.kind, ()))
+    if config.kind == "sliding_mode":
+        names += [f"sliding_bound[{k}]"
+                  for k in range(1, len(config.sliding_bound))]
+    return names
+
+
+def config_value(config, name: str) -> float:
+    """The value of the config key ``name`` (``gains.mu``,
+    ``sliding_bound[0]``)."""
+    head, _, index = name.partition("[")
+    target = config
+    for part in head.split("."):
+        target = getattr(target, part)
+    if index:
+        target = target[int(index.rstrip("]"))]
+    return float(target)
+
+
+def default_space(config) -> list[SearchParameter]:
+    """The default search space of a controller: every gain its kind reads,
+    log-uniform over [v / 10, 10 v] about the scenario's value v (these
+    gains span decades), and the absolute ranges of :data:`_ABSOLUTE` (the
+    sliding-mode boundary layer ε ∈ [1e-3, 0.3], log; the Slotine-Li σ-leak
+    ∈ [0, 1])."""
+    space = []
+    for name in _RELATIVE[config.kind]:
+        value = config_value(config, name)
+        space.append(SearchParameter(name, [value / DECADE, value * DECADE],
+                                     True))
+    for name, (bounds, log) in _ABSOLUTE.get(config.kind, {}).items():
+        space.append(SearchParameter(name, list(bounds), log))
+    return space
+
+
+def trial_path(label: str, name: str) -> str:
+    """The scenario key path of a controller's tuned gain."""
+    return f"controllers[{label}].{name}"
+
+
+# ---- loading -------------------------------------------------------------------
+def tunes_path() -> Path:
+    """The folder of the shipped tune files."""
+    return campaigns_path().parent / "tune"
+
+
+def load_tune(source, trials: int | None = None):
+    """Loads a tune file (a path or a shipped tune's name): (tune, campaign,
+    scenario, spaces), where ``scenario`` holds only the tuned controllers
+    (each with gains of its own) and ``spaces`` maps each label to its
+    search space. ``trials`` overrides the file's.
+
+    Raises :class:`TuneError` naming the file and key on an unknown key, a
+    wrong type, an unknown gain, an empty range, a log range through 0, a
+    controller the campaign lacks (and the campaign's own errors), before
+    anything runs.
+    """
+    path = Path(source)
+    if not path.suffix and not path.exists():
+        shipped = tunes_path() / f"{source}.yaml"
+        if not shipped.is_file():
+            names = ", ".join(p.stem for p in
+                              sorted(tunes_path().glob("*.yaml")))
+            raise TuneError(f"no tune file named '{source}'; shipped: "
+                            f"{names} (or give a .yaml path)")
+        path = shipped
+    if not path.is_file():
+        raise TuneError(f"tune file not found: {path}")
+    try:
+        raw = yaml.load(path.read_text(encoding="utf-8"),
+                        Loader=_TagLoader) or {}
+    except yaml.YAMLError as error:
+        raise TuneError(f"{path}: not valid YAML: {error}") from None
+    if not isinstance(raw, dict):
+        raise TuneError(f"{path}: the top level must be a mapping; valid "
+                        f"keys: {', '.join(_schema_fields(Tune))}")
+    try:
+        normalized = _normalize_mapping(raw, _schema_fields(Tune), "Tune", "")
+        tune = yaml_load_typed(schema=Tune, data=yaml.safe_dump(normalized))
+    except (RuntimeError, ValueError, TypeError) as error:
+        raise TuneError(f"{path}: {error}") from None
+    if trials is not None:
+        tune.trials = trials
+    try:
+        campaign, scenario, spaces = _resolve(tune, path.parent.resolve())
+    except CampaignError as error:
+        raise TuneError(f"{path}: {error}") from None
+    return tune, campaign, scenario, spaces
+
+
+def _resolve(tune: Tune, folder: Path):
+    def fail(key, message):
+        raise TuneError(f"'{key}' {message}")
+    for key in ("draws", "validation_draws", "trials", "batch"):
+        value = getattr(tune, key)
+        if value <= 0:
+            fail(key, f"must be a whole number > 0; got {value}" + (
+                " (or pass --trials N)" if key == "trials" else ""))
+    if not (math.isfinite(tune.draw_time_limit) and tune.draw_time_limit >=
+            0):
+        fail("draw_time_limit", "must be >= 0 (s of wall time per run; 0: "
+             f"the campaign's); got {tune.draw_time_limit}")
+    metrics = [k for k in METRIC_KEYS if k != "diverged"]
+    if tune.objective.metric not in metrics:
+        fail("objective.metric", f"must be one of {', '.join(metrics)}; got "
+             f"'{tune.objective.metric}'")
+    if not 0.0 < tune.objective.quantile <= 1.0:
+        fail("objective.quantile", f"must be in (0, 1]; got "
+             f"{tune.objective.quantile}")
+    if not (math.isfinite(tune.constraints.torque_energy)
+            and tune.constraints.torque_energy >= 0):
+        fail("constraints.torque_energy", "must be >= 0 (N² m² s; 0: no "
+             f"budget); got {tune.constraints.torque_energy}")
+    if not tune.campaign:
+        fail("campaign", "must name the campaign to tune over (a shipped "
+             "campaign's name or a .yaml path)")
+    source = Path(tune.campaign)
+    if source.suffix and not source.is_absolute():
+        source = folder / source
+    try:
+        campaign, scenario = load_campaign(source if source.suffix
+                                           else tune.campaign)
+    except CampaignError as error:
+        raise TuneError(f"'campaign': {error}") from None
+    for dim in campaign.dimensions:
+        if dim.name.split(".")[0].split("[")[0] in ("gains", "controllers"):
+            fail("campaign", f"varies '{dim.name}', a gain; a tuned "
+                 "campaign varies the robot and its uncertainty only (the "
+                 "tuner sets the gains): drop that dimension")
+    if tune.draw_time_limit:
+        campaign.draw_time_limit = tune.draw_time_limit
+    if not tune.controllers:
+        fail("controllers", "must list at least one controller to tune")
+    labels = [c.label for c in scenario.controllers]
+    tuned = [c.label for c in tune.controllers]
+    for i, label in enumerate(tuned):
+        if label not in labels:
+            fail(f"controllers[{i}].label", f"'{label}' is not a controller "
+                 f"of the campaign; its controllers: {', '.join(labels)}")
+        if tuned.count(label) > 1:
+            fail(f"controllers[{i}].label", f"'{label}' is tuned twice")
+    scenario.controllers = [copy.deepcopy(next(
+        c for c in scenario.controllers if c.label == label))
+        for label in tuned]
+    for config in scenario.controllers:
+        if config.gains is None:
+            config.gains = copy.deepcopy(scenario.gains)
+    spaces = {}
+    for i, (entry, config) in enumerate(zip(tune.controllers,
+                                            scenario.controllers)):
+        valid = tunable_names(config)
+        space = entry.space or default_space(config)
+        names = [p.name for p in space]
+        for j, parameter in enumerate(space):
+            key = (f"controllers[{i}].space[{j}]" if entry.space else
+                   f"controllers[{i}] (the default space of {config.kind})")
+            _check_parameter(parameter, valid, names, key, config, scenario)
+        spaces[config.label] = space
+    return campaign, scenario, spaces
+
+
+def _check_parameter(parameter, valid, names, key, config, scenario):
+    def fail(message):
+        raise TuneError(f"'{key}' ({parameter.name or 'no name'}): {message}")
+    if parameter.name not in valid:
+        fail(f"{config.kind} has no gain '{parameter.name}'; it reads "
+             f"{', '.join(valid)}")
+    if names.count(parameter.name) > 1:
+        fail("is searched twice")
+    bounds = parameter.range
+    if len(bounds) != 2 or not all(map(math.isfinite, bounds)):
+        fail(f"'range' must be two finite numbers [lo, hi]; got {bounds}")
+    lo, hi = bounds
+    if not lo < hi:
+        fail(f"the range {bounds} is empty; write [lo, hi] with lo < hi")
+    if parameter.log and lo <= 0:
+        fail(f"a log range needs lo > 0 (log-uniform cannot reach 0); got "
+             f"{bounds}: raise lo or set log: false")
+    if lo < 0:
+        fail(f"gains are >= 0; got {bounds}")
+    try:
+        _check_extremes(scenario, _dimension(config.label, parameter), key)
+    except CampaignError as error:
+        raise TuneError(str(error)) from None
+
+
+def _dimension(label, parameter):
+    from .campaign import Dimension
+    return Dimension(name=trial_path(label, parameter.name),
+                     range=list(parameter.range), log=parameter.log)
+
+
+# ---- the objective ---------------------------------------------------------------
+def quantile(values, q: float) -> float:
+    """The q-quantile (linear interpolation) of ``values``, where +inf is
+    worse than any finite value: the result is +inf when an interpolated
+    neighbour is (numpy's would be NaN between two infinities)."""
+    ordered = np.sort(np.asarray(values, dtype=float))
+    if ordered.size == 0 or np.any(np.isnan(ordered)):
+        raise ValueError(f"quantile: values must be non-empty and not NaN; "
+                         f"got {list(values)}")
+    position = q * (ordered.size - 1)
+    lo, hi = int(math.floor(position)), int(math.ceil(position))
+    if math.isinf(ordered[hi]):
+        return math.inf
+    return float(ordered[lo] + (position - lo) * (ordered[hi] - ordered[lo]))
+
+
+def draw_value(row: dict, objective: Objective) -> float:
+    """One draw's contribution: the metric of a finished run, +inf for a
+    diverged, faulted or timed-out one (or a non-finite metric)."""
+    value = row.get(objective.metric)
+    if row.get("status") != "ok" or row.get("diverged") or value is None:
+        return math.inf
+    value = float(value)
+    return value if math.isfinite(value) else math.inf
+
+
+def constraint_checks(row: dict, constraints: Constraints) -> dict:
+    """{check: passed} of one draw (a run that did not finish passes
+    none)."""
+    ok = row.get("status") == "ok" and not row.get("diverged")
+    checks = {}
+    if constraints.peak_torque:
+        ratio = row.get("peak_torque_ratio")
+        checks["peak_torque_ok"] = bool(ok and ratio is not None
+                                        and math.isfinite(ratio)
+                                        and ratio <= 1.0)
+    if constraints.torque_energy:
+        energy = row.get("torque_energy")
+        checks["torque_energy_ok"] = bool(
+            ok and energy is not None and math.isfinite(energy)
+            and energy <= constraints.torque_energy)
+    return checks
+
+
+def trial_score(rows: list[dict], tune: Tune) -> tuple[float, int]:
+    """(objective, number of draws failing a constraint) of one trial."""
+    value = quantile([draw_value(r, tune.objective) for r in rows],
+                     tune.objective.quantile)
+    failures = sum(1 for r in rows if not all(
+        constraint_checks(r, tune.constraints).values()))
+    return value, failures
+
+
+# ---- the studies -----------------------------------------------------------------
+def _optuna():
+    import optuna
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    return optuna
+
+
+CONSTRAINT = "draws_failing_a_constraint"
+"""The Optuna constraint of a trial (> 0: infeasible)."""
+
+
+def _failures_of(trial) -> float:
+    return float(trial.constraints.get(CONSTRAINT, 0.0))
+
+
+def _sampler(tune: Tune, index: int, number: int):
+    """The sampler of trial ``number`` of controller ``index``: TPE seeded
+    by (seed, controller, trial number); it ranks the trials with a draw
+    failing a constraint (:data:`CONSTRAINT`) after the feasible ones."""
+    optuna = _optuna()
+    seed = int.from_bytes(hashlib.sha256(
+        f"{tune.seed}/{index}/{number}".encode()).digest()[:4], "little")
+    return optuna.samplers.TPESampler(seed=seed)
+
+
+def distributions(space) -> dict:
+    optuna = _optuna()
+    return {p.name: optuna.distributions.FloatDistribution(
+        p.range[0], p.range[1], log=p.log) for p in space}
+
+
+def best_trial(study):
+    """The best finished trial: feasible first (fewest draws failing a
+    constraint), then the lowest objective, then the earliest."""
+    optuna = _optuna()
+    done = [t for t in study.get_trials(deepcopy=False)
+            if t.state == optuna.trial.TrialState.COMPLETE]
+    if not done:
+        return None
+    return min(done, key=lambda t: (_failures_of(t), t.value, t.number))
+
+
+def _study_name(fingerprint: str, label: str) -> str:
+    return f"rsdac-tune-{fingerprint[:12]}-{label}"
+
+
+# ---- the results folder ------------------------------------------------------------
+def _texts(tune, campaign, scenario, spaces) -> tuple[str, str, str]:
+    """The tune as resolved (its spaces explicit), the scenario, and what
+    the study depends on (everything but ``trials``)."""
+    resolved = dataclasses.replace(
+        tune, controllers=[TunedController(label, spaces[label])
+                           for label in spaces],
+        campaign=str(Path(campaign.folder) / Path(tune.campaign).name)
+        if Path(tune.campaign).suffix else tune.campaign)
+    text = yaml_dump_typed(resolved)
+    scenario_text = yaml_dump_typed(scenario)
+    identity = yaml_dump_typed(dataclasses.replace(resolved, trials=0))
+    draws = repr(_draws(tune, campaign, False)) + repr(
+        _draws(tune, campaign, True))
+    return text, scenario_text, _fingerprint([identity, scenario_text,
+                                              draws])
+
+
+def prepare_folder(out, texts, *, resume: bool, force: bool) -> Path:
+    """Creates or checks the results folder by the rule every verb follows
+    (:func:`rsdac_drake.folders.check_output_folder`); ``--resume`` needs
+    the same tune (all but its ``trials``)."""
+    try:
+        out = check_output_folder(out, force, kind=TUNE_FOLDER,
+                                  resume=resume)
+    except OutputFolderError as error:
+        raise TuneError(str(error)) from None
+    text, scenario_text, fingerprint = texts
+    manifest = read_manifest(out, TUNE_FOLDER) if out.is_dir() else None
+    if manifest is not None and resume:
+        if manifest.get("fingerprint") != fingerprint:
+            raise TuneError(f"{out} holds a different tune (its tune.yaml or "
+                            "scenario.yaml differ from this one in more than"
+                            " 'trials'); --resume needs the same tune. Use "
+                            "another --out, or --force to start over")
+        atomic_text(out / "tune.yaml", text)
+        return out
+    if manifest is not None:
+        remove_our_files(out, TUNE_FOLDER)
+    out.mkdir(parents=True, exist_ok=True)
+    out.chmod(0o777 & ~umask())
+    atomic_text(out / "tune.yaml", text)
+    atomic_text(out / "scenario.yaml", scenario_text)
+    write_manifest(out, TUNE_FOLDER, ["tune.yaml", "scenario.yaml"],
+                   version=1, fingerprint=fingerprint)
+    return out
+
+
+def _draws(tune: Tune, campaign, validation: bool) -> list[dict]:
+    seed = campaign.seed
+    if validation:
+        seed = (tune.validation_seed if tune.validation_seed is not None
+                else campaign.seed + 1)
+    return draw_values(dataclasses.replace(
+        campaign, seed=seed,
+        draws=tune.validation_draws if validation else tune.draws))
+
+
+def _write_parquet(out: Path, name: str, frame) -> None:
+    register_files(out, TUNE_FOLDER, [name])
+    atomic_write(out / name, lambda tmp: frame.to_parquet(tmp, index=False))
+
+
+# ---- running ---------------------------------------------------------------------
+class _Evaluator:
+    """Runs (gains × draws) tasks on Dask and returns their rows."""
+
+    def __init__(self, client, campaign, scenario, on_row=None,
+                 timeout=None):
+        self.client = client
+        self.text = yaml_dump_typed(scenario)
+        self.folder = scenario.folder
+        self.context = [d.name for d in campaign.dimensions
+                        if is_context_dimension(d.name)]
+        self.time_limit = campaign.draw_time_limit
+        self.on_row = on_row
+        self.timeout = timeout
+
+    def __call__(self, jobs) -> list[list[dict]]:
+        """``jobs``: [(label, {path: value}, draws)]; returns each job's
+        rows in draw order. A task Dask itself lost (a dead worker, twice)
+        is a row with status ``error``."""
+        from dask.distributed import as_completed
+        token = uuid.uuid4().hex[:10]
+        tasks, keys = [], []
+        for j, (label, gains, draws) in enumerate(jobs):
+            for i, values in enumerate(draws):
+                tasks.append({"scenario": self.text, "folder": self.folder,
+                              "draw": i, "values": {**values, **gains},
+                              "context_dimensions": self.context,
+                              "controller": label, "certify": False,
+                              "time_limit": self.time_limit, "job": j})
+                keys.append(f"rsdac-tune-{token}-{j}-{i}")
+        futures = [self.client.submit(run_task, t, pure=False, retries=1,
+                                      key=k) for t, k in zip(tasks, keys)]
+        task_of = {f.key: t for f, t in zip(futures, tasks)}
+        results = [[None] * len(draws) for _, _, draws in jobs]
+        try:
+            for future in as_completed(futures, timeout=self.timeout):
+                task = task_of[future.key]
+                try:
+                    row = future.result()
+                except Exception as error:  # e.g. KilledWorker
+                    row = {"draw": task["draw"],
+                           "controller": task["controller"],
+                           **task["values"], "status": "error",
+                           "reason": f"{type(error).__name__}: {error}"}
+                results[task["job"]][task["draw"]] = row
+                if self.on_row is not None:
+                    self.on_row(row)
+        finally:
+            for future in futures:
+                if not future.done():
+                    future.cancel()
+        return results
+
+
+def _pending(study, optuna) -> list:
+    """Trials to (re-)run before any new ask: RUNNING ones (interrupted)
+    and FAIL ones not re-run yet (enqueued again with their gains)."""
+    trials = study.get_trials(deepcopy=False)
+    state = optuna.trial.TrialState
+    rerun = {t.user_attrs.get("rerun_of") for t in trials}
+    for trial in trials:
+        if trial.state == state.FAIL and trial.number not in rerun:
+            study.enqueue_trial(trial.params,
+                                user_attrs={"rerun_of": trial.number})
+    return [t for t in study.get_trials(deepcopy=False)
+            if t.state == state.RUNNING]
+
+
+def _enqueue_shipped(study, scenario, label, space) -> None:
+    """Trial 0 of every study is the scenario's own gains (when the space
+    holds them), so a tuned controller is never worse than the shipped one
+    on the tuning draws."""
+    config = next(c for c in scenario.controllers if c.label == label)
+    shipped = {p.name: config_value(config, p.name) for p in space}
+    if all(p.range[0] <= shipped[p.name] <= p.range[1] for p in space):
+        study.enqueue_trial(shipped)
+
+
+def _counted(study, optuna) -> int:
+    """Trials that count toward the budget: finished, running (to be
+    re-run) and waiting."""
+    state = optuna.trial.TrialState
+    return sum(1 for t in study.get_trials(deepcopy=False)
+               if t.state in (state.COMPLETE, state.RUNNING, state.WAITING))
+
+
+def _table(rows):
+    import pandas as pd
+    frame = pd.DataFrame(rows)
+    if frame.empty:
+        return frame
+    for column in frame.columns:
+        if frame[column].dtype == object:
+            values = [v for v in frame[column] if v is not None]
+            if all(isinstance(v, str) for v in values):
+                frame[column] = frame[column].fillna("").astype(str)
+            elif all(isinstance(v, (bool, np.bool_)) for v in values):
+                frame[column] = frame[column].astype("boolean")
+            else:
+                frame[column] = pd.to_numeric(frame[column],
+                                              errors="coerce")
+    return frame
+
+
+def _trial_rows(label, number, params, rows, tune, value, failures):
+    out = []
+    for row in rows:
+        entry = {"controller": label, "trial": number}
+        entry.update({f"gain:{k}": v for k, v in params.items()})
+        entry.update({k: v for k, v in row.items()
+                      if not k.startswith("controllers[")
+                      and k not in ("controller", "error")})
+        entry["draw_value"] = draw_value(row, tune.objective)
+        entry.update(constraint_checks(row, tune.constraints))
+        entry["objective"] = value
+        entry["constraint_failures"] = failures
+        out.append(entry)
+    return out
+
+
+class TuneProgress:
+    """A one-line progress report on stderr (trials done per controller,
+    the best objective so far); silent when stderr is not a terminal
+    unless ``always``."""
+
+    def __init__(self, stream=None, always: bool = False):
+        self._stream = sys.stderr if stream is None else stream
+        self._enabled = always or self._stream.isatty()
+
+    def __call__(self, done: dict, total: int, best: dict,
+                 elapsed: float) -> None:
+        if not self._enabled:
+            return
+        parts = [f"{label} {done[label]}/{total} (best "
+                 f"{best[label]:.4g})" for label in done]
+        self._stream.write(f"\rtune {elapsed:6.0f} s  " + "  ".join(parts))
+        if all(v >= total for v in done.values()):
+            self._stream.write("\n")
+        self._stream.flush()
+
+
+def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
+             workers: int | None = None, scheduler: str | None = None,
+             storage: str | None = None, resume: bool = False,
+             force: bool = False, progress=None, on_row=None,
+             timeout: float | None = None, validate: bool = True) -> dict:
+    """Runs the tune (see the module doc) and writes ``out``; returns
+    {label: best FrozenTrial}.
+
+    Args:
+        client: a ``dask.distributed.Client`` (else one is started,
+            :func:`rsdac_drake.campaign.start_client`, and closed).
+        storage: an Optuna storage URL (default: sqlite ``out/study.db``).
+        resume: continue the studies in ``out`` / ``storage``.
+        on_row: called with every row as it arrives (tests interrupt
+            with it).
+        timeout: seconds a round may take (TimeoutError).
+        validate: run the held-out validation and write the summary, the
+            best scenarios and the plots.
+    """
+    optuna = _optuna()
+    texts = _texts(tune, campaign, scenario, spaces)
+    out = prepare_folder(out, texts, resume=resume, force=force)
+    if storage is None:
+        register_files(out, TUNE_FOLDER, ["study.db"])
+        storage = f"sqlite:///{out / 'study.db'}"
+    order = list(spaces)
+    studies = {}
+    for label in order:
+        name = _study_name(texts[2], label)
+        try:
+            studies[label] = optuna.create_study(
+                study_name=name, storage=storage, direction="minimize",
+                load_if_exists=resume)
+        except optuna.exceptions.DuplicatedStudyError:
+            raise TuneError(f"--storage {storage} already holds the study "
+                            f"'{name}'; pass --resume to continue it, or use "
+                            "another storage") from None
+    draws = _draws(tune, campaign, False)
+    previous = None
+    if resume and (out / "trials.parquet").is_file():
+        import pandas as pd
+        previous = pd.read_parquet(out / "trials.parquet")
+    table = [] if previous is None else _frame_rows(previous)
+    own = client is None
+    cluster = None
+    if own:
+        client, cluster = start_client(workers, scheduler)
+    start = time.perf_counter()
+    try:
+        evaluate = _Evaluator(client, campaign, scenario, on_row, timeout)
+        while True:
+            jobs = []  # (label, trial)
+            pending = {label: _pending(studies[label], optuna)
+                       for label in order}
+            if any(pending.values()):
+                # Re-run the unfinished trials alone: the next asks must see
+                # the studies an uninterrupted run had.
+                jobs = [(label, optuna.trial.Trial(studies[label],
+                                                   t._trial_id))
+                        for label in order for t in pending[label]]
+            else:
+                for index, label in enumerate(order):
+                    study = studies[label]
+                    need = tune.trials - _counted(study, optuna)
+                    for _ in range(min(tune.batch, max(need, 0))):
+                        number = len(study.get_trials(deepcopy=False))
+                        if number == 0:
+                            _enqueue_shipped(study, scenario, label,
+                                             spaces[label])
+                        study.sampler = _sampler(tune, index, number)
+                        jobs.append((label, study.ask(
+                            distributions(spaces[label]))))
+            if not jobs:
+                break
+            results = evaluate([
+                (label, {trial_path(label, k): v
+                         for k, v in trial.params.items()}, draws)
+                for label, trial in jobs])
+            scored = []
+            for (label, trial), rows in zip(jobs, results):
+                value, failures = trial_score(rows, tune)
+                scored.append((label, trial, value, failures))
+                table = [r for r in table if not (
+                    r["controller"] == label and r["trial"] == trial.number)]
+                table += _trial_rows(label, trial.number, trial.params, rows,
+                                     tune, value, failures)
+            _write_parquet(out, "trials.parquet", _table(table))
+            for label, trial, value, failures in scored:
+                trial.set_constraint(CONSTRAINT, failures)
+                studies[label].tell(trial, value)
+            if progress is not None:
+                done = {label: sum(1 for t in studies[label].get_trials(
+                    deepcopy=False) if t.state.is_finished()
+                    and t.state == optuna.trial.TrialState.COMPLETE)
+                    for label in order}
+                best = {label: getattr(best_trial(studies[label]), "value",
+                                       math.inf) for label in order}
+                progress(done, tune.trials, best,
+                         time.perf_counter() - start)
+        best = {label: best_trial(studies[label]) for label in order}
+        if validate:
+            validation = _validate(evaluate, tune, campaign, scenario,
+                                   spaces, best)
+            _write_parquet(out, "validation.parquet", _table(validation))
+            write_report(out, tune, campaign, scenario, spaces, studies,
+                         best, validation, storage)
+    finally:
+        if own:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    return best
+
+
+# ---- validation and the report ---------------------------------------------------
+def _validate(evaluate, tune, campaign, scenario, spaces, best) -> list:
+    """The shipped and the tuned gains of every controller on the held-out
+    draws: one row per (controller, gains, draw)."""
+    draws = _draws(tune, campaign, True)
+    jobs, tags = [], []
+    for label in spaces:
+        jobs.append((label, {}, draws))
+        tags.append((label, "shipped", {}))
+        params = best[label].params if best[label] is not None else {}
+        jobs.append((label, {trial_path(label, k): v
+                             for k, v in params.items()}, draws))
+        tags.append((label, "tuned", params))
+    rows = []
+    for (label, gains, params), result in zip(tags, evaluate(jobs)):
+        for row in result:
+            entry = {"controller": label, "gains": gains}
+            entry.update({f"gain:{k}": v for k, v in params.items()})
+            entry.update({k: v for k, v in row.items()
+                          if not k.startswith("controllers[")
+                          and k not in ("controller", "error")})
+            entry["draw_value"] = draw_value(row, tune.objective)
+            entry.update(constraint_checks(row, tune.constraints))
+            rows.append(entry)
+    return rows
+
+
+def best_scenario(scenario: Scenario, label: str, params: dict) -> Scenario:
+    """The scenario with only controller ``label``, its gains ``params``
+    ({config key: value})."""
+    best = copy.deepcopy(scenario)
+    best._folder = scenario.folder
+    best.controllers = [c for c in best.controllers if c.label == label]
+    for name, value in params.items():
+        set_value(best, trial_path(label, name), value)
+    return best
+
+
+def _stats(rows, tune) -> dict:
+    values = np.array([r["draw_value"] for r in rows], dtype=float)
+    finite = values[np.isfinite(values)]
+    energy = [r.get("torque_energy") for r in rows]
+    energy = np.array([e for e in energy if e is not None and
+                       math.isfinite(e)])
+    return {"median": quantile(values, 0.5),
+            "q": quantile(values, tune.objective.quantile),
+            "max": float(values.max()),
+            "energy": float(np.median(energy)) if energy.size else math.nan,
+            "diverged": int(values.size - finite.size),
+            "failures": sum(1 for r in rows if not all(
+                constraint_checks(r, tune.constraints).values()))}
+
+
+def _g(value) -> str:
+    return "inf" if value == math.inf else f"{value:.4g}"
+
+
+def write_report(out, tune, campaign, scenario, spaces, studies, best,
+                 validation, storage) -> None:
+    """summary.md, best/<label>.yaml and history_<label>.png."""
+    out = Path(out)
+    (out / "best").mkdir(exist_ok=True)
+    files = []
+    for label in spaces:
+        if best[label] is None:
+            continue
+        name = f"best/{label}.yaml"
+        atomic_text(out / name, yaml_dump_typed(best_scenario(
+            scenario, label, best[label].params)))
+        files.append(name)
+        plot = f"history_{label}.png"
+        plot_history(studies[label], label, tune, out / plot)
+        files.append(plot)
+    q = tune.objective.quantile
+    metric = tune.objective.metric
+    checks = []
+    if tune.constraints.peak_torque:
+        checks.append("peak |T_i| within the true robot's effort limits")
+    if tune.constraints.torque_energy:
+        checks.append(f"∫‖T‖² dt ≤ {tune.constraints.torque_energy:g} N² m² s")
+    validation_seed = (tune.validation_seed if tune.validation_seed is not
+                       None else campaign.seed + 1)
+    lines = [f"# Tuning: {tune.description or 'tune'}", "",
+             f"Every controller had the same budget: {tune.trials} trials "
+             f"(TPE, seed {tune.seed}, {tune.batch} per round), each on the "
+             f"same {tune.draws} draws of the campaign's box "
+             f"({len(campaign.dimensions)} dimensions, {campaign.sampler}, "
+             f"seed {campaign.seed}), with the same wall-time limit of "
+             f"{campaign.draw_time_limit:g} s per draw.", "",
+             f"Objective: the {q:g}-quantile over the draws of `{metric}` "
+             "(a diverged, faulted or timed-out draw counts as +inf, worse "
+             "than any finite value). Constraints, per draw: "
+             f"{'; '.join(checks) or 'none'}; a trial failing one on any "
+             "draw is infeasible and ranks after every feasible trial.", "",
+             f"Validation: {tune.validation_draws} held-out draws (seed "
+             f"{validation_seed}), the shipped gains against the tuned ones.",
+             "", f"| controller | gains | median {metric} | q{q * 100:g} | "
+             "max | median ∫‖T‖² | diverged | constraint failures |",
+             "|---|---|---|---|---|---|---|---|"]
+    for label in spaces:
+        for gains in ("shipped", "tuned"):
+            rows = [r for r in validation if r["controller"] == label
+                    and r["gains"] == gains]
+            if not rows:
+                continue
+            s = _stats(rows, tune)
+            lines.append(f"| {label} | {gains} | {_g(s['median'])} | "
+                         f"{_g(s['q'])} | {_g(s['max'])} | "
+                         f"{_g(s['energy'])} | {s['diverged']}/{len(rows)} | "
+                         f"{s['failures']}/{len(rows)} |")
+    lines += ["", "## Tuned gains", "",
+              "| controller | gain | range | shipped | tuned |",
+              "|---|---|---|---|---|"]
+    for label, space in spaces.items():
+        config = next(c for c in scenario.controllers if c.label == label)
+        trial = best[label]
+        for p in space:
+            tuned = trial.params.get(p.name) if trial is not None else None
+            lines.append(
+                f"| {label} | `{p.name}` | [{p.range[0]:.4g}, "
+                f"{p.range[1]:.4g}]{' log' if p.log else ''} | "
+                f"{config_value(config, p.name):.4g} | "
+                f"{'' if tuned is None else f'{tuned:.4g}'} |")
+    lines += ["", "## Best trials", "",
+              "| controller | trial | objective | draws failing a "
+              "constraint | scenario |", "|---|---|---|---|---|"]
+    for label in spaces:
+        trial = best[label]
+        if trial is None:
+            continue
+        lines.append(f"| {label} | {trial.number} | {_g(trial.value)} | "
+                     f"{int(_failures_of(trial))}/{tune.draws} | "
+                     f"best/{label}.yaml |")
+    lines += ["", f"Study storage: {'study.db' if storage.startswith('sqlite:///' + str(out)) else 'the --storage URL'}"
+              " (one study per controller; `--resume` continues them).", ""]
+    atomic_text(out / "summary.md", "\n".join(lines))
+    files.append("summary.md")
+    register_files(out, TUNE_FOLDER, files)
+
+
+def plot_history(study, label: str, tune: Tune, path) -> None:
+    """The objective of every trial in order, +inf drawn at the top, the
+    infeasible ones hollow, and the best feasible so far."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    optuna = _optuna()
+    trials = [t for t in study.get_trials(deepcopy=False)
+              if t.state == optuna.trial.TrialState.COMPLETE]
+    numbers = np.array([t.number for t in trials])
+    values = np.array([t.value for t in trials], dtype=float)
+    feasible = np.array([_failures_of(t) == 0 for t in trials],
+                        dtype=bool)
+    finite = values[np.isfinite(values)]
+    top = finite.max() * 1.2 if finite.size else 1.0
+    shown = np.where(np.isfinite(values), values, top)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    if trials:
+        ax.scatter(numbers[feasible], shown[feasible], color="C0",
+                   label="trial (feasible)")
+        ax.scatter(numbers[~feasible], shown[~feasible], facecolors="none",
+                   edgecolors="C3", label="trial (fails a constraint)")
+        best = np.minimum.accumulate(np.where(feasible & np.isfinite(values),
+                                              values, np.inf))
+        ax.step(numbers, np.where(np.isfinite(best), best, np.nan),
+                where="post", color="C1", label="best feasible so far")
+        if not np.all(np.isfinite(values)):
+            ax.axhline(top, color="0.6", ls=":", lw=1)
+            ax.text(numbers.min(), top, " +inf (diverged / failed draw)",
+                    va="bottom", fontsize=8, color="0.4")
+    ax.set_xlabel("trial")
+    ax.set_ylabel(f"q{tune.objective.quantile * 100:g} of "
+                  f"{tune.objective.metric}")
+    ax.set_title(f"{label}: optimization history")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    atomic_write(Path(path), lambda tmp: fig.savefig(tmp, format="png",
+                                                     dpi=100))
+    plt.close(fig)
+
+
+def main(args) -> int:
+    """The ``rsdac-drake tune`` verb (``args`` from :mod:`argparse`)."""
+    if args.trials is not None and args.trials < 1:
+        raise TuneError(f"--trials must be >= 1; got {args.trials}")
+    if args.workers is not None and args.workers < 1:
+        raise TuneError(f"--workers must be >= 1; got {args.workers}")
+    tune, campaign, scenario, spaces = load_tune(args.tune, args.trials)
+    out = Path(args.out) if args.out else Path("results") / Path(
+        args.tune).stem
+    try:
+        run_tune(tune, campaign, scenario, spaces, out,
+                 workers=args.workers, scheduler=args.scheduler,
+                 storage=args.storage, resume=args.resume, force=args.force,
+                 progress=TuneProgress())
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: the finished trials are in the study; run "
+              "the same command with --resume to continue (the unfinished "
+              "trials are re-run)", file=sys.stderr)
+        return 130
+    print((out / "summary.md").read_text(encoding="utf-8"))
+    print(f"wrote {out}/")
+    return 0

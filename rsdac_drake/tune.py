@@ -22,11 +22,12 @@ ask-and-tell. The results folder holds:
 - ``tune.yaml``, ``scenario.yaml`` and ``tune-manifest.json``.
 
 Determinism. A trial's gains depend only on its study's earlier, finished
-trials and on (seed, controller, trial number): the sampler is re-seeded for
-every ask, and a round asks ``batch`` trials per controller before telling
-any. So the studies do not depend on the number of workers, and a study
-resumed after an interruption (its unfinished trials re-run with their own
-gains) is the study an uninterrupted run makes.
+trials and on (seed, controller, its place in the budget): the sampler is
+re-seeded for every ask, and a round asks ``batch`` trials per controller
+before telling any. So the studies do not depend on the number of workers,
+and a study resumed after an interruption (its unfinished trials, RUNNING
+or FAIL, re-run alone with their own gains) has the finished trials an
+uninterrupted run makes.
 """
 
 
@@ -414,8 +415,9 @@ def _failures_of(trial) -> float:
 
 
 def _sampler(tune: Tune, index: int, number: int):
-    """The sampler of trial ``number`` of controller ``index``: TPE seeded
-    by (seed, controller, trial number); it ranks the trials with a draw
+    """The sampler of the ``number``-th trial of the budget (failed trials
+    not counted) of controller ``index``: TPE seeded by (seed, controller,
+    number); it ranks the trials with a draw
     failing a constraint (:data:`CONSTRAINT`) after the feasible ones."""
     optuna = _optuna()
     seed = int.from_bytes(hashlib.sha256(
@@ -702,22 +704,30 @@ def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
             jobs = []  # (label, trial)
             pending = {label: _pending(studies[label], optuna)
                        for label in order}
+            waiting = {label: sum(1 for t in studies[label].get_trials(
+                deepcopy=False) if t.state == optuna.trial.TrialState.WAITING)
+                for label in order}
             if any(pending.values()):
                 # Re-run the unfinished trials alone: the next asks must see
                 # the studies an uninterrupted run had.
                 jobs = [(label, optuna.trial.Trial(studies[label],
                                                    t._trial_id))
                         for label in order for t in pending[label]]
+            elif any(waiting.values()):
+                # Failed trials, enqueued again with their gains: alone too.
+                jobs = [(label, studies[label].ask(
+                    distributions(spaces[label])))
+                    for label in order for _ in range(waiting[label])]
             else:
                 for index, label in enumerate(order):
                     study = studies[label]
                     need = tune.trials - _counted(study, optuna)
                     for _ in range(min(tune.batch, max(need, 0))):
-                        number = len(study.get_trials(deepcopy=False))
-                        if number == 0:
+                        if not study.get_trials(deepcopy=False):
                             _enqueue_shipped(study, scenario, label,
                                              spaces[label])
-                        study.sampler = _sampler(tune, index, number)
+                        study.sampler = _sampler(tune, index,
+                                                 _counted(study, optuna))
                         jobs.append((label, study.ask(
                             distributions(spaces[label]))))
             if not jobs:

@@ -1,0 +1,375 @@
+"""Tuning (rsdac_drake.tune): strict tune files, the robust objective, and a
+tiny study (the two-link arm, 0.3 s runs, 2 trials per controller, 2 draws)
+on a real LocalCluster on 127.0.0.1: deterministic, worker-count
+independent, resumable after an interrupt, its best scenario reproducing its
+own numbers through `compare`. Every wait on the cluster is bounded."""
+
+import json
+import math
+import textwrap
+
+import numpy as np
+import pandas as pd
+import pytest
+from pydrake.common.yaml import yaml_dump_typed
+
+from rsdac_drake import cli
+from rsdac_drake import tune as tn
+from rsdac_drake.campaign_worker import set_value
+from rsdac_drake.scenarios import load_scenario
+
+distributed = pytest.importorskip("dask.distributed")
+optuna = pytest.importorskip("optuna")
+
+TIMEOUT = 120.0  # s per round: a hung cluster fails the test
+
+SCENARIO = """\
+description: tiny tune base
+robot:
+  nominal_model: package://rsdac_drake/two_link/two_link_nominal.urdf
+  mismatch: {mass_scale: 1.0, payload_mass: 0.2, payload_offset: [1.0, 0.0, 0.0]}
+trajectory: !Sinusoids
+  q0: [0.3, 0.5]
+  amplitude: [0.6, 0.8]
+  frequency: [0.25, 0.35]
+uncertainty:
+  friction: {viscous: [0.5], coulomb: [1.0]}
+gains: {xi_alpha: 0.1}
+controllers:
+  - {kind: rdac}
+  - {kind: idc}
+duration: 0.3
+settle_time: 0.1
+initial_error: [0.05, -0.05]
+log_period: 0.01
+"""
+
+CAMPAIGN = """\
+scenario: base.yaml
+draws: 8
+seed: 3
+dimensions:
+  - {name: robot.mismatch.mass_scale, range: [0.8, 1.2]}
+  - {name: uncertainty.friction.viscous, range: [0.0, 1.0]}
+controllers: [rdac, idc]
+"""
+
+TUNE = """\
+description: tiny tune
+campaign: box.yaml
+draws: 2
+validation_draws: 2
+seed: 5
+trials: 2
+controllers:
+  - label: rdac
+    space:
+      - {name: gains.mu, range: [3.0, 30.0], log: true}
+      - {name: gains.k_a, range: [5.0, 60.0], log: true}
+  - label: idc
+    space:
+      - {name: gains.mu, range: [3.0, 30.0], log: true}
+      - {name: gains.k_a, range: [5.0, 60.0], log: true}
+"""
+
+
+def _files(folder, tune=TUNE):
+    (folder / "base.yaml").write_text(SCENARIO, encoding="utf-8")
+    (folder / "box.yaml").write_text(CAMPAIGN, encoding="utf-8")
+    path = folder / "t.yaml"
+    path.write_text(textwrap.dedent(tune), encoding="utf-8")
+    return path
+
+
+def _cluster(n):
+    cluster = distributed.LocalCluster(
+        n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+        dashboard_address=None, silence_logs=50)
+    client = distributed.Client(cluster, timeout="60s")
+    client.wait_for_workers(n, timeout=60)
+    return cluster, client
+
+
+@pytest.fixture(scope="module")
+def client2():
+    cluster, client = _cluster(2)
+    try:
+        yield client
+    finally:
+        client.close(timeout=30)
+        cluster.close(timeout=30)
+
+
+def _trials(out):
+    """Every trial of every study in out/study.db: (label, state, params,
+    value), in trial order."""
+    storage = f"sqlite:///{out / 'study.db'}"
+    rows = []
+    for summary in sorted(optuna.get_all_study_summaries(storage),
+                          key=lambda s: s.study_name):
+        study = optuna.load_study(study_name=summary.study_name,
+                                  storage=storage)
+        rows += [(summary.study_name, t.state.name,
+                  tuple(sorted(t.params.items())), t.value)
+                 for t in study.get_trials()]
+    return rows
+
+
+def _finished(out):
+    return [r for r in _trials(out) if r[1] == "COMPLETE"]
+
+
+@pytest.fixture(scope="module")
+def reference(client2, tmp_path_factory):
+    """The tiny tune, run once on the 2-worker cluster."""
+    folder = tmp_path_factory.mktemp("tune")
+    loaded = tn.load_tune(_files(folder))
+    best = tn.run_tune(*loaded, folder / "out", client=client2,
+                       timeout=TIMEOUT)
+    return folder, loaded, best, folder / "out"
+
+
+# ---- files ---------------------------------------------------------------------
+BAD = [
+    (TUNE.replace("trials: 2", "trails: 2"), "trails", "valid keys"),
+    (TUNE.replace("draws: 2\n", "draws: two\n", 1), "draws", ""),
+    (TUNE.replace("gains.mu, range: [3.0", "gains.muu, range: [3.0", 1),
+     "controllers[0].space[0]", "rdac has no gain 'gains.muu'"),
+    (TUNE.replace("range: [5.0, 60.0]", "range: [60.0, 60.0]", 1),
+     "controllers[0].space[1]", "is empty"),
+    (TUNE.replace("range: [3.0, 30.0], log: true", "range: [0.0, 30.0], "
+                  "log: true", 1), "controllers[0].space[0]",
+     "a log range needs lo > 0"),
+    (TUNE.replace("label: idc", "label: sliding_mode"),
+     "controllers[1].label", "not a controller of the campaign"),
+    (TUNE.replace("label: idc\n    space:\n      - {name: gains.mu",
+                  "label: idc\n    space:\n      - {name: gains.lambda_r"),
+     "controllers[1].space[0]", "idc has no gain 'gains.lambda_r'"),
+    (TUNE.replace("draws: 2\n", "draws: 0\n", 1), "'draws'", "> 0"),
+    (TUNE.replace("campaign: box.yaml", "campaign: nobox.yaml"),
+     "'campaign'", "not found"),
+]
+
+
+@pytest.mark.parametrize("text, key, message", BAD)
+def test_bad_tune_files_are_refused_before_any_folder(tmp_path, text, key,
+                                                      message, capsys):
+    path = _files(tmp_path, text)
+    with pytest.raises(tn.TuneError) as error:
+        tn.load_tune(path)
+    text = str(error.value)
+    assert str(path) in text and key in text and message in text, text
+    out = tmp_path / "out"
+    assert cli.main(["tune", str(path), "--out", str(out)]) == 2
+    assert "rsdac-drake: error: " in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_default_spaces_span_a_decade_about_the_scenario(tmp_path):
+    """No 'space': every gain the kind reads, log-uniform over
+    [v / 10, 10 v] about the scenario's own value."""
+    text = TUNE.split("controllers:")[0] + (
+        "controllers:\n  - {label: rdac}\n  - {label: idc}\n")
+    _, _, scenario, spaces = tn.load_tune(_files(tmp_path, text))
+    rdac = {p.name: (p.range, p.log) for p in spaces["rdac"]}
+    assert set(rdac) == {"gains.mu", "gains.k_a", "gains.lambda_r",
+                         "gains.lambda_u", "gains.omega_r", "gains.omega_u",
+                         "gains.xi_alpha"}
+    assert rdac["gains.xi_alpha"] == (pytest.approx([0.01, 1.0]), True)
+    assert rdac["gains.mu"] == (pytest.approx([1.0, 100.0]), True)
+    assert [p.name for p in spaces["idc"]] == ["gains.mu", "gains.k_a"]
+
+
+# ---- the objective ------------------------------------------------------------
+def _row(rms, status="ok", ratio=0.5, energy=1.0):
+    return {"status": status, "diverged": status == "diverged",
+            "rms_error": rms, "peak_torque_ratio": ratio,
+            "torque_energy": energy}
+
+
+def test_quantile_matches_numpy_and_treats_inf_as_worst():
+    values = [0.3, 0.1, 0.7, 0.2, 0.5]
+    for q in (0.1, 0.5, 0.9, 1.0):
+        assert tn.quantile(values, q) == pytest.approx(np.quantile(values, q))
+    # numpy gives NaN between two infinities; worse than finite is inf.
+    assert tn.quantile([0.1, math.inf, math.inf], 0.9) == math.inf
+    assert tn.quantile([0.1, 0.2, math.inf], 0.5) == pytest.approx(0.2)
+
+
+def test_a_diverged_draw_makes_a_trial_worse_not_better():
+    tune = tn.Tune(objective=tn.Objective("rms_error", 0.9))
+    good = [_row(0.01), _row(0.02), _row(0.03)]
+    # The same trial with one draw diverged (its last metric was small:
+    # dropping or using it would make the trial look better).
+    bad = [_row(0.01), _row(0.02), _row(1e-6, "diverged")]
+    timed_out = [_row(0.01), _row(0.02), _row(1e-6, "timeout")]
+    faulted = [_row(0.01), _row(0.02), _row(None, "error")]
+    # q90 of [0.01, 0.02, 0.03] by hand: position 1.8, 0.02 + 0.8 * 0.01.
+    assert tn.trial_score(good, tune) == (pytest.approx(0.028), 0)
+    for rows in (bad, timed_out, faulted):
+        value, failures = tn.trial_score(rows, tune)
+        assert value == math.inf and value > tn.trial_score(good, tune)[0]
+        assert failures == 1  # a run that did not finish passes no check
+    assert tn.trial_score([_row(0.01, ratio=1.2)] * 3, tune)[1] == 3
+    tune.constraints.torque_energy = 0.5
+    assert tn.trial_score(good, tune)[1] == 3
+
+
+# ---- a tiny study ---------------------------------------------------------------
+def test_study_folder_and_budget(reference):
+    folder, (tune, campaign, scenario, spaces), best, out = reference
+    names = {p.name for p in out.iterdir()}
+    assert {"study.db", "trials.parquet", "validation.parquet", "summary.md",
+            "best", "history_rdac.png", "history_idc.png", "tune.yaml",
+            "tune-manifest.json"} <= names
+    frame = pd.read_parquet(out / "trials.parquet")
+    # One row per (controller, trial, draw): the same 2 draws for all.
+    assert len(frame) == 2 * 2 * 2
+    draws = frame.groupby(["controller", "trial"])[
+        "robot.mismatch.mass_scale"].apply(tuple)
+    assert len(set(draws)) == 1
+    finished = _finished(out)
+    assert len(finished) == 4
+    # Trial 0 is the scenario's own gains (mu 10, k_a 20).
+    for label in ("rdac", "idc"):
+        zero = frame[(frame.controller == label) & (frame.trial == 0)]
+        assert set(zero["gain:gains.mu"]) == {10.0}
+        assert set(zero["gain:gains.k_a"]) == {20.0}
+    # Each trial's objective is the q90 of its draws' rms_error.
+    for (label, number), rows in frame.groupby(["controller", "trial"]):
+        expected = np.quantile(rows["rms_error"].to_numpy(), 0.9)
+        assert rows["objective"].iloc[0] == pytest.approx(expected)
+    summary = (out / "summary.md").read_text(encoding="utf-8")
+    assert ("Every controller had the same budget: 2 trials (TPE, seed 5, 1 "
+            "per round), each on the same 2 draws") in summary
+    validation = pd.read_parquet(out / "validation.parquet")
+    assert len(validation) == 2 * 2 * 2
+    for label in ("rdac", "idc"):
+        rows = validation[(validation.controller == label)
+                          & (validation.gains == "tuned")]
+        median = np.median(rows["rms_error"])
+        line = next(x for x in summary.splitlines()
+                    if x.startswith(f"| {label} | tuned |"))
+        assert float(line.split("|")[3]) == pytest.approx(median, rel=1e-3)
+
+
+def test_one_worker_and_a_resumed_study_give_the_same_trials(
+        reference, tmp_path):
+    folder, loaded, best, out = reference
+    cluster, client = _cluster(1)
+    try:
+        tn.run_tune(*loaded, tmp_path / "one", client=client,
+                    timeout=TIMEOUT, validate=False)
+    finally:
+        client.close(timeout=30)
+        cluster.close(timeout=30)
+    assert _trials(tmp_path / "one") == _trials(out)
+    reference_table = pd.read_parquet(out / "trials.parquet")
+    stable = [c for c in reference_table.columns if c not in (
+        "wall_time", "task_time", "cpu_time", "worker_pid")]
+    pd.testing.assert_frame_equal(
+        pd.read_parquet(tmp_path / "one" / "trials.parquet")[stable],
+        reference_table[stable])
+
+
+def test_interrupted_then_resumed_equals_uninterrupted(reference, client2,
+                                                       tmp_path):
+    folder, loaded, best, out = reference
+    seen = []
+
+    def interrupt(row):
+        seen.append(row)
+        if len(seen) == 5:  # round 2 (trial 1 of each controller) mid-way
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        tn.run_tune(*loaded, tmp_path / "cut", client=client2,
+                    timeout=TIMEOUT, on_row=interrupt, validate=False)
+    states = [r[1] for r in _trials(tmp_path / "cut")]
+    assert states.count("COMPLETE") == 2 and states.count("RUNNING") == 2
+    # Without --resume the folder is refused, untouched.
+    with pytest.raises(tn.TuneError, match="--resume"):
+        tn.run_tune(*loaded, tmp_path / "cut", client=client2)
+    tn.run_tune(*loaded, tmp_path / "cut", client=client2, timeout=TIMEOUT,
+                resume=True, validate=False)
+    assert _trials(tmp_path / "cut") == _finished(out)
+    frame = pd.read_parquet(tmp_path / "cut" / "trials.parquet")
+    assert len(frame) == 8 and not frame.duplicated(
+        ["controller", "trial", "draw"]).any()
+
+
+def test_trials_marked_failed_are_rerun_once(reference, client2, tmp_path):
+    """A trial Optuna marked FAIL (e.g. by another tool after a crash) is
+    re-run with its gains, not lost and not counted twice."""
+    folder, loaded, best, out = reference
+    seen = []
+
+    def interrupt(row):
+        seen.append(row)
+        if len(seen) == 5:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        tn.run_tune(*loaded, tmp_path / "cut", client=client2,
+                    timeout=TIMEOUT, on_row=interrupt, validate=False)
+    storage = f"sqlite:///{tmp_path / 'cut' / 'study.db'}"
+    for summary in optuna.get_all_study_summaries(storage):
+        study = optuna.load_study(study_name=summary.study_name,
+                                  storage=storage)
+        for trial in study.get_trials():
+            if trial.state.name == "RUNNING":
+                study.tell(trial.number, state=optuna.trial.TrialState.FAIL)
+    tn.run_tune(*loaded, tmp_path / "cut", client=client2, timeout=TIMEOUT,
+                resume=True, validate=False)
+    trials = _trials(tmp_path / "cut")
+    assert [r[1] for r in trials].count("FAIL") == 2
+    assert [r for r in trials if r[1] == "COMPLETE"] == _finished(out)
+
+
+def test_best_scenario_reproduces_its_trial_through_compare(reference,
+                                                            tmp_path):
+    folder, (tune, campaign, scenario, spaces), best, out = reference
+    frame = pd.read_parquet(out / "trials.parquet")
+    for label in ("rdac", "idc"):
+        trial = best[label]
+        rows = frame[(frame.controller == label)
+                     & (frame.trial == trial.number)]
+        assert rows["objective"].iloc[0] == pytest.approx(trial.value)
+        best_file = out / "best" / f"{label}.yaml"
+        loaded = load_scenario(best_file)
+        assert [c.label for c in loaded.controllers] == [label]
+        for name, value in trial.params.items():
+            assert tn.config_value(loaded.controllers[0], name) == value
+        row = rows[rows.draw == 0].iloc[0]
+        # The same draw, written into a copy of the best scenario.
+        for name in ("robot.mismatch.mass_scale",
+                     "uncertainty.friction.viscous"):
+            set_value(loaded, name, float(row[name]))
+        drawn = tmp_path / f"{label}_draw0.yaml"
+        drawn.write_text(yaml_dump_typed(loaded), encoding="utf-8")
+        assert cli.main(["compare", str(drawn), "--out",
+                         str(tmp_path / label)]) == 0
+        metrics = json.loads((tmp_path / label / "metrics.json").read_text())
+        got = metrics["controllers"][label]["metrics"]
+        assert got["rms_error"] == pytest.approx(row["rms_error"], rel=1e-6)
+        assert got["torque_energy"] == pytest.approx(row["torque_energy"],
+                                                     rel=1e-6)
+        assert got["peak_torque_ratio"] == pytest.approx(
+            row["peak_torque_ratio"], rel=1e-6)
+
+
+def test_cli_refuses_an_existing_tune_folder_without_resume(reference,
+                                                            capsys):
+    folder, loaded, best, out = reference
+    before = sorted(str(p) for p in out.rglob("*"))
+    assert cli.main(["tune", str(folder / "t.yaml"), "--out", str(out)]) == 2
+    assert "--resume" in capsys.readouterr().err
+    assert sorted(str(p) for p in out.rglob("*")) == before
+
+
+def test_shipped_tunes_load():
+    for name in ("two_link", "iiwa14_box"):
+        tune, campaign, scenario, spaces = tn.load_tune(name)
+        assert tune.trials > 0 and tune.draws > 0
+        assert tune.validation_draws > 0
+        assert set(spaces) == {c.label for c in tune.controllers}

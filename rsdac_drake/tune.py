@@ -942,6 +942,10 @@ def plot_history(study, label: str, tune: Tune, path) -> None:
             ax.axhline(top, color="0.6", ls=":", lw=1)
             ax.text(numbers.min(), top, " +inf (diverged / failed draw)",
                     va="bottom", fontsize=8, color="0.4")
+    from matplotlib.ticker import MaxNLocator
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    if finite.size and finite.min() > 0 and top / finite.min() > 20:
+        ax.set_yscale("log")
     ax.set_xlabel("trial")
     ax.set_ylabel(f"q{tune.objective.quantile * 100:g} of "
                   f"{tune.objective.metric}")

@@ -13,6 +13,7 @@ import pandas as pd
 import pytest
 from pydrake.common.yaml import yaml_dump_typed
 
+from markdown_tables import check_table, tables
 from rsdac_drake import cli
 from rsdac_drake import tune as tn
 from rsdac_drake.campaign_worker import set_value
@@ -240,6 +241,8 @@ def test_study_folder_and_budget(reference):
         expected = np.quantile(rows["rms_error"].to_numpy(), 0.9)
         assert rows["objective"].iloc[0] == pytest.approx(expected)
     summary = (out / "summary.md").read_text(encoding="utf-8")
+    for table in tables(summary):
+        check_table(table)
     assert ("Every controller had the same budget: 2 trials (TPE, seed 5, 1 "
             "per round), each on the same 2 draws") in summary
     validation = pd.read_parquet(out / "validation.parquet")
@@ -296,6 +299,16 @@ def test_interrupted_then_resumed_equals_uninterrupted(reference, client2,
     frame = pd.read_parquet(tmp_path / "cut" / "trials.parquet")
     assert len(frame) == 8 and not frame.duplicated(
         ["controller", "trial", "draw"]).any()
+    # A larger budget later continues the same studies by one trial each.
+    more = tn.load_tune(folder / "t.yaml", trials=3)
+    tn.run_tune(*more, tmp_path / "cut", client=client2, timeout=TIMEOUT,
+                resume=True, validate=False)
+    trials = _trials(tmp_path / "cut")
+    assert len(trials) == 6 and {r[1] for r in trials} == {"COMPLETE"}
+    for study in ("rdac", "idc"):
+        mine = [r for r in trials if r[0].endswith(study)]
+        assert mine[:2] == [r for r in _finished(out)
+                            if r[0].endswith(study)]
 
 
 def test_trials_marked_failed_are_rerun_once(reference, client2, tmp_path):

@@ -16,7 +16,7 @@ controllers:
   - {kind: idc}
   - {kind: slotine_li}
   - {kind: sliding_mode, sliding_bound: [10.0], sliding_boundary_layer: 0.05}
-duration: 2.0
-settle_time: 1.0
+duration: 1.5
+settle_time: 0.75
 initial_error: [0.05, -0.05]
 log_period: 0.01

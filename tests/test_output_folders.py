@@ -1,6 +1,6 @@
-"""One folder rule for every verb that writes (rsdac_drake.folders): ``run``
-and ``campaign`` refuse, replace and keep exactly the same folders, and a
-user's file is never touched, even with --force."""
+"""One folder rule for every verb that writes (rsdac_drake.folders): ``run``,
+``campaign`` and ``tune`` refuse, replace and keep exactly the same folders,
+and a user's file is never touched, even with --force."""
 
 import json
 import os
@@ -41,6 +41,16 @@ controllers: [idc]
 duration: 0.1
 """
 
+TUNE = """\
+campaign: c.yaml
+draws: 1
+validation_draws: 1
+trials: 1
+controllers:
+  - label: idc
+    space: [{name: gains.mu, range: [5.0, 20.0], log: true}]
+"""
+
 
 @pytest.fixture(scope="module")
 def scheduler():
@@ -56,29 +66,33 @@ def scheduler():
         cluster.close(timeout=30)
 
 
-@pytest.fixture(params=["run", "campaign"])
+@pytest.fixture(params=["run", "campaign", "tune"])
 def verb(request, tmp_path, scheduler):
     """verb(out, *extra) -> exit code, for ``run`` or ``campaign``."""
     (tmp_path / "scenario.yaml").write_text(SCENARIO, encoding="utf-8")
     (tmp_path / "c.yaml").write_text(textwrap.dedent(CAMPAIGN),
                                      encoding="utf-8")
+    (tmp_path / "t.yaml").write_text(TUNE, encoding="utf-8")
 
     def call(out, *extra):
         if request.param == "run":
             argv = ["run", str(tmp_path / "scenario.yaml"), "--out", str(out)]
         else:
-            argv = ["campaign", str(tmp_path / "c.yaml"), "--out", str(out),
+            source = "c.yaml" if request.param == "campaign" else "t.yaml"
+            argv = [request.param, str(tmp_path / source), "--out", str(out),
                     "--scheduler", scheduler]
         return cli.main(argv + list(extra))
     call.name = request.param
-    call.kind = folders.RUN_FOLDER if request.param == "run" \
-        else folders.CAMPAIGN_FOLDER
-    call.probe = "metrics.json" if request.param == "run" else "runs.csv"
+    call.kind = {"run": folders.RUN_FOLDER,
+                 "campaign": folders.CAMPAIGN_FOLDER,
+                 "tune": folders.TUNE_FOLDER}[request.param]
+    call.probe = {"run": "metrics.json", "campaign": "runs.csv",
+                  "tune": "trials.parquet"}[request.param]
     return call
 
 
 def _inputs(tmp_path):
-    return {"scenario.yaml", "c.yaml"}
+    return {"scenario.yaml", "c.yaml", "t.yaml"}
 
 
 def test_existing_folder_needs_force_and_force_replaces_it(verb, tmp_path,
@@ -100,7 +114,7 @@ def test_existing_folder_needs_force_and_force_replaces_it(verb, tmp_path,
 
 
 @pytest.mark.parametrize("setup, expected", [
-    ("own_folder", r"is not a (campaign )?results folder written by "
+    ("own_folder", r"is not a (campaign |tune )?results folder written by "
      r"rsdac-drake"),
     ("plain_file", r"exists and is not a folder"),
     ("results_plus_own_file", r"holds files rsdac-drake did not write "
@@ -132,8 +146,8 @@ def test_force_refuses_what_this_program_did_not_write(
 
 
 def test_a_user_file_survives_resume(verb, tmp_path, capsys):
-    if verb.name != "campaign":
-        pytest.skip("only campaign has --resume")
+    if verb.name == "run":
+        pytest.skip("only campaign and tune have --resume")
     out = tmp_path / "out"
     assert verb(out) == 0
     (out / "my_analysis.ipynb").write_text("mine")

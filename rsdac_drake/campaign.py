@@ -113,6 +113,42 @@ def campaigns_path() -> Path:
 
 
 # ---- loading -------------------------------------------------------------------
+def load_strict(source, schema, shipped_folder: Path, noun: str, error):
+    """Reads a YAML file strictly into ``schema`` (unknown keys, types: the
+    scenario loader's checks, then ``yaml_load_typed``): (path, object).
+    ``source`` is a path or the name of a file in ``shipped_folder``;
+    raises ``error`` naming the file on anything wrong."""
+    path = Path(source)
+    if not path.suffix and not path.exists():
+        shipped = shipped_folder / f"{source}.yaml"
+        if not shipped.is_file():
+            names = ", ".join(p.stem for p in
+                              sorted(shipped_folder.glob("*.yaml")))
+            raise error(f"no {noun} named '{source}'; shipped "
+                        f"{noun}s: {names} (or give a .yaml path)")
+        path = shipped
+    if not path.is_file():
+        raise error(f"{noun} file not found: {path}")
+    text = path.read_text(encoding="utf-8")
+    try:
+        raw = yaml.load(text, Loader=_TagLoader) or {}
+    except yaml.YAMLError as problem:
+        raise error(f"{path}: not valid YAML: {problem}") from None
+    if not isinstance(raw, dict):
+        raise error(f"{path}: the top level must be a mapping; valid "
+                    f"keys: {', '.join(_schema_fields(schema))}")
+    try:
+        # The scenario loader's checks: unknown keys, types (a number
+        # where a list of numbers is expected becomes a list of one).
+        normalized = _normalize_mapping(raw, _schema_fields(schema),
+                                        schema.__name__, "")
+        loaded = yaml_load_typed(schema=schema,
+                                 data=yaml.safe_dump(normalized))
+    except (RuntimeError, ValueError, TypeError) as problem:
+        raise error(f"{path}: {problem}") from None
+    return path, loaded
+
+
 def load_campaign(source) -> tuple[Campaign, Scenario]:
     """Loads a campaign file (a path, or a shipped campaign's name) and its
     resolved base scenario: (campaign, scenario).
@@ -122,34 +158,8 @@ def load_campaign(source) -> tuple[Campaign, Scenario]:
     unknown sampler or controller), or a dimension the base scenario cannot
     vary, before anything runs.
     """
-    path = Path(source)
-    if not path.suffix and not path.exists():
-        shipped = campaigns_path() / f"{source}.yaml"
-        if not shipped.is_file():
-            names = ", ".join(p.stem for p in
-                              sorted(campaigns_path().glob("*.yaml")))
-            raise CampaignError(f"no campaign named '{source}'; shipped "
-                                f"campaigns: {names} (or give a .yaml path)")
-        path = shipped
-    if not path.is_file():
-        raise CampaignError(f"campaign file not found: {path}")
-    text = path.read_text(encoding="utf-8")
-    try:
-        raw = yaml.load(text, Loader=_TagLoader) or {}
-    except yaml.YAMLError as error:
-        raise CampaignError(f"{path}: not valid YAML: {error}") from None
-    if not isinstance(raw, dict):
-        raise CampaignError(f"{path}: the top level must be a mapping; valid "
-                            f"keys: {', '.join(_schema_fields(Campaign))}")
-    try:
-        # The scenario loader's checks: unknown keys, types (a number
-        # where a list of numbers is expected becomes a list of one).
-        normalized = _normalize_mapping(raw, _schema_fields(Campaign),
-                                        "Campaign", "")
-        campaign = yaml_load_typed(schema=Campaign,
-                                   data=yaml.safe_dump(normalized))
-    except (RuntimeError, ValueError, TypeError) as error:
-        raise CampaignError(f"{path}: {error}") from None
+    path, campaign = load_strict(source, Campaign, campaigns_path(),
+                                 "campaign", CampaignError)
     campaign._folder = str(path.parent.resolve())
     try:
         scenario = resolve(campaign)

@@ -42,20 +42,18 @@ from pathlib import Path
 from typing import List, Optional
 
 import numpy as np
-import yaml
-from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.common.yaml import yaml_dump_typed
 
 from .campaign import (CampaignError, _check_extremes, _fingerprint,
                        _frame_rows, campaigns_path, draw_values,
-                       load_campaign, start_client)
+                       load_campaign, load_strict, start_client)
 from .campaign_worker import is_context_dimension, run_task, set_value
 from .folders import (TUNE_FOLDER, OutputFolderError, atomic_text,
                       atomic_write, check_output_folder, read_manifest,
                       register_files, remove_our_files, umask,
                       write_manifest)
 from .metrics import METRIC_KEYS
-from .scenarios import (Scenario, _normalize_mapping, _schema_fields,
-                        _TagLoader)
+from .scenarios import Scenario
 
 
 class TuneError(CampaignError):
@@ -211,30 +209,8 @@ def load_tune(source, trials: int | None = None):
     controller the campaign lacks (and the campaign's own errors), before
     anything runs.
     """
-    path = Path(source)
-    if not path.suffix and not path.exists():
-        shipped = tunes_path() / f"{source}.yaml"
-        if not shipped.is_file():
-            names = ", ".join(p.stem for p in
-                              sorted(tunes_path().glob("*.yaml")))
-            raise TuneError(f"no tune file named '{source}'; shipped: "
-                            f"{names} (or give a .yaml path)")
-        path = shipped
-    if not path.is_file():
-        raise TuneError(f"tune file not found: {path}")
-    try:
-        raw = yaml.load(path.read_text(encoding="utf-8"),
-                        Loader=_TagLoader) or {}
-    except yaml.YAMLError as error:
-        raise TuneError(f"{path}: not valid YAML: {error}") from None
-    if not isinstance(raw, dict):
-        raise TuneError(f"{path}: the top level must be a mapping; valid "
-                        f"keys: {', '.join(_schema_fields(Tune))}")
-    try:
-        normalized = _normalize_mapping(raw, _schema_fields(Tune), "Tune", "")
-        tune = yaml_load_typed(schema=Tune, data=yaml.safe_dump(normalized))
-    except (RuntimeError, ValueError, TypeError) as error:
-        raise TuneError(f"{path}: {error}") from None
+    path, tune = load_strict(source, Tune, tunes_path(), "tune",
+                             TuneError)
     if trials is not None:
         tune.trials = trials
     try:
@@ -614,19 +590,22 @@ def _table(rows):
 
 
 def _trial_rows(label, number, params, rows, tune, value, failures):
-    out = []
-    for row in rows:
-        entry = {"controller": label, "trial": number}
-        entry.update({f"gain:{k}": v for k, v in params.items()})
-        entry.update({k: v for k, v in row.items()
-                      if not k.startswith("controllers[")
-                      and k not in ("controller", "error")})
-        entry["draw_value"] = draw_value(row, tune.objective)
-        entry.update(constraint_checks(row, tune.constraints))
-        entry["objective"] = value
-        entry["constraint_failures"] = failures
-        out.append(entry)
-    return out
+    return [_entry({"controller": label, "trial": number}, params, row, tune)
+            | {"objective": value, "constraint_failures": failures}
+            for row in rows]
+
+
+def _entry(head: dict, params: dict, row: dict, tune) -> dict:
+    """A table row: ``head``, the gains (``gain:NAME``), the run's row (its
+    gains' long names dropped), its objective value and checks."""
+    entry = dict(head)
+    entry.update({f"gain:{k}": v for k, v in params.items()})
+    entry.update({k: v for k, v in row.items()
+                  if not k.startswith("controllers[")
+                  and k not in ("controller", "error")})
+    entry["draw_value"] = draw_value(row, tune.objective)
+    entry.update(constraint_checks(row, tune.constraints))
+    return entry
 
 
 class TuneProgress:
@@ -787,15 +766,8 @@ def _validate(evaluate, tune, campaign, scenario, spaces, best) -> list:
         tags.append((label, "tuned", params))
     rows = []
     for (label, gains, params), result in zip(tags, evaluate(jobs)):
-        for row in result:
-            entry = {"controller": label, "gains": gains}
-            entry.update({f"gain:{k}": v for k, v in params.items()})
-            entry.update({k: v for k, v in row.items()
-                          if not k.startswith("controllers[")
-                          and k not in ("controller", "error")})
-            entry["draw_value"] = draw_value(row, tune.objective)
-            entry.update(constraint_checks(row, tune.constraints))
-            rows.append(entry)
+        rows += [_entry({"controller": label, "gains": gains}, params, row,
+                        tune) for row in result]
     return rows
 
 
@@ -905,8 +877,10 @@ def write_report(out, tune, campaign, scenario, spaces, studies, best,
         lines.append(f"| {label} | {trial.number} | {_g(trial.value)} | "
                      f"{int(_failures_of(trial))}/{tune.draws} | "
                      f"best/{label}.yaml |")
-    lines += ["", f"Study storage: {'study.db' if storage.startswith('sqlite:///' + str(out)) else 'the --storage URL'}"
-              " (one study per controller; `--resume` continues them).", ""]
+    where = ("study.db" if storage == f"sqlite:///{out / 'study.db'}"
+             else "the --storage URL")
+    lines += ["", f"Study storage: {where} (one study per controller; "
+              "`--resume` continues them).", ""]
     atomic_text(out / "summary.md", "\n".join(lines))
     files.append("summary.md")
     register_files(out, TUNE_FOLDER, files)
@@ -973,7 +947,7 @@ def main(args) -> int:
                  storage=args.storage, resume=args.resume, force=args.force,
                  progress=TuneProgress())
     except KeyboardInterrupt:
-        print(f"\ninterrupted: the finished trials are in the study; run "
+        print("\ninterrupted: the finished trials are in the study; run "
               "the same command with --resume to continue (the unfinished "
               "trials are re-run)", file=sys.stderr)
         return 130

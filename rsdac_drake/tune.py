@@ -35,6 +35,7 @@ import copy
 import dataclasses
 import hashlib
 import math
+import re
 import sys
 import time
 import uuid
@@ -422,6 +423,17 @@ def _study_name(fingerprint: str, label: str) -> str:
     return f"rsdac-tune-{fingerprint[:12]}-{label}"
 
 
+def _check_new_studies(storage: str, names, optuna) -> None:
+    """Raises TuneError (before any folder is made) if ``storage`` already
+    holds one of the studies: only --resume continues a study."""
+    taken = set(optuna.study.get_all_study_names(storage)) & set(names)
+    if taken:
+        shown = re.sub(r"//([^:/@]+):[^@]*@", r"//\1:***@", storage)
+        raise TuneError(f"--storage {shown} already holds the study "
+                        f"'{sorted(taken)[0]}' of this tune; pass --resume to "
+                        "continue it, or use another storage")
+
+
 # ---- the results folder ------------------------------------------------------------
 def _texts(tune, campaign, scenario, spaces) -> tuple[str, str, str]:
     """The tune as resolved (its spaces explicit), the scenario, and what
@@ -650,6 +662,9 @@ def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
     """
     optuna = _optuna()
     texts = _texts(tune, campaign, scenario, spaces)
+    if storage is not None and not resume:
+        _check_new_studies(storage, [_study_name(texts[2], label)
+                                     for label in spaces], optuna)
     out = prepare_folder(out, texts, resume=resume, force=force)
     if storage is None:
         register_files(out, TUNE_FOLDER, ["study.db"])
@@ -658,14 +673,9 @@ def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
     studies = {}
     for label in order:
         name = _study_name(texts[2], label)
-        try:
-            studies[label] = optuna.create_study(
-                study_name=name, storage=storage, direction="minimize",
-                load_if_exists=resume)
-        except optuna.exceptions.DuplicatedStudyError:
-            raise TuneError(f"--storage {storage} already holds the study "
-                            f"'{name}'; pass --resume to continue it, or use "
-                            "another storage") from None
+        studies[label] = optuna.create_study(
+            study_name=name, storage=storage, direction="minimize",
+            load_if_exists=resume)
     draws = _draws(tune, campaign, False)
     previous = None
     if resume and (out / "trials.parquet").is_file():
@@ -729,8 +739,8 @@ def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
                 studies[label].tell(trial, value)
             if progress is not None:
                 done = {label: sum(1 for t in studies[label].get_trials(
-                    deepcopy=False) if t.state.is_finished()
-                    and t.state == optuna.trial.TrialState.COMPLETE)
+                    deepcopy=False)
+                    if t.state == optuna.trial.TrialState.COMPLETE)
                     for label in order}
                 best = {label: getattr(best_trial(studies[label]), "value",
                                        math.inf) for label in order}

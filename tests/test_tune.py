@@ -101,10 +101,10 @@ def client2():
         cluster.close(timeout=30)
 
 
-def _trials(out):
-    """Every trial of every study in out/study.db: (label, state, params,
-    value), in trial order."""
-    storage = f"sqlite:///{out / 'study.db'}"
+def _trials(out, storage=None):
+    """Every trial of every study in out/study.db (or ``storage``): (study,
+    state, params, value), in trial order."""
+    storage = storage or f"sqlite:///{out / 'study.db'}"
     rows = []
     for summary in sorted(optuna.get_all_study_summaries(storage),
                           key=lambda s: s.study_name):
@@ -256,17 +256,24 @@ def test_study_folder_and_budget(reference):
         assert float(line.split("|")[3]) == pytest.approx(median, rel=1e-3)
 
 
-def test_one_worker_and_a_resumed_study_give_the_same_trials(
-        reference, tmp_path):
+def test_one_worker_gives_the_same_trials_as_two(reference, client2,
+                                                 tmp_path):
     folder, loaded, best, out = reference
+    storage = f"sqlite:///{tmp_path / 'elsewhere.db'}"  # --storage URL
     cluster, client = _cluster(1)
     try:
         tn.run_tune(*loaded, tmp_path / "one", client=client,
-                    timeout=TIMEOUT, validate=False)
+                    timeout=TIMEOUT, validate=False, storage=storage)
     finally:
         client.close(timeout=30)
         cluster.close(timeout=30)
-    assert _trials(tmp_path / "one") == _trials(out)
+    assert not (tmp_path / "one" / "study.db").exists()
+    assert _trials(None, storage) == _trials(out)
+    # The same studies in that storage are not started over by accident.
+    with pytest.raises(tn.TuneError, match="already holds the study"):
+        tn.run_tune(*loaded, tmp_path / "two", client=client2,
+                    storage=storage)
+    assert not (tmp_path / "two").exists()
     reference_table = pd.read_parquet(out / "trials.parquet")
     stable = [c for c in reference_table.columns if c not in (
         "wall_time", "task_time", "cpu_time", "worker_pid")]

@@ -393,3 +393,17 @@ def test_shipped_tunes_load():
         assert tune.trials > 0 and tune.draws > 0
         assert tune.validation_draws > 0
         assert set(spaces) == {c.label for c in tune.controllers}
+
+
+@pytest.mark.parametrize("flags, message", [
+    (["--trials", "0"], "--trials must be >= 1"),
+    (["--workers", "0"], "--workers must be >= 1"),
+    (["--resume", "--force"], "exclude each other"),
+])
+def test_cli_refuses_bad_flags_before_any_folder(tmp_path, flags, message,
+                                                 capsys):
+    path = _files(tmp_path)
+    out = tmp_path / "out"
+    assert cli.main(["tune", str(path), "--out", str(out)] + flags) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()

@@ -9,4 +9,10 @@ controllers:
   - {label: rdac}
   - {label: idc}
   - {label: slotine_li}
-  - {label: sliding_mode}
+  - label: sliding_mode
+    space:
+      - {name: gains.mu, range: [1.0, 100.0], log: true}
+      - {name: gains.k_a, range: [5.0, 500.0], log: true}
+      - {name: "sliding_bound[0]", range: [2.0, 200.0], log: true}
+      # A thinner boundary layer makes stiff, slow runs.
+      - {name: sliding_boundary_layer, range: [0.01, 0.3], log: true}

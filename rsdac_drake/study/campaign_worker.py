@@ -274,11 +274,13 @@ class ReusableLoop:
         self.params = (config.gains or scenario.gains).to_params()
         q_ref = self.trajectory.eval(0.0)[0]
         self.true_url = model_location(scenario, "true_model")
-        self.limits = None
-        if scenario.uncertainty.torque_limits:
-            self.limits = effort_limits_of(load_plant(self.true_url,
-                                                      packages=self.packages))
-        # RDAC's anti-windup knows the limits, as in run and compare.
+        # The true robot's effort limits: the metrics' T̄ (as `run` and
+        # `compare` report them), and the limiter's and RDAC's anti-windup's
+        # (as in run and compare) when torques are limited.
+        self.effort_limits = effort_limits_of(load_plant(
+            self.true_url, packages=self.packages))
+        self.limits = (self.effort_limits if scenario.uncertainty.torque_limits
+                       else None)
         controller = make_scenario_controller(
             config, self.nominal, self.params, self.trajectory, q_ref,
             scenario.duration, effort_limits=self.limits)
@@ -451,7 +453,7 @@ class ReusableLoop:
             diverged=status["status"] == "diverged",
             divergence_reason=status["reason"], log_mode=logs.mode,
             integrator=integrator)
-        row.update(_metrics(log, scenario, self.limits))
+        row.update(_metrics(log, scenario, self.effort_limits))
         if row["diverged"] and row["status"] == "ok":
             row["status"] = "diverged"
             row["reason"] = "a metric crossed the divergence cap"

@@ -1,4 +1,4 @@
-"""Tuning (rsdac_drake.tune): strict tune files, the robust objective, and a
+"""Tuning (rsdac_drake.study.tune): strict tune files, the robust objective, and a
 tiny study (the two-link arm, 0.3 s runs, 2 trials per controller, 2 draws)
 on a real LocalCluster on 127.0.0.1: deterministic, worker-count
 independent, resumable after an interrupt, its best scenario reproducing its
@@ -14,10 +14,10 @@ import pytest
 from pydrake.common.yaml import yaml_dump_typed
 
 from markdown_tables import check_table, tables
-from rsdac_drake import cli
-from rsdac_drake import tune as tn
-from rsdac_drake.campaign_worker import set_value
-from rsdac_drake.scenarios import load_scenario
+from rsdac_drake.study import cli
+from rsdac_drake.study import tune as tn
+from rsdac_drake.study.campaign_worker import set_value
+from rsdac_drake.study.scenarios import load_scenario
 
 distributed = pytest.importorskip("dask.distributed")
 optuna = pytest.importorskip("optuna")

@@ -9,7 +9,7 @@ controller and the controllers to tune, each with a search space (default:
 :func:`default_space` for its kind). :func:`run_tune` keeps one Optuna study
 per controller (TPE, seeded) in ``DIR/study.db`` (or any Optuna storage URL)
 and evaluates each trial, its gains applied to the controller's config, on
-every draw through :func:`rsdac_drake.campaign_worker.run_task`, in rounds of
+every draw through :func:`rsdac_drake.study.campaign_worker.run_task`, in rounds of
 ask-and-tell. The results folder holds:
 
 - ``study.db``: the studies (``--resume`` continues them);
@@ -53,7 +53,7 @@ from .folders import (TUNE_FOLDER, OutputFolderError, atomic_text,
                       atomic_write, check_output_folder, read_manifest,
                       register_files, remove_our_files, umask,
                       write_manifest)
-from .metrics import METRIC_KEYS
+from ..analysis.metrics import METRIC_KEYS
 from .scenarios import Scenario
 
 
@@ -454,7 +454,7 @@ def _texts(tune, campaign, scenario, spaces) -> tuple[str, str, str]:
 
 def prepare_folder(out, texts, *, resume: bool, force: bool) -> Path:
     """Creates or checks the results folder by the rule every verb follows
-    (:func:`rsdac_drake.folders.check_output_folder`); ``--resume`` needs
+    (:func:`rsdac_drake.study.folders.check_output_folder`); ``--resume`` needs
     the same tune (all but its ``trials``)."""
     try:
         out = check_output_folder(out, force, kind=TUNE_FOLDER,
@@ -651,7 +651,7 @@ def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
 
     Args:
         client: a ``dask.distributed.Client`` (else one is started,
-            :func:`rsdac_drake.campaign.start_client`, and closed).
+            :func:`rsdac_drake.study.campaign.start_client`, and closed).
         storage: an Optuna storage URL (default: sqlite ``out/study.db``).
         resume: continue the studies in ``out`` / ``storage``.
         on_row: called with every row as it arrives (tests interrupt

@@ -15,6 +15,7 @@ from pydrake.common.yaml import yaml_dump_typed
 
 from markdown_tables import check_table, tables
 from rsdac_drake.study import cli
+from rsdac_drake.study import campaign as cp
 from rsdac_drake.study import tune as tn
 from rsdac_drake.study.campaign_worker import set_value
 from rsdac_drake.study.scenarios import load_scenario
@@ -83,10 +84,7 @@ def _files(folder, tune=TUNE):
 
 
 def _cluster(n):
-    cluster = distributed.LocalCluster(
-        n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-        dashboard_address=None, silence_logs=50)
-    client = distributed.Client(cluster, timeout="60s")
+    client, cluster = cp.start_client(n)  # the CLI's own LocalCluster
     client.wait_for_workers(n, timeout=60)
     return cluster, client
 

@@ -502,7 +502,8 @@ def test_a_failing_certificate_and_plot_lose_no_results(scenario_file,
 def test_a_failing_metric_is_recorded_for_its_controller(scenario_file,
                                                          tmp_path,
                                                          monkeypatch):
-    real = cli.all_metrics
+    from rsdac_drake.study import post_run
+    real = post_run.all_metrics
 
     calls = []
 
@@ -511,7 +512,7 @@ def test_a_failing_metric_is_recorded_for_its_controller(scenario_file,
         if len(calls) == 2:  # the second run, idc
             raise FloatingPointError("overflow (test)")
         return real(*args, **kwargs)
-    monkeypatch.setattr(cli, "all_metrics", failing_for_the_second_run)
+    monkeypatch.setattr(post_run, "all_metrics", failing_for_the_second_run)
     out = tmp_path / "out"
     assert cli.main(["compare", str(scenario_file), "--out", str(out),
                      "--duration", "0.2", "--settle-time", "0.1"]) == 1

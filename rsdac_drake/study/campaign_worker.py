@@ -43,15 +43,18 @@ from pydrake.multibody.tree import ModelInstanceIndex, SpatialInertia, \
     UnitInertia
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import Adder, ConstantVectorSource
+from pydrake.systems.primitives import (Adder, ConstantVectorSource,
+                                       LogVectorOutput)
 
 from ..analysis.certificate import certify_run
-from ..sim.closed_loop import (ClosedLoopLog, logged_ports,
-                          step_counting_monitor, uncertainty_in_loop)
+from ..sim.closed_loop import (ClosedLoopLog, _holds, hold_period_of,
+                               logged_ports, step_counting_monitor,
+                               uncertainty_in_loop)
 from ..sim.integrator_choice import (apply_simulator_config, inertia_ratio,
                                is_auto, predicted_rate)
-from ..sim.logs import make_logs
-from ..analysis.metrics import METRIC_KEYS, all_metrics
+from ..sim.logs import evaluate_ports, make_logs
+from ..analysis.metrics import METRIC_KEYS
+from .post_run import score_run
 from ..sim.robots import Mismatch, add_plant, load_plant, load_true_plant
 from .scenarios import (Scenario, _per_joint, make_scenario_controller,
                         make_trajectory, make_uncertainty, model_location,
@@ -288,6 +291,9 @@ class ReusableLoop:
                              scenario.robot.time_step, mismatch,
                              self.packages)
         self.plant = plant
+        # Saturation is scored against the true robot's rated limits, as
+        # run and compare score it (with or without torque_limits).
+        self.rated_limits = effort_limits_of(plant)
         self.model_instance = ModelInstanceIndex(
             plant.num_model_instances() - 1)
         if plant.num_velocities() != n:
@@ -346,6 +352,13 @@ class ReusableLoop:
         # where the diagram allows it (rsdac_drake.sim.logs).
         self.logs = make_logs(builder, logged, scenario.log_period,
                               plant=plant, log_mode=scenario.log_mode)
+        self.logged = logged
+        # A sampled controller's holds, each once (as simulate_closed_loop).
+        self.hold_period = hold_period_of(controller)
+        self.hold_logger = (None if self.hold_period is None else
+                            LogVectorOutput(torque, builder,
+                                            self.hold_period))
+        self.torque = torque
         self.diagram = builder.Build()
         self.controller = controller
         self.uncertainty = uncertainty
@@ -426,6 +439,12 @@ class ReusableLoop:
             status["status"] = "diverged"
             status["reason"] = f"simulation stopped: {error}"
         t, logged = logs.finish(simulator)
+        if status["status"] == "diverged":
+            t, logged = _with_final_sample(t, logged, self.logged, context,
+                                           plant)
+        holds = ((None, None, None) if self.hold_logger is None else
+                 _holds(self.hold_logger.FindLog(context), self.torque,
+                        context))
         if dense and logs.error is not None and status["status"] == "ok":
             status["status"] = "diverged"
             status["reason"] = (f"simulation stopped: {logs.error} (logging "
@@ -450,13 +469,13 @@ class ReusableLoop:
             wall_time=wall, num_steps=row["steps"],
             diverged=status["status"] == "diverged",
             divergence_reason=status["reason"], log_mode=logs.mode,
-            integrator=integrator)
-        row.update(_metrics(log, scenario, self.limits))
+            integrator=integrator, hold_period=self.hold_period,
+            t_holds=holds[0], tau_holds=holds[1], hold_end=holds[2],
+            end_time=float(context.get_time()))
+        row.update(_metrics(log, scenario, self.rated_limits))
         if row["diverged"] and row["status"] == "ok":
             row["status"] = "diverged"
             row["reason"] = "a metric crossed the divergence cap"
-        elif row["status"] == "diverged":
-            row["diverged"] = True
         if self.not_applicable:
             row["certificate_verdict"] = "not applicable"
             row["certificate_holds"] = False
@@ -480,13 +499,29 @@ class ReusableLoop:
         return row
 
 
+def _with_final_sample(t, data, logged, context, plant):
+    """A run stopped as diverged between two samples ends its log with the
+    state that crossed the cap (as simulate_closed_loop's log does); a
+    non-finite state is not evaluated."""
+    if not (t.size and context.get_time() > t[-1] and np.all(np.isfinite(
+            plant.GetPositionsAndVelocities(
+                plant.GetMyContextFromRoot(context))))):
+        return t, data
+    final = evaluate_ports(logged, context)
+    if final is None:
+        return t, data
+    return (np.append(t, context.get_time()),
+            {key: np.vstack([data[key], final[key]]) for key in data})
+
+
 def _metrics(log, scenario, limits) -> dict:
+    """A draw's metric columns: :func:`~rsdac_drake.study.post_run.
+    score_run`, as ``run`` and ``compare`` score a run (None, "n/a", is NaN
+    in the table)."""
     if log.t.size < 2:
         return {key: float("nan") for key in METRIC_KEYS
                 if key != "diverged"} | {"diverged": True}
-    settle = min(scenario.settle_time, float(log.t[-1]))
-    values = all_metrics(log.t, log.e, log.tau, settle,
-                         scenario.ball_radius, limits, scenario.error_cap)
+    values = score_run(log, scenario, limits)
     return {key: (bool(value) if key == "diverged" else
                   float("nan") if value is None else float(value))
             for key, value in values.items()}

@@ -22,17 +22,16 @@ import numpy as np
 from tqdm import tqdm
 
 from ..analysis.certificate import RunCertificate, certify_run
-from ..sim.events import (Derate, EventError, certify_segments, event_metrics,
-                     limits_in_force)
+from ..sim.events import (Derate, EventError, certify_segments, event_metrics)
 from ..control.joints import joints_of
-from ..analysis.metrics import METRIC_KEYS, all_metrics
+from ..analysis.metrics import METRIC_KEYS
 from .plots import (parameter_relative_error, plot_adaptive_gains,
                     plot_bound_estimates, plot_certificate, plot_error_norms,
                     plot_parameter_errors, plot_torques, plot_tracking,
                     plot_tracking_errors)
 from .post_run import (NOT_AVAILABLE, anything_not_available, guarded,
-                       notes_lines, record_warning, saturated_samples, why,
-                       windup_warning)
+                       notes_lines, record_warning, run_status,
+                       saturated_samples, score_run, why, windup_warning)
 from ..baselines.regressor import InertialParameterRegressor
 from .results import (certificate_summary, check_output_folder,
                       integrator_lines, markdown_table, write_results)
@@ -156,16 +155,10 @@ def collect_metrics(name, scenario, logs, certificates, limits,
     import pydrake
     controllers = {}
     for label, log in logs.items():
-        torque = log.torque_samples()
-        in_force = (None if limits is None else
-                    limits_in_force(log.events, torque.t, limits))
         entry = {}
         entry.update({
-            "metrics": guarded(
-                entry, "metrics", all_metrics, log.t, log.e, log.tau,
-                scenario.settle_time, scenario.ball_radius, in_force,
-                scenario.error_cap, torque=torque,
-                default=dict.fromkeys(METRIC_KEYS)),
+            "metrics": guarded(entry, "metrics", score_run, log, scenario,
+                               limits, default=dict.fromkeys(METRIC_KEYS)),
             "torque_metrics": torque_metrics_source(log),
             "diverged": bool(log.diverged),
             "divergence_reason": log.divergence_reason,
@@ -182,8 +175,7 @@ def collect_metrics(name, scenario, logs, certificates, limits,
         entry["metrics"]["diverged"] = bool(
             entry["metrics"]["diverged"] or log.diverged)
         entry["diverged"] = entry["metrics"]["diverged"]
-        entry["status"] = ("faulted" if log.fault else
-                           "diverged" if entry["diverged"] else "finished")
+        entry["status"] = run_status(log, entry["metrics"])
         entry["stopped_at"] = (None if entry["status"] == "finished" else
                                float(log.t[-1] if log.end_time is None
                                      else log.end_time))

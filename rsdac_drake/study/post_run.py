@@ -9,6 +9,9 @@ that kept rising while the torque saturated) go in the same place.
 
 from __future__ import annotations
 
+from ..analysis.metrics import all_metrics
+from ..sim.events import limits_in_force
+
 NOT_AVAILABLE = "not_available"
 WARNINGS = "warnings"
 
@@ -38,6 +41,35 @@ def guarded(entry: dict, what: str, function, *args, default=None,
     except Exception as error:  # noqa: BLE001 - recorded, never lost
         record_not_available(entry, what, error)
         return default
+
+
+def score_run(log, scenario, limits) -> dict:
+    """The metrics of one run (:data:`~rsdac_drake.analysis.metrics.
+    METRIC_KEYS`), scored the same way by ``run``, ``compare`` and every
+    campaign draw: the torque metrics from the torque samples a sampled
+    controller held (``log.torque_samples()``), saturation against the limit
+    in force at each of them (``limits`` the rated ones, None: no limits),
+    the scenario's ``settle_time`` as it is (a run that ended before it has
+    None after-settling metrics), and ``diverged`` true also when the run
+    was stopped as diverged."""
+    torque = log.torque_samples()
+    in_force = (None if limits is None else
+                limits_in_force(log.events, torque.t, limits))
+    values = all_metrics(log.t, log.e, log.tau, scenario.settle_time,
+                         scenario.ball_radius, in_force, scenario.error_cap,
+                         torque=torque)
+    values["diverged"] = bool(values["diverged"] or log.diverged)
+    return values
+
+
+def run_status(log, metrics: dict) -> str:
+    """"finished", "diverged" (stopped at the error cap, a failed
+    integration, or a metric past the cap) or "faulted" (stopped by a
+    refused NaN) for a run and its :func:`score_run` metrics."""
+    if log.fault:
+        return "faulted"
+    return ("diverged" if log.diverged or metrics.get("diverged")
+            else "finished")
 
 
 def record_warning(entry: dict, text: str) -> None:

@@ -159,6 +159,11 @@ class _JointTorqueController(ControllerPorts, LeafSystem):
     def num_joints(self) -> int:
         return self._n
 
+    @property
+    def nominal_plant(self) -> MultibodyPlant:
+        """The nominal model the law computes with."""
+        return self._plant
+
     # ---- computation ------------------------------------------------------
     def _eval_finite(self, context, *ports) -> list[np.ndarray]:
         return eval_finite_inputs(self._WHO, context, ports)

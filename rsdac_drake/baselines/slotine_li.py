@@ -280,6 +280,11 @@ class SlotineLiController(ControllerPorts, LeafSystem):
         return self._p
 
     @property
+    def nominal_plant(self) -> MultibodyPlant:
+        """The nominal model the law computes with (the regressor's)."""
+        return self._regressor.plant
+
+    @property
     def regressor(self) -> InertialParameterRegressor:
         """The regressor (do not evaluate it while a simulation runs)."""
         return self._regressor

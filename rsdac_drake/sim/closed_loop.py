@@ -26,6 +26,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.analysis import Simulator, SimulatorConfig
 from pydrake.geometry import MeshcatVisualizer
+from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import (Adder, ConstantVectorSource,
                                         LogVectorOutput, ZeroOrderHold)
@@ -40,7 +41,7 @@ from .integrator_choice import (AUTO, IntegratorChoice,
 from .logs import check_log_mode, evaluate_ports, make_logs
 from ..analysis.metrics import TorqueSamples
 from ..control.params import RdacParams
-from .robots import Mismatch, add_plant
+from .robots import Mismatch, add_plant, check_same_joints, load_plant
 from ..baselines.slotine_li import SlotineLiController, SlotineLiGains
 from .trajectories import DesiredTrajectorySource
 from .uncertainty import (SensorNoise, TorqueLimiter, UnstructuredUncertainty,
@@ -346,6 +347,10 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
                                       and error_cap > 0.0):
         raise ValueError(f"error_cap must be finite and > 0, or None; got "
                          f"{error_cap!r}")
+    nominal = nominal_plant_of(controller)
+    if nominal is not None:  # the same robot, before Drake builds anything
+        check_same_joints(nominal, load_plant(true_url, packages=packages),
+                          "the controller's nominal plant", true_url)
     schedule = None if not events else EventSchedule(events, duration)
     builder = DiagramBuilder()
     plant, scene_graph = add_plant(builder, true_url, time_step, mismatch,
@@ -567,6 +572,21 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         hold_period=hold_period, t_holds=holds[0], tau_holds=holds[1],
         hold_end=holds[2], end_time=float(context.get_time()),
         integrator=integrator)
+
+
+def nominal_plant_of(controller) -> MultibodyPlant | None:
+    """The nominal plant ``controller`` computes with, where it says: its
+    ``nominal_plant`` (RDAC, the baselines), Drake's
+    InverseDynamicsController's plant for control, or the one such system
+    inside a diagram (a sampled baseline); else None."""
+    plant = getattr(controller, "nominal_plant", None)
+    if plant is None and isinstance(controller, InverseDynamicsController):
+        plant = controller.get_multibody_plant_for_control()
+    elif plant is None and isinstance(controller, Diagram):
+        inside = [p for p in map(nominal_plant_of, controller.GetSystems())
+                  if p is not None]
+        plant = inside[0] if len(inside) == 1 else None
+    return plant if isinstance(plant, MultibodyPlant) else None
 
 
 def hold_period_of(controller) -> float | None:

@@ -65,6 +65,7 @@ from pydrake.multibody.tree import JointIndex
 from pydrake.solvers import MathematicalProgram, Solve
 
 from ..control.dynamics import ManipulatorDynamics
+from ..control.joints import common_unit, joints_of
 from ..control.law import tracking_signals
 from ..control.params import RdacParams
 from ..control.plant_facts import effort_limits_of
@@ -658,6 +659,8 @@ class RunCertificate:
     signal_bounds_hold: bool
     time_to_ball: float | None
     max_log_interval: float
+    position_unit: str = "rad"   # of ‖e‖ and joint_range (joint_units)
+    effort_unit: str = "N m"     # of the torque
 
     @property
     def holds(self) -> bool:
@@ -680,18 +683,19 @@ class RunCertificate:
             return ""
         removed = float(np.max(np.linalg.norm(self.saturation, axis=1)))
         return (f"; saturated run: checked with T − sat(T) (up to "
-                f"{removed:.3g} N m) inside T_u, so its bound covers error "
+                f"{removed:.3g} {self.effort_unit}) inside T_u, so its bound covers error "
                 "the saturated torque could not remove: a ball that wide "
                 "says little about tracking")
 
     def _verdict_line(self) -> str:
         if self.verdict == "holds":
+            unit = self.position_unit
             if self.informative:
-                return (f"holds (ultimate ‖e‖ bound {self.e_ball:.3g} rad, "
-                        f"joint range {self.joint_range:.3g} rad)")
-            return (f"holds, but the bound ({self.e_ball:.3g} rad) is wider "
-                    f"than the joint range ({self.joint_range:.3g} rad): "
-                    "not informative")
+                return (f"holds (ultimate ‖e‖ bound {self.e_ball:.3g} {unit}"
+                        f", joint range {self.joint_range:.3g} {unit})")
+            return (f"holds, but the bound ({self.e_ball:.3g} {unit}) is "
+                    f"wider than the joint range ({self.joint_range:.3g} "
+                    f"{unit}): not informative")
         if self.verdict == "fails":
             return f"fails at t = {self.where:.4g} s ({self.cause})"
         return (f"not applicable from t = {self.where:.4g} s "
@@ -786,15 +790,27 @@ def _read_log(log, n: int, p: int):
 
 
 def joint_range(plant: MultibodyPlant) -> float:
-    """‖upper − lower‖ over the position limits of ``plant`` (2π for a
-    position without finite limits): two configurations within the limits
-    are never further apart, so an ‖e‖ bound at least this wide says
-    nothing about the run."""
+    """‖upper − lower‖ over the position limits of ``plant``, in
+    :func:`joint_units` (a revolute position without finite limits spans
+    2π; a prismatic one has no range, so the norm is ∞): two
+    configurations within the limits are never further apart, so an ‖e‖
+    bound at least this wide says nothing about the run."""
     lower = np.asarray(plant.GetPositionLowerLimits(), dtype=float)
     upper = np.asarray(plant.GetPositionUpperLimits(), dtype=float)
     width = upper - lower
-    width = np.where(np.isfinite(width), width, 2.0 * np.pi)
+    unlimited = np.array([np.inf if joint.type == "prismatic" else
+                          2.0 * np.pi for joint in joints_of(plant)])
+    width = np.where(np.isfinite(width), width, unlimited)
     return float(np.linalg.norm(width))
+
+
+def joint_units(plant: MultibodyPlant) -> tuple[str, str]:
+    """(unit of ‖e‖, unit of the torque) over the joints of ``plant``: rad
+    and N m, m and N, or "mixed: rad, m" and "mixed: N m, N"
+    (:func:`~rsdac_drake.control.joints.common_unit`)."""
+    joints = joints_of(plant)
+    return (common_unit(j.position_unit for j in joints),
+            common_unit(j.effort_unit for j in joints))
 
 
 def _saturation(data, diagnostics, torque_limits, true_plant, n: int):
@@ -1136,4 +1152,6 @@ def certify_run(log, true_plant: MultibodyPlant,
                             and under(e_norm, e_env)
                             and under(e_dot_norm, e_dot_env)),
         time_to_ball=time_to_ball,
-        max_log_interval=float(np.max(np.diff(t))))
+        max_log_interval=float(np.max(np.diff(t))),
+        position_unit=joint_units(true_plant)[0],
+        effort_unit=joint_units(true_plant)[1])

@@ -32,7 +32,7 @@ import numpy as np
 
 from .folders import (CAMPAIGN_FOLDER, atomic_text, atomic_write,
                       register_files)
-from .results import markdown_cell, markdown_rows
+from .results import markdown_cell, markdown_rows, unit_titles
 
 QUANTILES = (0.05, 0.5, 0.95)
 SUMMARY_METRICS = (
@@ -193,20 +193,7 @@ def metric_titles(joints=None) -> list[tuple[str, str]]:
     """(key, column title) of :data:`SUMMARY_METRICS`, in the units of the
     plant's ``joints`` (rad and N m without them; m and N for a robot of
     prismatic joints; "mixed: rad, m" for a norm over both)."""
-    if joints is None:
-        return list(SUMMARY_METRICS)
-    from ..control.joints import common_unit
-    position = common_unit(j.position_unit for j in joints)
-    effort = common_unit(j.effort_unit for j in joints)
-    energy = {"N m": "N² m² s", "N": "N² s"}.get(effort, effort + ", squared, s")
-    units = {"(rad)": f"({position})", "(N m)": f"({effort})",
-             "(N² m² s)": f"({energy})", "(N m/s)": f"({effort}/s)"}
-    titles = []
-    for key, title in SUMMARY_METRICS:
-        for old, new in units.items():
-            title = title.replace(old, new)
-        titles.append((key, title))
-    return titles
+    return unit_titles(SUMMARY_METRICS, joints)
 
 
 def summary_markdown(campaign, scenario, frame, joints=None) -> str:

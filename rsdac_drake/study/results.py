@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
 
+from ..control.joints import Joint, common_unit
 from .folders import (RUN_FOLDER, OutputFolderError, relative_files,
                       set_usual_modes, write_manifest)
 from .folders import check_output_folder as _check_folder
@@ -61,6 +62,43 @@ SUMMARY_COLUMNS = (
     ("certificate", "Theorem 1"),
     ("wall_time", "wall (s)"),
 )
+
+
+def unit_titles(columns, joints=None) -> list[tuple[str, str]]:
+    """(key, title) of ``columns`` with the units of their titles, written
+    for revolute joints ("(rad)", "(N m)", "(N² m² s)", "(N m/s)"), in
+    those of the plant's ``joints`` (:class:`~rsdac_drake.control.joints.
+    Joint`, or its ``as_dict()`` as metrics.json keeps it): m and N for a
+    robot of prismatic joints, "mixed: rad, m" for a norm over both (see
+    :func:`~rsdac_drake.control.joints.common_unit`); as written without
+    ``joints``."""
+    if not joints:
+        return list(columns)
+    position = position_unit(joints)
+    effort = common_unit(j.effort_unit for j in _as_joints(joints))
+    energy = {"N m": "N² m² s", "N": "N² s"}.get(effort,
+                                                 effort + ", squared, s")
+    units = {"(rad)": f"({position})", "(N m)": f"({effort})",
+             "(N² m² s)": f"({energy})", "(N m/s)": f"({effort}/s)"}
+    titles = []
+    for key, title in columns:
+        for old, new in units.items():
+            title = title.replace(old, new)
+        titles.append((key, title))
+    return titles
+
+
+def position_unit(joints=None) -> str:
+    """The unit of ‖e‖ over the plant's ``joints`` (as for
+    :func:`unit_titles`; rad without them)."""
+    if not joints:
+        return "rad"
+    return common_unit(j.position_unit for j in _as_joints(joints))
+
+
+def _as_joints(joints) -> list[Joint]:
+    return [Joint(j["name"], j["type"]) if isinstance(j, dict) else j
+            for j in joints]
 
 
 MANIFEST = RUN_FOLDER.manifest
@@ -139,10 +177,10 @@ def certificate_summary(cert) -> dict:
     return summary
 
 
-def certificate_cell(summary) -> str:
+def certificate_cell(summary, unit: str = "rad") -> str:
     """The summary table's Theorem 1 cell for a certificate_summary (or a
     {"verdict", "cause", ...} dict of a run that was not certified); "–"
-    for a run without one."""
+    for a run without one. ``unit``: that of ‖e‖ (:func:`position_unit`)."""
     if summary is None:
         return "–"
     verdict = summary.get("verdict") or (
@@ -152,7 +190,7 @@ def certificate_cell(summary) -> str:
     if verdict == "holds":
         if summary.get("informative", True):
             return "holds"
-        return (f"holds, but the bound ({summary['e_ball']:.3g} rad) is "
+        return (f"holds, but the bound ({summary['e_ball']:.3g} {unit}) is "
                 "wider than the joint range: not informative")
     at = "" if where is None else (
         f" at t = {where:.3g} s" if verdict == "fails"
@@ -201,13 +239,14 @@ def stopped_markdown(metrics: dict) -> str:
 def summary_rows(metrics: dict) -> list[list[str]]:
     """The summary table's rows (strings), one per controller."""
     rows = []
+    unit = position_unit(metrics.get("joints"))
     for label, entry in metrics["controllers"].items():
         row = []
         for key, _ in SUMMARY_COLUMNS:
             if key == "controller":
                 row.append(label)
             elif key == "certificate":
-                row.append(certificate_cell(entry.get("certificate")))
+                row.append(certificate_cell(entry.get("certificate"), unit))
             elif key == "status":
                 row.append(status_cell(entry))
             elif key in ("diverged", "wall_time"):
@@ -222,9 +261,9 @@ def summary_rows(metrics: dict) -> list[list[str]]:
 
 def markdown_table(metrics: dict) -> str:
     """The summary table in Markdown (summary.md, and what the command line
-    prints)."""
-    return markdown_rows([title for _, title in SUMMARY_COLUMNS],
-                         summary_rows(metrics))
+    prints), its units those of metrics.json's ``joints``."""
+    return markdown_rows([title for _, title in unit_titles(
+        SUMMARY_COLUMNS, metrics.get("joints"))], summary_rows(metrics))
 
 
 def integrator_lines(metrics: dict) -> str:
@@ -343,7 +382,8 @@ def events_markdown(metrics: dict) -> str:
     if not rows:
         return ""
     lines = ["## Events", "",
-             markdown_rows([title for _, title in EVENT_COLUMNS], rows)]
+             markdown_rows([title for _, title in unit_titles(
+                 EVENT_COLUMNS, metrics.get("joints"))], rows)]
     if faults:
         lines += ["", "Faults:", ""] + faults
     return "\n".join(lines)

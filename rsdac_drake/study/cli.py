@@ -449,7 +449,8 @@ EXIT_STOPPED = 1
 something after a run (a certificate, a metric, a plot) is not available."""
 
 EXIT_CODES = """exit codes:
-  0    every run finished
+  0    every run finished (campaign: it ran; summary.md counts its
+       diverged draws)
   1    some run diverged or faulted, or a certificate, metric or plot is
        not available (the results folder is still written)
   2    bad input (a scenario, campaign or model error, a missing file)

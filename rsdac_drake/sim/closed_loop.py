@@ -333,6 +333,35 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
             ``diagnostics["applied_torque"]`` the torque after the derated
             limits and the pulses.
     """
+    _check_arguments(duration, log_period, log_mode, time_step,
+                     simulator_config, error_cap)
+    schedule = None if not events else EventSchedule(events, duration)
+    loop = _build_loop(true_url, controller, trajectory, schedule=schedule,
+                       uncertainty=uncertainty, time_step=time_step,
+                       mismatch=mismatch, sensor_noise=sensor_noise,
+                       torque_limits=torque_limits, meshcat=meshcat,
+                       log_period=log_period, log_mode=log_mode,
+                       packages=packages)
+    simulator = Simulator(loop.diagram)
+    _set_initial_state(loop, simulator.get_mutable_context(), trajectory,
+                       initial_error, mismatch, true_url)
+    integrator = _choose_integrator(
+        simulator_config or default_simulator_config(), simulator, loop,
+        trajectory, duration)
+    status = _RunStatus()
+    check = _divergence_check(loop, error_cap, progress, status)
+    clock = _run(loop, simulator, duration, check, status, error_cap,
+                 monitored=error_cap is not None or progress is not None,
+                 record_meshcat=record_meshcat)
+    return _harvest(loop, simulator, status, clock, integrator,
+                    error_cap=error_cap, name=name, events=events,
+                    record_meshcat=record_meshcat)
+
+
+def _check_arguments(duration, log_period, log_mode, time_step,
+                     simulator_config, error_cap) -> None:
+    """The checks of :func:`simulate_closed_loop`'s numbers and settings,
+    before anything is built."""
     if not (np.isfinite(duration) and duration > 0.0):
         raise ValueError(f"duration must be finite and > 0; got {duration!r}")
     if not (np.isfinite(log_period) and log_period > 0.0):
@@ -346,7 +375,38 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
                                       and error_cap > 0.0):
         raise ValueError(f"error_cap must be finite and > 0, or None; got "
                          f"{error_cap!r}")
-    schedule = None if not events else EventSchedule(events, duration)
+
+
+@dataclasses.dataclass
+class _Loop:
+    """A built closed loop: the diagram, the systems and ports the run and
+    its logs read, and the logging it carries."""
+
+    diagram: Diagram
+    plant: MultibodyPlant
+    controller: object
+    source: DesiredTrajectorySource
+    uncertainty: object
+    schedule: EventSchedule | None
+    torque: object                 # the controller's generalized_force
+    logged: dict                   # log name -> port
+    diagnostics: list              # the logged names that are diagnostics
+    logs: object                   # DenseLogs or PeriodicLogs
+    hold_period: float | None
+    hold_logger: object | None     # the torque once per hold, or None
+    visualizer: object | None
+
+    @property
+    def n(self) -> int:
+        return self.plant.num_velocities()
+
+
+def _build_loop(true_url, controller, trajectory, *, schedule, uncertainty,
+                time_step, mismatch, sensor_noise, torque_limits, meshcat,
+                log_period, log_mode, packages) -> _Loop:
+    """The diagram of the module's drawing, with the optional blocks (sensor
+    noise, the events' sensor and torque paths, the torque limiter,
+    Meshcat) and the loggers."""
     builder = DiagramBuilder()
     plant, scene_graph = add_plant(builder, true_url, time_step, mismatch,
                                    packages)
@@ -422,10 +482,18 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
     hold_period = hold_period_of(controller)
     hold_logger = (None if hold_period is None
                    else LogVectorOutput(torque, builder, hold_period))
-    diagram = builder.Build()
+    return _Loop(diagram=builder.Build(), plant=plant, controller=controller,
+                 source=source, uncertainty=uncertainty, schedule=schedule,
+                 torque=torque, logged=logged, diagnostics=diagnostics,
+                 logs=logs, hold_period=hold_period, hold_logger=hold_logger,
+                 visualizer=visualizer)
 
-    simulator = Simulator(diagram)
-    context = simulator.get_mutable_context()
+
+def _set_initial_state(loop: _Loop, context, trajectory, initial_error,
+                       mismatch, true_url) -> None:
+    """The true plant's parameters (``mismatch``) and its state at t = 0:
+    q(0) = q_d(0) + e(0), q̇(0) = q̇_d(0)."""
+    plant, n = loop.plant, loop.n
     plant_context = plant.GetMyMutableContextFromRoot(context)
     if mismatch is not None:
         # The robot is the last model instance add_plant added.
@@ -440,25 +508,47 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
     q0 = q_d0 + e0
     plant.SetPositions(plant_context, q0)
     plant.SetVelocities(plant_context, v_d0)
-    config = simulator_config or default_simulator_config()
+
+
+def _choose_integrator(config: SimulatorConfig, simulator, loop: _Loop,
+                       trajectory, duration) -> IntegratorChoice:
+    """Applies ``config`` to ``simulator``; ``auto`` picks the scheme from
+    the loop's stiffness at its initial state
+    (:mod:`rsdac_drake.sim.integrator_choice`)."""
+    plant = loop.plant
+    plant_context = plant.GetMyMutableContextFromRoot(
+        simulator.get_mutable_context())
     auto = config.integration_scheme == AUTO
-    integrator = apply_simulator_config(
+    return apply_simulator_config(
         config, simulator,
-        robust=(predicted_rate(controller, trajectory, duration, plant,
-                               plant_context, uncertainty) if auto
+        robust=(predicted_rate(loop.controller, trajectory, duration, plant,
+                               plant_context, loop.uncertainty) if auto
                 else math.nan),
         scale=(inertia_ratio(plant, plant_context, trajectory, duration)
                if auto else 1.0), plant=plant)
 
-    status = {"diverged": False, "reason": "", "fault": ""}
-    source_port = source.GetOutputPort("desired_state")
+
+@dataclasses.dataclass
+class _RunStatus:
+    """How a run is ending: diverged (and why) or faulted."""
+
+    diverged: bool = False
+    reason: str = ""
+    fault: str = ""
+
+
+def _divergence_check(loop: _Loop, error_cap, progress,
+                      status: _RunStatus) -> Callable:
+    """The monitor's work, ``check(root_context)``: progress, then the
+    divergence test (True, with ``status`` marked, when the run must
+    stop)."""
+    plant, n = loop.plant, loop.n
+    source_port = loop.source.GetOutputPort("desired_state")
     plant_sub = plant.GetMyContextFromRoot
-    source_sub = source.GetMyContextFromRoot
+    source_sub = loop.source.GetMyContextFromRoot
     reported = [None]
 
     def check(root_context):
-        """The monitor's work: progress, then the divergence test (True
-        when the run must stop)."""
         t = root_context.get_time()
         if progress is not None and t != reported[0]:
             reported[0] = t
@@ -475,14 +565,22 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
         if math.isfinite(float(x.sum())) and e_norm <= error_cap:
             return False
         e_norm = float(np.linalg.norm(e))
-        status["diverged"] = True
-        status["reason"] = (
+        status.diverged = True
+        status.reason = (
             f"‖e‖ = {e_norm:.3g} rad exceeded the cap {error_cap:g} at "
             f"t = {t:.4g} s" if np.isfinite(e_norm) else
             f"non-finite state at t = {t:.4g} s")
         return True
+    return check
 
-    monitored = error_cap is not None or progress is not None
+
+def _run(loop: _Loop, simulator, duration, check, status: _RunStatus,
+         error_cap, *, monitored: bool, record_meshcat: bool):
+    """Sets the monitor, then initializes and advances ``simulator`` to
+    ``duration`` (in segments between events), marking ``status`` where it
+    stops early. Returns the clocks at the start, (wall, CPU)."""
+    diagram, logs, schedule = loop.diagram, loop.logs, loop.schedule
+    context = simulator.get_mutable_context()
 
     def check_and_log(root_context):
         logs.check(root_context)
@@ -490,81 +588,92 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
 
     if logs.mode == "dense":
         simulator.set_monitor(step_counting_monitor(
-            diagram, check_and_log, lambda: status["reason"],
+            diagram, check_and_log, lambda: status.reason,
             every_step=logs.record))
     elif monitored:
         simulator.set_monitor(
-            step_counting_monitor(diagram, check, lambda: status["reason"]))
+            step_counting_monitor(diagram, check, lambda: status.reason))
 
-    if visualizer is not None and record_meshcat:
-        visualizer.StartRecording()
-    start = _time.perf_counter()
-    cpu_start = _time.process_time()
+    if loop.visualizer is not None and record_meshcat:
+        loop.visualizer.StartRecording()
+    clock = (_time.perf_counter(), _time.process_time())
     try:
         simulator.Initialize()
         logs.start(simulator)
         if schedule is None:
             simulator.AdvanceTo(duration)
         else:
-            schedule.advance(simulator, plant, controller, duration)
-        if monitored and not status["diverged"]:
+            schedule.advance(simulator, loop.plant, loop.controller,
+                             duration)
+        if monitored and not status.diverged:
             check(context)  # the steps since the last check
     except RuntimeError as error:
         if schedule is not None and schedule.nan_dropout_active(
                 context.get_time()):
-            status["fault"] = (f"fault at t = {context.get_time():.6g} s "
-                               f"(a NaN sensor dropout): {error}")
+            status.fault = (f"fault at t = {context.get_time():.6g} s "
+                            f"(a NaN sensor dropout): {error}")
         elif error_cap is None:
             raise
         else:
-            status["diverged"] = True
-            status["reason"] = f"simulation stopped: {error}"
+            status.diverged = True
+            status.reason = f"simulation stopped: {error}"
+    return clock
+
+
+def _harvest(loop: _Loop, simulator, status: _RunStatus, clock, integrator,
+             *, error_cap, name, events, record_meshcat) -> ClosedLoopLog:
+    """The run's logs as a :class:`ClosedLoopLog`: the samples (with the
+    state where a diverged run stopped between two), the holds of a sampled
+    controller, the clocks read from ``clock`` (the run's start) once the
+    logs are in, and the counts."""
+    logs, schedule, plant, n = loop.logs, loop.schedule, loop.plant, loop.n
+    context = simulator.get_mutable_context()
     t, data = logs.finish(simulator)
-    if (status["diverged"] and t.size and context.get_time() > t[-1]
+    if (status.diverged and t.size and context.get_time() > t[-1]
             and np.all(np.isfinite(plant.GetPositionsAndVelocities(
-                plant_context)))):
+                plant.GetMyContextFromRoot(context))))):
         # The run stopped between two samples: the state that crossed the
         # cap is the last sample (the divergence message's time). A
         # non-finite state is not evaluated (Drake may abort on it).
-        final = evaluate_ports(logged, context)
+        final = evaluate_ports(loop.logged, context)
         if final is not None:
             t = np.append(t, context.get_time())
             data = {key: np.vstack([data[key], final[key]]) for key in data}
-    holds = (None, None, None) if hold_logger is None else _holds(
-        hold_logger.FindLog(context), torque, context)
+    holds = (None, None, None) if loop.hold_logger is None else _holds(
+        loop.hold_logger.FindLog(context), loop.torque, context)
     if logs.mode == "dense" and logs.error is not None and not (
-            status["diverged"] or status["fault"]):
+            status.diverged or status.fault):
         # A sample's ports raised where a periodic logger's publish would
         # have: the same outcome as that run.
         if error_cap is None:
             raise logs.error
-        status["diverged"] = True
-        status["reason"] = (f"simulation stopped: {logs.error} (logging "
-                            f"t = {logs.error_time:.6g} s)")
-    wall_time = _time.perf_counter() - start
-    cpu_time = _time.process_time() - cpu_start
+        status.diverged = True
+        status.reason = (f"simulation stopped: {logs.error} (logging "
+                         f"t = {logs.error_time:.6g} s)")
+    wall_time = _time.perf_counter() - clock[0]
+    cpu_time = _time.process_time() - clock[1]
     integrator.record_statistics(simulator.get_integrator())
-    if visualizer is not None and record_meshcat:
-        visualizer.StopRecording()
-        visualizer.PublishRecording()
+    if loop.visualizer is not None and record_meshcat:
+        loop.visualizer.StopRecording()
+        loop.visualizer.PublishRecording()
 
     x, x_d = data["state"], data["desired"]
     return ClosedLoopLog(
-        name=name or type(controller).__name__, t=t,
+        name=name or type(loop.controller).__name__, t=t,
         q=x[:, :n], v=x[:, n:], q_d=x_d[:, :n], v_d=x_d[:, n:],
         a_d=data["a_d"],
         tau=data["tau"], tau_u=data["tau_u"],
-        diagnostics={k: data[k] for k in diagnostics},
+        diagnostics={k: data[k] for k in loop.diagnostics},
         wall_time=wall_time, cpu_time=cpu_time,
         num_steps=simulator.get_num_steps_taken() + (
             0 if schedule is None else schedule.steps_before),
         num_derivative_evaluations=(
             simulator.get_integrator().get_num_derivative_evaluations() + (
                 0 if schedule is None else schedule.evaluations_before)),
-        diverged=status["diverged"], divergence_reason=status["reason"],
-        events=list(events or []), fault=status["fault"],
+        diverged=status.diverged, divergence_reason=status.reason,
+        events=list(events or []), fault=status.fault,
         log_mode=logs.mode, log_cpu_time=logs.cpu_time,
-        hold_period=hold_period, t_holds=holds[0], tau_holds=holds[1],
+        hold_period=loop.hold_period, t_holds=holds[0], tau_holds=holds[1],
         hold_end=holds[2], end_time=float(context.get_time()),
         integrator=integrator)
 

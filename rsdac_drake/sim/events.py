@@ -263,6 +263,49 @@ def _default_link(plant, model_instance):
     return bodies[-1]
 
 
+def _payload_link(plant, model_instance, event, label):
+    """The body a :class:`Payload` loads: its ``link``, which must exist
+    and move, or the robot's last moving link."""
+    if not event.link:
+        return _default_link(plant, model_instance)
+    if not plant.HasBodyNamed(event.link, model_instance):
+        names = [plant.get_body(i).name() for i in
+                 plant.GetBodyIndices(model_instance)]
+        raise EventError(
+            f"{label}: the robot has no link "
+            f"{event.link!r}; its links: {', '.join(names)}")
+    body = plant.GetBodyByName(event.link, model_instance)
+    if plant.IsAnchored(body):
+        raise EventError(
+            f"{label}: link {event.link!r} is welded to the "
+            "world; a payload there changes nothing")
+    return body
+
+
+def _event_rows(event, names, label) -> np.ndarray:
+    """The 0-based rows of the joints ``event`` names (numbers from 1 or
+    names of ``names``), each once."""
+    rows = [select_joint(j, names, f"{label}: joints", first=1)
+            for j in event.joints]
+    if len(set(rows)) != len(rows):
+        raise EventError(
+            f"{label}: joints {list(event.joints)} name one joint"
+            " twice")
+    return np.asarray(rows, dtype=int)
+
+
+def _payload_inertia(base, event):
+    """The spatial inertia (body frame) of a link that carries ``event``'s
+    load: its own, ``base``, plus the solid sphere at ``offset``; ``base``
+    alone for ``mass: 0``."""
+    inertia = copy.copy(base)
+    if event.mass > 0.0:
+        inertia += SpatialInertia.SolidSphereWithMass(
+            event.mass, event.radius).Shift(
+                -np.asarray(event.offset, dtype=float))
+    return inertia
+
+
 # ---- systems in the loop ------------------------------------------------------
 class SensorHold(LeafSystem):
     """Between the measured state and the controller: passes the state
@@ -455,36 +498,22 @@ class EventSchedule:
         for index, event in enumerate(self.events):
             label = event_label(index, event)
             if isinstance(event, Payload):
-                if event.link:
-                    if not plant.HasBodyNamed(event.link, model_instance):
-                        names = [plant.get_body(i).name() for i in
-                                 plant.GetBodyIndices(model_instance)]
-                        raise EventError(
-                            f"{label}: the robot has no link "
-                            f"{event.link!r}; its links: {', '.join(names)}")
-                    body = plant.GetBodyByName(event.link, model_instance)
-                    if plant.IsAnchored(body):
-                        raise EventError(
-                            f"{label}: link {event.link!r} is welded to the "
-                            "world; a payload there changes nothing")
-                else:
-                    body = _default_link(plant, model_instance)
-                self._links[index] = body
+                self._links[index] = _payload_link(plant, model_instance,
+                                                   event, label)
             if getattr(event, "joints", None):
-                rows = [select_joint(j, names, f"{label}: joints", first=1)
-                        for j in event.joints]
-                if len(set(rows)) != len(rows):
-                    raise EventError(
-                        f"{label}: joints {list(event.joints)} name one joint"
-                        " twice")
-                self._rows[index] = np.asarray(rows, dtype=int)
+                self._rows[index] = _event_rows(event, names, label)
             if isinstance(event, Impact):
                 torque = np.asarray(event.torque, dtype=float).reshape(-1)
                 if torque.size not in (1, n):
                     raise EventError(
                         f"{label}: torque needs 1 or {n} values (N m); got "
                         f"{list(event.torque)}")
-        # Dropouts on one joint named two ways (a number and a name).
+        self._check_dropouts_apart()
+
+    def _check_dropouts_apart(self) -> None:
+        """No two dropouts overlap on one joint named two ways (a number
+        and a name), which :func:`validate_events` cannot see."""
+        n = self._n
         dropouts = [(i, e) for i, e in enumerate(self.events)
                     if isinstance(e, SensorDropout)]
         for k, (i, event) in enumerate(dropouts):
@@ -572,62 +601,80 @@ class EventSchedule:
             plant_context) for body in self._links.values()}
         hold_context = (None if self._hold is None else
                         self._hold.GetMyMutableContextFromRoot(root))
-        torque_context = self._torque.GetMyMutableContextFromRoot(root)
         impacts = {}
         self.steps_before = self.evaluations_before = 0
         for tb in self.boundaries():
             simulator.AdvanceTo(tb)
             # Ends first: a dropout or pulse ending at tb is over from tb.
-            for index, event in enumerate(self.events):
-                if (isinstance(event, (SensorDropout, Impact))
-                        and float(event.at) + float(event.duration) == tb):
-                    if isinstance(event, SensorDropout):
-                        self._hold.release(hold_context, self._joints(event))
-                    else:
-                        impacts.pop(index, None)
-            for index, event in enumerate(self.events):
-                if event.at != tb:
-                    continue
-                if isinstance(event, Payload):
-                    body = self._links[index]
-                    inertia = copy.copy(base[body.index()])
-                    if event.mass > 0.0:
-                        inertia += SpatialInertia.SolidSphereWithMass(
-                            event.mass, event.radius).Shift(
-                                -np.asarray(event.offset, dtype=float))
-                    body.SetSpatialInertiaInBodyFrame(plant_context, inertia)
-                elif isinstance(event, SensorDropout):
-                    self._hold.hold(hold_context, self._joints(event),
-                                    event.mode)
-                elif isinstance(event, Derate):
-                    pass  # derate_factors below
-                elif isinstance(event, Impact):
-                    impacts[index] = np.broadcast_to(
-                        np.asarray(event.torque, dtype=float).reshape(-1),
-                        (self._n,))
-                else:
-                    reset_controller(controller, root)
-            # A derated joint is limited at factor x rated; the others keep
-            # what they had (the scenario's TorqueLimiter, if any).
-            factors = derate_factors(self.events, tb, self._n)
-            derated = np.where(factors < 1.0, self._rated * factors, np.inf)
-            self._torque.set_limits(torque_context, derated)
-            if hasattr(controller, "apply_effort_limits"):
-                # RDAC's anti-windup follows the limit in force.
-                controller.apply_effort_limits(
-                    controller.GetMyMutableContextFromRoot(root), derated)
-            self._torque.set_impact(
-                torque_context,
-                sum(impacts.values()) if impacts else np.zeros(self._n))
-            # Re-initialize at the discontinuity: the integrator restarts
-            # from the new context; initialization events do not run again.
-            # (Initialize resets the statistics: keep the counts.)
-            self.steps_before += simulator.get_num_steps_taken()
-            self.evaluations_before += (
-                simulator.get_integrator().get_num_derivative_evaluations())
-            simulator.Initialize(InitializeParams(
-                suppress_initialization_events=True))
+            self._end_events(tb, hold_context, impacts)
+            self._start_events(tb, root, plant_context, base, hold_context,
+                               controller, impacts)
+            self._set_torque_path(tb, root, controller, impacts)
+            self._reinitialize(simulator)
         simulator.AdvanceTo(duration)
+
+    def _end_events(self, tb: float, hold_context, impacts: dict) -> None:
+        """Releases the dropouts and drops the pulses that end at ``tb``."""
+        for index, event in enumerate(self.events):
+            if (isinstance(event, (SensorDropout, Impact))
+                    and float(event.at) + float(event.duration) == tb):
+                if isinstance(event, SensorDropout):
+                    self._hold.release(hold_context, self._joints(event))
+                else:
+                    impacts.pop(index, None)
+
+    def _start_events(self, tb: float, root, plant_context, base: dict,
+                      hold_context, controller, impacts: dict) -> None:
+        """Makes the change of every event at ``tb``: a payload on its link
+        (on the link's own inertia ``base``), a dropout's hold, an impact's
+        pulse into ``impacts``, a restart (a derate is
+        :meth:`_set_torque_path`'s)."""
+        for index, event in enumerate(self.events):
+            if event.at != tb:
+                continue
+            if isinstance(event, Payload):
+                body = self._links[index]
+                body.SetSpatialInertiaInBodyFrame(
+                    plant_context, _payload_inertia(base[body.index()], event))
+            elif isinstance(event, SensorDropout):
+                self._hold.hold(hold_context, self._joints(event),
+                                event.mode)
+            elif isinstance(event, Derate):
+                pass  # derate_factors in _set_torque_path
+            elif isinstance(event, Impact):
+                impacts[index] = np.broadcast_to(
+                    np.asarray(event.torque, dtype=float).reshape(-1),
+                    (self._n,))
+            else:
+                reset_controller(controller, root)
+
+    def _set_torque_path(self, tb: float, root, controller,
+                         impacts: dict) -> None:
+        """The effort limits and the pulse in force from ``tb``, in the
+        :class:`EventTorque` and in RDAC's anti-windup."""
+        torque_context = self._torque.GetMyMutableContextFromRoot(root)
+        # A derated joint is limited at factor x rated; the others keep
+        # what they had (the scenario's TorqueLimiter, if any).
+        factors = derate_factors(self.events, tb, self._n)
+        derated = np.where(factors < 1.0, self._rated * factors, np.inf)
+        self._torque.set_limits(torque_context, derated)
+        if hasattr(controller, "apply_effort_limits"):
+            # RDAC's anti-windup follows the limit in force.
+            controller.apply_effort_limits(
+                controller.GetMyMutableContextFromRoot(root), derated)
+        self._torque.set_impact(
+            torque_context,
+            sum(impacts.values()) if impacts else np.zeros(self._n))
+
+    def _reinitialize(self, simulator) -> None:
+        """Re-initializes at the discontinuity: the integrator restarts from
+        the new context; initialization events do not run again.
+        (Initialize resets the statistics: the counts are kept.)"""
+        self.steps_before += simulator.get_num_steps_taken()
+        self.evaluations_before += (
+            simulator.get_integrator().get_num_derivative_evaluations())
+        simulator.Initialize(InitializeParams(
+            suppress_initialization_events=True))
 
 
 # ---- per-event metrics ----------------------------------------------------------
@@ -758,12 +805,8 @@ def apply_payloads(events, plant, context, until: float,
                 else _default_link(plant, model_instance))
         if body.index() not in base:
             base[body.index()] = body.CalcSpatialInertiaInBodyFrame(context)
-        inertia = copy.copy(base[body.index()])
-        if event.mass > 0.0:
-            inertia += SpatialInertia.SolidSphereWithMass(
-                event.mass, event.radius).Shift(
-                    -np.asarray(event.offset, dtype=float))
-        body.SetSpatialInertiaInBodyFrame(context, inertia)
+        body.SetSpatialInertiaInBodyFrame(
+            context, _payload_inertia(base[body.index()], event))
 
 
 def segment_boundaries(events, t_end: float) -> list[float]:

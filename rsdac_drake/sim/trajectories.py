@@ -212,9 +212,102 @@ class MinimumJerkTrajectory:
         return q, v, a
 
 
+def _checked_samples(who: str, times, positions):
+    """(t (K,), q (K, n)) of a table, checked: numbers, matching shapes, at
+    least 3 finite samples at strictly increasing times."""
+    try:
+        t = np.asarray(times, dtype=float)
+        q = np.asarray(positions, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{who}: times and positions must be "
+                         "numbers") from None
+    if t.ndim != 1:
+        raise ValueError(f"{who}: times must be a flat sequence; got "
+                         f"shape {t.shape}")
+    if q.ndim == 1:
+        q = q.reshape(-1, 1)
+    if q.ndim != 2 or q.shape[0] != t.size or q.shape[1] < 1:
+        raise ValueError(
+            f"{who}: positions must have shape (len(times), n) = "
+            f"({t.size}, n); got {q.shape}")
+    if t.size < 3:
+        raise ValueError(f"{who}: needs at least 3 samples for a C² "
+                         f"cubic spline; got {t.size}")
+    for name, values in (("times", t.reshape(-1, 1)), ("positions", q)):
+        bad = np.argwhere(~np.isfinite(values))
+        if bad.size:
+            row = int(bad[0][0])
+            raise ValueError(f"{who}: {name} has a non-finite value at "
+                             f"sample {row} (row {values[row]})")
+    steps = np.diff(t)
+    if np.any(steps <= 0.0):
+        k = int(np.argmax(steps <= 0.0))
+        raise ValueError(
+            f"{who}: times must be strictly increasing; sample {k + 1} "
+            f"(t = {t[k + 1]!r}) does not come after sample {k} "
+            f"(t = {t[k]!r})")
+    return t, q
+
+
+def _end_slope(who: str, name: str, value, n: int) -> np.ndarray:
+    """A clamped spline's end velocity ``value`` (one number or n) as the
+    (n, 1) column Drake takes."""
+    try:
+        v = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        v = np.array(float("nan"))
+    if v.ndim > 1 or (v.ndim == 1 and v.size != n) or not np.all(
+            np.isfinite(v)):
+        raise ValueError(f"{who}: {name} must be a finite number "
+                         f"or {n} finite values; got {value!r}")
+    return np.asfortranarray(
+        np.broadcast_to(v, (n,)).reshape(n, 1).astype(float))
+
+
 def _csv_error(path, line_no: int, message: str) -> ValueError:
     return ValueError(f"TabulatedTrajectory.from_csv: {str(path)!r} line "
                       f"{line_no}: {message}")
+
+
+def _csv_lines(f):
+    """(line number, row, its stripped fields) of every row of the CSV file
+    ``f`` that is neither blank nor a ``#`` comment."""
+    for line_no, row in enumerate(csv.reader(f), start=1):
+        fields = [field.strip() for field in row]
+        if all(field == "" for field in fields) or (
+                fields[0].startswith("#")):
+            continue
+        yield line_no, row, fields
+
+
+def _header_width(path, line_no: int, row, fields) -> int:
+    """The number of columns the header ``t,q1,...,qn`` announces; a
+    header of other names is an error naming its line."""
+    width = max(len(fields), 2)
+    expected = ["t"] + [f"q{i}" for i in range(1, width)]
+    if [field.lower() for field in fields] != expected:
+        raise _csv_error(
+            path, line_no,
+            f"the header must be {','.join(expected)} (time, "
+            f"then one column per joint); got "
+            f"{','.join(row)!r}")
+    return width
+
+
+def _check_data_row(path, line_no: int, row, fields, values,
+                    width: int) -> None:
+    """A data row has ``width`` columns of finite numbers (``values`` is
+    None where one is not a number)."""
+    if len(fields) != width:
+        raise _csv_error(
+            path, line_no, f"has {len(fields)} columns, expected "
+            f"{width} (t and {width - 1} joint(s))")
+    if values is None:
+        raise _csv_error(path, line_no,
+                         f"not a number in {','.join(row)!r}")
+    if not np.all(np.isfinite(values)):
+        raise _csv_error(path, line_no,
+                         f"NaN or inf in {','.join(row)!r}")
 
 
 class TabulatedTrajectory:
@@ -242,37 +335,7 @@ class TabulatedTrajectory:
     def __init__(self, times, positions, *, start_velocity=None,
                  end_velocity=None, source: str = ""):
         who = "TabulatedTrajectory" + (f" ({source})" if source else "")
-        try:
-            t = np.asarray(times, dtype=float)
-            q = np.asarray(positions, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError(f"{who}: times and positions must be "
-                             "numbers") from None
-        if t.ndim != 1:
-            raise ValueError(f"{who}: times must be a flat sequence; got "
-                             f"shape {t.shape}")
-        if q.ndim == 1:
-            q = q.reshape(-1, 1)
-        if q.ndim != 2 or q.shape[0] != t.size or q.shape[1] < 1:
-            raise ValueError(
-                f"{who}: positions must have shape (len(times), n) = "
-                f"({t.size}, n); got {q.shape}")
-        if t.size < 3:
-            raise ValueError(f"{who}: needs at least 3 samples for a C² "
-                             f"cubic spline; got {t.size}")
-        for name, values in (("times", t.reshape(-1, 1)), ("positions", q)):
-            bad = np.argwhere(~np.isfinite(values))
-            if bad.size:
-                row = int(bad[0][0])
-                raise ValueError(f"{who}: {name} has a non-finite value at "
-                                 f"sample {row} (row {values[row]})")
-        steps = np.diff(t)
-        if np.any(steps <= 0.0):
-            k = int(np.argmax(steps <= 0.0))
-            raise ValueError(
-                f"{who}: times must be strictly increasing; sample {k + 1} "
-                f"(t = {t[k + 1]!r}) does not come after sample {k} "
-                f"(t = {t[k]!r})")
+        t, q = _checked_samples(who, times, positions)
         n = q.shape[1]
         if (start_velocity is None) != (end_velocity is None):
             raise ValueError(f"{who}: give both start_velocity and "
@@ -287,22 +350,13 @@ class TabulatedTrajectory:
                            .CubicWithContinuousSecondDerivatives(
                                t.tolist(), samples, False))
         else:
-            ends = []
-            for name, value in (("start_velocity", start_velocity),
-                                ("end_velocity", end_velocity)):
-                try:
-                    v = np.asarray(value, dtype=float)
-                except (TypeError, ValueError):
-                    v = np.array(float("nan"))
-                if v.ndim > 1 or (v.ndim == 1 and v.size != n) or not np.all(
-                        np.isfinite(v)):
-                    raise ValueError(f"{who}: {name} must be a finite number "
-                                     f"or {n} finite values; got {value!r}")
-                ends.append(np.asfortranarray(
-                    np.broadcast_to(v, (n,)).reshape(n, 1).astype(float)))
             self.spline = (PiecewisePolynomial
                            .CubicWithContinuousSecondDerivatives(
-                               t.tolist(), samples, ends[0], ends[1]))
+                               t.tolist(), samples,
+                               _end_slope(who, "start_velocity",
+                                          start_velocity, n),
+                               _end_slope(who, "end_velocity",
+                                          end_velocity, n)))
 
     @property
     def start_time(self) -> float:
@@ -349,25 +403,14 @@ class TabulatedTrajectory:
         rows: list[list[float]] = []
         width = None
         with path.open(newline="") as f:
-            for line_no, row in enumerate(csv.reader(f), start=1):
-                fields = [field.strip() for field in row]
-                if all(field == "" for field in fields) or (
-                        fields[0].startswith("#")):
-                    continue
+            for line_no, row, fields in _csv_lines(f):
                 try:
                     values = [float(field) for field in fields]
                 except ValueError:
                     values = None
                 if values is None and width is None:
                     # The first non-blank row is a header.
-                    width = max(len(fields), 2)
-                    expected = ["t"] + [f"q{i}" for i in range(1, width)]
-                    if [field.lower() for field in fields] != expected:
-                        raise _csv_error(
-                            path, line_no,
-                            f"the header must be {','.join(expected)} (time, "
-                            f"then one column per joint); got "
-                            f"{','.join(row)!r}")
+                    width = _header_width(path, line_no, row, fields)
                     continue
                 if width is None:
                     width = len(fields)
@@ -375,16 +418,7 @@ class TabulatedTrajectory:
                         raise _csv_error(
                             path, line_no, "needs at least 2 columns (t, q1);"
                             f" got {width}")
-                if len(fields) != width:
-                    raise _csv_error(
-                        path, line_no, f"has {len(fields)} columns, expected "
-                        f"{width} (t and {width - 1} joint(s))")
-                if values is None:
-                    raise _csv_error(path, line_no,
-                                     f"not a number in {','.join(row)!r}")
-                if not np.all(np.isfinite(values)):
-                    raise _csv_error(path, line_no,
-                                     f"NaN or inf in {','.join(row)!r}")
+                _check_data_row(path, line_no, row, fields, values, width)
                 rows.append(values)
         if not rows:
             raise ValueError(f"TabulatedTrajectory.from_csv: {str(path)!r} "

@@ -428,31 +428,17 @@ def _build_loop(true_url, controller, trajectory, *, schedule, uncertainty,
         plant.num_actuated_dofs())))
 
     state = plant.get_state_output_port()
-    measured = state
-    if sensor_noise is not None:
-        builder.AddSystem(sensor_noise)
-        builder.Connect(state, sensor_noise.GetInputPort("state"))
-        measured = sensor_noise.GetOutputPort("noisy_state")
-    if schedule is not None:
-        measured = schedule.add_sensor_path(builder, measured,
-                                            controller)
-    builder.Connect(measured, controller.GetInputPort("estimated_state"))
+    builder.Connect(_sensor_path(builder, state, sensor_noise, schedule,
+                                 controller),
+                    controller.GetInputPort("estimated_state"))
     builder.Connect(source.GetOutputPort("desired_state"),
                     controller.GetInputPort("desired_state"))
     builder.Connect(source.GetOutputPort("desired_acceleration"),
                     controller.GetInputPort("desired_acceleration"))
     builder.Connect(state, uncertainty.GetInputPort("state"))
     torque = controller.GetOutputPort("generalized_force")
-    applied = torque
-    limiter = None
-    if torque_limits is not None:
-        limiter = builder.AddSystem(TorqueLimiter(torque_limits))
-        builder.Connect(torque, limiter.GetInputPort("generalized_force"))
-        applied = limiter.GetOutputPort("generalized_force")
-    if schedule is not None:
-        applied, impact = schedule.add_torque_path(
-            builder, applied, effort_limits_of(plant)
-            if torque_limits is None else torque_limits)
+    applied, extra = _torque_path(builder, torque, plant, torque_limits,
+                                  schedule)
     builder.Connect(applied, adder.get_input_port(0))
     builder.Connect(uncertainty.GetOutputPort("generalized_force"),
                     adder.get_input_port(1))
@@ -468,13 +454,8 @@ def _build_loop(true_url, controller, trajectory, *, schedule, uncertainty,
                    if controller.HasOutputPort(port_name)]
     for port_name in diagnostics:
         logged[port_name] = controller.GetOutputPort(port_name)
-    if limiter is not None:
-        logged["saturated"] = limiter.GetOutputPort("saturated")
-        diagnostics.append("saturated")
-    if schedule is not None:
-        logged["impact"] = impact
-        logged["applied_torque"] = applied
-        diagnostics += ["impact", "applied_torque"]
+    logged.update(extra)
+    diagnostics += list(extra)
     logs = make_logs(builder, logged, log_period, plant=plant,
                      log_mode=log_mode,
                      blocker=("events split the run into segments"
@@ -487,6 +468,40 @@ def _build_loop(true_url, controller, trajectory, *, schedule, uncertainty,
                  torque=torque, logged=logged, diagnostics=diagnostics,
                  logs=logs, hold_period=hold_period, hold_logger=hold_logger,
                  visualizer=visualizer)
+
+
+def _sensor_path(builder, state, sensor_noise, schedule, controller):
+    """What the controller measures of the plant's ``state``: through the
+    sensor noise and the events' sensor hold, where there are."""
+    measured = state
+    if sensor_noise is not None:
+        builder.AddSystem(sensor_noise)
+        builder.Connect(state, sensor_noise.GetInputPort("state"))
+        measured = sensor_noise.GetOutputPort("noisy_state")
+    if schedule is not None:
+        measured = schedule.add_sensor_path(builder, measured,
+                                            controller)
+    return measured
+
+
+def _torque_path(builder, torque, plant, torque_limits, schedule):
+    """What the plant gets of the controller's ``torque``: through the
+    torque limiter and the events' derated limits and pulses, where there
+    are. Returns (that port, the diagnostics they add: log name -> port)."""
+    applied = torque
+    extra = {}
+    if torque_limits is not None:
+        limiter = builder.AddSystem(TorqueLimiter(torque_limits))
+        builder.Connect(torque, limiter.GetInputPort("generalized_force"))
+        applied = limiter.GetOutputPort("generalized_force")
+        extra["saturated"] = limiter.GetOutputPort("saturated")
+    if schedule is not None:
+        applied, impact = schedule.add_torque_path(
+            builder, applied, effort_limits_of(plant)
+            if torque_limits is None else torque_limits)
+        extra["impact"] = impact
+        extra["applied_torque"] = applied
+    return applied, extra
 
 
 def _set_initial_state(loop: _Loop, context, trajectory, initial_error,

@@ -245,7 +245,7 @@ def _error_equation_residuals(log, cert, params, true_plant, extra):
 def fine(setup, two_link):
     """A 1 s boundary-layer run logged every 0.5 ms, integrated in steps
     of at most 0.5 ms (the finite differences of e_s below need that
-    accuracy; logs no longer shorten the steps, docs/performance.md "The
+    accuracy; logs no longer shorten the steps, docs/simulation.md "The
     logs")."""
     params = RdacParams()
     config = default_simulator_config()

@@ -133,7 +133,7 @@ def test_feedforward_table_run_matches_online_run(setup, params):
 
 def test_default_integrator_accuracy_does_not_change_the_metrics(setup,
                                                                  params):
-    # docs/performance.md: the default RK3 accuracy (1e-4) gives the same
+    # docs/simulation.md: the default RK3 accuracy (1e-4) gives the same
     # tracking metrics as 1e-6 to well inside 1 %, at a fraction of the cost.
     from rsdac_drake.sim.closed_loop import default_simulator_config
     nominal = load_plant(setup.robot.nominal_url)

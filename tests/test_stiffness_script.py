@@ -1,5 +1,5 @@
-"""scripts/stiffness.py's pieces (docs/performance.md, "The steps:
-stiffness, measured"), checked against closed forms without running the
+"""scripts/stiffness.py's pieces (docs/notes/2026-12-18-performance-history.md,
+"The steps: stiffness, measured"), checked against closed forms without running the
 script: RK3's stability region and the finite-difference Jacobian."""
 
 import importlib.util

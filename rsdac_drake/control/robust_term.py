@@ -18,8 +18,8 @@ Where [â, b̂] lives:
   pydrake 1.51, about as much as the whole law's numpy work). That
   callback reads one input port with the table, two online (``guard``,
   then ``signals``), and computes in Python floats
-  (:meth:`RobustTerm._continuous_law`; docs/performance.md, "The
-  controller alone and the continuous loop", measures why);
+  (:meth:`RobustTerm._continuous_law`; docs/notes/2026-12-18-performance-history.md,
+  "The controller alone and the continuous loop", measures why);
 - sampled law: here, as discrete state, with the held sample (below).
 """
 
@@ -733,7 +733,8 @@ def symmetric_eigen(M: np.ndarray, vectors: bool = True) -> tuple:
     """(m, V) of a symmetric matrix, m ascending, as ``np.linalg.eigh``
     (V None without ``vectors``), by LAPACK's ``dsyev`` called directly:
     for the 7 × 7 inertia of one sample that costs about half of numpy's
-    wrapper (docs/performance.md, "Sampled controller"). Falls back to
+    wrapper (docs/notes/2026-12-18-performance-history.md,
+    "Sampled controller"). Falls back to
     numpy if LAPACK reports a failure."""
     global _dsyev
     if _dsyev is None:  # scipy.linalg takes 0.3 s to import: on first use

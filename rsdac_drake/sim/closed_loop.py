@@ -54,7 +54,7 @@ MONITOR_STEPS = 16
 """The divergence cap and the progress callback of
 :func:`simulate_closed_loop` are checked every this many simulator steps
 and once at the end of the run. The simulator's monitor (a Python call
-after every step) only counts between checks (docs/performance.md, "The
+after every step) only counts between checks (docs/simulation.md, "The
 monitor")."""
 
 
@@ -125,7 +125,7 @@ def default_simulator_config() -> SimulatorConfig:
     is not stiff, Radau3 where it is; :mod:`rsdac_drake.sim.integrator_choice`,
     docs/performance.md "Stiff loops").
 
-    docs/performance.md shows the tracking metrics of the demo set-ups are
+    docs/simulation.md shows the tracking metrics of the demo set-ups are
     the same to 4 significant digits at accuracy 1e-5, at about half the
     cost."""
     return SimulatorConfig(integration_scheme=AUTO, accuracy=1e-4,
@@ -301,7 +301,7 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
             which do. ``dense`` insists on the first (ValueError where the
             diagram does not allow it), ``periodic`` forces the second.
             The values agree within the integrator's accuracy
-            (:mod:`rsdac_drake.sim.logs`, docs/performance.md "The logs").
+            (:mod:`rsdac_drake.sim.logs`, docs/simulation.md "The logs").
         mismatch: a :class:`~rsdac_drake.sim.robots.Mismatch` applied to the
             model at ``true_url`` (e.g. a nominal URDF plus a recipe).
         packages: folders of ROS packages the model refers to

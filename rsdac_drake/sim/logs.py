@@ -4,7 +4,7 @@ integrator's own steps, which do not cut them.
 A logger that samples every ``period`` (Drake's ``LogVectorOutput``) makes
 the simulator end a step at every sample time: on the iiwa's IDC loop, logs
 every 10 ms take 786 steps where the run alone takes 527, and every 2 ms
-2001 (docs/performance.md, "The logs"). :class:`DenseLogs` logs the same
+2001 (docs/simulation.md, "The logs"). :class:`DenseLogs` logs the same
 ports at the same times without touching the steps: the simulator's
 monitor keeps the continuous state at the end of every step, the state at
 each sample time is the cubic through the four step ends around it
@@ -12,7 +12,7 @@ each sample time is the cubic through the four step ends around it
 are set on a scratch copy of the context, where the logged output ports are
 evaluated. A logged value is then the value the diagram has at that time
 and state, and the state is the run's own up to the interpolation error,
-which is of the size of the integrator's own error (docs/performance.md).
+which is of the size of the integrator's own error (docs/simulation.md).
 (Drake's dense output, ``IntegratorBase.StartDenseIntegration``, would do
 the first two steps in C++ but costs one more derivative evaluation per
 step; measured there.)

@@ -15,7 +15,7 @@ shipped kinds it is a Diagram of Drake's C++ systems with exact derivatives
 (no Python runs during a simulation): sinusoids are Drake's ``Sine``, a
 minimum-jerk move, a table and a ``PiecewisePolynomial`` are a
 ``TrajectorySource``. Any other trajectory object is evaluated in Python
-(docs/performance.md, "The rest of the diagram").
+(docs/simulation.md, "The rest of the diagram").
 """
 
 from __future__ import annotations

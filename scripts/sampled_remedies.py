@@ -1,4 +1,5 @@
-"""Compare the sampled law's remedies (docs/sampled.md, "What was tried").
+"""Compare the sampled law's remedies (docs/notes/2026-12-18-sampled-remedies.md,
+"What was tried").
 
     python scripts/sampled_remedies.py [--variant NAME ...] [--case NAME ...]
 

@@ -570,7 +570,7 @@ def test_check_stiffness_of_a_stiff_pd_part(tmp_path):
 
 # ---------------------------------------------------------------------------
 # The shipped set-ups: the default keeps the paper's tracking where the
-# paper's law is not running away (docs/sampled.md, "What was tried")
+# paper's law is not running away (docs/sampled.md, "Choosing a remedy")
 # ---------------------------------------------------------------------------
 def test_default_remedy_keeps_the_tracking_of_shipped_set_ups():
     from rsdac_drake.study.demo import iiwa_params, iiwa_setup

@@ -766,7 +766,7 @@ def test_between_samples(fine, two_link):
     # The check is made at the log's samples. Fitting on every 8th sample
     # (4 ms) and checking on all (0.5 ms) measures what the samples miss:
     # the hypothesis is exceeded between samples by a few 1e-6 (relative),
-    # and V stays under the envelope there (docs/theory.md).
+    # and V stays under the envelope there (docs/certificates.md).
     params, log, cert = fine
     pick = slice(None, None, 8)
     coarse = dataclasses.replace(

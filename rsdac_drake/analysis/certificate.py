@@ -83,7 +83,7 @@ CONSTANTS = ("sharpened", "paper")
 class GuaranteePrediction:
     """The constants of Theorem 1 and Lemma 1 for given bound gains.
 
-    Two sets (docs/theory.md, "Sharpened constants"), named by
+    Two sets (docs/certificates.md, "Sharpened constants"), named by
     ``constants``:
 
     - ``"sharpened"``: from eq. (14) without the paper's Rayleigh step,
@@ -603,7 +603,7 @@ class RunCertificate:
         time_to_ball: the first sample time after which V ≤ V_r for good
             (None if the run ends outside).
         max_log_interval: the longest interval between samples (s). The
-            check is made at the samples only (docs/theory.md).
+            check is made at the samples only (docs/certificates.md).
     """
 
     t: np.ndarray
@@ -883,7 +883,7 @@ def certify_run(log, true_plant: MultibodyPlant,
             applicable" (Theorem 1 is for the continuous-time law).
         plant_time_step: > 0 for a discrete plant: "not applicable".
 
-    The steps (docs/theory.md): ΔR_r (eq. 4) from the true and nominal
+    The steps (docs/certificates.md): ΔR_r (eq. 4) from the true and nominal
     models and T_u = logged T_u + D q̇ + (T − sat(T)) at each sample; (a, b)
     from :func:`fit_uncertainty_bounds`; V with the true M(q); both sets of
     constants over the run's M(q(t)) (:class:`GuaranteePrediction`); the
@@ -905,7 +905,7 @@ def certify_run(log, true_plant: MultibodyPlant,
     its envelope before it ("fails"); else "fails" at the first sample where
     V > V_env (1 + rtol) + atol; else "holds", and ``informative`` says
     whether the ‖e‖ ball is narrower than the joint range. Samples are
-    instants: what happens between them is not seen (docs/theory.md says
+    instants: what happens between them is not seen (docs/certificates.md says
     what that misses).
 
     Raises:

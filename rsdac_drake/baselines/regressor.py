@@ -324,7 +324,7 @@ def parameter_scales(regressor: InertialParameterRegressor) -> np.ndarray:
     m₀ for the mass, m₀ ℓ for the first moments and m₀ ℓ² for the inertia
     entries (so zero entries, e.g. products of inertia, get a size too);
     |I_r| and |F_v| (at least 1e-3 of the largest) for the drive terms. Used
-    to scale Γ and the projection box (docs/theory.md)."""
+    to scale Γ and the projection box (docs/slotine_li.md)."""
     theta0 = regressor.theta0
     scales = np.empty_like(theta0)
     bodies = len(regressor.body_names)

@@ -4,7 +4,7 @@ the regressor of :mod:`rsdac_drake.baselines.regressor`, as a Drake LeafSystem.
 RDAC adapts bounds on the uncertainty; Slotine-Li adapts the robot's lumped
 inertial parameters θ (the paper's point iii). Both read the same signals
 (:func:`rsdac_drake.control.law.tracking_signals`), so the two laws sit side by side
-in docs/theory.md.
+in docs/slotine_li.md.
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ Layout of ``OUT/``:
 - ``scenario.yaml``: the scenario as run (for reproduction)
 - ``metrics.json``: per controller, every metric of docs/metrics.md, the
   divergence verdict, the run's cost and, for RDAC runs, the Theorem 1 /
-  Lemma 1 certificate (docs/theory.md)
+  Lemma 1 certificate (docs/certificates.md)
 - ``summary.md``, ``summary.csv``: the side-by-side table
 - ``logs/<controller>.npz``: every logged signal (t, q, v, q_d, v_d, a_d,
   tau, tau_u and the diagnostics; for a sampled controller also t_holds,
@@ -122,7 +122,7 @@ def certificate_summary(cert) -> dict:
     """The scalar part of a RunCertificate, for metrics.json: the verdict
     (``verdict``, ``cause``, ``reason``, ``where``, ``informative``,
     ``note``), the check's details, the sharpened constants at the top level
-    and both sets under ``sharpened`` and ``paper`` (docs/theory.md)."""
+    and both sets under ``sharpened`` and ``paper`` (docs/certificates.md)."""
     keys = ("verdict", "cause", "reason", "where", "holds", "informative",
             "note", "joint_range", "envelope_holds", "first_violation_time",
             "signal_bounds_hold", "margin", "max_ratio", "max_ratio_time",

@@ -307,7 +307,7 @@ def test_limit_violation_warns_for_every_controller_and_strict_errors(
 
 
 def test_continuous_plant_ignores_joint_limits_discrete_plant_stops(arm):
-    """What docs/scenarios.md says: the continuous plant tracks q_d through
+    """What docs/warnings.md says: the continuous plant tracks q_d through
     the wrist's 2 rad limit; the discrete one stops at it."""
     peaks = {}
     for step in (0.0, 0.001):

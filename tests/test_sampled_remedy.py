@@ -433,7 +433,7 @@ def test_check_sampling_gains_against_an_independent_computation(arm):
 def test_check_stiffness(arm, tmp_path):
     # The light arm without rotor inertia: λ_min(M₀) = 0.014 kg m², the
     # continuous law takes 2,500 steps per simulated second over 10 s
-    # (docs/scenarios.md); the demo 1,060. Only the first is flagged.
+    # (docs/warnings.md); the demo 1,060. Only the first is flagged.
     nominal_url, true_url = write_light_arm(tmp_path, rotor_inertia=0.0)
     stiff = check_stiffness(load_plant(nominal_url), PARAMS, TRAJECTORY,
                             duration=10.0, true_plant=load_plant(true_url),
@@ -554,7 +554,7 @@ def test_cli_prints_the_warning_before_the_run(tmp_path, capsys):
 def test_check_stiffness_of_a_stiff_pd_part(tmp_path):
     # A user's arm with a 0.3 kg, 0.2 m last link (tests/user_arm.py):
     # k_a / λ_min(M₀) ≈ 1.5e4 1/s with the default gains; the continuous
-    # law takes 23,700 steps per simulated second (docs/scenarios.md), and
+    # law takes 23,700 steps per simulated second (docs/warnings.md), and
     # 1 kHz sampling is no remedy (h k_a / m ≈ 15).
     from user_arm import three_link_urdf
     nominal = load_plant(str(three_link_urdf(tmp_path)))

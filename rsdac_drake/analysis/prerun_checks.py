@@ -1,5 +1,5 @@
 """The checks before a run, for every controller kind (docs/comparison.md,
-docs/sampled.md, docs/scenarios.md).
+docs/sampled.md, docs/warnings.md).
 
 RDAC's own checks are :func:`~rsdac_drake.analysis.sampling_check.check_stiffness`
 and :func:`~rsdac_drake.analysis.sampling_check.check_sampling`. This module gives

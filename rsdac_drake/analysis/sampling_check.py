@@ -1,5 +1,5 @@
 """Design rules before a run: is a sampled RDAC loop inside its stable
-region, and is a continuous one stiff? (docs/sampled.md, docs/scenarios.md)
+region, and is a continuous one stiff? (docs/sampled.md, docs/warnings.md)
 
 Both checks look at the same numbers along the desired trajectory, before
 any simulation:

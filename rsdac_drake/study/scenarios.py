@@ -854,7 +854,7 @@ class DesignCheck:
 
 def design_checks(scenario: Scenario, controllers=None) -> list[DesignCheck]:
     """The checks before the run (docs/sampled.md, docs/comparison.md,
-    docs/scenarios.md), for the scenario's controllers (or those labelled
+    docs/warnings.md), for the scenario's controllers (or those labelled
     in ``controllers``), with the true robot and its T_u known:
 
     - RDAC: :func:`~rsdac_drake.analysis.sampling_check.check_sampling` when sampled,

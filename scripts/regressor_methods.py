@@ -56,7 +56,7 @@ def autodiff_row(name, evaluations):
 
 
 def _symbolic(name, evaluations, queue):
-    from pydrake.multibody.tree import (BodyIndex, MultibodyForces_,
+    from pydrake.multibody.tree import (MultibodyForces_,
                                         SpatialInertia_, UnitInertia_)
     from pydrake.symbolic import (DecomposeLumpedParameters, Evaluate,
                                   Expression, MakeVectorVariable, Variable)

@@ -28,21 +28,21 @@ stability-limited one does not).
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import DiagramBuilder, EventStatus
-from pydrake.systems.primitives import Adder, ConstantVectorSource
+from pydrake.systems.framework import EventStatus
 
-from rsdac_drake import (NominalFeedforwardTable, RobustAdaptiveController,
-                         load_plant, make_idc)
+from rsdac_drake import load_plant
 from rsdac_drake.sim.closed_loop import default_simulator_config
 from rsdac_drake.sim.integrator_choice import EXPLICIT, with_scheme
 from rsdac_drake.study.demo import iiwa_params, iiwa_setup
-from rsdac_drake.sim.robots import add_plant
-from rsdac_drake.sim.trajectories import DesiredTrajectorySource
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from benchmarks.runner import loop_diagram, make  # noqa: E402
 
 
 def rk3_stability_radius(lam: complex) -> float:
@@ -71,39 +71,10 @@ def rk3_stability_radius(lam: complex) -> float:
 
 
 def build(kind, setup, params, nominal, duration):
-    builder = DiagramBuilder()
-    plant, _ = add_plant(builder, setup.robot.true_url, 0.0)
-    n = plant.num_velocities()
-    if kind == "idc":
-        controller = make_idc(nominal, params, setup.trajectory.eval(0.0)[0])
-    elif kind == "rdac":
-        controller = RobustAdaptiveController(nominal, params)
-    else:
-        table = NominalFeedforwardTable.from_trajectory(
-            nominal, setup.trajectory,
-            np.linspace(0.0, duration, int(duration * 1000) + 1))
-        controller = RobustAdaptiveController(nominal, params,
-                                              feedforward=table)
-    builder.AddSystem(controller)
-    source = builder.AddSystem(DesiredTrajectorySource(setup.trajectory))
-    uncertainty = builder.AddSystem(setup.make_uncertainty())
-    adder = builder.AddSystem(Adder(2, n))
-    zero = builder.AddSystem(ConstantVectorSource(np.zeros(n)))
-    state = plant.get_state_output_port()
-    builder.Connect(state, controller.GetInputPort("estimated_state"))
-    builder.Connect(source.GetOutputPort("desired_state"),
-                    controller.GetInputPort("desired_state"))
-    builder.Connect(source.GetOutputPort("desired_acceleration"),
-                    controller.GetInputPort("desired_acceleration"))
-    builder.Connect(state, uncertainty.GetInputPort("state"))
-    builder.Connect(controller.GetOutputPort("generalized_force"),
-                    adder.get_input_port(0))
-    builder.Connect(uncertainty.GetOutputPort("generalized_force"),
-                    adder.get_input_port(1))
-    builder.Connect(adder.get_output_port(),
-                    plant.get_applied_generalized_force_input_port())
-    builder.Connect(zero.get_output_port(), plant.get_actuation_input_port())
-    diagram = builder.Build()
+    """The loop of ``simulate_closed_loop`` without its logger, with the
+    benchmark's controller of ``kind`` (idc, rdac, rdac_table)."""
+    controller = make(kind, nominal, params, setup, duration)
+    diagram, plant = loop_diagram(setup, controller)
     return diagram, plant, controller
 
 

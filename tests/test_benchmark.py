@@ -1,8 +1,8 @@
-"""scripts/benchmark.py's output helpers (no progress rows above their
-headers, no "Mean of empty slice" warning, no RMS over one sample): checked
-without running the benchmark itself."""
+"""The benchmark's output helpers in scripts/benchmarks/runner.py (no
+progress rows above their headers, no "Mean of empty slice" warning, no RMS
+over one sample): checked without running the benchmark itself."""
 
-import importlib.util
+import importlib
 import sys
 import types
 import warnings
@@ -11,24 +11,25 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "benchmark.py"
+SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 
 
 @pytest.fixture(scope="module")
 def benchmark():
-    spec = importlib.util.spec_from_file_location("rsdac_benchmark_script",
-                                                  SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # its dataclass needs the module
+    """scripts/benchmarks/runner.py, what every table prints and computes
+    with."""
+    sys.path.insert(0, str(SCRIPTS))
     try:
-        spec.loader.exec_module(module)
-        yield module
+        yield importlib.import_module("benchmarks.runner")
     finally:
-        del sys.modules[spec.name]
+        sys.path.remove(str(SCRIPTS))
+        for name in [m for m in sys.modules
+                     if m == "benchmarks" or m.startswith("benchmarks.")]:
+            del sys.modules[name]
 
 
 def test_tables_print_header_then_rows_on_stdout_only(benchmark, capsys):
-    table = benchmark._Table("T", ["a", "b"])
+    table = benchmark.Table("T", ["a", "b"])
     table.row(1, "x")
     table.row(2, "y")
     out, err = capsys.readouterr()
@@ -46,8 +47,8 @@ def test_rms_is_over_the_second_half_of_a_short_run(benchmark):
     log = types.SimpleNamespace(t=t, e=e)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        assert benchmark._rms_second_half(log, 2.0) == pytest.approx(3.0)
+        assert benchmark.rms_second_half(log, 2.0) == pytest.approx(3.0)
     e[t >= 1.0, 0] = np.where(t[t >= 1.0] > 1.5, 4.0, 0.0)
     second = t >= 1.0
     expected = np.sqrt(np.mean(e[second, 0] ** 2))
-    assert benchmark._rms_second_half(log, 2.0) == pytest.approx(expected)
+    assert benchmark.rms_second_half(log, 2.0) == pytest.approx(expected)

@@ -40,7 +40,6 @@ import numpy as np
 import rsdac_drake.control.law as law
 import rsdac_drake.control.robust_term as robust_term
 from rsdac_drake import (RdacParams, RobustAdaptiveController,
-                         SinusoidalTrajectory, UnstructuredUncertainty,
                          load_plant, simulate_closed_loop)
 from rsdac_drake.study.demo import iiwa_params, iiwa_setup, two_link_setup
 from rsdac_drake.control.dynamics import ManipulatorDynamics
@@ -48,7 +47,10 @@ from rsdac_drake.analysis.metrics import rms_error, max_error, torque_total_vari
 from rsdac_drake.study.scenarios import load_scenario, run_scenario, scenarios_path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from light_arm import write_four_link_arm, write_light_arm  # noqa: E402
+from light_arm import (  # noqa: E402
+    FOUR_LINK_TRAJECTORY, LIGHT_ARM_TRAJECTORY, STUDY_PARAMS,
+    study_initial_error, study_uncertainty, write_four_link_arm,
+    write_light_arm)
 
 VARIANTS = ("paper", "boundary_layer", "dead_zone", "dead_zone_no_net",
             "dead_zone_full", "dead_zone_half", "dead_zone_model")
@@ -58,16 +60,6 @@ CASES = ("light_1ms", "light_2ms", "light_4ms", "four_link_1ms",
 SCENARIOS = {"xi_continuous": "two_link_xi_continuous",
              "xi_discontinuous": "two_link_xi_discontinuous",
              "recipe_minimum_jerk": "two_link_recipe_minimum_jerk"}
-ISSUE_PARAMS = RdacParams(mu=4.0, k_a=30.0, lambda_r=10.0, lambda_u=10.0,
-                          omega_r=0.01, omega_u=0.01, p=2, xi_alpha=0.05,
-                          xi_beta=0.0)
-LIGHT_TRAJECTORY = SinusoidalTrajectory(q0=[0.2, 0.4, -0.3],
-                                        amplitude=[0.5, 0.6, 0.8],
-                                        frequency=[0.2, 0.3, 0.45])
-FOUR_TRAJECTORY = SinusoidalTrajectory(q0=[0.3, 0.2, -0.4, 0.3],
-                                       amplitude=[0.4, 0.5, 0.6, 0.7],
-                                       frequency=[0.15, 0.25, 0.35, 0.5])
-
 ORIGINAL = {"chatter_dead_zone": robust_term.chatter_dead_zone,
             "smallest": robust_term.SampleInertia.smallest,
             "chatter_loop_gain": law.chatter_loop_gain}
@@ -142,9 +134,9 @@ def main(argv=None) -> int:
     for case in cases:
         for variant in variants:
             if case.startswith(("light", "four_link")):
-                urls, trajectory, n = ((light, LIGHT_TRAJECTORY, 3)
+                urls, trajectory, n = ((light, LIGHT_ARM_TRAJECTORY, 3)
                                        if case.startswith("light")
-                                       else (four, FOUR_TRAJECTORY, 4))
+                                       else (four, FOUR_LINK_TRAJECTORY, 4))
                 h, duration = {"light_1ms": (1e-3, 60.0),
                                "light_2ms": (2e-3, 20.0),
                                "light_4ms": (4e-3, 10.0),
@@ -152,13 +144,12 @@ def main(argv=None) -> int:
                 remedy = _install(variant, _smallest_inertia_along(
                     urls[0], trajectory, duration), h, 30.0)
                 controller = RobustAdaptiveController(
-                    load_plant(urls[0]), ISSUE_PARAMS, sample_period=h,
+                    load_plant(urls[0]), STUDY_PARAMS, sample_period=h,
                     sampling_remedy=remedy)
                 log = simulate_closed_loop(
                     urls[1], controller, trajectory, duration=duration,
-                    uncertainty=UnstructuredUncertainty(n, viscous=0.3,
-                                                        coulomb=0.5),
-                    initial_error=[0.05, -0.05] * (n // 2) + [0.05] * (n % 2),
+                    uncertainty=study_uncertainty(n),
+                    initial_error=study_initial_error(n),
                     log_period=4e-3, error_cap=3.0)
                 _row(variant, case, log, 5.0)
             elif case in SCENARIOS:

@@ -29,14 +29,16 @@ from pathlib import Path
 import numpy as np
 
 from rsdac_drake import (RdacParams, RobustAdaptiveController,
-                         SinusoidalTrajectory, UnstructuredUncertainty,
                          check_sampling, load_plant, simulate_closed_loop)
 from rsdac_drake.study.demo import two_link_setup
 from rsdac_drake.study.scenarios import (load_scenario, make_trajectory,
                                    make_uncertainty, scenarios_path)
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from light_arm import write_four_link_arm, write_light_arm  # noqa: E402
+from light_arm import (  # noqa: E402
+    FOUR_LINK_TRAJECTORY, LIGHT_ARM_TRAJECTORY, STUDY_PARAMS,
+    study_initial_error, study_uncertainty, write_four_link_arm,
+    write_light_arm)
 
 
 def _set_ups(folder):
@@ -51,24 +53,13 @@ def _set_ups(folder):
     yield ("iiwa14", scenario.robot.nominal_model, scenario.robot.true_model,
            scenario.gains.to_params(), make_trajectory(scenario, n),
            lambda: make_uncertainty(scenario, n), initial.copy())
-    nominal_url, true_url = write_light_arm(folder)
-    yield ("light_arm", nominal_url, true_url,
-           RdacParams(mu=4.0, k_a=30.0, lambda_r=10.0, lambda_u=10.0,
-                      omega_r=0.01, omega_u=0.01, p=2, xi_alpha=0.05),
-           SinusoidalTrajectory(q0=[0.2, 0.4, -0.3],
-                                amplitude=[0.5, 0.6, 0.8],
-                                frequency=[0.2, 0.3, 0.45]),
-           lambda: UnstructuredUncertainty(3, viscous=0.3, coulomb=0.5),
-           [0.05, -0.05, 0.05])
-    nominal_url, true_url = write_four_link_arm(Path(folder) / "arm4")
-    yield ("four_link", nominal_url, true_url,
-           RdacParams(mu=4.0, k_a=30.0, lambda_r=10.0, lambda_u=10.0,
-                      omega_r=0.01, omega_u=0.01, p=2, xi_alpha=0.05),
-           SinusoidalTrajectory(q0=[0.3, 0.2, -0.4, 0.3],
-                                amplitude=[0.4, 0.5, 0.6, 0.7],
-                                frequency=[0.15, 0.25, 0.35, 0.5]),
-           lambda: UnstructuredUncertainty(4, viscous=0.3, coulomb=0.5),
-           [0.05, -0.05, 0.05, -0.05])
+    for name, write, trajectory in (
+            ("light_arm", write_light_arm, LIGHT_ARM_TRAJECTORY),
+            ("four_link", write_four_link_arm, FOUR_LINK_TRAJECTORY)):
+        nominal_url, true_url = write(Path(folder) / name)
+        n = trajectory.num_joints
+        yield (name, nominal_url, true_url, STUDY_PARAMS, trajectory,
+               lambda n=n: study_uncertainty(n), study_initial_error(n))
 
 
 def main(argv=None) -> int:

@@ -11,6 +11,9 @@ viscous joint damping 0.1 N m s/rad.
 
 from pathlib import Path
 
+from rsdac_drake import (RdacParams, SinusoidalTrajectory,
+                         UnstructuredUncertainty)
+
 MASSES = (3.0, 2.0, 0.4)
 LENGTHS = (0.6, 0.5, 0.6)
 ROTOR_INERTIA = 4.0e-5   # kg m², on the motor side
@@ -113,3 +116,30 @@ def write_four_link_arm(folder):
                                  lengths=FOUR_LINK_LENGTHS))
         urls.append(path.resolve().as_uri())
     return tuple(urls)
+
+
+# The closed loop the sampled-law studies run on these arms
+# (scripts/sampled_soak.py, scripts/sampled_remedies.py, docs/sampled.md):
+# the gains with which the paper's sampled law runs away, a sinusoid per
+# arm, viscous and Coulomb friction the model lacks, and a start off the
+# trajectory.
+STUDY_PARAMS = RdacParams(mu=4.0, k_a=30.0, lambda_r=10.0, lambda_u=10.0,
+                          omega_r=0.01, omega_u=0.01, p=2, xi_alpha=0.05,
+                          xi_beta=0.0)
+LIGHT_ARM_TRAJECTORY = SinusoidalTrajectory(q0=[0.2, 0.4, -0.3],
+                                            amplitude=[0.5, 0.6, 0.8],
+                                            frequency=[0.2, 0.3, 0.45])
+FOUR_LINK_TRAJECTORY = SinusoidalTrajectory(q0=[0.3, 0.2, -0.4, 0.3],
+                                            amplitude=[0.4, 0.5, 0.6, 0.7],
+                                            frequency=[0.15, 0.25, 0.35,
+                                                       0.5])
+
+
+def study_uncertainty(n: int) -> UnstructuredUncertainty:
+    """T_u of the studies' loop on an ``n``-joint arm."""
+    return UnstructuredUncertainty(n, viscous=0.3, coulomb=0.5)
+
+
+def study_initial_error(n: int) -> list:
+    """The studies' initial error: ±0.05 rad, alternating."""
+    return [0.05 * (-1) ** i for i in range(n)]

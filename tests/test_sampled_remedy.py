@@ -22,20 +22,18 @@ from rsdac_drake.control.law import (DEFAULT_SAMPLING_REMEDY, SAMPLING_REMEDIES,
                              sampled_loop_gain, sampled_robust_torque,
                              sampling_boundary_layer, sampling_remedy_mode)
 
-from light_arm import write_four_link_arm, write_light_arm
+from light_arm import (LIGHT_ARM_TRAJECTORY, STUDY_PARAMS,
+                       study_initial_error, study_uncertainty,
+                       write_four_link_arm, write_light_arm)
 
 # The gains with which the paper's sampled law runs away (docs/sampled.md).
-PARAMS = RdacParams(mu=4.0, k_a=30.0, lambda_r=10.0, lambda_u=10.0,
-                    omega_r=0.01, omega_u=0.01, p=2, xi_alpha=0.05,
-                    xi_beta=0.0)
-TRAJECTORY = SinusoidalTrajectory(q0=[0.2, 0.4, -0.3],
-                                  amplitude=[0.5, 0.6, 0.8],
-                                  frequency=[0.2, 0.3, 0.45])
-INITIAL_ERROR = [0.05, -0.05, 0.05]
+PARAMS = STUDY_PARAMS
+TRAJECTORY = LIGHT_ARM_TRAJECTORY
+INITIAL_ERROR = study_initial_error(3)
 
 
 def _uncertainty():
-    return UnstructuredUncertainty(3, viscous=0.3, coulomb=0.5)
+    return study_uncertainty(3)
 
 
 @pytest.fixture(scope="module")

@@ -3,6 +3,8 @@ progress rows above their headers, no "Mean of empty slice" warning, no RMS
 over one sample): checked without running the benchmark itself."""
 
 import importlib
+import os
+import subprocess
 import sys
 import types
 import warnings
@@ -52,3 +54,35 @@ def test_rms_is_over_the_second_half_of_a_short_run(benchmark):
     second = t >= 1.0
     expected = np.sqrt(np.mean(e[second, 0] ** 2))
     assert benchmark.rms_second_half(log, 2.0) == pytest.approx(expected)
+
+
+def test_the_tables_find_the_files_they_load(benchmark):
+    """The stiff table loads tests/stiff_arm.py and --campaign loads
+    scripts/benchmark_campaign.py, from the package's own place."""
+    assert (benchmark.TESTS / "stiff_arm.py").is_file()
+    assert (benchmark.SCRIPTS / "benchmark_campaign.py").is_file()
+    assert benchmark.SCRIPTS == SCRIPTS
+
+
+def test_every_table_is_a_module_the_command_line_offers(benchmark):
+    cli = importlib.import_module("benchmarks.__main__")
+    modules = {path.stem for path in (SCRIPTS / "benchmarks").glob("*.py")}
+    assert set(cli.TABLES) | {"targets", "runner", "__init__",
+                              "__main__"} == modules
+    for name in cli.TABLES + ("targets",):
+        module = importlib.import_module(f"benchmarks.{name}")
+        assert callable(getattr(module, f"{name}_table")), name
+
+
+def test_the_documented_command_still_runs(tmp_path):
+    """``python scripts/benchmark.py --help`` (docs/performance.md) lists
+    every table."""
+    root = SCRIPTS.parent
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    result = subprocess.run(
+        [sys.executable, str(SCRIPTS / "benchmark.py"), "--help"],
+        capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
+    assert result.returncode == 0, result.stderr
+    for name in ("harness", "closed_loop", "evaluation", "duration",
+                 "sampled", "anatomy", "sampled_discrete", "stiff"):
+        assert name in result.stdout

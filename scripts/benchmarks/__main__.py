@@ -17,6 +17,7 @@ from .closed_loop import closed_loop_table
 from .duration import duration_table
 from .evaluation import evaluation_table
 from .harness import harness_table
+from .runner import SCRIPTS
 from .sampled import sampled_table
 from .sampled_discrete import sampled_discrete_table
 from .stiff import stiff_table
@@ -28,8 +29,7 @@ TABLES = ("harness", "closed_loop", "evaluation", "duration", "sampled",
 
 def campaign_section(quick: bool) -> str:
     """The campaign benchmark (scripts/benchmark_campaign.py)."""
-    sys.path.insert(0, os.path.dirname(os.path.dirname(
-        os.path.abspath(__file__))))
+    sys.path.insert(0, str(SCRIPTS))
     from benchmark_campaign import section
     return section(quick)
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import gc
 import time
+from pathlib import Path
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
@@ -32,6 +33,8 @@ from rsdac_drake.study.demo import iiwa_params, iiwa_setup, two_link_setup
 
 CONTROLLERS = ("rdac", "rdac_table", "rdac_1khz", "idc")
 LOG_PERIOD = 0.01
+SCRIPTS = Path(__file__).resolve().parents[1]  # benchmark_campaign.py
+TESTS = SCRIPTS.parent / "tests"  # the unseen arms (stiff_arm.py)
 
 
 class Table:

@@ -5,7 +5,6 @@ scenario and the two demos (ratios, RMS ‖e‖ differences)."""
 
 from __future__ import annotations
 
-import os
 import sys
 import tempfile
 
@@ -18,8 +17,8 @@ from rsdac_drake.control.params import RdacParams
 from rsdac_drake.study.scenarios import (list_scenarios, load_scenario,
                                          run_scenario, scenarios_path)
 
-from .runner import (LOG_PERIOD, Table, demo_cases, make, rms_second_half,
-                     timed)
+from .runner import (LOG_PERIOD, TESTS, Table, demo_cases, make,
+                     rms_second_half, timed)
 
 RK3_TODAY = SimulatorConfig(integration_scheme="runge_kutta3", accuracy=1e-4,
                             max_step_size=0.01)
@@ -29,8 +28,7 @@ STIFF_TARGETS = {"speed_up": 10.0, "rms": 0.005, "shipped": 1.1}
 
 
 def _stiff_arm_run(kind, duration, config):
-    sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(
-        os.path.dirname(os.path.abspath(__file__)))), "tests"))
+    sys.path.insert(0, str(TESTS))
     from stiff_arm import stiff_arm_trajectory, write_stiff_arm
     folder = tempfile.mkdtemp(prefix="stiff_arm-")
     nominal_url, true_url = write_stiff_arm(folder)

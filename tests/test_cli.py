@@ -437,7 +437,7 @@ def test_no_local_cluster_asks_for_a_dashboard_port():
     campaign.start_client's."""
     import ast
     from pathlib import Path
-    root = Path(cli.__file__).resolve().parents[1]
+    root = Path(cli.__file__).resolve().parents[2]
     calls = []
     for folder in ("rsdac_drake", "tests", "scripts"):
         for path in sorted((root / folder).rglob("*.py")):

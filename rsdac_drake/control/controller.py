@@ -156,6 +156,238 @@ OUTPUTS = ("generalized_force", "actuation") + DIAGNOSTICS + (
     "adaptive_state",)
 
 
+def _checked_arguments(who, nominal_plant, params, feedforward,
+                       sample_period, computation_delay, effort_limits):
+    """The controller's arguments checked (ValueError says which and why):
+    n, the sample period as a float (or None) and the effort limits as an
+    array (or None)."""
+    if not isinstance(params, RdacParams):
+        raise ValueError(f"{who}: params must be an RdacParams; got "
+                         f"{type(params).__name__}")
+    params.validate()
+    check_nominal_plant(nominal_plant, who)
+    n = nominal_plant.num_velocities()
+    if feedforward is not None:
+        if not isinstance(feedforward, NominalFeedforwardTable):
+            raise ValueError(
+                f"{who}: feedforward must be a NominalFeedforwardTable; "
+                f"got {type(feedforward).__name__}")
+        if feedforward.num_joints != n:
+            raise ValueError(
+                f"{who}: the feedforward table has "
+                f"{feedforward.num_joints} joints, the plant {n}")
+    if sample_period is not None:
+        h = sample_period
+        if (isinstance(h, bool) or not isinstance(h, (int, float))
+                or not np.isfinite(h) or h <= 0.0):
+            raise ValueError(
+                f"{who}: sample_period must be a finite number > 0 "
+                f"(seconds) or None for the continuous law; got {h!r}")
+        sample_period = float(h)
+    elif computation_delay:
+        raise ValueError(
+            f"{who}: computation_delay=True needs a sample_period (a "
+            "one-sample delay is defined for the sampled controller)")
+    if effort_limits is not None:
+        limits = np.asarray(effort_limits, dtype=float).reshape(-1)
+        if limits.shape != (n,) or not np.all(limits > 0.0):
+            raise ValueError(
+                f"{who}: effort_limits must be {n} values > 0 (N m or "
+                f"N; inf where a joint has none); got {effort_limits!r}")
+        effort_limits = limits
+    return n, sample_period, effort_limits
+
+
+class _ErrorSignals:
+    """The linear signals as rows over the blocks of the differences
+    d = [e, ė, q_d, q̇_d, q̈_d] (n × 5n each): e, ė, e_s = ė + μ e, q_d,
+    q̇_d (``v_d``), ė_r = q̇_d - μ e, ë_r = q̈_d - μ ė."""
+
+    def __init__(self, n: int, mu):
+        I, Z, Mu = np.eye(n), np.zeros((n, n)), np.diag(mu)
+        self.n = n
+        self.e = np.hstack([I, Z, Z, Z, Z])
+        self.e_dot = np.hstack([Z, I, Z, Z, Z])
+        self.e_s = self.e_dot + Mu @ self.e
+        self.q_d = np.hstack([Z, Z, I, Z, Z])
+        self.v_d = np.hstack([Z, Z, Z, I, Z])
+        a_d = np.hstack([Z, Z, Z, Z, I])
+        self.e_r_dot = self.v_d - Mu @ self.e
+        self.e_r_ddot = a_d - Mu @ self.e_dot
+
+
+def _add_nominal_model(builder, nominal_plant, feedforward,
+                       s: _ErrorSignals):
+    """Adds the systems of M₀ ë_r + C₀ ė_r + G₀: the feedforward table's
+    affine system, the two inverse dynamics of the polarization identity,
+    or ``_ModelTorque``. Returns (the systems, the input ports each row
+    block feeds, the row blocks over d)."""
+    if feedforward is not None:
+        model = [builder.AddSystem(feedforward.affine_system())]
+        model[0].set_name("nominal_feedforward_table")
+        model_inputs = [[model[0].get_input_port()]]
+        rows = [np.vstack([s.e_r_ddot, s.e_r_dot])]
+    elif only_gravity_force_elements(nominal_plant):
+        # T_model = c₁ ID(q_d, w₁, ë_r) + c₂ ID(q_d, w₂, ë_r).
+        context = undamped_context(nominal_plant)
+        model = [builder.AddSystem(InverseDynamics(
+            nominal_plant, plant_context=context)) for _ in range(2)]
+        for i, system in enumerate(model):
+            system.set_name(f"inverse_dynamics_{i + 1}")
+        rows = [np.vstack([s.q_d, s.v_d + _S * s.e_r_dot]),
+                np.vstack([s.q_d, _R * s.v_d + _U * s.e_r_dot]),
+                s.e_r_ddot]
+        model_inputs = [[model[0].get_input_port_estimated_state()],
+                        [model[1].get_input_port_estimated_state()],
+                        [model[0].get_input_port_desired_acceleration(),
+                         model[1].get_input_port_desired_acceleration()]]
+    else:
+        model = [builder.AddSystem(_ModelTorque(nominal_plant))]
+        model_inputs = [[model[0].get_input_port()]]
+        rows = [np.vstack([s.q_d, s.v_d, s.e_r_ddot, s.e_r_dot])]
+    return model, model_inputs, rows
+
+
+def _add_adaptation(builder, params: RdacParams, n: int, leaf):
+    """The continuous law's ĝ = [â, b̂]: a C++ LinearSystem,
+    dĝ/dt = -Γω ĝ + Γ (R ‖e_s‖) (eqs. 7, 8), driven by the leaf's
+    [T, R ‖e_s‖] (the columns of T weighted 0)."""
+    m = leaf.num_adaptive_states
+    gamma = np.concatenate([params.gamma_r(), params.gamma_u()])
+    omega = np.concatenate([np.full(3, float(params.omega_r)),
+                            np.full(m - 3, float(params.omega_u))])
+    adaptation = builder.AddSystem(LinearSystem(
+        A=np.diag(-gamma * omega),
+        B=np.hstack([np.zeros((m, n)), np.diag(gamma)]),
+        C=np.eye(m), D=np.zeros((m, n + m))))
+    adaptation.set_name("adaptation")
+    adaptation.configure_default_state(leaf.initial_state)
+    return adaptation
+
+
+def _connect_law_inputs(builder, leaf, s: _ErrorSignals, k_a, model,
+                        model_inputs, rows, adaptation, *, guard: bool):
+    """The C++ blocks from the controller's inputs to the leaf's: the
+    stacked inputs (``checked``), the differences d, the model's inputs
+    (and the leaf's ``guard`` when ``guard``), and [T^n, e_s, e, ė, (ĝ)]
+    (``signals``; ĝ from ``adaptation`` for the continuous law)."""
+    n = s.n
+    # The inputs, stacked: u = [q, q̇, q_d, q̇_d, q̈_d] (5n), which the
+    # leaf checks (or, online and continuous, reads to name a culprit).
+    inputs = builder.AddSystem(Multiplexer([2 * n, 2 * n, n]))
+    inputs.set_name("inputs")
+    for i, name in enumerate(CHECKED_INPUTS):
+        builder.ExportInput(inputs.get_input_port(i), name)
+    builder.Connect(inputs.get_output_port(), leaf.GetInputPort(CHECKED))
+
+    # The differences first, exactly (as a subtraction rounds them):
+    # d = [e, ė, q_d, q̇_d, q̈_d]. So x = x_d gives e = ė = 0 and e_s
+    # exactly 0, as the law's ξ = 0 case needs.
+    D = np.eye(5 * n)
+    D[:2 * n, 2 * n:4 * n] = -np.eye(2 * n)
+    differences = builder.AddSystem(MatrixGain(D))
+    differences.set_name("differences")
+    builder.Connect(inputs.get_output_port(),
+                    differences.get_input_port())
+
+    # The model's inputs from d: one MatrixGain, split only when the
+    # model has several input ports (the two inverse dynamics).
+    model_signals = builder.AddSystem(MatrixGain(np.vstack(rows)))
+    model_signals.set_name("model_inputs")
+    builder.Connect(differences.get_output_port(),
+                    model_signals.get_input_port())
+    if guard:
+        builder.Connect(model_signals.get_output_port(),
+                        leaf.GetInputPort(GUARD))
+    if len(rows) == 1:
+        sources = [model_signals.get_output_port()]
+    else:
+        split = builder.AddSystem(Demultiplexer(
+            [block.shape[0] for block in rows]))
+        split.set_name("split")
+        builder.Connect(model_signals.get_output_port(),
+                        split.get_input_port())
+        sources = [split.get_output_port(i) for i in range(len(rows))]
+    for source, ports in zip(sources, model_inputs):
+        for port in ports:
+            builder.Connect(source, port)
+
+    # [T^n, e_s, e, ė, (ĝ)] = gain · [model outputs..., d, (ĝ)].
+    weights = [_C1, _C2] if len(model) == 2 else [1.0]
+    k = len(model)
+    g = 0 if adaptation is None else leaf.num_adaptive_states
+    stack = builder.AddSystem(Multiplexer(
+        [n] * k + [5 * n] + ([g] if g else [])))
+    stack.set_name("stack")
+    for i, system in enumerate(model):
+        builder.Connect(system.get_output_port(0), stack.get_input_port(i))
+    builder.Connect(differences.get_output_port(),
+                    stack.get_input_port(k))
+    if g:
+        builder.Connect(adaptation.get_output_port(),
+                        stack.get_input_port(k + 1))
+    gain = np.zeros((4 * n + g, (k + 5) * n + g))
+    for i, w in enumerate(weights):
+        gain[:n, i * n:(i + 1) * n] = w * np.eye(n)
+    gain[:n, k * n:(k + 5) * n] = -np.diag(k_a) @ s.e_s
+    gain[n:4 * n, k * n:(k + 5) * n] = np.vstack([s.e_s, s.e, s.e_dot])
+    gain[4 * n:, (k + 5) * n:] = np.eye(g)
+    law_inputs = builder.AddSystem(MatrixGain(gain))
+    law_inputs.set_name("nominal_torque_and_signals")
+    builder.Connect(stack.get_output_port(), law_inputs.get_input_port())
+    builder.Connect(law_inputs.get_output_port(),
+                    leaf.GetInputPort(SIGNALS))
+
+
+def _export_torque(builder, T, B_inv) -> None:
+    """Exports T as ``generalized_force`` and B⁻¹ T as ``actuation`` (T
+    itself when B = I)."""
+    builder.ExportOutput(T, "generalized_force")
+    if B_inv is None:
+        builder.ExportOutput(T, "actuation")
+        return
+    actuation = builder.AddSystem(MatrixGain(B_inv))
+    actuation.set_name("actuation")
+    builder.Connect(T, actuation.get_input_port())
+    builder.ExportOutput(actuation.get_output_port(), "actuation")
+
+
+def _export_sampled_outputs(builder, leaf, n: int, B_inv,
+                            computation_delay) -> None:
+    """The sampled law's outputs: the held group [T, T^n, T^r, e_s, φ̂]
+    split by a C++ Demultiplexer (reading an output runs no Python), T
+    from the applied-torque state with ``computation_delay``."""
+    held = builder.AddSystem(Demultiplexer([n, n, n, n, 2]))
+    held.set_name("held_sample")
+    builder.Connect(leaf.GetOutputPort(HELD_SAMPLE), held.get_input_port())
+    T = (leaf.GetOutputPort(APPLIED_TORQUE) if computation_delay
+         else held.get_output_port(0))
+    _export_torque(builder, T, B_inv)
+    held_rows = {"nominal_torque": 1, "robust_torque": 2,
+                 "sliding_variable": 3, "bound_estimates": 4}
+    for name in DIAGNOSTICS:
+        builder.ExportOutput(held.get_output_port(held_rows[name]), name)
+    builder.ExportOutput(leaf.GetOutputPort("adaptive_state"),
+                         "adaptive_state")
+
+
+def _export_continuous_outputs(builder, leaf, adaptation, n: int,
+                               B_inv) -> None:
+    """The continuous law's outputs: T from the leaf's [T, R ‖e_s‖] (which
+    also drives ``adaptation``), the leaf's diagnostics, and [â, b̂] from
+    ``adaptation``."""
+    m = leaf.num_adaptive_states
+    both = leaf.GetOutputPort(TORQUE_AND_DRIVE)
+    builder.Connect(both, adaptation.get_input_port())
+    torque = builder.AddSystem(Demultiplexer([n, m]))
+    torque.set_name("torque_and_drive")
+    builder.Connect(both, torque.get_input_port())
+    _export_torque(builder, torque.get_output_port(0), B_inv)
+    for name in DIAGNOSTICS:
+        builder.ExportOutput(leaf.GetOutputPort(name), name)
+    builder.ExportOutput(adaptation.get_output_port(), "adaptive_state")
+
+
 class RobustAdaptiveController(ControllerPorts, Diagram):
     r"""Robust decentralized adaptive controller (RDAC), eqs. (2), (7)-(9).
 
@@ -319,40 +551,9 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
                  effort_limits=None):
         Diagram.__init__(self)
         who = "RobustAdaptiveController"
-        if not isinstance(params, RdacParams):
-            raise ValueError(f"{who}: params must be an RdacParams; got "
-                             f"{type(params).__name__}")
-        params.validate()
-        check_nominal_plant(nominal_plant, who)
-        n = nominal_plant.num_velocities()
-        if feedforward is not None:
-            if not isinstance(feedforward, NominalFeedforwardTable):
-                raise ValueError(
-                    f"{who}: feedforward must be a NominalFeedforwardTable; "
-                    f"got {type(feedforward).__name__}")
-            if feedforward.num_joints != n:
-                raise ValueError(
-                    f"{who}: the feedforward table has "
-                    f"{feedforward.num_joints} joints, the plant {n}")
-        if sample_period is not None:
-            h = sample_period
-            if (isinstance(h, bool) or not isinstance(h, (int, float))
-                    or not np.isfinite(h) or h <= 0.0):
-                raise ValueError(
-                    f"{who}: sample_period must be a finite number > 0 "
-                    f"(seconds) or None for the continuous law; got {h!r}")
-            sample_period = float(h)
-        elif computation_delay:
-            raise ValueError(
-                f"{who}: computation_delay=True needs a sample_period (a "
-                "one-sample delay is defined for the sampled controller)")
-        if effort_limits is not None:
-            limits = np.asarray(effort_limits, dtype=float).reshape(-1)
-            if limits.shape != (n,) or not np.all(limits > 0.0):
-                raise ValueError(
-                    f"{who}: effort_limits must be {n} values > 0 (N m or "
-                    f"N; inf where a joint has none); got {effort_limits!r}")
-            effort_limits = limits
+        n, sample_period, effort_limits = _checked_arguments(
+            who, nominal_plant, params, feedforward, sample_period,
+            computation_delay, effort_limits)
         self._effort_limits = effort_limits
         self._anti_windup = params.anti_windup_on(effort_limits is not None)
         mu = params.per_joint("mu", n)
@@ -373,42 +574,9 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
         sampled = sample_period is not None
         B_inv = actuation_inverse(nominal_plant)
         m = 3 + self._p + 1
-        I, Z, Mu, Ka = np.eye(n), np.zeros((n, n)), np.diag(mu), np.diag(k_a)
-
-        # The linear signals as rows over the blocks of the differences
-        # d = [e, ė, q_d, q̇_d, q̈_d] (below).
-        e = np.hstack([I, Z, Z, Z, Z])
-        e_dot = np.hstack([Z, I, Z, Z, Z])
-        e_s = e_dot + Mu @ e
-        q_d = np.hstack([Z, Z, I, Z, Z])
-        v_d = np.hstack([Z, Z, Z, I, Z])
-        a_d = np.hstack([Z, Z, Z, Z, I])
-        e_r_dot = v_d - Mu @ e
-        e_r_ddot = a_d - Mu @ e_dot
-
-        if feedforward is not None:
-            model = [builder.AddSystem(feedforward.affine_system())]
-            model[0].set_name("nominal_feedforward_table")
-            model_inputs = [[model[0].get_input_port()]]
-            rows = [np.vstack([e_r_ddot, e_r_dot])]
-        elif only_gravity_force_elements(nominal_plant):
-            # T_model = c₁ ID(q_d, w₁, ë_r) + c₂ ID(q_d, w₂, ë_r).
-            context = undamped_context(nominal_plant)
-            model = [builder.AddSystem(InverseDynamics(
-                nominal_plant, plant_context=context)) for _ in range(2)]
-            for i, system in enumerate(model):
-                system.set_name(f"inverse_dynamics_{i + 1}")
-            rows = [np.vstack([q_d, v_d + _S * e_r_dot]),
-                    np.vstack([q_d, _R * v_d + _U * e_r_dot]),
-                    e_r_ddot]
-            model_inputs = [[model[0].get_input_port_estimated_state()],
-                            [model[1].get_input_port_estimated_state()],
-                            [model[0].get_input_port_desired_acceleration(),
-                             model[1].get_input_port_desired_acceleration()]]
-        else:
-            model = [builder.AddSystem(_ModelTorque(nominal_plant))]
-            model_inputs = [[model[0].get_input_port()]]
-            rows = [np.vstack([q_d, v_d, e_r_ddot, e_r_dot])]
+        signals = _ErrorSignals(n, mu)
+        model, model_inputs, rows = _add_nominal_model(
+            builder, nominal_plant, feedforward, signals)
         model_rows = np.vstack(rows)
 
         # Online, the model's inputs include the nominal plant's state,
@@ -437,129 +605,17 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
         self._leaf = leaf
         assert leaf.num_adaptive_states == m
 
-        # The continuous law's ĝ = [â, b̂]: a C++ LinearSystem,
-        # dĝ/dt = -Γω ĝ + Γ (R ‖e_s‖) (eqs. 7, 8), driven by the leaf's
-        # [T, R ‖e_s‖] (the columns of T weighted 0).
-        self._adaptation = None
-        if not sampled:
-            gamma = np.concatenate([params.gamma_r(), params.gamma_u()])
-            omega = np.concatenate([np.full(3, float(params.omega_r)),
-                                    np.full(m - 3, float(params.omega_u))])
-            adaptation = builder.AddSystem(LinearSystem(
-                A=np.diag(-gamma * omega),
-                B=np.hstack([np.zeros((m, n)), np.diag(gamma)]),
-                C=np.eye(m), D=np.zeros((m, n + m))))
-            adaptation.set_name("adaptation")
-            adaptation.configure_default_state(leaf.initial_state)
-            self._adaptation = adaptation
-
-        # The inputs, stacked: u = [q, q̇, q_d, q̇_d, q̈_d] (5n), which the
-        # leaf checks (or, online and continuous, reads to name a culprit).
-        inputs = builder.AddSystem(Multiplexer([2 * n, 2 * n, n]))
-        inputs.set_name("inputs")
-        for i, name in enumerate(CHECKED_INPUTS):
-            builder.ExportInput(inputs.get_input_port(i), name)
-        builder.Connect(inputs.get_output_port(), leaf.GetInputPort(CHECKED))
-
-        # The differences first, exactly (as a subtraction rounds them):
-        # d = [e, ė, q_d, q̇_d, q̈_d]. So x = x_d gives e = ė = 0 and e_s
-        # exactly 0, as the law's ξ = 0 case needs.
-        D = np.eye(5 * n)
-        D[:2 * n, 2 * n:4 * n] = -np.eye(2 * n)
-        differences = builder.AddSystem(MatrixGain(D))
-        differences.set_name("differences")
-        builder.Connect(inputs.get_output_port(),
-                        differences.get_input_port())
-
-        # The model's inputs from d: one MatrixGain, split only when the
-        # model has several input ports (the two inverse dynamics).
-        model_signals = builder.AddSystem(MatrixGain(model_rows))
-        model_signals.set_name("model_inputs")
-        builder.Connect(differences.get_output_port(),
-                        model_signals.get_input_port())
-        if online and not sampled:
-            builder.Connect(model_signals.get_output_port(),
-                            leaf.GetInputPort(GUARD))
-        if len(rows) == 1:
-            sources = [model_signals.get_output_port()]
-        else:
-            split = builder.AddSystem(Demultiplexer(
-                [block.shape[0] for block in rows]))
-            split.set_name("split")
-            builder.Connect(model_signals.get_output_port(),
-                            split.get_input_port())
-            sources = [split.get_output_port(i) for i in range(len(rows))]
-        for source, ports in zip(sources, model_inputs):
-            for port in ports:
-                builder.Connect(source, port)
-
-        # [T^n, e_s, e, ė, (ĝ)] = gain · [model outputs..., d, (ĝ)].
-        weights = [_C1, _C2] if len(model) == 2 else [1.0]
-        k = len(model)
-        g = 0 if sampled else m
-        stack = builder.AddSystem(Multiplexer(
-            [n] * k + [5 * n] + ([g] if g else [])))
-        stack.set_name("stack")
-        for i, system in enumerate(model):
-            builder.Connect(system.get_output_port(0), stack.get_input_port(i))
-        builder.Connect(differences.get_output_port(),
-                        stack.get_input_port(k))
-        if g:
-            builder.Connect(self._adaptation.get_output_port(),
-                            stack.get_input_port(k + 1))
-        gain = np.zeros((4 * n + g, (k + 5) * n + g))
-        for i, w in enumerate(weights):
-            gain[:n, i * n:(i + 1) * n] = w * I
-        gain[:n, k * n:(k + 5) * n] = -Ka @ e_s
-        gain[n:4 * n, k * n:(k + 5) * n] = np.vstack([e_s, e, e_dot])
-        gain[4 * n:, (k + 5) * n:] = np.eye(g)
-        law_inputs = builder.AddSystem(MatrixGain(gain))
-        law_inputs.set_name("nominal_torque_and_signals")
-        builder.Connect(stack.get_output_port(), law_inputs.get_input_port())
-        builder.Connect(law_inputs.get_output_port(),
-                        leaf.GetInputPort(SIGNALS))
-
-        def export_torque(T):
-            """Exports T as ``generalized_force`` and B⁻¹ T as
-            ``actuation`` (T itself when B = I)."""
-            builder.ExportOutput(T, "generalized_force")
-            if B_inv is None:
-                builder.ExportOutput(T, "actuation")
-                return
-            actuation = builder.AddSystem(MatrixGain(B_inv))
-            actuation.set_name("actuation")
-            builder.Connect(T, actuation.get_input_port())
-            builder.ExportOutput(actuation.get_output_port(), "actuation")
-
+        self._adaptation = (None if sampled
+                            else _add_adaptation(builder, params, n, leaf))
+        _connect_law_inputs(builder, leaf, signals, k_a, model, model_inputs,
+                            rows, self._adaptation,
+                            guard=online and not sampled)
         if sampled:
-            # The held group [T, T^n, T^r, e_s, φ̂] split by a C++
-            # Demultiplexer: reading an output runs no Python.
-            held = builder.AddSystem(Demultiplexer([n, n, n, n, 2]))
-            held.set_name("held_sample")
-            builder.Connect(leaf.GetOutputPort(HELD_SAMPLE),
-                            held.get_input_port())
-            T = (leaf.GetOutputPort(APPLIED_TORQUE) if computation_delay
-                 else held.get_output_port(0))
-            export_torque(T)
-            held_rows = {"nominal_torque": 1, "robust_torque": 2,
-                         "sliding_variable": 3, "bound_estimates": 4}
-            for name in DIAGNOSTICS:
-                builder.ExportOutput(held.get_output_port(held_rows[name]),
-                                     name)
-            builder.ExportOutput(leaf.GetOutputPort("adaptive_state"),
-                                 "adaptive_state")
+            _export_sampled_outputs(builder, leaf, n, B_inv,
+                                    computation_delay)
         else:
-            both = leaf.GetOutputPort(TORQUE_AND_DRIVE)
-            builder.Connect(both, self._adaptation.get_input_port())
-            torque = builder.AddSystem(Demultiplexer([n, m]))
-            torque.set_name("torque_and_drive")
-            builder.Connect(both, torque.get_input_port())
-            T = torque.get_output_port(0)
-            export_torque(T)
-            for name in DIAGNOSTICS:
-                builder.ExportOutput(leaf.GetOutputPort(name), name)
-            builder.ExportOutput(self._adaptation.get_output_port(),
-                                 "adaptive_state")
+            _export_continuous_outputs(builder, leaf, self._adaptation, n,
+                                       B_inv)
         builder.BuildInto(self)
 
         self._estimated_state = self.GetInputPort("estimated_state")

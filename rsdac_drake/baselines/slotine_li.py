@@ -47,6 +47,64 @@ def _array(who, name, meaning, value, size, *, allow_zero=False,
     return np.broadcast_to(array, (size,)).astype(float)
 
 
+def _number(who, what, value, *, allow_zero=False, or_none=False) -> float:
+    """``value`` as a float, or ValueError unless it is a finite number
+    > 0 (>= 0 with ``allow_zero``)."""
+    if (isinstance(value, bool) or not isinstance(value, (int, float))
+            or not math.isfinite(value)
+            or (value < 0.0 if allow_zero else value <= 0.0)):
+        rule = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"{who}: {what} must be a finite number {rule}"
+                         f"{' or None' if or_none else ''}; got {value!r}")
+    return float(value)
+
+
+def _checked_gains(who, gains, regressor, n: int) -> tuple:
+    """(μ, K_D, Γ, σ, lower, upper) from ``gains``, checked (ValueError
+    names the gain): Γ scaled by the parameter scales² with
+    ``scale_gamma``, the box θ₀ ± r s (None, None without one)."""
+    p = regressor.num_parameters
+    mu = _array(who, "mu", "μ, the slope of e_s = ė + μ e", gains.mu, n,
+                size_words="one per joint")
+    k_d = _array(who, "k_d", "K_D, the gain on e_s", gains.k_d, n,
+                 size_words="one per joint")
+    gamma = _array(who, "gamma", "γ, the adaptation gain", gains.gamma, p,
+                   size_words="one per parameter of θ")
+    scales = parameter_scales(regressor)
+    if gains.scale_gamma:
+        gamma = gamma * scales**2
+    sigma = _number(who, "sigma (σ, the leak of θ̂ toward θ₀)", gains.sigma,
+                    allow_zero=True)
+    if gains.box is None:
+        return mu, k_d, gamma, sigma, None, None
+    box = _number(who, "box (r, the half-width of the box θ₀ ± r s that "
+                  "θ̂ is projected onto)", gains.box, or_none=True)
+    theta0 = regressor.theta0
+    return mu, k_d, gamma, sigma, theta0 - box * scales, theta0 + box * scales
+
+
+def _check_regressor_table(who, table, desired_compensation: bool, n: int,
+                           p: int) -> None:
+    """ValueError unless ``table`` is None or a DesiredRegressorTable of
+    Y's shape (n, p) for the desired-compensation variant."""
+    if table is None:
+        return
+    if not desired_compensation:
+        raise ValueError(
+            f"{who}: regressor_table needs desired_compensation=True"
+            " (only the desired-trajectory regressor can be "
+            "tabulated)")
+    if not isinstance(table, DesiredRegressorTable):
+        raise ValueError(f"{who}: regressor_table must be a "
+                         "DesiredRegressorTable; got "
+                         f"{type(table).__name__}")
+    if table.Y.shape[1:] != (n, p):
+        raise ValueError(
+            f"{who}: the regressor table has Y of shape "
+            f"{table.Y.shape[1:]}, the controller needs "
+            f"{(n, p)} (same plant and viscous_friction?)")
+
+
 @dataclasses.dataclass
 class SlotineLiGains:
     """Design parameters of :class:`SlotineLiController`.
@@ -172,48 +230,11 @@ class SlotineLiController(ControllerPorts, LeafSystem):
         regressor = InertialParameterRegressor(
             nominal_plant, viscous_friction=viscous_friction)
         p = regressor.num_parameters
-        self._mu = _array(who, "mu", "μ, the slope of e_s = ė + μ e",
-                          gains.mu, n, size_words="one per joint")
-        self._k_d = _array(who, "k_d", "K_D, the gain on e_s", gains.k_d, n,
-                           size_words="one per joint")
-        gamma = _array(who, "gamma", "γ, the adaptation gain", gains.gamma,
-                       p, size_words=f"one per parameter of θ")
-        scales = parameter_scales(regressor)
-        self._gamma = gamma * scales**2 if gains.scale_gamma else gamma
-        sigma = gains.sigma
-        if (isinstance(sigma, bool) or not isinstance(sigma, (int, float))
-                or not math.isfinite(sigma) or sigma < 0.0):
-            raise ValueError(f"{who}: sigma (σ, the leak of θ̂ toward θ₀) "
-                             f"must be a finite number >= 0; got {sigma!r}")
-        self._sigma = float(sigma)
+        (self._mu, self._k_d, self._gamma, self._sigma, self._lower,
+         self._upper) = _checked_gains(who, gains, regressor, n)
+        _check_regressor_table(who, regressor_table, desired_compensation,
+                               n, p)
         theta0 = regressor.theta0
-        if gains.box is None:
-            self._lower = self._upper = None
-        else:
-            box = gains.box
-            if (isinstance(box, bool) or not isinstance(box, (int, float))
-                    or not math.isfinite(box) or box <= 0.0):
-                raise ValueError(
-                    f"{who}: box (r, the half-width of the box θ₀ ± r s that "
-                    f"θ̂ is projected onto) must be a finite number > 0 or "
-                    f"None; got {box!r}")
-            self._lower = theta0 - box * scales
-            self._upper = theta0 + box * scales
-        if regressor_table is not None:
-            if not desired_compensation:
-                raise ValueError(
-                    f"{who}: regressor_table needs desired_compensation=True"
-                    " (only the desired-trajectory regressor can be "
-                    "tabulated)")
-            if not isinstance(regressor_table, DesiredRegressorTable):
-                raise ValueError(f"{who}: regressor_table must be a "
-                                 "DesiredRegressorTable; got "
-                                 f"{type(regressor_table).__name__}")
-            if regressor_table.Y.shape[1:] != (n, p):
-                raise ValueError(
-                    f"{who}: the regressor table has Y of shape "
-                    f"{regressor_table.Y.shape[1:]}, the controller needs "
-                    f"{(n, p)} (same plant and viscous_friction?)")
         self._gains = gains
         self._regressor = regressor
         self._theta0 = theta0
@@ -224,6 +245,12 @@ class SlotineLiController(ControllerPorts, LeafSystem):
         self._B_inv = actuation_inverse(nominal_plant)
 
         self.DeclareContinuousState(BasicVector(theta0))
+        self._declare_ports(n, p)
+
+    def _declare_ports(self, n: int, p: int) -> None:
+        """The three inputs, the cache entries of Y (inputs only) and of
+        the solution (inputs and θ̂), and the outputs read from it."""
+        regressor = self._regressor
         self._estimated_state = self.DeclareVectorInputPort(
             "estimated_state", BasicVector(2 * n))
         self._desired_state = self.DeclareVectorInputPort(

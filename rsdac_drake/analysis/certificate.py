@@ -533,6 +533,16 @@ def fit_uncertainty_bounds(x_e_norm, uncertainty_norm, params: RdacParams):
 VERDICTS = ("holds", "fails", "not applicable")
 
 
+def _constants_line(label: str, gamma0_name: str,
+                    constants: GuaranteePrediction, ranges: str) -> str:
+    """One line of :meth:`RunCertificate.summary`: a set of constants."""
+    c = constants
+    return (f"{label}: {gamma0_name} = {c.gamma0:.4g} 1/s (set by "
+            f"{c.gamma0_set_by}), V_r = {c.V_r:.4g}, balls |e_s| <= "
+            f"{c.e_s_ball:.4g}, |e| <= {c.e_ball:.4g}, |e_dot| <= "
+            f"{c.e_dot_ball:.4g} ({ranges})")
+
+
 @dataclasses.dataclass
 class RunCertificate:
     """Theorem 1 and Lemma 1 evaluated along one run (K samples, n joints).
@@ -711,15 +721,11 @@ class RunCertificate:
             f"{self.margin:.4g}; max |dR_r + T_u| / bound = "
             f"{self.bound_ratio:.4g}; checked at {self.t.size} samples "
             f"(<= {self.max_log_interval:.3g} s apart), not between them",
-            f"sharpened constants: gamma0' = {s.gamma0:.4g} 1/s (set by "
-            f"{s.gamma0_set_by}), V_r = {s.V_r:.4g}, balls |e_s| <= "
-            f"{s.e_s_ball:.4g}, |e| <= {s.e_ball:.4g}, |e_dot| <= "
-            f"{s.e_dot_ball:.4g} (sigma(M) in [{s.sigma_min:.4g}, "
-            f"{s.sigma_max:.4g}])",
-            f"paper's constants: gamma0 = {p.gamma0:.4g} 1/s (set by "
-            f"{p.gamma0_set_by}), V_r = {p.V_r:.4g}, balls |e_s| <= "
-            f"{p.e_s_ball:.4g}, |e| <= {p.e_ball:.4g}, |e_dot| <= "
-            f"{p.e_dot_ball:.4g} (Q in [{p.Q_min:.4g}, {p.Q_max:.4g}])",
+            _constants_line("sharpened constants", "gamma0'", s,
+                            f"sigma(M) in [{s.sigma_min:.4g}, "
+                            f"{s.sigma_max:.4g}]"),
+            _constants_line("paper's constants", "gamma0", p,
+                            f"Q in [{p.Q_min:.4g}, {p.Q_max:.4g}]"),
             f"gamma = {self.gamma:.4g}, V(t0) = {self.V[0]:.4g}; in "
             f"V <= V_r for good from: {ball}; signal envelopes "
             f"{'hold' if self.signal_bounds_hold else 'VIOLATED'}",
@@ -844,6 +850,203 @@ def _state_mismatch(log, e_s: np.ndarray, t: np.ndarray):
     return float(gap.max()), (None if above.size == 0 else float(t[above[0]]))
 
 
+def _check_arguments(true_plant, nominal_plant, params, rtol, atol,
+                     sample_period, plant_time_step) -> int:
+    """certify_run's arguments checked (ValueError says which and why);
+    returns n, the number of joints."""
+    if not isinstance(params, RdacParams):
+        raise ValueError("certify_run: params must be an RdacParams; got "
+                         f"{type(params).__name__}")
+    params.validate()
+    _check_plant(true_plant, "true_plant")
+    _check_plant(nominal_plant, "nominal_plant")
+    n = true_plant.num_velocities()
+    if nominal_plant.num_velocities() != n:
+        raise ValueError(
+            f"certify_run: true_plant has {n} joints and nominal_plant "
+            f"{nominal_plant.num_velocities()}; they must model the same "
+            "robot")
+    if not (rtol >= 0.0 and atol >= 0.0):
+        raise ValueError(f"certify_run: rtol and atol must be >= 0; got "
+                         f"{rtol!r}, {atol!r}")
+    if sample_period is not None and not (np.isfinite(sample_period)
+                                          and sample_period >= 0.0):
+        raise ValueError("certify_run: sample_period must be None or a "
+                         f"finite number >= 0; got {sample_period!r}")
+    if not (np.isfinite(plant_time_step) and plant_time_step >= 0.0):
+        raise ValueError("certify_run: plant_time_step must be finite and "
+                         f">= 0; got {plant_time_step!r}")
+    return n
+
+
+def _error_signals(data, true_plant, nominal_plant, true_context, mu):
+    """At each sample of the log: (ΔR_r (eq. 4), e_s, e, ė, ‖x_e‖, the
+    true M(q)), with ΔR_r = (M − M₀) ë_r + C ė_r − C₀ ė_r + G − G₀, the
+    true model at q and the nominal one at q_d."""
+    K, n = data["q"].shape
+    true_dyn = ManipulatorDynamics(true_plant, true_context)
+    nom_dyn = ManipulatorDynamics(nominal_plant)
+    delta_R_r = np.empty((K, n))
+    e_s = np.empty((K, n))
+    e = np.empty((K, n))
+    e_dot = np.empty((K, n))
+    x_e_norm = np.empty(K)
+    M_all = np.empty((K, n, n))
+    for k in range(K):
+        q, v = data["q"][k], data["v"][k]
+        q_d, v_d = data["q_d"][k], data["v_d"][k]
+        s = tracking_signals(q, v, q_d, v_d, data["a_d"][k], mu)
+        M = true_dyn.mass_matrix(q)
+        M0 = nom_dyn.mass_matrix(q_d)
+        delta_R_r[k] = ((M - M0) @ s.e_r_ddot
+                        + true_dyn.coriolis_product(q, v, s.e_r_dot)
+                        - nom_dyn.coriolis_product(q_d, v_d, s.e_r_dot)
+                        + true_dyn.gravity(q) - nom_dyn.gravity(q_d))
+        M_all[k] = M
+        e_s[k], e[k], e_dot[k] = s.e_s, s.e, s.e_dot
+        x_e_norm[k] = s.x_e_norm
+    return delta_R_r, e_s, e, e_dot, x_e_norm, M_all
+
+
+def _bound_gains(bounds, x_e_norm, uncertainty_norm, params):
+    """(a, b): the given ``bounds`` checked, or the smallest gains fitted
+    to the run (:func:`fit_uncertainty_bounds`)."""
+    if bounds is None:
+        return fit_uncertainty_bounds(x_e_norm, uncertainty_norm, params)
+    try:
+        a, b = bounds
+    except (TypeError, ValueError):
+        raise ValueError("certify_run: bounds must be a pair (a, b); got "
+                         f"{bounds!r}") from None
+    return _check_bound_gains(params, a, b, "certify_run")
+
+
+def _bound_ratios(uncertainty_norm, bound) -> np.ndarray:
+    """‖ΔR_r + T_u‖ / (R_r a + R_u b) per sample: 0 where the uncertainty
+    is 0, inf where only the bound is."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratios = np.where(uncertainty_norm > 0.0,
+                          uncertainty_norm / np.where(bound > 0.0, bound, 1.0),
+                          0.0)
+        ratios = np.where((bound <= 0.0) & (uncertainty_norm > 0.0), np.inf,
+                          ratios)
+    return ratios
+
+
+def _lyapunov(params, e_s, M_all, a_tilde, b_tilde) -> np.ndarray:
+    """V = ½(e_sᵀ M(q) e_s + ãᵀΓ_r⁻¹ã + b̃ᵀΓ_u⁻¹b̃) per sample."""
+    return 0.5 * (np.einsum("ki,kij,kj->k", e_s, M_all, e_s)
+                  + np.sum(a_tilde ** 2 / params.gamma_r(), axis=1)
+                  + np.sum(b_tilde ** 2 / params.gamma_u(), axis=1))
+
+
+def _lemma1_envelope(t, e_norm_0: float, e_s_env, mu_min: float):
+    """Lemma 1 over each log interval of length h, from ‖e‖(t₀):
+    ‖e‖_{k+1} ≤ e^(−μ h) ‖e‖_k + (1 − e^(−μ h))/μ · γ_s,k, γ_s,k the
+    larger e_s envelope of the interval's two ends."""
+    K = t.size
+    decay = np.exp(-mu_min * np.diff(t))
+    gamma_s = np.maximum(e_s_env[:-1], e_s_env[1:])
+    e_env = np.empty(K)
+    e_env[0] = e_norm_0
+    for k in range(K - 1):
+        e_env[k + 1] = (decay[k] * e_env[k]
+                        + (1.0 - decay[k]) / mu_min * gamma_s[k])
+    return e_env
+
+
+def _time_to_ball(t, V, V_r: float) -> float | None:
+    """The first sample time after which V ≤ V_r for good (None if the run
+    ends outside)."""
+    outside = np.nonzero(~(V <= V_r))[0]
+    if outside.size == 0:
+        return float(t[0])
+    if outside[-1] == t.size - 1:
+        return None
+    return float(t[outside[-1] + 1])
+
+
+def _verdict(t, V, V_env, ratios, first_violation, k_worst, hypothesis_end,
+             mismatch, mismatch_time, saturation, *, plant_time_step,
+             sample_period, sensor_noise) -> tuple:
+    """(verdict, where, cause, reason), in certify_run's order."""
+    K = t.size
+    t0 = float(t[0])
+    bound_ratio = float(ratios.max())
+    if plant_time_step > 0.0:
+        verdict, where, cause = "not applicable", t0, "discrete plant"
+        reason = (f"the plant is discrete (time step {plant_time_step:g} s);"
+                  " Theorem 1 is about the continuous-time closed loop")
+    elif sample_period:
+        verdict, where, cause = "not applicable", t0, "sampled controller"
+        reason = (f"the controller is sampled every {sample_period:g} s "
+                  "(zero-order hold): between samples the torque is not the "
+                  "law (9) of the current state, and Theorem 1 is about the "
+                  "continuous-time law (docs/sampled.md)")
+    elif sensor_noise:
+        verdict, where, cause = "not applicable", t0, "sensor noise"
+        reason = ("the controller saw a noisy state: its e_s, ‖x_e‖ and "
+                  "adaptation are those of the measured state, not of the "
+                  "true one, so the error equation (3) and the steps of the "
+                  "proof do not hold as written")
+    elif mismatch_time is not None:
+        verdict, where = "not applicable", mismatch_time
+        cause = "controller did not see the true state"
+        reason = (f"the controller's e_s (diagnostics['sliding_variable']) "
+                  f"differs from the true state's by up to {mismatch:.3g} "
+                  f"rad/s, first at t = {mismatch_time:.4g} s: it did not "
+                  "see the true state (sensor noise, sampling or a delay)")
+    elif hypothesis_end is not None and (
+            first_violation is None or t[first_violation] >= hypothesis_end):
+        verdict, where = "not applicable", hypothesis_end
+        cause = "bounds exceeded"
+        reason = (f"the hypothesis ‖ΔR_r + T_u‖ ≤ R_r a + R_u b fails from t "
+                  f"= {hypothesis_end:.4g} s (max ratio {bound_ratio:.3g} at "
+                  f"t = {float(t[int(np.argmax(ratios))]):.4g} s): the "
+                  "bounds do not cover the run; before that V stays under "
+                  "its envelope")
+    elif first_violation is not None:
+        ratio = V[1:] / V_env[1:]
+        verdict, where = "fails", float(t[first_violation])
+        cause = "V above its envelope"
+        reason = (f"V exceeds its envelope first at t = {where:.4g} s "
+                  f"(V/V_env = {V[first_violation] / V_env[first_violation]:.6g};"
+                  f" max {ratio[k_worst - 1]:.6g} at t = "
+                  f"{float(t[k_worst]):.4g} s)"
+                  + ("" if hypothesis_end is None else
+                     f", before the bounds stop covering the run at t = "
+                     f"{hypothesis_end:.4g} s"))
+    else:
+        verdict, where, cause = "holds", None, ""
+        reason = (f"V ≤ V_env at all {K} samples, with the bounds covering "
+                  f"the run (max ‖ΔR_r + T_u‖ / bound = {bound_ratio:.3g})")
+        if saturation.any():
+            reason += "; the torque the limiter removed is inside T_u"
+    return verdict, where, cause, reason
+
+
+def _width_note(params, a, b, n: int, sharp, paper, inertia, alpha: float,
+                beta: float, scale: float) -> str:
+    """Why an ‖e‖ ball as wide as the joint range ``scale`` (sharpened or
+    paper's constants) says nothing, and what would narrow it ("" when
+    both are narrower)."""
+    note = ""
+    if not sharp.e_ball < scale:
+        note = (f"The ultimate ‖e‖ bound ({sharp.e_ball:.3g} rad, sharpened "
+                f"constants) is wider than the joint range ({scale:.3g} "
+                f"rad): not informative. "
+                + sharp.width_reason(alpha, beta) + ". "
+                + _suggestion(params, a, b, inertia, n,
+                              sharp.e_ball) + ".")
+    if paper.e_ball >= scale:
+        note += ((" " if note else "")
+                 + f"With the paper's constants, as Theorem 1 states them, "
+                 f"the ‖e‖ bound is {paper.e_ball:.3g} rad, wider than the "
+                 f"joint range (not informative): "
+                 + paper.width_reason(alpha, beta) + ".")
+    return note
+
+
 def certify_run(log, true_plant: MultibodyPlant,
                 nominal_plant: MultibodyPlant, params: RdacParams, *,
                 bounds=None, rtol: float = 1e-6, atol: float = 1e-12,
@@ -912,77 +1115,23 @@ def certify_run(log, true_plant: MultibodyPlant,
         ValueError: plants of different sizes, a log of the wrong shape or
             without diagnostics["adaptive_state"], bad bounds or limits.
     """
-    if not isinstance(params, RdacParams):
-        raise ValueError("certify_run: params must be an RdacParams; got "
-                         f"{type(params).__name__}")
-    params.validate()
-    _check_plant(true_plant, "true_plant")
-    _check_plant(nominal_plant, "nominal_plant")
-    n = true_plant.num_velocities()
-    if nominal_plant.num_velocities() != n:
-        raise ValueError(
-            f"certify_run: true_plant has {n} joints and nominal_plant "
-            f"{nominal_plant.num_velocities()}; they must model the same "
-            "robot")
-    if not (rtol >= 0.0 and atol >= 0.0):
-        raise ValueError(f"certify_run: rtol and atol must be >= 0; got "
-                         f"{rtol!r}, {atol!r}")
-    if sample_period is not None and not (np.isfinite(sample_period)
-                                          and sample_period >= 0.0):
-        raise ValueError("certify_run: sample_period must be None or a "
-                         f"finite number >= 0; got {sample_period!r}")
-    if not (np.isfinite(plant_time_step) and plant_time_step >= 0.0):
-        raise ValueError("certify_run: plant_time_step must be finite and "
-                         f">= 0; got {plant_time_step!r}")
+    n = _check_arguments(true_plant, nominal_plant, params, rtol, atol,
+                         sample_period, plant_time_step)
     p = int(params.p)
     data, adaptive_state = _read_log(log, n, p)
     t = data["t"]
-    K = t.size
     mu = params.per_joint("mu", n)
     D = joint_damping(true_plant)
-    true_dyn = ManipulatorDynamics(true_plant, true_context)
-    nom_dyn = ManipulatorDynamics(nominal_plant)
-
-    delta_R_r = np.empty((K, n))
-    e_s = np.empty((K, n))
-    e = np.empty((K, n))
-    e_dot = np.empty((K, n))
-    x_e_norm = np.empty(K)
-    M_all = np.empty((K, n, n))
-    for k in range(K):
-        q, v = data["q"][k], data["v"][k]
-        q_d, v_d = data["q_d"][k], data["v_d"][k]
-        s = tracking_signals(q, v, q_d, v_d, data["a_d"][k], mu)
-        M = true_dyn.mass_matrix(q)
-        M0 = nom_dyn.mass_matrix(q_d)
-        delta_R_r[k] = ((M - M0) @ s.e_r_ddot
-                        + true_dyn.coriolis_product(q, v, s.e_r_dot)
-                        - nom_dyn.coriolis_product(q_d, v_d, s.e_r_dot)
-                        + true_dyn.gravity(q) - nom_dyn.gravity(q_d))
-        M_all[k] = M
-        e_s[k], e[k], e_dot[k] = s.e_s, s.e, s.e_dot
-        x_e_norm[k] = s.x_e_norm
+    delta_R_r, e_s, e, e_dot, x_e_norm, M_all = _error_signals(
+        data, true_plant, nominal_plant, true_context, mu)
     saturation = _saturation(data, log.diagnostics, torque_limits,
                              true_plant, n)
     T_u = data["tau_u"] + D * data["v"] + saturation
     uncertainty_norm = np.linalg.norm(delta_R_r + T_u, axis=1)
 
-    if bounds is None:
-        a, b = fit_uncertainty_bounds(x_e_norm, uncertainty_norm, params)
-    else:
-        try:
-            a, b = bounds
-        except (TypeError, ValueError):
-            raise ValueError("certify_run: bounds must be a pair (a, b); got "
-                             f"{bounds!r}") from None
-        a, b = _check_bound_gains(params, a, b, "certify_run")
+    a, b = _bound_gains(bounds, x_e_norm, uncertainty_norm, params)
     bound = _regressors(x_e_norm, p) @ np.concatenate([a, b])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratios = np.where(uncertainty_norm > 0.0,
-                          uncertainty_norm / np.where(bound > 0.0, bound, 1.0),
-                          0.0)
-        ratios = np.where((bound <= 0.0) & (uncertainty_norm > 0.0), np.inf,
-                          ratios)
+    ratios = _bound_ratios(uncertainty_norm, bound)
     bound_ratio = float(ratios.max())
 
     eig = np.linalg.eigvalsh(M_all)
@@ -995,11 +1144,8 @@ def certify_run(log, true_plant: MultibodyPlant,
                        "paper")
     V_r = sharp.V_r
 
-    a_tilde = a - adaptive_state[:, :3]
-    b_tilde = b - adaptive_state[:, 3:]
-    V = 0.5 * (np.einsum("ki,kij,kj->k", e_s, M_all, e_s)
-               + np.sum(a_tilde ** 2 / params.gamma_r(), axis=1)
-               + np.sum(b_tilde ** 2 / params.gamma_u(), axis=1))
+    V = _lyapunov(params, e_s, M_all, a - adaptive_state[:, :3],
+                  b - adaptive_state[:, 3:])
     V_env = lyapunov_envelope(t - t[0], float(V[0]), sharp.gamma0,
                               sharp.gamma, alpha, beta)
     V_env_paper = lyapunov_envelope(t - t[0], float(V[0]), paper.gamma0,
@@ -1010,15 +1156,8 @@ def certify_run(log, true_plant: MultibodyPlant,
     e_norm = np.linalg.norm(e, axis=1)
     e_dot_norm = np.linalg.norm(e_dot, axis=1)
     e_s_env = np.sqrt(2.0 * V_env / sigma_min)
-    mu_min, mu_max = float(mu.min()), float(mu.max())
-    decay = np.exp(-mu_min * np.diff(t))
-    gamma_s = np.maximum(e_s_env[:-1], e_s_env[1:])
-    e_env = np.empty(K)
-    e_env[0] = e_norm[0]
-    for k in range(K - 1):
-        e_env[k + 1] = (decay[k] * e_env[k]
-                        + (1.0 - decay[k]) / mu_min * gamma_s[k])
-    e_dot_env = e_s_env + mu_max * e_env
+    e_env = _lemma1_envelope(t, e_norm[0], e_s_env, float(mu.min()))
+    e_dot_env = e_s_env + float(mu.max()) * e_env
 
     def above(x, envelope):
         return x > envelope * (1.0 + rtol) + atol
@@ -1030,85 +1169,19 @@ def certify_run(log, true_plant: MultibodyPlant,
     first_violation = None if violations.size == 0 else int(violations[0])
     ratio = V[1:] / V_env[1:]
     k_worst = int(np.argmax(ratio)) + 1
-    inside = V <= V_r
-    outside = np.nonzero(~inside)[0]
-    if outside.size == 0:
-        time_to_ball = float(t[0])
-    elif outside[-1] == K - 1:
-        time_to_ball = None
-    else:
-        time_to_ball = float(t[outside[-1] + 1])
 
-    # The verdict.
     mismatch, mismatch_time = _state_mismatch(log, e_s, t)
     exceeded = np.nonzero(ratios > 1.0 + rtol)[0]
     hypothesis_end = None if exceeded.size == 0 else float(t[exceeded[0]])
-    t0 = float(t[0])
-    if plant_time_step > 0.0:
-        verdict, where, cause = "not applicable", t0, "discrete plant"
-        reason = (f"the plant is discrete (time step {plant_time_step:g} s);"
-                  " Theorem 1 is about the continuous-time closed loop")
-    elif sample_period:
-        verdict, where, cause = "not applicable", t0, "sampled controller"
-        reason = (f"the controller is sampled every {sample_period:g} s "
-                  "(zero-order hold): between samples the torque is not the "
-                  "law (9) of the current state, and Theorem 1 is about the "
-                  "continuous-time law (docs/sampled.md)")
-    elif sensor_noise:
-        verdict, where, cause = "not applicable", t0, "sensor noise"
-        reason = ("the controller saw a noisy state: its e_s, ‖x_e‖ and "
-                  "adaptation are those of the measured state, not of the "
-                  "true one, so the error equation (3) and the steps of the "
-                  "proof do not hold as written")
-    elif mismatch_time is not None:
-        verdict, where = "not applicable", mismatch_time
-        cause = "controller did not see the true state"
-        reason = (f"the controller's e_s (diagnostics['sliding_variable']) "
-                  f"differs from the true state's by up to {mismatch:.3g} "
-                  f"rad/s, first at t = {mismatch_time:.4g} s: it did not "
-                  "see the true state (sensor noise, sampling or a delay)")
-    elif hypothesis_end is not None and (
-            first_violation is None or t[first_violation] >= hypothesis_end):
-        verdict, where = "not applicable", hypothesis_end
-        cause = "bounds exceeded"
-        reason = (f"the hypothesis ‖ΔR_r + T_u‖ ≤ R_r a + R_u b fails from t "
-                  f"= {hypothesis_end:.4g} s (max ratio {bound_ratio:.3g} at "
-                  f"t = {float(t[int(np.argmax(ratios))]):.4g} s): the "
-                  "bounds do not cover the run; before that V stays under "
-                  "its envelope")
-    elif first_violation is not None:
-        verdict, where = "fails", float(t[first_violation])
-        cause = "V above its envelope"
-        reason = (f"V exceeds its envelope first at t = {where:.4g} s "
-                  f"(V/V_env = {V[first_violation] / V_env[first_violation]:.6g};"
-                  f" max {ratio[k_worst - 1]:.6g} at t = "
-                  f"{float(t[k_worst]):.4g} s)"
-                  + ("" if hypothesis_end is None else
-                     f", before the bounds stop covering the run at t = "
-                     f"{hypothesis_end:.4g} s"))
-    else:
-        verdict, where, cause = "holds", None, ""
-        reason = (f"V ≤ V_env at all {K} samples, with the bounds covering "
-                  f"the run (max ‖ΔR_r + T_u‖ / bound = {bound_ratio:.3g})")
-        if saturation.any():
-            reason += "; the torque the limiter removed is inside T_u"
+    verdict, where, cause, reason = _verdict(
+        t, V, V_env, ratios, first_violation, k_worst, hypothesis_end,
+        mismatch, mismatch_time, saturation, plant_time_step=plant_time_step,
+        sample_period=sample_period, sensor_noise=sensor_noise)
 
     scale = joint_range(true_plant)
     informative = bool(sharp.e_ball < scale)
-    note = ""
-    if not informative:
-        note = (f"The ultimate ‖e‖ bound ({sharp.e_ball:.3g} rad, sharpened "
-                f"constants) is wider than the joint range ({scale:.3g} "
-                f"rad): not informative. "
-                + sharp.width_reason(alpha, beta) + ". "
-                + _suggestion(params, a, b, (sigma_min, sigma_max), n,
-                              sharp.e_ball) + ".")
-    if paper.e_ball >= scale:
-        note += ((" " if note else "")
-                 + f"With the paper's constants, as Theorem 1 states them, "
-                 f"the ‖e‖ bound is {paper.e_ball:.3g} rad, wider than the "
-                 f"joint range (not informative): "
-                 + paper.width_reason(alpha, beta) + ".")
+    note = _width_note(params, a, b, n, sharp, paper, (sigma_min, sigma_max),
+                       alpha, beta, scale)
 
     return RunCertificate(
         t=t.copy(), V=V, V_envelope=V_env, V_envelope_paper=V_env_paper,
@@ -1135,5 +1208,5 @@ def certify_run(log, true_plant: MultibodyPlant,
         signal_bounds_hold=(under(e_s_norm, e_s_env)
                             and under(e_norm, e_env)
                             and under(e_dot_norm, e_dot_env)),
-        time_to_ball=time_to_ball,
+        time_to_ball=_time_to_ball(t, V, V_r),
         max_log_interval=float(np.max(np.diff(t))))

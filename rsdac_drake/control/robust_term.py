@@ -233,49 +233,61 @@ class RobustTerm(LeafSystem):
         self._signals = self.DeclareVectorInputPort(
             SIGNALS, BasicVector(4 * n + (0 if self._sampled else m)))
 
-        if not self._sampled:
+        if self._sampled:
+            self._declare_sampled_law(n, sample_period, nominal_plant,
+                                      inertia_grid)
+        else:
             self._check_inputs_first = False
-            # [T^n, e_s, (e, ė), ĝ] in ``signals``.
-            self._layout = (slice(0, n), slice(n, 2 * n),
-                            slice(2 * n, 4 * n), slice(4 * n, 4 * n + m))
-            self._guard = None
-            if guard_size:
-                self._guard = self.DeclareVectorInputPort(
-                    GUARD, BasicVector(guard_size))
-                self._guard_ones = np.ones(guard_size)
-            tickets = {self.all_input_ports_ticket(), self.time_ticket()}
-            if self._anti_windup:
-                tickets.add(self.all_parameters_ticket())
+            self._declare_continuous_law(n, m, guard_size)
+
+    def _declare_continuous_law(self, n: int, m: int, guard_size: int):
+        """The continuous law's ports: ``guard`` (when ``guard_size``),
+        ``torque_and_drive`` (the hot path) and the four diagnostics, from
+        one cache entry."""
+        # [T^n, e_s, (e, ė), ĝ] in ``signals``.
+        self._layout = (slice(0, n), slice(n, 2 * n),
+                        slice(2 * n, 4 * n), slice(4 * n, 4 * n + m))
+        self._guard = None
+        if guard_size:
+            self._guard = self.DeclareVectorInputPort(
+                GUARD, BasicVector(guard_size))
+            self._guard_ones = np.ones(guard_size)
+        tickets = {self.all_input_ports_ticket(), self.time_ticket()}
+        if self._anti_windup:
+            tickets.add(self.all_parameters_ticket())
+        self.DeclareVectorOutputPort(
+            TORQUE_AND_DRIVE, BasicVector(n + m),
+            self._calc_torque_and_drive,
+            prerequisites_of_calc=tickets)
+        # The diagnostics, computed only when one is evaluated (by a
+        # logger, at its period), once per context for all four.
+        solution = self.DeclareCacheEntry(
+            description="T, T^n, T^r, e_s, φ̂ for the diagnostics",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(()),
+                calc=lambda context, value: value.set_value(
+                    self._continuous_diagnostics(context))),
+            prerequisites_of_calc=tickets)
+        fields = {"sliding_variable": 3, "nominal_torque": 1,
+                  "robust_torque": 2, "bound_estimates": 4}
+
+        def declare(name, size):
+            field = fields[name]
+
+            def calc(context, output):
+                output.SetFromVector(solution.Eval(context)[field])
             self.DeclareVectorOutputPort(
-                TORQUE_AND_DRIVE, BasicVector(n + m),
-                self._calc_torque_and_drive,
-                prerequisites_of_calc=tickets)
-            # The diagnostics, computed only when one is evaluated (by a
-            # logger, at its period), once per context for all four.
-            solution = self.DeclareCacheEntry(
-                description="T, T^n, T^r, e_s, φ̂ for the diagnostics",
-                value_producer=ValueProducer(
-                    allocate=lambda: AbstractValue.Make(()),
-                    calc=lambda context, value: value.set_value(
-                        self._continuous_diagnostics(context))),
-                prerequisites_of_calc=tickets)
-            fields = {"sliding_variable": 3, "nominal_torque": 1,
-                      "robust_torque": 2, "bound_estimates": 4}
+                name, BasicVector(size), calc,
+                prerequisites_of_calc={solution.ticket()})
 
-            def declare(name, size):
-                field = fields[name]
+        for name in DIAGNOSTICS:
+            declare(name, 2 if name == "bound_estimates" else n)
 
-                def calc(context, output):
-                    output.SetFromVector(solution.Eval(context)[field])
-                self.DeclareVectorOutputPort(
-                    name, BasicVector(size), calc,
-                    prerequisites_of_calc={solution.ticket()})
-
-            for name in DIAGNOSTICS:
-                declare(name, 2 if name == "bound_estimates" else n)
-            return
-
-        if self._sampling_remedy and inertia_table is None:
+    def _declare_sampled_law(self, n: int, sample_period: float,
+                             nominal_plant, inertia_grid):
+        """The sampled law's state (ĝ, the held sample, the applied
+        torque with a delay), its events and its state output ports."""
+        if self._sampling_remedy and self._inertia_table is None:
             # M₀(q_d,k) online: the nominal plant's own context, one per
             # system context (deep-copied on Clone), used at samples only.
             self._dynamics = declare_dynamics_scratch(
@@ -310,6 +322,20 @@ class RobustTerm(LeafSystem):
     @property
     def num_adaptive_states(self) -> int:
         return self._m
+
+    def set_effort_limits(self, context, limits) -> None:
+        """Sets the effort limits in force in ``context`` (this system's
+        context), as events change them (a derated drive)."""
+        context.get_mutable_numeric_parameter(0).SetFromVector(
+            np.asarray(limits, dtype=float))
+
+    def effort_limits(self, context) -> np.ndarray:
+        """The effort limits in force in ``context`` (+inf: none)."""
+        return context.get_numeric_parameter(0).CopyToVector()
+
+    @property
+    def anti_windup(self) -> bool:
+        return self._anti_windup
 
     def xi(self, t: float) -> float:
         """ξ(t) = α exp(-β t)."""
@@ -369,80 +395,6 @@ class RobustTerm(LeafSystem):
         if self._sampled:
             return context.get_discrete_state(0).value()
         return signals[4 * self._n:]
-
-    def _law(self, context, xi: float | None = None) -> tuple:
-        """The law at ``context``: (y, gain, signals, φ̂_r, φ̂_u, drive, ĝ)
-        with y = [T, drive] (a list of n + m floats), T^r = -gain e_s,
-        signals = [T^n, e_s, e, ė, ...] (the port's array) and drive =
-        [R_r, R_u] ‖e_s‖ (a list of m floats). ``xi``
-        overrides ξ(t) (a sampled law may use its own). Raises RuntimeError, naming the
-        culprit, unless every input, ĝ, T and the drive are finite.
-
-        This runs once per evaluation of the controller, so it does the
-        least numpy work it can: the norms (``math.hypot``), φ̂ and the
-        gain in Python floats, two vector operations for T, one sum to
-        check everything (a NaN anywhere upstream reaches T, the drive or
-        φ̂).
-        """
-        if self._needs_time:
-            t = context.get_time()
-            if self._time_span is not None:
-                self._check_time(t)
-        if self._check_inputs_first:
-            checked = self._checked.Eval(context)
-            # Not finite for a NaN or inf, and for some |u| > 1.3e154, far
-            # below what could overflow the model's inputs (inverse
-            # dynamics abort the process on a non-finite state).
-            if not math.isfinite(checked.dot(checked)):
-                self._fail_inputs(checked)
-                self._fail_large_inputs(checked)
-        signals = self._signals.Eval(context)
-        n = self._n
-        values = signals.tolist()
-        if self._sampled:
-            state = context.get_discrete_state(0).value()
-            g = state.tolist()
-        else:
-            state = signals[4 * n:]
-            g = values[4 * n:]
-        e_s_norm = math.hypot(*values[n:2 * n])
-        x = math.hypot(*values[2 * n:4 * n])  # ‖x_e‖
-        # ‖e_s‖ ‖x_e‖^k for k = 0 .. max(2, p): the drive R ‖e_s‖ of (7), (8).
-        powers = [e_s_norm]
-        for _ in range(self._max_power):
-            powers.append(powers[-1] * x)
-        drive = powers[:3] + powers[:self._p + 1]
-        # φ̂_r = R_r â and φ̂_u = R_u b̂ (Horner's rule in ‖x_e‖).
-        phi_r = g[0] + x * (g[1] + x * g[2])
-        phi_u = 0.0
-        for b in reversed(g[3:]):
-            phi_u = phi_u * x + b
-        gain = 0.0
-        if self._use_robust_term:
-            if xi is None:
-                xi = (self._xi_alpha if self._xi_beta == 0.0
-                      else self.xi(context.get_time()))
-            gain = robust_gain(phi_r, phi_u, e_s_norm, xi)
-            y = [a - gain * b for a, b in zip(values[:n], values[n:2 * n])]
-        else:
-            y = values[:n]
-        y += drive
-        # T carries T^n (all inputs) and e_s; the drive carries ‖x_e‖; φ̂
-        # carries ĝ: a non-finite value anywhere makes this sum non-finite.
-        if not math.isfinite(sum(y) + phi_r + phi_u):
-            self._fail(context, signals)
-        return y, gain, signals, phi_r, phi_u, drive, state
-
-    def _diagnostics(self, law: tuple) -> tuple:
-        """(T, T^n, T^r, e_s, [φ̂_r, φ̂_u]) of a :meth:`_law` result."""
-        y, gain, signals, phi_r, phi_u = law[:5]
-        n = self._n
-        e_s = signals[n:2 * n]
-        if len(law) > 7:  # the sampled remedy's T^r
-            T_r = law[7]
-        else:
-            T_r = -gain * e_s if self._use_robust_term else np.zeros(n)
-        return y[:n], signals[:n], T_r, e_s, np.array([phi_r, phi_u])
 
     # ---- the continuous law's hot path -----------------------------------
     def _continuous_law(self, context) -> tuple:
@@ -534,6 +486,64 @@ class RobustTerm(LeafSystem):
                 np.array([phi_r, phi_u]))
 
     # ---- sampled mode -----------------------------------------------------
+    def _law(self, context) -> tuple:
+        """The sampled law at ``context`` (a sample instant): (y, gain,
+        signals, φ̂_r, φ̂_u, drive, ĝ) with y = [T, drive] (a list of n + m
+        floats), T^r = -gain e_s, signals = [T^n, e_s, e, ė] (the port's
+        array), drive = [R_r, R_u] ‖e_s‖ (a list of m floats) and ĝ the
+        discrete state. Raises RuntimeError, naming the culprit, unless
+        every input, ĝ, T and the drive are finite.
+
+        This runs once per sample, so it does the least numpy work it
+        can: the norms (``math.hypot``), φ̂ and the
+        gain in Python floats, two vector operations for T, one sum to
+        check everything (a NaN anywhere upstream reaches T, the drive or
+        φ̂).
+        """
+        if self._needs_time:
+            t = context.get_time()
+            if self._time_span is not None:
+                self._check_time(t)
+        if self._check_inputs_first:
+            checked = self._checked.Eval(context)
+            # Not finite for a NaN or inf, and for some |u| > 1.3e154, far
+            # below what could overflow the model's inputs (inverse
+            # dynamics abort the process on a non-finite state).
+            if not math.isfinite(checked.dot(checked)):
+                self._fail_inputs(checked)
+                self._fail_large_inputs(checked)
+        signals = self._signals.Eval(context)
+        n = self._n
+        values = signals.tolist()
+        state = context.get_discrete_state(0).value()
+        g = state.tolist()
+        e_s_norm = math.hypot(*values[n:2 * n])
+        x = math.hypot(*values[2 * n:4 * n])  # ‖x_e‖
+        # ‖e_s‖ ‖x_e‖^k for k = 0 .. max(2, p): the drive R ‖e_s‖ of (7), (8).
+        powers = [e_s_norm]
+        for _ in range(self._max_power):
+            powers.append(powers[-1] * x)
+        drive = powers[:3] + powers[:self._p + 1]
+        # φ̂_r = R_r â and φ̂_u = R_u b̂ (Horner's rule in ‖x_e‖).
+        phi_r = g[0] + x * (g[1] + x * g[2])
+        phi_u = 0.0
+        for b in reversed(g[3:]):
+            phi_u = phi_u * x + b
+        gain = 0.0
+        if self._use_robust_term:
+            xi = (self._xi_alpha if self._xi_beta == 0.0
+                  else self.xi(context.get_time()))
+            gain = robust_gain(phi_r, phi_u, e_s_norm, xi)
+            y = [a - gain * b for a, b in zip(values[:n], values[n:2 * n])]
+        else:
+            y = values[:n]
+        y += drive
+        # T carries T^n (all inputs) and e_s; the drive carries ‖x_e‖; φ̂
+        # carries ĝ: a non-finite value anywhere makes this sum non-finite.
+        if not math.isfinite(sum(y) + phi_r + phi_u):
+            self._fail(context, signals)
+        return y, gain, signals, phi_r, phi_u, drive, state
+
     def _inertia(self, context, t: float) -> "SampleInertia":
         """M₀(q_d,k) at the sample instant t, as far as the law asks for it
         (:class:`SampleInertia`): from the grid tabulated with the table
@@ -570,20 +580,6 @@ class RobustTerm(LeafSystem):
             # Conditional integration: no drive while T exceeds a limit.
             law = law[:5] + ([0.0] * self._m,) + law[6:]
         return law
-
-    def set_effort_limits(self, context, limits) -> None:
-        """Sets the effort limits in force in ``context`` (this system's
-        context), as events change them (a derated drive)."""
-        context.get_mutable_numeric_parameter(0).SetFromVector(
-            np.asarray(limits, dtype=float))
-
-    def effort_limits(self, context) -> np.ndarray:
-        """The effort limits in force in ``context`` (+inf: none)."""
-        return context.get_numeric_parameter(0).CopyToVector()
-
-    @property
-    def anti_windup(self) -> bool:
-        return self._anti_windup
 
     def _remedied_law(self, context) -> tuple:
         """:meth:`_law` with the sampled remedy (see :meth:`_sample_law`)."""
@@ -651,9 +647,6 @@ class RobustTerm(LeafSystem):
         if not isinstance(T, list):
             T = T.tolist()
         return T + T_n + T_r + e_s + [phi_r, phi_u]
-
-    def _held_values(self, law: tuple) -> np.ndarray:
-        return np.array(self._held_list(law))
 
     def _initialize_held(self, context, discrete_state):
         """At initialization, hold T(0) (and apply it, with a delay) so the

@@ -478,6 +478,11 @@ class EventSchedule:
                         f"{label}: joints {list(event.joints)} name one joint"
                         " twice")
                 self._rows[index] = np.asarray(rows, dtype=int)
+                if isinstance(event, Derate):
+                    # Numbered from 1, as derate_factors and the log read
+                    # them (a joint may be named in the scenario).
+                    self.events[index] = dataclasses.replace(
+                        event, joints=[int(r) + 1 for r in rows])
             if isinstance(event, Impact):
                 torque = np.asarray(event.torque, dtype=float).reshape(-1)
                 if torque.size not in (1, n):

@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
 
+from ..control.joints import common_unit
 from .folders import (RUN_FOLDER, OutputFolderError, relative_files,
                       set_usual_modes, write_manifest)
 from .folders import check_output_folder as _check_folder
@@ -220,11 +221,45 @@ def summary_rows(metrics: dict) -> list[list[str]]:
     return rows
 
 
+_ENERGY_UNITS = {"N m": "N² m² s", "N": "N² s"}
+
+
+def _joint_units(metrics: dict):
+    """(position, effort, ∫‖T‖² dt) units of the robot's norms, from
+    metrics.json's ``joints`` (rad, N m without them); "mixed: ..." where
+    the joints differ (a prismatic joint's m and N among revolute ones)."""
+    joints = metrics.get("joints") or [
+        {"position_unit": "rad", "effort_unit": "N m"}]
+    return (common_unit(j["position_unit"] for j in joints),
+            common_unit(j["effort_unit"] for j in joints),
+            common_unit(_ENERGY_UNITS.get(j["effort_unit"], "") for j in
+                        joints))
+
+
+def summary_titles(metrics: dict) -> list[str]:
+    """SUMMARY_COLUMNS' titles in the robot's units (:func:`_joint_units`)."""
+    position, effort, energy = _joint_units(metrics)
+    return [title.replace("(rad)", f"({position})")
+            .replace("(N m)", f"({effort})")
+            .replace("(N² m² s)", f"({energy})")
+            for _, title in SUMMARY_COLUMNS]
+
+
+def joint_units_line(metrics: dict) -> str:
+    """Where the joints' units differ, one line naming each joint with its
+    position and effort unit (summary.md); else ""."""
+    joints = metrics.get("joints") or []
+    if len({(j["position_unit"], j["effort_unit"]) for j in joints}) < 2:
+        return ""
+    return ("Joints (position, effort unit): " + ", ".join(
+        f"{j['name']} ({j['position_unit']}, {j['effort_unit']})"
+        for j in joints))
+
+
 def markdown_table(metrics: dict) -> str:
     """The summary table in Markdown (summary.md, and what the command line
     prints)."""
-    return markdown_rows([title for _, title in SUMMARY_COLUMNS],
-                         summary_rows(metrics))
+    return markdown_rows(summary_titles(metrics), summary_rows(metrics))
 
 
 def integrator_lines(metrics: dict) -> str:
@@ -277,6 +312,8 @@ def write_results(out, scenario, logs: dict, metrics: dict, figures,
             json.dumps(_json_value(metrics), indent=2, allow_nan=False),
             encoding="utf-8")
         table = markdown_table(metrics)
+        units = joint_units_line(metrics)
+        table += f"\n\n{units}" if units else ""
         stopped = stopped_markdown(metrics)
         events = events_markdown(metrics)
         notes = notes_markdown(metrics)

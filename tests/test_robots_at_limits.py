@@ -364,15 +364,29 @@ def test_scara_sliding_mode_torque_metrics_come_from_the_holds(
     assert metrics["peak_torque_ratio"] == pytest.approx(ratio, rel=1e-9)
     # Units per joint: the quill's error in m, its force in N.
     summary = (out / "summary.md").read_text(encoding="utf-8")
-    assert "quill" in summary, summary
-    assert "mixed: rad, m" in summary or "(m)" in summary
-    assert " N)" in summary or "(N)" in summary
-    # The sampled-loop check covers sliding_mode (its PD part at 1 kHz on
-    # the wrist's small inertia is checked like RDAC's).
+    assert "RMS ‖e‖ after settling (mixed: rad, m)" in summary
+    assert "peak \\|T\\| (mixed: N m, N)" in summary
+    assert "Joints (position, effort unit): " in summary
+    assert "quill (m, N)" in summary and "wrist (rad, N m)" in summary
+    # The sampled-loop check covers sliding_mode: its PD part held over
+    # h = 1 ms on the wrist (the true tool's I_zz = 0.003 × 1.3 + 0.002 ×
+    # 0.5 = 0.0049 kg m²) is outside its stable region. By hand, the
+    # one-period map of I ë = u held, u = −k_a μ e − (k_a + I₀ μ) ė:
+    h, inertia = 1e-3, 0.003 * 1.3 + 0.002 * 0.5
+    k_p, k_d = 20.0 * 10.0, 20.0 + 0.003 * 10.0
+    step = (np.array([[1.0, h], [0.0, 1.0]])
+            + np.array([[h * h / (2 * inertia)], [h / inertia]])
+            @ np.array([[-k_p, -k_d]]))
+    radius = max(abs(np.linalg.eigvals(step)))        # 3.10
+    assert radius > 1.0
     from rsdac_drake.study.scenarios import design_checks, load_scenario
-    checks = design_checks(load_scenario(path))
-    assert any("sliding_mode" in str(c) for c in checks)
-    del err
+    loop = next(c.check for c in design_checks(load_scenario(path))
+                if c.label == "sliding_mode"
+                and getattr(c.check, "sampled_radius", None) is not None)
+    assert not loop.sampled_stable
+    assert loop.sampled_radius == pytest.approx(radius, rel=0.05)
+    assert ("sliding_mode: the sliding_mode loop sampled at h = 1 ms is "
+            "unstable" in err)
 
 
 # ---------------------------------------------------------------------------

@@ -407,7 +407,7 @@ def test_version_names_this_package_and_drake(capsys):
     try:
         own = importlib.metadata.version("rsdac-drake")
     except importlib.metadata.PackageNotFoundError:  # a source tree
-        pyproject = Path(cli.__file__).resolve().parents[1] / "pyproject.toml"
+        pyproject = Path(cli.__file__).resolve().parents[2] / "pyproject.toml"
         own = tomllib.loads(pyproject.read_text(encoding="utf-8"))[
             "project"]["version"]
     drake = importlib.metadata.version("drake")

@@ -487,7 +487,7 @@ def version() -> str:
         own = installed("rsdac-drake")
     except PackageNotFoundError:
         own = "unknown"
-        pyproject = Path(__file__).resolve().parent.parent / "pyproject.toml"
+        pyproject = Path(__file__).resolve().parents[2] / "pyproject.toml"
         if pyproject.is_file():
             import tomllib
             project = tomllib.loads(pyproject.read_text(encoding="utf-8"))

@@ -562,7 +562,7 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
             simulator.get_integrator().get_num_derivative_evaluations() + (
                 0 if schedule is None else schedule.evaluations_before)),
         diverged=status["diverged"], divergence_reason=status["reason"],
-        events=[] if schedule is None else list(schedule.events),
+        events=[] if schedule is None else list(schedule.numbered_events),
         fault=status["fault"],
         log_mode=logs.mode, log_cpu_time=logs.cpu_time,
         hold_period=hold_period, t_holds=holds[0], tau_holds=holds[1],

@@ -434,6 +434,7 @@ class EventSchedule:
     def __init__(self, events, duration: float):
         self.events = list(events)
         validate_events(self.events, duration)
+        self.numbered_events = list(self.events)  # Derate joints as numbers
         self.duration = float(duration)
         self._hold = None
         self._torque = None
@@ -481,7 +482,7 @@ class EventSchedule:
                 if isinstance(event, Derate):
                     # Numbered from 1, as derate_factors and the log read
                     # them (a joint may be named in the scenario).
-                    self.events[index] = dataclasses.replace(
+                    self.numbered_events[index] = dataclasses.replace(
                         event, joints=[int(r) + 1 for r in rows])
             if isinstance(event, Impact):
                 torque = np.asarray(event.torque, dtype=float).reshape(-1)
@@ -614,7 +615,7 @@ class EventSchedule:
                     reset_controller(controller, root)
             # A derated joint is limited at factor x rated; the others keep
             # what they had (the scenario's TorqueLimiter, if any).
-            factors = derate_factors(self.events, tb, self._n)
+            factors = derate_factors(self.numbered_events, tb, self._n)
             derated = np.where(factors < 1.0, self._rated * factors, np.inf)
             self._torque.set_limits(torque_context, derated)
             if hasattr(controller, "apply_effort_limits"):

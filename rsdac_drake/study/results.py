@@ -259,6 +259,17 @@ def summary_rows(metrics: dict) -> list[list[str]]:
     return rows
 
 
+def joint_units_line(metrics: dict) -> str:
+    """Where the joints' units differ, one line naming each joint with its
+    position and effort unit (summary.md); else ""."""
+    joints = metrics.get("joints") or []
+    if len({(j["position_unit"], j["effort_unit"]) for j in joints}) < 2:
+        return ""
+    return ("Joints (position, effort unit): " + ", ".join(
+        f"{j['name']} ({j['position_unit']}, {j['effort_unit']})"
+        for j in joints))
+
+
 def markdown_table(metrics: dict) -> str:
     """The summary table in Markdown (summary.md, and what the command line
     prints), its units those of metrics.json's ``joints``."""
@@ -316,6 +327,8 @@ def write_results(out, scenario, logs: dict, metrics: dict, figures,
             json.dumps(_json_value(metrics), indent=2, allow_nan=False),
             encoding="utf-8")
         table = markdown_table(metrics)
+        units = joint_units_line(metrics)
+        table += f"\n\n{units}" if units else ""
         stopped = stopped_markdown(metrics)
         events = events_markdown(metrics)
         notes = notes_markdown(metrics)

@@ -3,9 +3,7 @@
 import csv
 import json
 import logging
-import os
 import re
-import stat
 import subprocess
 import sys
 
@@ -13,8 +11,6 @@ import numpy as np
 import pytest
 
 from rsdac_drake.study import cli
-
-from rsdac_drake.study import results
 from rsdac_drake.analysis.metrics import METRIC_KEYS
 from rsdac_drake.study.scenarios import list_scenarios
 
@@ -111,73 +107,8 @@ def _idc(scenario_file, out, *extra):
                      "--duration", "0.1", "--settle-time", "0.05", "--out", str(out), *extra])
 
 
-def test_existing_results_folder_needs_force(scenario_file, tmp_path,
-                                             capsys):
-    out = tmp_path / "out"
-    assert _idc(scenario_file, out) == 0
-    manifest = json.loads((out / results.MANIFEST).read_text())
-    assert "metrics.json" in manifest["files"]
-    first = (out / "metrics.json").stat().st_mtime_ns
-    capsys.readouterr()
-    assert _idc(scenario_file, out) == 2
-    assert "--force" in capsys.readouterr().err
-    assert (out / "metrics.json").stat().st_mtime_ns == first  # untouched
-    assert _idc(scenario_file, out, "--force") == 0
-    assert (out / "metrics.json").stat().st_mtime_ns != first  # replaced
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "short.yaml"]
-
-
-@pytest.mark.parametrize("setup, expected", [
-    ("own_folder", r"is not a results folder written by rsdac-drake"),
-    ("plain_file", r"exists and is not a folder"),
-    ("results_plus_own_file", r"holds files rsdac-drake did not write "
-     r"\(thesis.tex\)"),
-])
-def test_force_refuses_what_this_program_did_not_write(
-        scenario_file, tmp_path, capsys, setup, expected):
-    out = tmp_path / "precious"
-    if setup == "own_folder":
-        out.mkdir()
-        (out / "thesis.tex").write_text("years of work")
-    elif setup == "plain_file":
-        out.write_text("years of work")
-    else:
-        assert _idc(scenario_file, out) == 0
-        (out / "thesis.tex").write_text("years of work")
-    before = sorted(p.name for p in tmp_path.rglob("*"))
-    capsys.readouterr()
-    assert _idc(scenario_file, out, "--force") == 2
-    err = capsys.readouterr().err
-    assert re.search(expected, err), err
-    assert "left alone" in err
-    assert sorted(p.name for p in tmp_path.rglob("*")) == before  # nothing lost
-    target = out if setup == "plain_file" else out / "thesis.tex"
-    assert target.read_text() == "years of work"
-
-
-def test_out_dot_is_refused_cleanly(scenario_file, tmp_path, monkeypatch,
-                                    capsys):
-    monkeypatch.chdir(tmp_path)
-    for extra in ((), ("--force",)):
-        assert _idc(scenario_file, ".", *extra) == 2
-        assert "working directory" in capsys.readouterr().err
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["short.yaml"]
-
-
-def test_an_empty_folder_is_used_and_modes_are_the_usual(scenario_file,
-                                                         tmp_path):
-    out = tmp_path / "empty"
-    out.mkdir()
-    umask = os.umask(0o022)
-    try:
-        assert _idc(scenario_file, out) == 0
-    finally:
-        os.umask(umask)
-    assert stat.S_IMODE(out.stat().st_mode) == 0o755
-    assert stat.S_IMODE((out / "logs").stat().st_mode) == 0o755
-    for path in out.rglob("*"):
-        if path.is_file():
-            assert stat.S_IMODE(path.stat().st_mode) == 0o644, path
+# The folder rule (--force, --out ., modes) is tested for every verb in
+# tests/test_output_folders.py.
 
 
 def test_an_interrupted_write_leaves_no_complete_looking_folder(

@@ -1,8 +1,10 @@
-"""Shared fixtures: the four shipped plants, loaded once per session."""
+"""Shared fixtures: the four shipped plants, loaded once per session, and
+one two-worker Dask cluster for the campaign and tune tests."""
 
 import numpy as np
 import pytest
 
+from dask_cluster import local_client
 from rsdac_drake.sim.robots import ROBOTS, get_robot, load_plant
 
 KINDS = ("nominal", "true")
@@ -36,3 +38,14 @@ def g(plants):
     """|gravity| of the shipped models (9.81 m/s²)."""
     return float(np.linalg.norm(
         plants["two_link", "nominal"].gravity_field().gravity_vector()))
+
+
+@pytest.fixture(scope="session")
+def client2():
+    """A Dask client on a LocalCluster of 2 worker processes on 127.0.0.1,
+    started as the CLI starts its own, shared by every test of the session
+    that asks for it and shut down at its end. Tests may kill a worker (the
+    nanny restarts it) but must wait for both again before they return."""
+    pytest.importorskip("dask.distributed")
+    with local_client(2) as client:
+        yield client

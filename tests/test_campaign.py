@@ -47,22 +47,6 @@ def _write(folder, text, name="c.yaml"):
     return path
 
 
-def _cluster(n):
-    client, cluster = cp.start_client(n)  # the CLI's own LocalCluster
-    client.wait_for_workers(n, timeout=60)
-    return cluster, client
-
-
-@pytest.fixture(scope="module")
-def client2():
-    cluster, client = _cluster(2)
-    try:
-        yield client
-    finally:
-        client.close(timeout=30)
-        cluster.close(timeout=30)
-
-
 def _stable(frame):
     return frame.drop(columns=list(cp.VOLATILE_COLUMNS))
 

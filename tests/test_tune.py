@@ -13,9 +13,9 @@ import pandas as pd
 import pytest
 from pydrake.common.yaml import yaml_dump_typed
 
+from dask_cluster import local_client
 from markdown_tables import check_table, tables
 from rsdac_drake.study import cli
-from rsdac_drake.study import campaign as cp
 from rsdac_drake.study import tune as tn
 from rsdac_drake.study.campaign_worker import set_value
 from rsdac_drake.study.scenarios import load_scenario
@@ -81,22 +81,6 @@ def _files(folder, tune=TUNE):
     path = folder / "t.yaml"
     path.write_text(textwrap.dedent(tune), encoding="utf-8")
     return path
-
-
-def _cluster(n):
-    client, cluster = cp.start_client(n)  # the CLI's own LocalCluster
-    client.wait_for_workers(n, timeout=60)
-    return cluster, client
-
-
-@pytest.fixture(scope="module")
-def client2():
-    cluster, client = _cluster(2)
-    try:
-        yield client
-    finally:
-        client.close(timeout=30)
-        cluster.close(timeout=30)
 
 
 def _trials(out, storage=None):
@@ -258,13 +242,9 @@ def test_one_worker_gives_the_same_trials_as_two(reference, client2,
                                                  tmp_path):
     folder, loaded, best, out = reference
     storage = f"sqlite:///{tmp_path / 'elsewhere.db'}"  # --storage URL
-    cluster, client = _cluster(1)
-    try:
+    with local_client(1) as client:
         tn.run_tune(*loaded, tmp_path / "one", client=client,
                     timeout=TIMEOUT, validate=False, storage=storage)
-    finally:
-        client.close(timeout=30)
-        cluster.close(timeout=30)
     assert not (tmp_path / "one" / "study.db").exists()
     assert _trials(None, storage) == _trials(out)
     # The same studies in that storage are not started over by accident.

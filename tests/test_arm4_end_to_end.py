@@ -11,8 +11,8 @@ import json
 import pytest
 
 from arm4 import write_arm4, write_arm4_scenario
+from dask_cluster import local_client
 from markdown_tables import tables
-from rsdac_drake.study import campaign as cp
 from rsdac_drake.study.cli import main
 
 pytest.importorskip("dask.distributed")
@@ -22,13 +22,8 @@ DURATION = 0.5
 
 @pytest.fixture(scope="module")
 def scheduler():
-    client, cluster = cp.start_client(1)
-    client.wait_for_workers(1, timeout=60)
-    try:
-        yield cluster.scheduler_address
-    finally:
-        client.close()
-        cluster.close()
+    with local_client(1) as client:
+        yield client.scheduler.address
 
 
 def _no_traceback(capsys):

@@ -10,6 +10,7 @@ import textwrap
 
 import pytest
 
+from dask_cluster import local_client
 from rsdac_drake.study import campaign as cp
 from rsdac_drake.study import cli
 from rsdac_drake.study import folders
@@ -55,13 +56,8 @@ controllers:
 
 @pytest.fixture(scope="module")
 def scheduler():
-    client, cluster = cp.start_client(1)  # the CLI's own LocalCluster
-    try:
-        client.wait_for_workers(1, timeout=60)
-        yield cluster.scheduler_address
-    finally:
-        client.close(timeout=30)
-        cluster.close(timeout=30)
+    with local_client(1) as client:
+        yield client.scheduler.address
 
 
 @pytest.fixture(params=["run", "campaign", "tune"])

@@ -147,6 +147,10 @@ BAD = [
     (TUNE.replace("draws: 2\n", "draws: 0\n", 1), "'draws'", "> 0"),
     (TUNE.replace("campaign: box.yaml", "campaign: nobox.yaml"),
      "'campaign'", "not found"),
+    (TUNE.replace("label: idc\n    space:\n",
+                  "label: idc\n    space:\n      - {name: kp, range: [10.0, "
+                  "1000.0], log: true}\n"), "controllers[1].space[1]",
+     "search kp and kd, or mu and k_a, not both"),
 ]
 
 
@@ -176,7 +180,19 @@ def test_default_spaces_span_a_decade_about_the_scenario(tmp_path):
                          "gains.xi_alpha"}
     assert rdac["gains.xi_alpha"] == (pytest.approx([0.01, 1.0]), True)
     assert rdac["gains.mu"] == (pytest.approx([1.0, 100.0]), True)
-    assert [p.name for p in spaces["idc"]] == ["gains.mu", "gains.k_a"]
+    # idc searches its own kp, kd about the geometric mean over the joints
+    # of the matched ones (μ k_a / m_i, μ + k_a / m_i; m_i = M₀(q_d(0))_ii,
+    # from Drake's plant here).
+    from rsdac_drake.sim.robots import load_plant
+    plant = load_plant(scenario.robot.nominal_model)
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, [0.3, 0.5])
+    m = np.diag(plant.CalcMassMatrix(context))
+    idc = {p.name: (p.range, p.log) for p in spaces["idc"]}
+    assert list(idc) == ["kp", "kd"]
+    for name, matched in (("kp", 10.0 * 20.0 / m), ("kd", 10.0 + 20.0 / m)):
+        mean = np.sqrt(np.prod(matched))
+        assert idc[name] == (pytest.approx([mean / 10, mean * 10]), True)
 
 
 # ---- the objective ------------------------------------------------------------
@@ -405,3 +421,27 @@ def test_cli_refuses_bad_flags_before_any_folder(tmp_path, flags, message,
     assert cli.main(["tune", str(path), "--out", str(out)] + flags) == 2
     assert message in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_a_tune_over_idc_searches_its_own_kp_kd(client2, tmp_path):
+    """The default space of idc: its kp, kd, each trial's values run as
+    the controller's gains, the best written as kp, kd that compare reads."""
+    text = TUNE.split("controllers:")[0] + "controllers:\n  - {label: idc}\n"
+    loaded = tn.load_tune(_files(tmp_path, text))
+    best = tn.run_tune(*loaded, tmp_path / "out", client=client2,
+                       timeout=TIMEOUT)
+    space = {p.name: p.range for p in loaded[3]["idc"]}
+    frame = pd.read_parquet(tmp_path / "out" / "trials.parquet")
+    assert len(frame) == 2 * 2
+    for name, (lo, hi) in space.items():
+        values = frame[f"gain:{name}"]
+        assert ((lo <= values) & (values <= hi)).all()
+    assert "gain:gains.mu" not in frame.columns
+    # Different kp, kd make different runs of the same draws.
+    assert frame.groupby("trial")["torque_energy"].first().nunique() == 2
+    tuned = load_scenario(tmp_path / "out" / "best" / "idc.yaml")
+    config = tuned.controllers[0]
+    assert config.kp == [best["idc"].params["kp"]]
+    assert config.kd == [best["idc"].params["kd"]]
+    summary = (tmp_path / "out" / "summary.md").read_text(encoding="utf-8")
+    assert "| idc | `kp` |" in summary and "| per joint |" in summary

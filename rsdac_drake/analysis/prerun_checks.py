@@ -82,7 +82,7 @@ import dataclasses
 
 import numpy as np
 
-from ..baselines.classical import matched_idc_gains, matched_pd_gains
+from ..baselines.classical import baseline_gains
 from ..control.dynamics import ManipulatorDynamics
 from ..control.params import RdacParams
 from .sampling_check import PD_RATE_LIMIT, STIFFNESS_LIMIT, _times
@@ -256,9 +256,10 @@ class _Loop:
     for a factor on k_a."""
 
     def __init__(self, kind, nominal_plant, true, params, poses, q_ref,
-                 layer_gain):
+                 layer_gain, kp=None, kd=None):
         nominal = ManipulatorDynamics(nominal_plant)
         self.kind = kind
+        self.own = (kp, kd)
         self.params = params
         self.q_ref = q_ref
         self.layer_gain = layer_gain
@@ -268,18 +269,18 @@ class _Loop:
         self._cache = {}
 
     def gains(self, scale: float, layer: bool = True):
-        """Stacked (K_P, K_D) at ``scale`` × k_a."""
+        """Stacked (K_P, K_D) at ``scale`` × k_a (or × kp and kd, for
+        idc / pd_gravity with gains of their own)."""
         key = (scale, layer)
         if key not in self._cache:
             params = dataclasses.replace(
                 self.params, k_a=np.asarray(self.params.k_a, float) * scale)
             kp = kd = None
-            if self.kind == "idc":
-                kp, kd = matched_idc_gains(self.nominal_plant, params,
-                                           self.q_ref)
-            elif self.kind == "pd_gravity":
-                kp, kd = matched_pd_gains(self.nominal_plant, params,
-                                          self.q_ref)
+            if self.kind in ("idc", "pd_gravity"):
+                own = [None if g is None else scale * np.asarray(g, float)
+                       for g in self.own]
+                kp, kd = baseline_gains(self.kind, self.nominal_plant,
+                                        params, self.q_ref, *own)
             pairs = [feedback_gains(self.kind, M0, params, kp=kp, kd=kd,
                                     layer_gain=self.layer_gain * scale
                                     if layer else 0.0) for M0 in self.M0]
@@ -328,10 +329,12 @@ def check_loop(kind: str, nominal_plant, params: RdacParams, trajectory, *,
                sliding_bound=None, boundary_layer: float = 0.0,
                duration: float | None = None,
                num_points: int = LOOP_POINTS,
-               plant_time_step: float = 0.0) -> LoopCheck:
+               plant_time_step: float = 0.0, kp=None,
+               kd=None) -> LoopCheck:
     """The linearized loop of a controller of ``kind`` (module doc) built
-    as the scenario runner builds it (idc and pd_gravity with the
-    matched-pole gains at ``q_ref``, default q_d(0)), on ``true_plant``,
+    as the scenario runner builds it (idc and pd_gravity with their own
+    ``kp``, ``kd``, else the matched-pole gains at ``q_ref``, default
+    q_d(0)), on ``true_plant``,
     along ``trajectory``: stiffness, stability on the true arm, and the
     sampled loop's stability at ``sample_period`` (or, for a continuous
     controller, at a discrete plant's ``plant_time_step``).
@@ -349,7 +352,8 @@ def check_loop(kind: str, nominal_plant, params: RdacParams, trajectory, *,
         rho = np.atleast_1d(np.asarray(
             [30.0] if sliding_bound is None else sliding_bound, float))
         layer_gain = float(rho[0]) / float(boundary_layer)
-    loop = _Loop(kind, nominal_plant, true, params, poses, q_ref, layer_gain)
+    loop = _Loop(kind, nominal_plant, true, params, poses, q_ref, layer_gain,
+                 kp, kd)
     radius, rate, real = loop.continuous(1.0)
     h = sample_period if sample_period else (plant_time_step or None)
     worst = int(np.argmax(real)) if np.max(real) > GROWTH_LIMIT else int(
@@ -390,7 +394,7 @@ def check_loop(kind: str, nominal_plant, params: RdacParams, trajectory, *,
     warning = _loop_warning(kind, times[worst], radius, rate, real, stiff,
                             stable_true, h, sample_period, sampled_radius,
                             sampled_stable, max_h, scale_limit, params,
-                            delay)
+                            delay, own=kp is not None or kd is not None)
     return LoopCheck(
         kind=kind, stiffness=float(np.max(radius)),
         everywhere_rate=float(np.max(rate)), stiff=stiff,
@@ -403,14 +407,22 @@ def check_loop(kind: str, nominal_plant, params: RdacParams, trajectory, *,
 
 def _loop_warning(kind, t, radius, rate, real, stiff, stable_true, h,
                   own_period, sampled_radius, sampled_stable, max_h,
-                  scale_limit, params, delay):
+                  scale_limit, params, delay, own=False):
     k_a = float(np.max(np.asarray(params.k_a, float)))
     remedy = ("" if not scale_limit else
               f" Remedy: give this controller its own gains with k_a ≤ "
               f"{scale_limit * k_a:.3g} (its gains follow k_a: "
               "docs/comparison.md)")
+    if own and scale_limit:
+        remedy = (f" Remedy: scale its kp and kd by at most "
+                  f"{scale_limit:.3g}")
     if not stable_true:
-        if kind == "idc":
+        if kind == "idc" and own:
+            remedy = (" Gains that differ from joint to joint, acting "
+                      "through M⁻¹M₀, can destabilize; equal kp and kd on "
+                      "every joint are stable for any inertia error "
+                      "(docs/comparison.md)")
+        elif kind == "idc":
             remedy = (
                 " No k_a or μ fixes it: the matched-pole gains follow each "
                 "joint's nominal inertia, and gains that differ from joint "
@@ -421,9 +433,10 @@ def _loop_warning(kind, t, radius, rate, real, stiff, stable_true, h,
                 "reflects its gain rule")
         return (f"the {kind} loop is unstable on the true robot: its "
                 f"linearized error dynamics have an eigenvalue with real "
-                f"part {np.max(real):.3g} 1/s (t = {t:g} s); the gain rule "
-                "matches poles on the nominal model, and the true arm's "
-                "inertia moves them." + remedy)
+                f"part {np.max(real):.3g} 1/s (t = {t:g} s); " +
+                ("its gains place poles on the nominal model" if own else
+                 "the gain rule matches poles on the nominal model") +
+                ", and the true arm's inertia moves them." + remedy)
     if h and not sampled_stable:
         how = (f"sampled at h = {h * 1e3:g} ms" if own_period else
                f"on the discrete plant (time_step {h:g} s), which holds "
@@ -463,8 +476,10 @@ class TorqueDemand:
 
 def check_torque_demand(kind: str, nominal_plant, params: RdacParams,
                         trajectory, *, true_plant, initial_error=None,
-                        q_ref=None, sliding_bound=None) -> TorqueDemand:
-    """:class:`TorqueDemand` of a controller of ``kind`` at t = 0."""
+                        q_ref=None, sliding_bound=None, kp=None,
+                        kd=None) -> TorqueDemand:
+    """:class:`TorqueDemand` of a controller of ``kind`` at t = 0 (idc and
+    pd_gravity with their own ``kp``, ``kd``, else the matched ones)."""
     n = nominal_plant.num_velocities()
     nominal = ManipulatorDynamics(nominal_plant)
     q_d, v_d, a_d = (np.asarray(x, float) for x in trajectory.eval(0.0))
@@ -473,11 +488,9 @@ def check_torque_demand(kind: str, nominal_plant, params: RdacParams,
     tau = np.abs(nominal.manipulator_torque(q_d, v_d, v_d, a_d))
     if kind != "rdac" and np.any(e0):
         q_ref = q_d if q_ref is None else q_ref
-        kp = kd = None
-        if kind == "idc":
-            kp, kd = matched_idc_gains(nominal_plant, params, q_ref)
-        elif kind == "pd_gravity":
-            kp, kd = matched_pd_gains(nominal_plant, params, q_ref)
+        if kind in ("idc", "pd_gravity"):
+            kp, kd = baseline_gains(kind, nominal_plant, params, q_ref, kp,
+                                    kd)
         K_P, _ = feedback_gains(kind, nominal.mass_matrix(q_d + e0), params,
                                 kp=kp, kd=kd)
         tau = tau + np.abs(K_P @ e0)

@@ -6,8 +6,8 @@ InverseDynamicsController (inputs ``estimated_state``, ``desired_state``,
 any of them drops into the wiring of :class:`RobustAdaptiveController`:
 
 - :func:`make_idc`: Drake's InverseDynamicsController on the nominal plant
-  (computed torque with the *measured* state), gains from
-  :func:`matched_idc_gains`;
+  (computed torque with the *measured* state), gains given or from
+  :func:`matched_idc_gains` (:func:`baseline_gains`);
 - :class:`PdGravityController`: PD plus nominal gravity compensation, gains
   from :func:`matched_pd_gains`;
 - :class:`SlidingModeController`: RDAC's T^n plus a discontinuous robust
@@ -68,12 +68,36 @@ def matched_idc_gains(nominal_plant: MultibodyPlant, params: RdacParams,
     return mu * k_a / m, mu + k_a / m
 
 
-def make_idc(nominal_plant: MultibodyPlant, params: RdacParams, q_ref
-             ) -> InverseDynamicsController:
+def baseline_gains(kind: str, nominal_plant: MultibodyPlant,
+                   params: RdacParams, q_ref, kp=None, kd=None
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """(k_p, k_d) per joint of the ``idc`` or ``pd_gravity`` baseline: the
+    explicit ``kp``, ``kd`` when given (a number or one per joint; idc's per
+    unit of nominal inertia, 1/s² and 1/s; pd_gravity's in N m/rad and N m
+    s/rad), each one not given matched to ``params``' poles at ``q_ref``
+    (:func:`matched_idc_gains`, :func:`matched_pd_gains`)."""
+    if kind not in ("idc", "pd_gravity"):
+        raise ValueError(f"baseline_gains: kind must be idc or pd_gravity; "
+                         f"got {kind!r}")
+    if kp is None or kd is None:
+        rule = matched_idc_gains if kind == "idc" else matched_pd_gains
+        matched_kp, matched_kd = rule(nominal_plant, params, q_ref)
+    n = nominal_plant.num_velocities()
+    who = f"baseline_gains ({kind})"
+    return (matched_kp if kp is None else _per_joint_gain(
+                who, "kp", "k_p, the position gain", kp, n),
+            matched_kd if kd is None else _per_joint_gain(
+                who, "kd", "k_d, the velocity gain", kd, n))
+
+
+def make_idc(nominal_plant: MultibodyPlant, params: RdacParams, q_ref,
+             kp=None, kd=None) -> InverseDynamicsController:
     """Drake's InverseDynamicsController on the nominal plant, with a
-    reference acceleration input and gains matched to ``params``."""
+    reference acceleration input; its gains ``kp``, ``kd`` (per unit of
+    nominal inertia, a number or one per joint, as Drake takes them) or,
+    when not given, matched to ``params`` (:func:`baseline_gains`)."""
     check_nominal_plant(nominal_plant, "make_idc")
-    kp, kd = matched_idc_gains(nominal_plant, params, q_ref)
+    kp, kd = baseline_gains("idc", nominal_plant, params, q_ref, kp, kd)
     return InverseDynamicsController(
         robot=nominal_plant, kp=kp, ki=np.zeros_like(kp), kd=kd,
         has_reference_acceleration=True)

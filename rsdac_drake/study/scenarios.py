@@ -31,7 +31,7 @@ from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.analysis import SimulatorConfig
 
 from ..baselines.classical import (PdGravityController, SlidingModeController,
-                        matched_pd_gains)
+                        baseline_gains, make_idc)
 from ..sim.events import (Derate, EventSchedule, Impact, Payload, Restart,
                      SensorDropout, validate_events)
 from ..sim.closed_loop import (ClosedLoopLog, default_simulator_config,
@@ -229,7 +229,12 @@ class ControllerConfig:
     sliding-mode baseline and ``sliding_boundary_layer`` its ε (0: the
     discontinuous law, stiff in continuous time). ``sampling_remedy``
     (sampled RDAC): true (the default remedy), false (the paper's law), or
-    a name of :data:`rsdac_drake.control.law.SAMPLING_REMEDIES`."""
+    a name of :data:`rsdac_drake.control.law.SAMPLING_REMEDIES`. ``kp``,
+    ``kd`` (``idc`` and ``pd_gravity`` only; one value for every joint or
+    one per joint): the baseline's own gains, idc's per unit of nominal
+    inertia (1/s², 1/s) as Drake's InverseDynamicsController takes them,
+    pd_gravity's in N m/rad and N m s/rad; empty: matched to the gains'
+    poles (:func:`~rsdac_drake.baselines.classical.baseline_gains`)."""
 
     kind: str = "rdac"
     name: str = ""
@@ -243,6 +248,8 @@ class ControllerConfig:
     sliding_boundary_layer: float = 0.0
     slotine_li: SlotineLiConfig = dataclasses.field(
         default_factory=SlotineLiConfig)
+    kp: List[float] = dataclasses.field(default_factory=list)
+    kd: List[float] = dataclasses.field(default_factory=list)
 
     @property
     def label(self) -> str:
@@ -590,6 +597,8 @@ FIELD_RULES = {
     ("ControllerConfig", "sample_period"): ">= 0",
     ("ControllerConfig", "sliding_bound"): ">= 0",
     ("ControllerConfig", "sliding_boundary_layer"): ">= 0",
+    ("ControllerConfig", "kp"): "> 0",
+    ("ControllerConfig", "kd"): "> 0",
     ("SlotineLiConfig", "gamma"): "> 0",
     ("SlotineLiConfig", "sigma"): ">= 0",
     ("SlotineLiConfig", "box"): ">= 0",
@@ -643,6 +652,7 @@ def validate_scenario(scenario: Scenario) -> None:
             fail(f"controllers[{index}].name",
                  f"'{config.label}' names two controllers; give each a "
                  "unique name")
+        _check_own_gains(config, index, fail)
         try:
             sampling_remedy_mode(config.sampling_remedy)
         except ValueError as error:
@@ -655,6 +665,38 @@ def validate_scenario(scenario: Scenario) -> None:
              f"end of the run ('duration' {scenario.duration:g} s): the "
              "metrics after settling would come from the last sample alone; "
              "set settle_time below the duration, or run longer")
+
+
+def _check_own_gains(config: ControllerConfig, index: int, fail) -> None:
+    """A controller's ``kp``, ``kd``: for idc and pd_gravity only (their
+    values are checked by :data:`FIELD_RULES`, their length by
+    :func:`check_joint_counts`)."""
+    given = [name for name in ("kp", "kd") if getattr(config, name)]
+    if given and config.kind not in ("idc", "pd_gravity"):
+        fail(f"controllers[{index}].{given[0]}", f"is read by idc and "
+             f"pd_gravity only; {config.kind} takes its gains from 'gains' "
+             "(mu, k_a, ...): remove it")
+
+
+def own_gains(config: ControllerConfig, n: int, index=None):
+    """(kp, kd) per joint of an idc / pd_gravity controller, each None when
+    not given (the matched-pole one). ScenarioError names the key
+    (``controllers[index].kp``) when a list has neither 1 nor n values."""
+    key = f"controllers[{config.label if index is None else index}]"
+    return tuple(_per_joint(values, n, f"{key}.{name}") if values else None
+                 for name, values in (("kp", config.kp), ("kd", config.kd)))
+
+
+def baseline_joint_gains(scenario: Scenario, config: ControllerConfig):
+    """(kp, kd) per joint an idc / pd_gravity controller of ``scenario``
+    runs with: its own, else matched to its gains' poles at q_d(0)."""
+    nominal = load_plant(model_location(scenario),
+                         packages=model_packages(scenario))
+    n = nominal.num_velocities()
+    q_ref = make_trajectory(scenario, n).eval(0.0)[0]
+    params = (config.gains or scenario.gains).to_params()
+    return baseline_gains(config.kind, nominal, params, q_ref,
+                          *own_gains(config, n))
 
 
 # ---- building ---------------------------------------------------------------
@@ -724,6 +766,8 @@ def check_joint_counts(scenario: Scenario) -> None:
             f"'{key}' gives {trajectory.num_joints} joints; the robot "
             f"('robot.nominal_model', {scenario.robot.nominal_model}) has {n}")
     make_uncertainty(scenario, n)
+    for index, config in enumerate(scenario.controllers):
+        own_gains(config, n, index)
     if scenario.initial_error:
         _per_joint(scenario.initial_error, n, "initial_error")
     if scenario.events:
@@ -823,9 +867,11 @@ def make_scenario_controller(config: ControllerConfig, nominal, params,
                                      feedforward=table,
                                      slotine_li=config.slotine_li.to_gains())
     elif config.kind == "idc":
-        controller = make_controller("idc", nominal, params, q_ref)
+        controller = make_idc(nominal, params, q_ref,
+                              *own_gains(config, nominal.num_velocities()))
     elif config.kind == "pd_gravity":
-        kp, kd = matched_pd_gains(nominal, params, q_ref)
+        kp, kd = baseline_gains("pd_gravity", nominal, params, q_ref,
+                                *own_gains(config, nominal.num_velocities()))
         controller = PdGravityController(nominal, kp, kd)
     else:
         controller = SlidingModeController(
@@ -904,6 +950,7 @@ def design_checks(scenario: Scenario, controllers=None) -> list[DesignCheck]:
     for config in configs:
         params = (config.gains or scenario.gains).to_params()
         label = config.label
+        own = dict(zip(("kp", "kd"), own_gains(config, n)))
         if config.kind == "rdac":
             if config.sample_period > 0.0:
                 result = check_sampling(
@@ -941,14 +988,15 @@ def design_checks(scenario: Scenario, controllers=None) -> list[DesignCheck]:
                 computation_delay=config.computation_delay,
                 sliding_bound=config.sliding_bound,
                 boundary_layer=config.sliding_boundary_layer,
-                duration=scenario.duration, plant_time_step=step)
+                duration=scenario.duration, plant_time_step=step,
+                **own)
             found.append(DesignCheck(label, result, None if not
                                      result.warning else
                                      f"{label}: {result.warning}"))
         demand = check_torque_demand(
             config.kind, nominal, params, trajectory, true_plant=true_plant,
             initial_error=initial_error, q_ref=q_ref,
-            sliding_bound=config.sliding_bound)
+            sliding_bound=config.sliding_bound, **own)
         found.append(DesignCheck(label, demand, None if not demand.warning
                                  else f"{label}: {demand.warning}"))
     return found

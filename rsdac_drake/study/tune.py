@@ -128,12 +128,16 @@ DECADE = 10.0
 the scenario's own value v of the gain."""
 
 _POLES = ("gains.mu", "gains.k_a")
+_OWN_GAINS = ("kp", "kd")
+"""The gains of idc and pd_gravity themselves; their default range is
+[g / DECADE, g · DECADE] about g, the geometric mean over the joints of the
+gains the scenario runs them with (its own, else the matched-pole ones)."""
 _RELATIVE = {
     "rdac": _POLES + ("gains.lambda_r", "gains.lambda_u", "gains.omega_r",
                       "gains.omega_u", "gains.xi_alpha"),
     "rdac_nominal": _POLES,
-    "idc": _POLES,
-    "pd_gravity": _POLES,
+    "idc": (),
+    "pd_gravity": (),
     "sliding_mode": _POLES + ("sliding_bound[0]",),
     "slotine_li": _POLES + ("slotine_li.gamma",),
     "slotine_li_desired": _POLES + ("slotine_li.gamma",),
@@ -144,6 +148,7 @@ _ABSOLUTE = {
     "slotine_li_desired": {"slotine_li.sigma": ([0.0, 1.0], False)},
 }
 _EXTRA = {"rdac": ("gains.xi_beta",),
+          "idc": _POLES, "pd_gravity": _POLES,
           "slotine_li": ("slotine_li.box",),
           "slotine_li_desired": ("slotine_li.box",)}
 
@@ -153,6 +158,8 @@ def tunable_names(config) -> list[str]:
     may search over (its ``sliding_bound[k]``, k < the list's length)."""
     names = list(_RELATIVE[config.kind]) + list(_ABSOLUTE.get(config.kind,
                                                               {}))
+    if config.kind in ("idc", "pd_gravity"):
+        names += list(_OWN_GAINS)
     names += list(_EXTRA.get(config.kind, ()))
     if config.kind == "sliding_mode":
         names += [f"sliding_bound[{k}]"
@@ -162,23 +169,35 @@ def tunable_names(config) -> list[str]:
 
 def config_value(config, name: str) -> float:
     """The value of the config key ``name`` (``gains.mu``,
-    ``sliding_bound[0]``)."""
+    ``sliding_bound[0]``); a list's value when it holds one (``kp``), else
+    NaN (none given: the matched-pole gains; or one per joint)."""
     head, _, index = name.partition("[")
     target = config
     for part in head.split("."):
         target = getattr(target, part)
     if index:
         target = target[int(index.rstrip("]"))]
+    if isinstance(target, list):
+        return float(target[0]) if len(target) == 1 else math.nan
     return float(target)
 
 
-def default_space(config) -> list[SearchParameter]:
+def default_space(config, scenario=None) -> list[SearchParameter]:
     """The default search space of a controller: every gain its kind reads,
     log-uniform over [v / 10, 10 v] about the scenario's value v (these
     gains span decades), and the absolute ranges of :data:`_ABSOLUTE` (the
     sliding-mode boundary layer ε ∈ [1e-3, 0.3], log; the Slotine-Li σ-leak
-    ∈ [0, 1])."""
+    ∈ [0, 1]). idc and pd_gravity search their own kp, kd (one value for
+    every joint) about the geometric mean of the per-joint gains
+    ``scenario`` runs them with (:data:`_OWN_GAINS`)."""
     space = []
+    if config.kind in ("idc", "pd_gravity"):
+        from .scenarios import baseline_joint_gains
+        for name, gains in zip(_OWN_GAINS,
+                               baseline_joint_gains(scenario, config)):
+            value = float(np.exp(np.mean(np.log(gains))))
+            space.append(SearchParameter(name, [value / DECADE,
+                                                value * DECADE], True))
     for name in _RELATIVE[config.kind]:
         value = config_value(config, name)
         space.append(SearchParameter(name, [value / DECADE, value * DECADE],
@@ -282,7 +301,7 @@ def _resolve(tune: Tune, folder: Path):
     for i, (entry, config) in enumerate(zip(tune.controllers,
                                             scenario.controllers)):
         valid = tunable_names(config)
-        space = entry.space or default_space(config)
+        space = entry.space or default_space(config, scenario)
         names = [p.name for p in space]
         for j, parameter in enumerate(space):
             key = (f"controllers[{i}].space[{j}]" if entry.space else
@@ -298,6 +317,11 @@ def _check_parameter(parameter, valid, names, key, config, scenario):
     if parameter.name not in valid:
         fail(f"{config.kind} has no gain '{parameter.name}'; it reads "
              f"{', '.join(valid)}")
+    if parameter.name in _POLES and config.kind in ("idc", "pd_gravity") \
+            and (config.kp or set(_OWN_GAINS) & set(names)):
+        fail(f"{config.kind} reads mu and k_a only through the matched-pole "
+             "rule, which its own kp, kd replace: search kp and kd, or mu "
+             "and k_a, not both")
     if names.count(parameter.name) > 1:
         fail("is searched twice")
     bounds = parameter.range
@@ -872,10 +896,12 @@ def write_report(out, tune, campaign, scenario, spaces, studies, best,
         trial = best[label]
         for p in space:
             tuned = trial.params.get(p.name) if trial is not None else None
+            shipped = config_value(config, p.name)
             lines.append(
                 f"| {label} | `{p.name}` | [{p.range[0]:.4g}, "
                 f"{p.range[1]:.4g}]{' log' if p.log else ''} | "
-                f"{config_value(config, p.name):.4g} | "
+                f"{'per joint' if math.isnan(shipped) else f'{shipped:.4g}'}"
+                " | "
                 f"{'' if tuned is None else f'{tuned:.4g}'} |")
     lines += ["", "## Best trials", "",
               "| controller | trial | objective | draws failing a "

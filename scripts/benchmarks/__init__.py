@@ -31,7 +31,11 @@ it goes (each table's header first, then its rows as they are measured):
    today's RK3 at 1e-4 and an accurate RK3 at 1e-7 on the stiff
    light-wrist arm of tests/stiff_arm.py, then against RK3 on every
    shipped scenario and the two demos (ratios, RMS ‖e‖ differences);
-9. the speed targets, measured and met or not.
+9. the speed targets, measured and met or not;
+
+and, asked for by ``--tables tune``, one tuning study timed whole
+(``--tune two_link``, ``--tune-trials N``, ``--workers 2``): wall time,
+trials, draws, runs per second.
 
 The floor is what the simulation costs with no project code at all: the
 true plant with its own joint damping (no other T_u), Drake's
@@ -41,12 +45,13 @@ logger.
 
     python scripts/benchmark.py [--reps 3] [--duration 4] [--quick]
                                 [--tables harness closed_loop ...]
-                                [--campaign]
+                                [--campaign] [--tune NAME]
+                                [--tune-trials N] [--workers N]
     cd scripts && python -m benchmarks ...      # the same
 
 One module per table (``harness``, ``closed_loop``, ``evaluation``,
 ``duration``, ``sampled``, ``anatomy``, ``sampled_discrete``, ``stiff``,
-``targets``), what they share in ``runner`` (the set-ups, the floor, one
+``tune``, ``targets``), what they share in ``runner`` (the set-ups, the floor, one
 timed run of a controller kind, the Markdown table), the command line in
 ``__main__``.
 

@@ -22,9 +22,11 @@ from .sampled import sampled_table
 from .sampled_discrete import sampled_discrete_table
 from .stiff import stiff_table
 from .targets import targets_table
+from .tune import tune_table
 
 TABLES = ("harness", "closed_loop", "evaluation", "duration", "sampled",
-          "anatomy", "sampled_discrete", "stiff")
+          "anatomy", "sampled_discrete", "stiff", "tune")
+"""Every table, in the order they run; all but ``tune`` by default."""
 
 
 def campaign_section(quick: bool) -> str:
@@ -41,9 +43,18 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true",
                         help="one repetition, 2 s, iiwa only")
     parser.add_argument("--tables", nargs="+", choices=TABLES,
-                        default=list(TABLES),
-                        help="the tables to measure (default: all); the "
-                        "targets table follows from them")
+                        default=[t for t in TABLES if t != "tune"],
+                        help="the tables to measure (default: all but "
+                        "tune, a whole tuning study); the targets table "
+                        "follows from them")
+    parser.add_argument("--tune", default="two_link",
+                        help="the tune table's study: a shipped tune's name "
+                        "or a tune file (default: two_link)")
+    parser.add_argument("--tune-trials", type=int, default=None,
+                        help="trials per controller in the tune table "
+                        "(default: the tune file's)")
+    parser.add_argument("--workers", type=int, default=2,
+                        help="the tune table's local Dask workers")
     parser.add_argument("--scenario-duration", type=float, default=3.0,
                         help="the stiff table runs each shipped scenario "
                         "for at most this many simulated seconds")
@@ -75,6 +86,8 @@ def main(argv=None) -> int:
         "stiff": lambda: stiff_table(
             duration, 2.0 if args.quick else args.scenario_duration,
             measured),
+        "tune": lambda: tune_table(args.tune, args.tune_trials,
+                                   args.workers, measured),
     }
     for name in TABLES:  # in this order, whatever the order asked
         if name in args.tables:

@@ -150,7 +150,7 @@ BAD = [
     (TUNE.replace("label: idc\n    space:\n",
                   "label: idc\n    space:\n      - {name: kp, range: [10.0, "
                   "1000.0], log: true}\n"), "controllers[1].space[1]",
-     "search kp and kd, or mu and k_a, not both"),
+     "search its own kp and kd, or mu and k_a, not both"),
 ]
 
 

@@ -320,8 +320,8 @@ def _check_parameter(parameter, valid, names, key, config, scenario):
     if parameter.name in _POLES and config.kind in ("idc", "pd_gravity") \
             and (config.kp or set(_OWN_GAINS) & set(names)):
         fail(f"{config.kind} reads mu and k_a only through the matched-pole "
-             "rule, which its own kp, kd replace: search kp and kd, or mu "
-             "and k_a, not both")
+             "rule for the gains it is not given: search its own kp and kd, "
+             "or mu and k_a, not both")
     if names.count(parameter.name) > 1:
         fail("is searched twice")
     bounds = parameter.range

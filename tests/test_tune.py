@@ -109,7 +109,8 @@ def _trials(out, storage=None):
         study = optuna.load_study(study_name=summary.study_name,
                                   storage=storage)
         rows += [(summary.study_name, t.state.name,
-                  tuple(sorted(t.params.items())), t.value)
+                  tuple(sorted(t.params.items())),
+                  t.values[0] if t.values else None)
                  for t in study.get_trials()]
     return rows
 
@@ -147,6 +148,16 @@ BAD = [
     (TUNE.replace("draws: 2\n", "draws: 0\n", 1), "'draws'", "> 0"),
     (TUNE.replace("campaign: box.yaml", "campaign: nobox.yaml"),
      "'campaign'", "not found"),
+    (TUNE.replace("seed: 5", "seed: 5\nsampler: cma"), "'sampler'",
+     "must be one of tpe, cmaes, nsga2"),
+    (TUNE.replace("seed: 5", "seed: 5\nsampler: cmaes") +
+     "objective: {energy: true}\n", "'sampler'", "cmaes minimizes one"),
+    (TUNE.replace("seed: 5", "seed: 5\nsampler: nsga2"), "'sampler'",
+     "nsga2 is for two objectives"),
+    (TUNE.replace("seed: 5", "seed: 5\npopulation: 4"), "'population'",
+     "with sampler 'tpe'"),
+    (TUNE.replace("seed: 5", "seed: 5\nsampler: nsga2\npopulation: -1") +
+     "objective: {energy: true}\n", "'population'", "got -1"),
 ]
 
 
@@ -212,6 +223,81 @@ def test_a_diverged_draw_makes_a_trial_worse_not_better():
     assert tn.trial_score([_row(0.01, ratio=1.2)] * 3, tune)[1] == 3
     tune.constraints.torque_energy = 0.5
     assert tn.trial_score(good, tune)[1] == 3
+
+
+# ---- samplers -------------------------------------------------------------------
+ONE = TUNE.split("controllers:")[0].replace("trials: 2", "trials: 3") + """\
+controllers:
+  - label: rdac
+    space:
+      - {name: gains.mu, range: [3.0, 30.0], log: true}
+      - {name: gains.k_a, range: [5.0, 60.0], log: true}
+"""
+SAMPLERS = {
+    "tpe": ONE,
+    "cmaes": ONE.replace("seed: 5", "seed: 5\nsampler: cmaes"),
+    "nsga2": ONE.replace("seed: 5", "seed: 5\nsampler: nsga2\npopulation: 2")
+    .replace("trials: 3", "trials: 4") + "objective: {energy: true}\n",
+}
+
+
+def test_each_sampler_gives_the_same_trials_twice_on_one_worker(tmp_path):
+    """--workers 1 with a seed: the same trials twice, for TPE, CMA-ES and
+    NSGA-II (each sampler's own state in the trials: CMA-ES's optimizer,
+    NSGA-II's generations), and the samplers differ."""
+    cluster, client = _cluster(1)
+    runs = {}
+    try:
+        for name, text in SAMPLERS.items():
+            folder = tmp_path / name
+            folder.mkdir()
+            loaded = tn.load_tune(_files(folder, text))
+            assert loaded[0].sampler == name
+            runs[name] = []
+            for again in ("a", "b"):
+                tn.run_tune(*loaded, folder / again, client=client,
+                            timeout=TIMEOUT, validate=False)
+                runs[name].append(_trials(folder / again))
+    finally:
+        client.close(timeout=30)
+        cluster.close(timeout=30)
+    for name, (first, second) in runs.items():
+        assert len(first) == (4 if name == "nsga2" else 3)
+        assert {r[1] for r in first} == {"COMPLETE"}
+        assert first == second, name
+        # Trial 0 is the shipped gains for every sampler.
+        assert dict(first[0][2]) == {"gains.mu": 10.0, "gains.k_a": 20.0}
+    # The samplers differ (TPE's and NSGA-II's first, random, trials
+    # coincide: the same seed).
+    assert len({tuple(t[2] for t in r[0][:3]) for r in runs.values()}) == 2
+    assert runs["nsga2"][0][3][2] not in [t[2] for t in runs["tpe"][0]]
+    storage = f"sqlite:///{tmp_path / 'cmaes' / 'a' / 'study.db'}"
+    study = optuna.load_study(study_name=optuna.get_all_study_names(
+        storage)[0], storage=storage)
+    assert any(k.startswith("cma:") for t in study.get_trials()[1:]
+               for k in t.system_attrs)
+    storage = f"sqlite:///{tmp_path / 'nsga2' / 'a' / 'study.db'}"
+    study = optuna.load_study(study_name=optuna.get_all_study_names(
+        storage)[0], storage=storage)
+    assert len(study.directions) == 2
+    # population 2: trial 0 (the shipped gains, enqueued) is in no
+    # generation, trials 1-2 are generation 0, trial 3 generation 1.
+    assert [t.system_attrs.get("NSGAIISampler:generation")
+            for t in study.get_trials()] == [None, 0, 0, 1]
+    frame = pd.read_parquet(tmp_path / "nsga2" / "a" / "trials.parquet")
+    for number, rows in frame.groupby("trial"):
+        expected = np.quantile(rows["torque_energy"].to_numpy(), 0.9)
+        assert rows["energy_objective"].iloc[0] == pytest.approx(expected)
+        assert study.trials[number].values[1] == pytest.approx(expected)
+
+
+def test_pareto_front_by_hand():
+    points = [(1.0, 5.0), (2.0, 2.0), (3.0, 3.0), (0.5, math.inf),
+              (2.0, 2.0), (4.0, 1.0)]
+    # (3, 3) is dominated by (2, 2); equal points do not dominate each
+    # other; +inf energy is still on the front when its tracking is best.
+    assert list(tn.pareto_front(points)) == [True, True, False, True, True,
+                                             True]
 
 
 # ---- a tiny study ---------------------------------------------------------------

@@ -39,6 +39,7 @@ import re
 import sys
 import time
 import uuid
+import warnings
 from pathlib import Path
 from typing import List, Optional
 
@@ -87,10 +88,13 @@ class TunedController:
 @dataclasses.dataclass
 class Objective:
     """The ``quantile`` over the draws of a per-draw ``metric`` (a key of
-    docs/metrics.md); a diverged, faulted or timed-out draw counts as +inf."""
+    docs/metrics.md); a diverged, faulted or timed-out draw counts as +inf.
+    ``energy: true`` adds a second objective, the same quantile of
+    ∫‖T‖² dt (a Pareto front)."""
 
     metric: str = "rms_error"
     quantile: float = 0.9
+    energy: bool = False
 
 
 @dataclasses.dataclass
@@ -113,6 +117,8 @@ class Tune:
     validation_draws: int = 0
     validation_seed: Optional[int] = None
     seed: int = 0
+    sampler: str = "tpe"
+    population: int = 0
     trials: int = 0
     batch: int = 1
     draw_time_limit: float = 0.0
@@ -224,6 +230,19 @@ def load_tune(source, trials: int | None = None):
 def _resolve(tune: Tune, folder: Path):
     def fail(key, message):
         raise TuneError(f"'{key}' {message}")
+    if tune.sampler not in SAMPLERS:
+        fail("sampler", f"must be one of {', '.join(SAMPLERS)} (tpe: the "
+             f"default); got '{tune.sampler}'")
+    if tune.sampler == "cmaes" and tune.objective.energy:
+        fail("sampler", "cmaes minimizes one objective; with "
+             "'objective.energy: true' use tpe or nsga2")
+    if tune.sampler == "nsga2" and not tune.objective.energy:
+        fail("sampler", "nsga2 is for two objectives: set 'objective.energy:"
+             " true' (tracking and ∫‖T‖² dt), or use tpe or cmaes")
+    if tune.population < 0 or (tune.population and tune.sampler == "tpe"):
+        fail("population", "is the population of cmaes or nsga2 (a whole "
+             f"number > 0; 0: the sampler's default); got {tune.population}"
+             f" with sampler '{tune.sampler}'")
     for key in ("draws", "validation_draws", "trials", "batch"):
         value = getattr(tune, key)
         if value <= 0:
@@ -376,6 +395,26 @@ def trial_score(rows: list[dict], tune: Tune) -> tuple[float, int]:
     return value, failures
 
 
+def draw_energy(row: dict) -> float:
+    """One draw's ∫‖T‖² dt (N² m² s) for the energy objective: +inf for a
+    run that did not finish (as :func:`draw_value`)."""
+    value = row.get("torque_energy")
+    if row.get("status") != "ok" or row.get("diverged") or value is None:
+        return math.inf
+    value = float(value)
+    return value if math.isfinite(value) else math.inf
+
+
+def trial_values(rows: list[dict], tune: Tune) -> list[float]:
+    """The objectives of one trial: [tracking] (:func:`trial_score`), and
+    with ``objective.energy`` the same quantile of :func:`draw_energy`."""
+    values = [trial_score(rows, tune)[0]]
+    if tune.objective.energy:
+        values.append(quantile([draw_energy(r) for r in rows],
+                               tune.objective.quantile))
+    return values
+
+
 # ---- the studies -----------------------------------------------------------------
 def _optuna():
     import optuna
@@ -391,14 +430,36 @@ def _failures_of(trial) -> float:
     return float(trial.constraints.get(CONSTRAINT, 0.0))
 
 
+SAMPLERS = ("tpe", "cmaes", "nsga2")
+"""The tune file's ``sampler``: Optuna's TPESampler, CmaEsSampler (one
+objective) and NSGAIISampler (two objectives)."""
+
+SAMPLER_NAMES = {"tpe": "TPE", "cmaes": "CMA-ES", "nsga2": "NSGA-II"}
+
+NSGA2_POPULATION = 10
+"""NSGA-II's default population (Optuna's 50 is more than most tuning
+budgets: a generation per 10 trials lets it select)."""
+
+
 def _sampler(tune: Tune, index: int, number: int):
     """The sampler of the ``number``-th trial of the budget (failed trials
-    not counted) of controller ``index``: TPE seeded by (seed, controller,
-    number); it ranks the trials with a draw
-    failing a constraint (:data:`CONSTRAINT`) after the feasible ones."""
+    not counted) of controller ``index``, seeded by (seed, controller,
+    number): TPE, CMA-ES (its mean starts at the centre of the space) or
+    NSGA-II. TPE and NSGA-II rank the trials with a
+    draw failing a constraint (:data:`CONSTRAINT`) after the feasible
+    ones; CMA-ES sees the objective alone. CMA-ES and NSGA-II keep their
+    state in the study's trials, so a sampler made anew for every ask
+    continues them."""
     optuna = _optuna()
     seed = int.from_bytes(hashlib.sha256(
         f"{tune.seed}/{index}/{number}".encode()).digest()[:4], "little")
+    if tune.sampler == "cmaes":
+        return optuna.samplers.CmaEsSampler(
+            seed=seed, popsize=tune.population or None,
+            warn_independent_sampling=False)
+    if tune.sampler == "nsga2":
+        return optuna.samplers.NSGAIISampler(
+            population_size=tune.population or NSGA2_POPULATION, seed=seed)
     return optuna.samplers.TPESampler(seed=seed)
 
 
@@ -408,15 +469,45 @@ def distributions(space) -> dict:
         p.range[0], p.range[1], log=p.log) for p in space}
 
 
+def tracking(trial) -> float:
+    """A finished trial's tracking objective (its first value)."""
+    return trial.values[0]
+
+
+def pareto_front(points) -> np.ndarray:
+    """The mask of the points (rows of (tracking, energy), +inf allowed)
+    that no other point dominates (no worse in both, better in one)."""
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    worse_eq = np.all(p[None, :, :] <= p[:, None, :], axis=2)
+    better = np.any(p[None, :, :] < p[:, None, :], axis=2)
+    return ~np.any(worse_eq & better, axis=1)
+
+
 def best_trial(study):
     """The best finished trial: feasible first (fewest draws failing a
-    constraint), then the lowest objective, then the earliest."""
+    constraint), then the lowest objective, then the earliest. With two
+    objectives, among the Pareto front of the trials with the fewest
+    failing draws: the lowest tracking objective at no more energy than
+    the shipped gains' trial (else the lowest tracking objective)."""
     optuna = _optuna()
     done = [t for t in study.get_trials(deepcopy=False)
             if t.state == optuna.trial.TrialState.COMPLETE]
     if not done:
         return None
-    return min(done, key=lambda t: (_failures_of(t), t.value, t.number))
+    key = lambda t: (_failures_of(t), tracking(t), t.number)  # noqa: E731
+    if len(study.directions) == 1:
+        return min(done, key=key)
+    fewest = min(map(_failures_of, done))
+    done = [t for t in done if _failures_of(t) == fewest]
+    front = [t for t, keep in zip(done, pareto_front(
+        [t.values for t in done])) if keep]
+    shipped = [t for t in study.get_trials(deepcopy=False)
+               if t.user_attrs.get("shipped") and
+               t.state == optuna.trial.TrialState.COMPLETE]
+    if shipped:
+        within = [t for t in front if t.values[1] <= shipped[0].values[1]]
+        front = within or front
+    return min(front, key=key)
 
 
 def _study_name(fingerprint: str, label: str) -> str:
@@ -565,14 +656,23 @@ def _pending(study, optuna) -> list:
             if t.state == state.RUNNING]
 
 
+def shipped_params(scenario, label, space) -> dict | None:
+    """The scenario's own gains of controller ``label`` on ``space``
+    ({name: value}), None when the space does not hold them."""
+    config = next(c for c in scenario.controllers if c.label == label)
+    shipped = {p.name: config_value(config, p.name) for p in space}
+    if all(p.range[0] <= shipped[p.name] <= p.range[1] for p in space):
+        return shipped
+    return None
+
+
 def _enqueue_shipped(study, scenario, label, space) -> None:
     """Trial 0 of every study is the scenario's own gains (when the space
     holds them), so a tuned controller is never worse than the shipped one
     on the tuning draws."""
-    config = next(c for c in scenario.controllers if c.label == label)
-    shipped = {p.name: config_value(config, p.name) for p in space}
-    if all(p.range[0] <= shipped[p.name] <= p.range[1] for p in space):
-        study.enqueue_trial(shipped)
+    shipped = shipped_params(scenario, label, space)
+    if shipped is not None:
+        study.enqueue_trial(shipped, user_attrs={"shipped": True})
 
 
 def _counted(study, optuna) -> int:
@@ -601,10 +701,12 @@ def _table(rows):
     return frame
 
 
-def _trial_rows(label, number, params, rows, tune, value, failures):
+def _trial_rows(label, number, params, rows, tune, values, failures):
+    scores = {"objective": values[0], "constraint_failures": failures}
+    if len(values) > 1:
+        scores["energy_objective"] = values[1]
     return [_entry({"controller": label, "trial": number}, params, row, tune)
-            | {"objective": value, "constraint_failures": failures}
-            for row in rows]
+            | scores for row in rows]
 
 
 def _entry(head: dict, params: dict, row: dict, tune) -> dict:
@@ -674,7 +776,8 @@ def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
     for label in order:
         name = _study_name(texts[2], label)
         studies[label] = optuna.create_study(
-            study_name=name, storage=storage, direction="minimize",
+            study_name=name, storage=storage,
+            directions=["minimize"] * (2 if tune.objective.energy else 1),
             load_if_exists=resume)
     draws = _draws(tune, campaign, False)
     previous = None
@@ -727,23 +830,29 @@ def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
                 for label, trial in jobs])
             scored = []
             for (label, trial), rows in zip(jobs, results):
-                value, failures = trial_score(rows, tune)
-                scored.append((label, trial, value, failures))
+                failures = trial_score(rows, tune)[1]
+                scored.append((label, trial, trial_values(rows, tune),
+                               failures))
                 table = [r for r in table if not (
                     r["controller"] == label and r["trial"] == trial.number)]
                 table += _trial_rows(label, trial.number, trial.params, rows,
-                                     tune, value, failures)
+                                     tune, scored[-1][2], failures)
             _write_parquet(out, "trials.parquet", _table(table))
-            for label, trial, value, failures in scored:
+            for label, trial, values, failures in scored:
                 trial.set_constraint(CONSTRAINT, failures)
-                studies[label].tell(trial, value)
+                with warnings.catch_warnings():
+                    # CMA-ES does not read the constraints (docs/tuning.md).
+                    warnings.filterwarnings("ignore", "Constraints have "
+                                            "been set", UserWarning)
+                    studies[label].tell(trial, values)
             if progress is not None:
                 done = {label: sum(1 for t in studies[label].get_trials(
                     deepcopy=False)
                     if t.state == optuna.trial.TrialState.COMPLETE)
                     for label in order}
-                best = {label: getattr(best_trial(studies[label]), "value",
-                                       math.inf) for label in order}
+                best = {label: tracking(best_trial(studies[label]))
+                        if best_trial(studies[label]) else math.inf
+                        for label in order}
                 progress(done, tune.trials, best,
                          time.perf_counter() - start)
         best = {label: best_trial(studies[label]) for label in order}
@@ -838,7 +947,8 @@ def write_report(out, tune, campaign, scenario, spaces, studies, best,
                        None else campaign.seed + 1)
     lines = [f"# Tuning: {tune.description or 'tune'}", "",
              f"Every controller had the same budget: {tune.trials} trials "
-             f"(TPE, seed {tune.seed}, {tune.batch} per round), each on the "
+             f"({SAMPLER_NAMES[tune.sampler]}, seed {tune.seed}, "
+             f"{tune.batch} per round), each on the "
              f"same {tune.draws} draws of the campaign's box "
              f"({len(campaign.dimensions)} dimensions, {campaign.sampler}, "
              f"seed {campaign.seed}), with the same wall-time limit of "
@@ -884,7 +994,7 @@ def write_report(out, tune, campaign, scenario, spaces, studies, best,
         trial = best[label]
         if trial is None:
             continue
-        lines.append(f"| {label} | {trial.number} | {_g(trial.value)} | "
+        lines.append(f"| {label} | {trial.number} | {_g(tracking(trial))} | "
                      f"{int(_failures_of(trial))}/{tune.draws} | "
                      f"best/{label}.yaml |")
     where = ("study.db" if storage == f"sqlite:///{out / 'study.db'}"
@@ -906,7 +1016,7 @@ def plot_history(study, label: str, tune: Tune, path) -> None:
     trials = [t for t in study.get_trials(deepcopy=False)
               if t.state == optuna.trial.TrialState.COMPLETE]
     numbers = np.array([t.number for t in trials])
-    values = np.array([t.value for t in trials], dtype=float)
+    values = np.array([tracking(t) for t in trials], dtype=float)
     feasible = np.array([_failures_of(t) == 0 for t in trials],
                         dtype=bool)
     finite = values[np.isfinite(values)]

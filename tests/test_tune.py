@@ -11,6 +11,9 @@ import textwrap
 import numpy as np
 import pandas as pd
 import pytest
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
 from pydrake.common.yaml import yaml_dump_typed
 
 from markdown_tables import check_table, tables
@@ -300,12 +303,50 @@ def test_pareto_front_by_hand():
                                              True]
 
 
+def _front_by_hand(points):
+    """{key: (x, y)} -> the keys no other point dominates (brute force)."""
+    return {k for k, (x, y) in points.items() if not any(
+        (a <= x and b <= y) and (a < x or b < y)
+        for j, (a, b) in points.items() if j != k)}
+
+
+def test_two_objectives_list_the_front_and_plot_it(client2, tmp_path):
+    """objective.energy: the summary lists each controller's Pareto front
+    (checked by brute force on trials.parquet), the best is on it, and
+    pareto.png is written."""
+    text = ONE + "objective: {energy: true}\n"
+    loaded = tn.load_tune(_files(tmp_path, text))
+    best = tn.run_tune(*loaded, tmp_path / "out", client=client2,
+                       timeout=TIMEOUT)
+    out = tmp_path / "out"
+    frame = pd.read_parquet(out / "trials.parquet")
+    points = {n: (rows["energy_objective"].iloc[0],
+                  rows["objective"].iloc[0])
+              for n, rows in frame.groupby("trial")}
+    for n, rows in frame.groupby("trial"):
+        assert points[n][0] == pytest.approx(np.quantile(
+            rows["torque_energy"].to_numpy(), 0.9))
+    front = _front_by_hand(points)
+    summary = (out / "summary.md").read_text(encoding="utf-8")
+    section = summary.split("## Pareto fronts")[1]
+    listed = {int(line.split("|")[2].split()[0])
+              for line in section.splitlines() if line.startswith("| rdac |")}
+    assert listed == front and best["rdac"].number in front
+    # The best: the lowest tracking on the front within the shipped energy.
+    within = [k for k in front if points[k][0] <= points[0][0]] or front
+    assert best["rdac"].number == min(within, key=lambda k: points[k][1])
+    check_table(tables(section)[0])
+    image = plt.imread(out / "pareto.png")
+    assert image.shape[0] > 300 and image.shape[1] > 400
+
+
 # ---- a tiny study ---------------------------------------------------------------
 def test_study_folder_and_budget(reference):
     folder, (tune, campaign, scenario, spaces), best, out = reference
     names = {p.name for p in out.iterdir()}
     assert {"study.db", "trials.parquet", "validation.parquet", "summary.md",
-            "best", "history_rdac.png", "history_idc.png", "tune.yaml",
+            "best", "history_rdac.png", "history_idc.png", "pareto.png",
+            "tune.yaml",
             "tune-manifest.json"} <= names
     frame = pd.read_parquet(out / "trials.parquet")
     # One row per (controller, trial, draw): the same 2 draws for all.

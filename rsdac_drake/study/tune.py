@@ -405,13 +405,17 @@ def draw_energy(row: dict) -> float:
     return value if math.isfinite(value) else math.inf
 
 
+def trial_energy(rows: list[dict], tune: Tune) -> float:
+    """The objective's quantile of :func:`draw_energy` over the draws."""
+    return quantile([draw_energy(r) for r in rows], tune.objective.quantile)
+
+
 def trial_values(rows: list[dict], tune: Tune) -> list[float]:
     """The objectives of one trial: [tracking] (:func:`trial_score`), and
-    with ``objective.energy`` the same quantile of :func:`draw_energy`."""
+    with ``objective.energy`` :func:`trial_energy`."""
     values = [trial_score(rows, tune)[0]]
     if tune.objective.energy:
-        values.append(quantile([draw_energy(r) for r in rows],
-                               tune.objective.quantile))
+        values.append(trial_energy(rows, tune))
     return values
 
 
@@ -424,6 +428,10 @@ def _optuna():
 
 CONSTRAINT = "draws_failing_a_constraint"
 """The Optuna constraint of a trial (> 0: infeasible)."""
+
+
+ENERGY = "energy"
+"""The user attribute of every finished trial: :func:`trial_energy`."""
 
 
 def _failures_of(trial) -> float:
@@ -483,31 +491,57 @@ def pareto_front(points) -> np.ndarray:
     return ~np.any(worse_eq & better, axis=1)
 
 
+def _finished(study) -> list:
+    optuna = _optuna()
+    return [t for t in study.get_trials(deepcopy=False)
+            if t.state == optuna.trial.TrialState.COMPLETE]
+
+
+def trial_energy_of(trial) -> float:
+    """A finished trial's :func:`trial_energy` (+inf if not recorded)."""
+    value = trial.user_attrs.get(ENERGY)
+    return math.inf if value is None else float(value)
+
+
+def front_trials(study) -> list:
+    """The Pareto front (:func:`pareto_front`) of (tracking, energy) over
+    the finished trials with the fewest draws failing a constraint, in
+    order of tracking."""
+    done = _finished(study)
+    if not done:
+        return []
+    fewest = min(map(_failures_of, done))
+    done = [t for t in done if _failures_of(t) == fewest]
+    mask = pareto_front([(tracking(t), trial_energy_of(t)) for t in done])
+    return sorted((t for t, keep in zip(done, mask) if keep),
+                  key=lambda t: (tracking(t), t.number))
+
+
+def shipped_trial(study):
+    """The finished trial of the shipped gains (None if not in the
+    space)."""
+    return next((t for t in _finished(study) if t.user_attrs.get("shipped")),
+                None)
+
+
 def best_trial(study):
     """The best finished trial: feasible first (fewest draws failing a
     constraint), then the lowest objective, then the earliest. With two
-    objectives, among the Pareto front of the trials with the fewest
-    failing draws: the lowest tracking objective at no more energy than
-    the shipped gains' trial (else the lowest tracking objective)."""
-    optuna = _optuna()
-    done = [t for t in study.get_trials(deepcopy=False)
-            if t.state == optuna.trial.TrialState.COMPLETE]
+    objectives: on the front (:func:`front_trials`), the lowest tracking
+    objective at no more energy than the shipped gains' trial (else the
+    lowest tracking objective)."""
+    done = _finished(study)
     if not done:
         return None
-    key = lambda t: (_failures_of(t), tracking(t), t.number)  # noqa: E731
     if len(study.directions) == 1:
-        return min(done, key=key)
-    fewest = min(map(_failures_of, done))
-    done = [t for t in done if _failures_of(t) == fewest]
-    front = [t for t, keep in zip(done, pareto_front(
-        [t.values for t in done])) if keep]
-    shipped = [t for t in study.get_trials(deepcopy=False)
-               if t.user_attrs.get("shipped") and
-               t.state == optuna.trial.TrialState.COMPLETE]
-    if shipped:
-        within = [t for t in front if t.values[1] <= shipped[0].values[1]]
-        front = within or front
-    return min(front, key=key)
+        return min(done, key=lambda t: (_failures_of(t), tracking(t),
+                                        t.number))
+    front = front_trials(study)
+    shipped = shipped_trial(study)
+    if shipped is not None:
+        front = [t for t in front if trial_energy_of(t) <=
+                 trial_energy_of(shipped)] or front
+    return front[0]
 
 
 def _study_name(fingerprint: str, label: str) -> str:
@@ -832,14 +866,15 @@ def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
             for (label, trial), rows in zip(jobs, results):
                 failures = trial_score(rows, tune)[1]
                 scored.append((label, trial, trial_values(rows, tune),
-                               failures))
+                               failures, trial_energy(rows, tune)))
                 table = [r for r in table if not (
                     r["controller"] == label and r["trial"] == trial.number)]
                 table += _trial_rows(label, trial.number, trial.params, rows,
                                      tune, scored[-1][2], failures)
             _write_parquet(out, "trials.parquet", _table(table))
-            for label, trial, values, failures in scored:
+            for label, trial, values, failures, energy in scored:
                 trial.set_constraint(CONSTRAINT, failures)
+                trial.set_user_attr(ENERGY, energy)
                 with warnings.catch_warnings():
                     # CMA-ES does not read the constraints (docs/tuning.md).
                     warnings.filterwarnings("ignore", "Constraints have "
@@ -936,6 +971,8 @@ def write_report(out, tune, campaign, scenario, spaces, studies, best,
         plot = f"history_{label}.png"
         plot_history(studies[label], label, tune, out / plot)
         files.append(plot)
+    plot_pareto(studies, scenario, tune, out / "pareto.png")
+    files.append("pareto.png")
     q = tune.objective.quantile
     metric = tune.objective.metric
     checks = []
@@ -997,6 +1034,24 @@ def write_report(out, tune, campaign, scenario, spaces, studies, best,
         lines.append(f"| {label} | {trial.number} | {_g(tracking(trial))} | "
                      f"{int(_failures_of(trial))}/{tune.draws} | "
                      f"best/{label}.yaml |")
+    if tune.objective.energy:
+        lines += ["", "## Pareto fronts", "",
+                  f"Per controller, the trials no other trial beats in both "
+                  f"q{q * 100:g} of `{metric}` and q{q * 100:g} of ∫‖T‖² dt "
+                  "(among those with the fewest draws failing a constraint; "
+                  "pareto.png shows every trial).", "",
+                  f"| controller | trial | q{q * 100:g} {metric} | "
+                  f"q{q * 100:g} ∫‖T‖² | gains |", "|---|---|---|---|---|"]
+        for label in spaces:
+            for t in front_trials(studies[label]):
+                gains = ", ".join(f"`{k}` {v:.4g}" for k, v in
+                                  t.params.items())
+                mark = (" (shipped)" if t.user_attrs.get("shipped") else
+                        " (best)" if best[label] is not None and
+                        t.number == best[label].number else "")
+                lines.append(f"| {label} | {t.number}{mark} | "
+                             f"{_g(tracking(t))} | "
+                             f"{_g(trial_energy_of(t))} | {gains} |")
     where = ("study.db" if storage == f"sqlite:///{out / 'study.db'}"
              else "the --storage URL")
     lines += ["", f"Study storage: {where} (one study per controller; "
@@ -1004,6 +1059,100 @@ def write_report(out, tune, campaign, scenario, spaces, studies, best,
     atomic_text(out / "summary.md", "\n".join(lines))
     files.append("summary.md")
     register_files(out, TUNE_FOLDER, files)
+
+
+def _grid(count: int):
+    """A figure of ``count`` panels, two per row; (fig, axes list)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    cols = min(count, 2)
+    rows = -(-count // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 4.2 * rows),
+                             squeeze=False, layout="constrained")
+    for ax in axes.flat[count:]:
+        ax.set_visible(False)
+    return fig, list(axes.flat[:count])
+
+
+def _save_figure(fig, path) -> None:
+    import matplotlib.pyplot as plt
+    atomic_write(Path(path), lambda tmp: fig.savefig(tmp, format="png",
+                                                     dpi=100))
+    plt.close(fig)
+
+
+def plot_pareto(studies, scenario, tune: Tune, path) -> None:
+    """Per controller, every finished trial at (q of ∫‖T‖² dt, q of the
+    tracking metric) on the tuning draws: the infeasible ones hollow, the
+    Pareto front (:func:`front_trials`) joined, the shipped gains ★ and the
+    best ◆; a trial at +inf is drawn on the top or right edge (▲ / ▸),
+    counted in the title."""
+    from matplotlib.transforms import blended_transform_factory
+    from .plots import kind_colour
+    kinds = {c.label: c.kind for c in scenario.controllers}
+    fig, axes = _grid(len(studies))
+    q = f"q{tune.objective.quantile * 100:g}"
+    for ax, (label, study) in zip(axes, studies.items()):
+        colour = kind_colour(kinds.get(label, label))
+        trials = _finished(study)
+        x = np.array([trial_energy_of(t) for t in trials], dtype=float)
+        y = np.array([tracking(t) for t in trials], dtype=float)
+        ok = np.array([_failures_of(t) == 0 for t in trials], dtype=bool)
+        finite = np.isfinite(x) & np.isfinite(y)
+        ax.scatter(x[finite & ok], y[finite & ok], color="0.55", s=18,
+                   label="trial", zorder=2)
+        if np.any(finite & ~ok):
+            ax.scatter(x[finite & ~ok], y[finite & ~ok], facecolors="none",
+                       edgecolors="0.55", s=18,
+                       label="trial failing a constraint", zorder=2)
+        front = sorted((t for t in front_trials(study)
+                        if math.isfinite(tracking(t)) and
+                        math.isfinite(trial_energy_of(t))),
+                       key=trial_energy_of)
+        if front:
+            ax.plot([trial_energy_of(t) for t in front],
+                     [tracking(t) for t in front], "o-", color=colour,
+                     ms=6, label="Pareto front", zorder=3,
+                     drawstyle="steps-post")
+        shipped = shipped_trial(study)
+        best = best_trial(study)
+        for trial, marker, name in ((shipped, "*", "shipped gains"),
+                                    (best, "D", "best (best/*.yaml)")):
+            if trial is not None and math.isfinite(tracking(trial)) and \
+                    math.isfinite(trial_energy_of(trial)):
+                ax.scatter([trial_energy_of(trial)], [tracking(trial)],
+                           marker=marker, s=150 if marker == "*" else 60,
+                           color="gold" if marker == "*" else colour,
+                           edgecolors="k", linewidths=0.8, zorder=4,
+                           label=name)
+        off = int(np.sum(~finite))
+        if off:
+            top = blended_transform_factory(ax.transData, ax.transAxes)
+            right = blended_transform_factory(ax.transAxes, ax.transData)
+            for xi, yi in zip(x[~finite], y[~finite]):
+                if np.isfinite(xi):
+                    ax.plot([xi], [1.0], "^", color="C3", transform=top,
+                            clip_on=False)
+                elif np.isfinite(yi):
+                    ax.plot([1.0], [yi], ">", color="C3", transform=right,
+                            clip_on=False)
+        shown = np.concatenate([x[finite], y[finite]])
+        if shown.size and shown.min() > 0:
+            if x[finite].max() / x[finite].min() > 20:
+                ax.set_xscale("log")
+            if y[finite].max() / y[finite].min() > 20:
+                ax.set_yscale("log")
+        ax.set_xlabel(f"{q} of ∫‖T‖² dt (N² m² s)")
+        ax.set_ylabel(f"{q} of {tune.objective.metric}")
+        ax.set_title(f"{label}: {len(trials)} trials" + (
+            f", {off} at +inf (▲ top / ▸ right edge: a draw failed)"
+            if off else ""), fontsize="medium")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize="small")
+    fig.suptitle("Tracking against torque on the tuning draws (lower left "
+                 "is better)", fontsize="medium")
+    _save_figure(fig, path)
 
 
 def plot_history(study, label: str, tune: Tune, path) -> None:

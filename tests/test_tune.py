@@ -340,12 +340,65 @@ def test_two_objectives_list_the_front_and_plot_it(client2, tmp_path):
     assert image.shape[0] > 300 and image.shape[1] > 400
 
 
+# ---- plots -----------------------------------------------------------------------
+def test_importances_find_the_gain_that_matters():
+    """A study whose objective depends on x only: x gets nearly all the
+    importance, the same numbers twice; a trial at +inf counts as the
+    worst finite one, not as an error."""
+    study = optuna.create_study(sampler=optuna.samplers.RandomSampler(0))
+    space = {"x": optuna.distributions.FloatDistribution(0.1, 10, log=True),
+             "y": optuna.distributions.FloatDistribution(0.1, 10, log=True)}
+    rng = np.random.default_rng(1)
+    for i in range(40):
+        x, y = np.exp(rng.uniform(np.log(0.1), np.log(10), 2))
+        value = math.inf if i == 7 else math.log(x) ** 2
+        study.add_trial(optuna.trial.create_trial(
+            params={"x": x, "y": y}, distributions=space, value=value))
+    found = tn.importances(study)
+    assert found["x"] > 0.8 and found["y"] < 0.2
+    assert sum(found.values()) == pytest.approx(1.0)
+    assert tn.importances(study) == found
+    few = optuna.create_study()
+    few.add_trial(optuna.trial.create_trial(
+        params={"x": 1.0, "y": 1.0}, distributions=space, value=1.0))
+    assert tn.importances(few) is None
+
+
+def test_held_out_cdf_counts_the_diverged_draws_at_infinity(tmp_path):
+    path = _files(tmp_path)
+    tune, campaign, scenario, spaces = tn.load_tune(path)
+    rows = [{"controller": "idc", "gains": "tuned", "status": "ok",
+             "rms_error": v} for v in (0.01, 0.02, 0.03)]
+    rows += [{"controller": "idc", "gains": "shipped", "status": "ok",
+              "rms_error": 0.05},
+             {"controller": "idc", "gains": "shipped", "status": "diverged",
+              "rms_error": 1e-4}]  # its small last value is not used
+    fig = tn.validation_figure(rows, "idc", scenario, tune)
+    ax = fig.axes[0]
+    texts = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert texts == ["idc tuned: 3 finished, 0 diverged, 0 faulted",
+                     "idc shipped: 1 finished, 1 diverged, 0 faulted; "
+                     "1 at +∞ (▸ right edge)"]
+    lines = {line.get_gid(): line for line in ax.get_lines()}
+    tuned = lines["cdf:idc tuned"].get_xydata()
+    assert list(tuned[:3, 0]) == [0.01, 0.02, 0.03]
+    assert list(tuned[:3, 1]) == pytest.approx([1 / 3, 2 / 3, 1.0])
+    shipped = lines["cdf:idc shipped"].get_xydata()
+    assert shipped[0, 0] == 0.05 and shipped[0, 1] == pytest.approx(0.5)
+    assert shipped[-1, 1] == pytest.approx(0.5)  # never reaches 1
+    assert "cdf-inf:idc shipped" in lines and "cdf-inf:idc tuned" not in lines
+    assert "held-out" in ax.get_title()
+    plt.close(fig)
+    assert tn.validation_figure(rows, "rdac", scenario, tune) is None
+
+
 # ---- a tiny study ---------------------------------------------------------------
 def test_study_folder_and_budget(reference):
     folder, (tune, campaign, scenario, spaces), best, out = reference
     names = {p.name for p in out.iterdir()}
     assert {"study.db", "trials.parquet", "validation.parquet", "summary.md",
             "best", "history_rdac.png", "history_idc.png", "pareto.png",
+            "importance.png", "validation_rdac.png", "validation_idc.png",
             "tune.yaml",
             "tune-manifest.json"} <= names
     frame = pd.read_parquet(out / "trials.parquet")

@@ -41,6 +41,7 @@ import time
 import uuid
 import warnings
 from pathlib import Path
+from types import SimpleNamespace
 from typing import List, Optional
 
 import numpy as np
@@ -972,7 +973,12 @@ def write_report(out, tune, campaign, scenario, spaces, studies, best,
         plot_history(studies[label], label, tune, out / plot)
         files.append(plot)
     plot_pareto(studies, scenario, tune, out / "pareto.png")
-    files.append("pareto.png")
+    plot_importances(studies, spaces, scenario, tune, out / "importance.png")
+    files += ["pareto.png", "importance.png"]
+    for label in spaces:
+        plot = f"validation_{label}.png"
+        if plot_validation(validation, label, scenario, tune, out / plot):
+            files.append(plot)
     q = tune.objective.quantile
     metric = tune.objective.metric
     checks = []
@@ -1153,6 +1159,102 @@ def plot_pareto(studies, scenario, tune: Tune, path) -> None:
     fig.suptitle("Tracking against torque on the tuning draws (lower left "
                  "is better)", fontsize="medium")
     _save_figure(fig, path)
+
+
+def importances(study) -> dict | None:
+    """{gain: importance} of a study's tracking objective (they sum to 1),
+    by Optuna's PED-ANOVA evaluator (how much each gain's distribution in
+    the best 10 % of the trials differs from all trials': no random forest,
+    so no other dependency and the same numbers every time; Optuna's
+    fANOVA needs scikit-learn); a trial at +inf counts as the worst finite
+    one. None with fewer than two distinct finite trials (nothing to
+    explain)."""
+    optuna = _optuna()
+    done = _finished(study)
+    finite = [tracking(t) for t in done if math.isfinite(tracking(t))]
+    if len(set(finite)) < 2:
+        return None
+    worst = max(finite)
+    with warnings.catch_warnings():
+        # "computes the importances ... to achieve low `target` values":
+        # the objective is minimized, as meant.
+        warnings.filterwarnings("ignore", ".*low `target` values",
+                                UserWarning)
+        return optuna.importance.get_param_importances(
+            study, evaluator=optuna.importance.PedAnovaImportanceEvaluator(),
+            target=lambda t: min(tracking(t), worst))
+
+
+def plot_importances(studies, spaces, scenario, tune: Tune, path) -> None:
+    """Per controller, the importance of each tuned gain for the tracking
+    objective (:func:`importances`), as horizontal bars, largest on top."""
+    from .plots import kind_colour
+    kinds = {c.label: c.kind for c in scenario.controllers}
+    fig, axes = _grid(len(studies))
+    for ax, (label, study) in zip(axes, studies.items()):
+        found = importances(study)
+        names = [p.name for p in spaces[label]]
+        ax.set_title(f"{label}: {len(_finished(study))} trials",
+                     fontsize="medium")
+        ax.set_xlim(0.0, 1.0)
+        ax.set_xlabel("PED-ANOVA importance for the objective (sums to 1)")
+        if found is None:
+            ax.text(0.5, 0.5, "fewer than two distinct finite trials:\n"
+                    "nothing to rank", ha="center", va="center",
+                    transform=ax.transAxes)
+            ax.set_yticks([])
+            continue
+        names.sort(key=lambda n: found.get(n, 0.0))
+        values = [found.get(n, 0.0) for n in names]
+        ax.barh(range(len(names)), values,
+                color=kind_colour(kinds.get(label, label)))
+        ax.set_yticks(range(len(names)), [f"`{n}`".strip("`")
+                                          for n in names])
+        for i, v in enumerate(values):
+            ax.text(min(v + 0.02, 0.85), i, f"{v:.2f}", va="center",
+                    fontsize="small")
+        ax.grid(True, axis="x", alpha=0.3)
+    fig.suptitle(f"Which gains mattered: q{tune.objective.quantile * 100:g}"
+                 f" of {tune.objective.metric} over the trials",
+                 fontsize="medium")
+    _save_figure(fig, path)
+
+
+def validation_figure(validation, label, scenario, tune: Tune):
+    """The held-out CDF of RMS ‖e‖ of controller ``label``, tuned (solid)
+    against shipped (dashed), by the campaign CDF's rules (a run that did
+    not finish at +∞, counted in the legend): a matplotlib Figure, or None
+    if there are no rows."""
+    import pandas as pd
+    from .campaign_report import rms_distribution_figure
+    rows = [r for r in validation if r["controller"] == label]
+    if not rows:
+        return None
+    frame = pd.DataFrame(rows)
+    frame = pd.concat([frame[frame["gains"] == "tuned"],
+                       frame[frame["gains"] == "shipped"]])
+    frame["controller"] = label + " " + frame["gains"]
+    kind = next(c.kind for c in scenario.controllers if c.label == label)
+    # The figure styles its curves by {label: kind}: both curves are kind's.
+    shim = SimpleNamespace(controllers=[
+        SimpleNamespace(label=name, kind=kind)
+        for name in dict.fromkeys(frame["controller"])])
+    fig = rms_distribution_figure(shim, frame)
+    fig.axes[0].set_title(
+        f"{label}{'' if kind == label else f' ({kind})'}: RMS tracking "
+        f"error on the {tune.validation_draws} held-out draws, tuned "
+        "against shipped\n(a run that did not finish counts at +∞: the "
+        "step to 1 is off the right edge)", fontsize="medium")
+    return fig
+
+
+def plot_validation(validation, label, scenario, tune: Tune, path) -> bool:
+    """Writes :func:`validation_figure` to ``path``; False if no rows."""
+    fig = validation_figure(validation, label, scenario, tune)
+    if fig is None:
+        return False
+    _save_figure(fig, path)
+    return True
 
 
 def plot_history(study, label: str, tune: Tune, path) -> None:

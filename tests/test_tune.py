@@ -161,6 +161,12 @@ BAD = [
      "with sampler 'tpe'"),
     (TUNE.replace("seed: 5", "seed: 5\nsampler: nsga2\npopulation: -1") +
      "objective: {energy: true}\n", "'population'", "got -1"),
+    (TUNE.replace("seed: 5", "seed: 5\npruner: mean"), "'pruner'",
+     "must be median"),
+    (TUNE.replace("seed: 5", "seed: 5\npruner: median") +
+     "objective: {energy: true}\n", "'pruner'", "single-objective"),
+    (TUNE.replace("seed: 5", "seed: 5\nprune_every: 3"), "'prune_every'",
+     "[0, draws = 2]"),
 ]
 
 
@@ -338,6 +344,46 @@ def test_two_objectives_list_the_front_and_plot_it(client2, tmp_path):
     check_table(tables(section)[0])
     image = plt.imread(out / "pareto.png")
     assert image.shape[0] > 300 and image.shape[1] > 400
+
+
+# ---- pruning ---------------------------------------------------------------------
+def test_a_pruned_trial_is_reported_pruned_never_finished(client2, tmp_path):
+    """pruner: median, a report per draw, pruning after one finished trial:
+    trial 1 stops after draw 0 exactly when its draw-0 value is worse than
+    trial 0's (the median of one), checked against the same trials run
+    without pruning on the same draws; it has one row, state 'pruned', no
+    objective, counts in the budget and is never the best."""
+    text = ONE.replace("seed: 5", "seed: 5\npruner: median\nprune_every: 1"
+                       "\nprune_startup: 1").replace("trials: 3", "trials: 2")
+    loaded = tn.load_tune(_files(tmp_path, text))
+    best = tn.run_tune(*loaded, tmp_path / "cut", client=client2,
+                       timeout=TIMEOUT)
+    (tmp_path / "plain").mkdir()
+    plain = tn.load_tune(_files(tmp_path / "plain", ONE.replace(
+        "seed: 5", "seed: 5\npruner: none").replace("trials: 3",
+                                                     "trials: 2")))
+    tn.run_tune(*plain, tmp_path / "full", client=client2, timeout=TIMEOUT,
+                validate=False)
+    full = pd.read_parquet(tmp_path / "full" / "trials.parquet")
+    first = full[full.draw == 0].set_index("trial")["rms_error"]
+    assert first[1] > first[0]  # so trial 1 must be pruned after draw 0
+    frame = pd.read_parquet(tmp_path / "cut" / "trials.parquet")
+    one = frame[frame.trial == 1]
+    assert list(one.draw) == [0] and set(one.trial_state) == {"pruned"}
+    assert one.objective.isna().all()
+    assert one["rms_error"].iloc[0] == pytest.approx(first[1], rel=1e-9)
+    zero = frame[frame.trial == 0]
+    assert set(zero.trial_state) == {"complete"} and len(zero) == 2
+    assert zero.objective.iloc[0] == pytest.approx(np.quantile(
+        full[full.trial == 0].rms_error, 0.9))
+    states = [r[1] for r in _trials(tmp_path / "cut")]
+    assert states == ["COMPLETE", "PRUNED"]  # both in the budget of 2
+    assert best["rdac"].number == 0
+    summary = (tmp_path / "cut" / "summary.md").read_text(encoding="utf-8")
+    assert "median pruner, every 1 draws" in summary
+    row = next(line for line in summary.splitlines()
+               if line.startswith("| rdac | 1 | 1 |"))
+    assert f"| {best['rdac'].number} |" in row
 
 
 # ---- plots -----------------------------------------------------------------------

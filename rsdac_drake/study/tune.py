@@ -120,6 +120,9 @@ class Tune:
     seed: int = 0
     sampler: str = "tpe"
     population: int = 0
+    pruner: str = "none"
+    prune_every: int = 0
+    prune_startup: int = 5
     trials: int = 0
     batch: int = 1
     draw_time_limit: float = 0.0
@@ -244,6 +247,18 @@ def _resolve(tune: Tune, folder: Path):
         fail("population", "is the population of cmaes or nsga2 (a whole "
              f"number > 0; 0: the sampler's default); got {tune.population}"
              f" with sampler '{tune.sampler}'")
+    if tune.pruner not in PRUNERS:
+        fail("pruner", f"must be median or none (the default); got "
+             f"'{tune.pruner}'")
+    if tune.pruner == "median" and tune.objective.energy:
+        fail("pruner", "Optuna prunes single-objective studies only; with "
+             "'objective.energy: true' set 'pruner: none' or leave it out")
+    for key in ("prune_every", "prune_startup"):
+        value = getattr(tune, key)
+        if value < 0 or (key == "prune_every" and value > tune.draws > 0):
+            what = (f"in [0, draws = {tune.draws}] (0: a quarter of the "
+                    "draws)" if key == "prune_every" else ">= 0")
+            fail(key, f"must be a whole number {what}; got {value}")
     for key in ("draws", "validation_draws", "trials", "batch"):
         value = getattr(tune, key)
         if value <= 0:
@@ -623,6 +638,66 @@ def _write_parquet(out: Path, name: str, frame) -> None:
     atomic_write(out / name, lambda tmp: frame.to_parquet(tmp, index=False))
 
 
+# ---- pruning ---------------------------------------------------------------------
+PRUNERS = ("median", "none")
+
+
+def pruning(tune: Tune) -> bool:
+    """Whether trials are pruned: ``pruner: median`` (one objective only:
+    Optuna prunes single-objective studies). Off by default: on a small
+    box it saved runs but not wall time (docs/tuning.md)."""
+    return tune.pruner == "median"
+
+
+def prune_step(tune: Tune) -> int:
+    """Draws per report of a pruned trial (0: no pruning, every draw at
+    once): ``prune_every``, by default a quarter of the draws."""
+    if not pruning(tune):
+        return 0
+    return tune.prune_every or max(1, tune.draws // 4)
+
+
+def _pruner(tune: Tune):
+    optuna = _optuna()
+    if not pruning(tune):
+        return optuna.pruners.NopPruner()
+    return optuna.pruners.MedianPruner(n_startup_trials=tune.prune_startup)
+
+
+def evaluate_trials(evaluate, jobs, draws, step: int, objective: Objective):
+    """Runs the trials ``jobs`` ([(label, trial)]) on ``draws``: all at
+    once (``step`` 0) or ``step`` draws at a time, in the same order for
+    every trial (common random numbers), each trial reporting its running
+    objective after each slice (``trial.report``, step = draws done) and
+    stopping there if its study's pruner says so. Returns (rows of each
+    trial, whether it was pruned)."""
+    rows = [[] for _ in jobs]
+    pruned = [False] * len(jobs)
+    size = step or len(draws)
+    for first in range(0, len(draws), size):
+        active = [j for j in range(len(jobs)) if not pruned[j]]
+        results = evaluate([
+            (label, {trial_path(label, k): v
+                     for k, v in trial.params.items()},
+             draws[first:first + size], first)
+            for label, trial in (jobs[j] for j in active)])
+        for j, result in zip(active, results):
+            rows[j] += result
+            if not step or first + size >= len(draws):
+                continue
+            label, trial = jobs[j]
+            value = quantile([draw_value(r, objective) for r in rows[j]],
+                             objective.quantile)
+            with warnings.catch_warnings():
+                # A trial re-run after an interruption reports its steps
+                # again, with the same values.
+                warnings.filterwarnings("ignore", ".*already reported",
+                                        UserWarning)
+                trial.report(value, step=len(rows[j]))
+            pruned[j] = trial.should_prune()
+    return rows, pruned
+
+
 # ---- running ---------------------------------------------------------------------
 class _Evaluator:
     """Runs (gains × draws) tasks on Dask and returns their rows."""
@@ -639,24 +714,27 @@ class _Evaluator:
         self.timeout = timeout
 
     def __call__(self, jobs) -> list[list[dict]]:
-        """``jobs``: [(label, {path: value}, draws)]; returns each job's
+        """``jobs``: [(label, {path: value}, draws[, first])], ``first``
+        the index of the job's first draw (default 0); returns each job's
         rows in draw order. A task Dask itself lost (a dead worker, twice)
         is a row with status ``error``."""
         from dask.distributed import as_completed
         token = uuid.uuid4().hex[:10]
         tasks, keys = [], []
-        for j, (label, gains, draws) in enumerate(jobs):
-            for i, values in enumerate(draws):
+        for j, (label, gains, draws, *first) in enumerate(jobs):
+            first = first[0] if first else 0
+            for i, values in enumerate(draws, first):
                 tasks.append({"scenario": self.text, "folder": self.folder,
                               "draw": i, "values": {**values, **gains},
                               "context_dimensions": self.context,
                               "controller": label, "certify": False,
-                              "time_limit": self.time_limit, "job": j})
+                              "time_limit": self.time_limit, "job": j,
+                              "slot": i - first})
                 keys.append(f"rsdac-tune-{token}-{j}-{i}")
         futures = [self.client.submit(run_task, t, pure=False, retries=1,
                                       key=k) for t, k in zip(tasks, keys)]
         task_of = {f.key: t for f, t in zip(futures, tasks)}
-        results = [[None] * len(draws) for _, _, draws in jobs]
+        results = [[None] * len(job[2]) for job in jobs]
         try:
             for future in as_completed(futures, timeout=self.timeout):
                 task = task_of[future.key]
@@ -667,7 +745,7 @@ class _Evaluator:
                            "controller": task["controller"],
                            **task["values"], "status": "error",
                            "reason": f"{type(error).__name__}: {error}"}
-                results[task["job"]][task["draw"]] = row
+                results[task["job"]][task["slot"]] = row
                 if self.on_row is not None:
                     self.on_row(row)
         finally:
@@ -711,11 +789,12 @@ def _enqueue_shipped(study, scenario, label, space) -> None:
 
 
 def _counted(study, optuna) -> int:
-    """Trials that count toward the budget: finished, running (to be
-    re-run) and waiting."""
+    """Trials that count toward the budget: finished (complete or pruned),
+    running (to be re-run) and waiting."""
     state = optuna.trial.TrialState
     return sum(1 for t in study.get_trials(deepcopy=False)
-               if t.state in (state.COMPLETE, state.RUNNING, state.WAITING))
+               if t.state in (state.COMPLETE, state.PRUNED, state.RUNNING,
+                              state.WAITING))
 
 
 def _table(rows):
@@ -737,8 +816,12 @@ def _table(rows):
 
 
 def _trial_rows(label, number, params, rows, tune, values, failures):
-    scores = {"objective": values[0], "constraint_failures": failures}
-    if len(values) > 1:
+    """The table rows of a trial; ``values`` None for a pruned one (its
+    ``objective`` NaN: it has no finished value)."""
+    scores = {"trial_state": "pruned" if values is None else "complete",
+              "objective": math.nan if values is None else values[0],
+              "constraint_failures": failures}
+    if tune.objective.energy:
         scores["energy_objective"] = values[1]
     return [_entry({"controller": label, "trial": number}, params, row, tune)
             | scores for row in rows]
@@ -813,7 +896,7 @@ def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
         studies[label] = optuna.create_study(
             study_name=name, storage=storage,
             directions=["minimize"] * (2 if tune.objective.energy else 1),
-            load_if_exists=resume)
+            pruner=_pruner(tune), load_if_exists=resume)
     draws = _draws(tune, campaign, False)
     previous = None
     if resume and (out / "trials.parquet").is_file():
@@ -859,32 +942,37 @@ def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
                             distributions(spaces[label]))))
             if not jobs:
                 break
-            results = evaluate([
-                (label, {trial_path(label, k): v
-                         for k, v in trial.params.items()}, draws)
-                for label, trial in jobs])
+            results, pruned = evaluate_trials(evaluate, jobs, draws,
+                                              prune_step(tune),
+                                              tune.objective)
             scored = []
-            for (label, trial), rows in zip(jobs, results):
+            for (label, trial), rows, cut in zip(jobs, results, pruned):
                 failures = trial_score(rows, tune)[1]
-                scored.append((label, trial, trial_values(rows, tune),
-                               failures, trial_energy(rows, tune)))
+                values = None if cut else trial_values(rows, tune)
+                scored.append((label, trial, values, failures,
+                               trial_energy(rows, tune)))
                 table = [r for r in table if not (
                     r["controller"] == label and r["trial"] == trial.number)]
                 table += _trial_rows(label, trial.number, trial.params, rows,
-                                     tune, scored[-1][2], failures)
+                                     tune, values, failures)
             _write_parquet(out, "trials.parquet", _table(table))
             for label, trial, values, failures, energy in scored:
                 trial.set_constraint(CONSTRAINT, failures)
-                trial.set_user_attr(ENERGY, energy)
                 with warnings.catch_warnings():
                     # CMA-ES does not read the constraints (docs/tuning.md).
                     warnings.filterwarnings("ignore", "Constraints have "
                                             "been set", UserWarning)
+                    if values is None:
+                        studies[label].tell(
+                            trial, state=optuna.trial.TrialState.PRUNED)
+                        continue
+                    trial.set_user_attr(ENERGY, energy)
                     studies[label].tell(trial, values)
             if progress is not None:
                 done = {label: sum(1 for t in studies[label].get_trials(
-                    deepcopy=False)
-                    if t.state == optuna.trial.TrialState.COMPLETE)
+                    deepcopy=False) if t.state in (
+                        optuna.trial.TrialState.COMPLETE,
+                        optuna.trial.TrialState.PRUNED))
                     for label in order}
                 best = {label: tracking(best_trial(studies[label]))
                         if best_trial(studies[label]) else math.inf
@@ -1030,16 +1118,29 @@ def write_report(out, tune, campaign, scenario, spaces, studies, best,
                 f"{p.range[1]:.4g}]{' log' if p.log else ''} | "
                 f"{config_value(config, p.name):.4g} | "
                 f"{'' if tuned is None else f'{tuned:.4g}'} |")
+    step = prune_step(tune)
     lines += ["", "## Best trials", "",
-              "| controller | trial | objective | draws failing a "
-              "constraint | scenario |", "|---|---|---|---|---|"]
+              ("Pruning: Optuna's median pruner, every "
+               f"{step} draws (a trial whose running objective is worse "
+               "than the median of the finished trials' at the same draw, "
+               f"after {tune.prune_startup} finished trials, is stopped "
+               "there; a pruned trial has no objective and is never the "
+               "best)." if step else "Pruning: none (every trial ran on "
+               "every draw)."), "",
+              "| controller | finished | pruned | best trial | objective | "
+              "draws failing a constraint | scenario |",
+              "|---|---|---|---|---|---|---|"]
+    state = _optuna().trial.TrialState
     for label in spaces:
         trial = best[label]
         if trial is None:
             continue
-        lines.append(f"| {label} | {trial.number} | {_g(tracking(trial))} | "
-                     f"{int(_failures_of(trial))}/{tune.draws} | "
-                     f"best/{label}.yaml |")
+        trials = studies[label].get_trials(deepcopy=False)
+        lines.append(
+            f"| {label} | {sum(t.state == state.COMPLETE for t in trials)} |"
+            f" {sum(t.state == state.PRUNED for t in trials)} | "
+            f"{trial.number} | {_g(tracking(trial))} | "
+            f"{int(_failures_of(trial))}/{tune.draws} | best/{label}.yaml |")
     if tune.objective.energy:
         lines += ["", "## Pareto fronts", "",
                   f"Per controller, the trials no other trial beats in both "
@@ -1294,7 +1395,10 @@ def plot_history(study, label: str, tune: Tune, path) -> None:
     ax.set_xlabel("trial")
     ax.set_ylabel(f"q{tune.objective.quantile * 100:g} of "
                   f"{tune.objective.metric}")
-    ax.set_title(f"{label}: optimization history")
+    pruned = sum(t.state == optuna.trial.TrialState.PRUNED
+                 for t in study.get_trials(deepcopy=False))
+    ax.set_title(f"{label}: optimization history" + (
+        f" ({pruned} pruned trials not shown)" if pruned else ""))
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()

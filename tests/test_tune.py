@@ -167,6 +167,8 @@ BAD = [
      "objective: {energy: true}\n", "'pruner'", "single-objective"),
     (TUNE.replace("seed: 5", "seed: 5\nprune_every: 3"), "'prune_every'",
      "[0, draws = 2]"),
+    (TUNE + "constraints: {torque_variation: -1.0}\n",
+     "'constraints.torque_variation'", "must be >= 0 (N m"),
 ]
 
 
@@ -344,6 +346,54 @@ def test_two_objectives_list_the_front_and_plot_it(client2, tmp_path):
     check_table(tables(section)[0])
     image = plt.imread(out / "pareto.png")
     assert image.shape[0] > 300 and image.shape[1] > 400
+
+
+# ---- constraints -----------------------------------------------------------------
+def test_torque_variation_budget_and_sampling_are_checks_per_draw():
+    tune = tn.Tune(objective=tn.Objective("rms_error", 0.9))
+    tune.constraints.torque_variation = 40.0
+    rows = [dict(_row(0.01), torque_total_variation=35.0, sampling_ok=True),
+            dict(_row(0.01), torque_total_variation=45.0, sampling_ok=True),
+            dict(_row(0.01), torque_total_variation=35.0, sampling_ok=False),
+            dict(_row(0.01), torque_total_variation=35.0)]  # not sampled
+    checks = [tn.constraint_checks(r, tune.constraints) for r in rows]
+    assert checks[0] == {"peak_torque_ok": True, "torque_variation_ok": True,
+                         "sampling_ok": True}
+    assert checks[1]["torque_variation_ok"] is False
+    assert checks[2]["sampling_ok"] is False and "sampling_ok" not in checks[3]
+    assert tn.trial_score(rows, tune)[1] == 2
+    tune.constraints.sampling = False
+    assert tn.trial_score(rows, tune)[1] == 1
+
+
+def test_the_sampling_check_agrees_with_the_simulated_sampled_loop(tmp_path):
+    """sampling_ok per draw (the check before a run, at the scenario's 5 ms
+    rate), against the simulation: RDAC with k_a = 200 at 5 ms diverges and
+    fails the check; k_a = 20 and IDC with k_a = 200 run and pass."""
+    sampled = SCENARIO.replace(
+        "  - {kind: rdac}\n  - {kind: idc}\n",
+        "  - {kind: rdac, sample_period: 0.005}\n"
+        "  - {kind: idc, sample_period: 0.005}\n")
+    path = _files(tmp_path)
+    (tmp_path / "base.yaml").write_text(sampled, encoding="utf-8")
+    tune, campaign, scenario, spaces = tn.load_tune(path)
+    text = yaml_dump_typed(scenario)
+    seen = set()
+    for label, k_a in (("rdac", 20.0), ("rdac", 200.0), ("idc", 200.0)):
+        row = tn.run_tune_task({
+            "scenario": text, "folder": str(tmp_path), "draw": 0,
+            "values": {f"controllers[{label}].gains.k_a": k_a,
+                       "robot.mismatch.mass_scale": 1.1},
+            "context_dimensions": ["robot.mismatch.mass_scale"],
+            "controller": label, "certify": False, "time_limit": 60.0,
+            "check_sampling": True})
+        assert row["sampling_ok"] == (row["status"] == "ok"), (label, k_a)
+        seen.add(row["sampling_ok"])
+    assert seen == {True, False}
+    # A continuous controller on a continuous plant has no sampled loop.
+    (tmp_path / "base.yaml").write_text(SCENARIO, encoding="utf-8")
+    _, _, continuous, _ = tn.load_tune(path)
+    assert tn.sampled_loop_ok(continuous, "rdac") is None
 
 
 # ---- pruning ---------------------------------------------------------------------

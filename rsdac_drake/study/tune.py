@@ -45,7 +45,7 @@ from types import SimpleNamespace
 from typing import List, Optional
 
 import numpy as np
-from pydrake.common.yaml import yaml_dump_typed
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from .campaign import (CampaignError, _check_extremes, _fingerprint,
                        _frame_rows, campaigns_path, draw_values,
@@ -102,10 +102,16 @@ class Objective:
 class Constraints:
     """Per-draw pass/fail checks: ``peak_torque`` (peak |T_i| within the true
     robot's effort limits), ``torque_energy`` (∫‖T‖² dt at most this, N² m²
-    s; 0: no budget). A trial failing one on any draw is infeasible."""
+    s; 0: no budget), ``torque_variation`` (the torque's total variation
+    Σ_k Σ_i |ΔT_i| at most this, N m; 0: no budget), ``sampling`` (a
+    sampled controller's loop, or a continuous one on a discrete plant,
+    inside its stable region at that rate: :func:`sampled_loop_ok`). A
+    trial failing one on any draw is infeasible."""
 
     peak_torque: bool = True
     torque_energy: float = 0.0
+    torque_variation: float = 0.0
+    sampling: bool = True
 
 
 @dataclasses.dataclass
@@ -275,10 +281,12 @@ def _resolve(tune: Tune, folder: Path):
     if not 0.0 < tune.objective.quantile <= 1.0:
         fail("objective.quantile", f"must be in (0, 1]; got "
              f"{tune.objective.quantile}")
-    if not (math.isfinite(tune.constraints.torque_energy)
-            and tune.constraints.torque_energy >= 0):
-        fail("constraints.torque_energy", "must be >= 0 (N² m² s; 0: no "
-             f"budget); got {tune.constraints.torque_energy}")
+    for key, unit in (("torque_energy", "N² m² s"),
+                      ("torque_variation", "N m")):
+        value = getattr(tune.constraints, key)
+        if not (math.isfinite(value) and value >= 0):
+            fail(f"constraints.{key}", f"must be >= 0 ({unit}; 0: no "
+                 f"budget); got {value}")
     if not tune.campaign:
         fail("campaign", "must name the campaign to tune over (a shipped "
              "campaign's name or a .yaml path)")
@@ -394,12 +402,63 @@ def constraint_checks(row: dict, constraints: Constraints) -> dict:
         checks["peak_torque_ok"] = bool(ok and ratio is not None
                                         and math.isfinite(ratio)
                                         and ratio <= 1.0)
-    if constraints.torque_energy:
-        energy = row.get("torque_energy")
-        checks["torque_energy_ok"] = bool(
-            ok and energy is not None and math.isfinite(energy)
-            and energy <= constraints.torque_energy)
+    for key, budget in (("torque_energy", constraints.torque_energy),
+                        ("torque_total_variation",
+                         constraints.torque_variation)):
+        if budget:
+            value = row.get(key)
+            checks[f"{key.replace('_total', '')}_ok"] = bool(
+                ok and value is not None and math.isfinite(value)
+                and value <= budget)
+    if constraints.sampling and row.get(SAMPLING) is not None:
+        checks[SAMPLING] = bool(row[SAMPLING])
     return checks
+
+
+SAMPLING = "sampling_ok"
+"""The row key of :func:`sampled_loop_ok` (absent for a continuous
+controller on a continuous plant)."""
+
+
+def sampled_loop_ok(scenario: Scenario, label: str) -> bool | None:
+    """Whether controller ``label``'s sampled loop is inside its stable
+    region at the scenario's rate (the checks before a run,
+    :func:`rsdac_drake.study.scenarios.design_checks`): RDAC's
+    ``check_sampling`` verdict, a baseline's sampled-loop verdict of
+    ``check_loop``; at its ``sample_period``, or at a discrete plant's
+    step. None when the loop is not sampled."""
+    from ..analysis.prerun_checks import LoopCheck
+    from ..analysis.sampling_check import SamplingCheck
+    from .scenarios import design_checks
+    verdicts = []
+    for found in design_checks(scenario, [label]):
+        if isinstance(found.check, SamplingCheck):
+            verdicts.append(found.check.stable)
+        elif isinstance(found.check, LoopCheck) and \
+                found.check.sampled_stable is not None:
+            verdicts.append(found.check.sampled_stable)
+    return all(verdicts) if verdicts else None
+
+
+def run_tune_task(task: dict) -> dict:
+    """:func:`rsdac_drake.study.campaign_worker.run_task`, and with
+    ``task["check_sampling"]`` the draw's :func:`sampled_loop_ok` (the
+    scenario with the trial's gains and the draw's values) as
+    ``sampling_ok`` (False if the check itself raised)."""
+    row = run_task(task)
+    if task.get("check_sampling"):
+        try:
+            scenario = yaml_load_typed(schema=Scenario,
+                                       data=task["scenario"])
+            scenario._folder = task["folder"]
+            for name, value in sorted(task["values"].items()):
+                set_value(scenario, name, value)
+            row[SAMPLING] = sampled_loop_ok(scenario, task["controller"])
+        except Exception as error:  # noqa: BLE001 - a failed check fails
+            row[SAMPLING] = False
+            row["reason"] = (row.get("reason") or "") + (
+                f"; sampling check: {type(error).__name__}: {error}")
+    return row
 
 
 def trial_score(rows: list[dict], tune: Tune) -> tuple[float, int]:
@@ -712,6 +771,8 @@ class _Evaluator:
         self.time_limit = campaign.draw_time_limit
         self.on_row = on_row
         self.timeout = timeout
+        self.sampled = set()
+        """Labels whose draws get :func:`sampled_loop_ok`."""
 
     def __call__(self, jobs) -> list[list[dict]]:
         """``jobs``: [(label, {path: value}, draws[, first])], ``first``
@@ -729,9 +790,11 @@ class _Evaluator:
                               "context_dimensions": self.context,
                               "controller": label, "certify": False,
                               "time_limit": self.time_limit, "job": j,
-                              "slot": i - first})
+                              "slot": i - first,
+                              "check_sampling": label in self.sampled})
                 keys.append(f"rsdac-tune-{token}-{j}-{i}")
-        futures = [self.client.submit(run_task, t, pure=False, retries=1,
+        futures = [self.client.submit(run_tune_task, t, pure=False,
+                                      retries=1,
                                       key=k) for t, k in zip(tasks, keys)]
         task_of = {f.key: t for f, t in zip(futures, tasks)}
         results = [[None] * len(job[2]) for job in jobs]
@@ -910,6 +973,10 @@ def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
     start = time.perf_counter()
     try:
         evaluate = _Evaluator(client, campaign, scenario, on_row, timeout)
+        if tune.constraints.sampling:
+            evaluate.sampled = {c.label for c in scenario.controllers
+                                if c.sample_period > 0.0
+                                or scenario.robot.time_step > 0.0}
         while True:
             jobs = []  # (label, trial)
             pending = {label: _pending(studies[label], optuna)
@@ -1074,6 +1141,14 @@ def write_report(out, tune, campaign, scenario, spaces, studies, best,
         checks.append("peak |T_i| within the true robot's effort limits")
     if tune.constraints.torque_energy:
         checks.append(f"∫‖T‖² dt ≤ {tune.constraints.torque_energy:g} N² m² s")
+    if tune.constraints.torque_variation:
+        checks.append("torque total variation ≤ "
+                      f"{tune.constraints.torque_variation:g} N m")
+    sampled = [c.label for c in scenario.controllers
+               if c.sample_period > 0.0 or scenario.robot.time_step > 0.0]
+    if tune.constraints.sampling and sampled:
+        checks.append("the sampled loop stable at its rate (check_sampling;"
+                      f" {', '.join(sampled)})")
     validation_seed = (tune.validation_seed if tune.validation_seed is not
                        None else campaign.seed + 1)
     lines = [f"# Tuning: {tune.description or 'tune'}", "",

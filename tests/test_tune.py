@@ -6,6 +6,8 @@ own numbers through `compare`. Every wait on the cluster is bounded."""
 
 import json
 import math
+import os
+import signal
 import textwrap
 
 import numpy as np
@@ -590,6 +592,43 @@ def test_interrupted_then_resumed_equals_uninterrupted(reference, client2,
         mine = [r for r in trials if r[0].endswith(study)]
         assert mine[:2] == [r for r in _finished(out)
                             if r[0].endswith(study)]
+
+
+def test_a_lost_worker_loses_no_trial_and_counts_none_twice(reference,
+                                                           client2,
+                                                           tmp_path):
+    """One worker process of the 2-worker cluster killed (SIGKILL) while
+    its task runs: Dask reruns the task elsewhere (its nanny restarts the
+    process), and the study equals the undisturbed one: every trial once,
+    every draw once, none failed."""
+    folder, loaded, best, out = reference
+    killed = []
+
+    def kill_one(row):
+        if killed:
+            return
+        busy = [w for w, keys in client2.processing().items() if keys]
+        victim = (busy or list(client2.scheduler_info()["workers"]))[0]
+        pid = client2.run(os.getpid, workers=[victim])[victim]
+        os.kill(pid, signal.SIGKILL)
+        killed.append((victim, pid))
+
+    try:
+        tn.run_tune(*loaded, tmp_path / "lost", client=client2,
+                    timeout=TIMEOUT, on_row=kill_one, validate=False)
+    finally:
+        client2.wait_for_workers(2, timeout=60)  # the nanny's new process
+    assert killed
+    pids = set(client2.run(os.getpid).values())
+    assert killed[0][1] not in pids and len(pids) == 2
+    assert _trials(tmp_path / "lost") == _finished(out)
+    frame = pd.read_parquet(tmp_path / "lost" / "trials.parquet")
+    assert len(frame) == 8 and set(frame.status) == {"ok"}
+    assert not frame.duplicated(["controller", "trial", "draw"]).any()
+    stable = [c for c in frame.columns if c not in (
+        "wall_time", "task_time", "cpu_time", "worker_pid")]
+    pd.testing.assert_frame_equal(
+        frame[stable], pd.read_parquet(out / "trials.parquet")[stable])
 
 
 def test_trials_marked_failed_are_rerun_once(reference, client2, tmp_path):

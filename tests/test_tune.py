@@ -631,6 +631,44 @@ def test_a_lost_worker_loses_no_trial_and_counts_none_twice(reference,
         frame[stable], pd.read_parquet(out / "trials.parquet")[stable])
 
 
+def test_ctrl_c_on_the_command_line_then_resume(reference, client2,
+                                                tmp_path):
+    """Ctrl-C at a terminal (SIGINT to the process group, after a round):
+    exit 130 with one line saying how to resume, no traceback; --resume
+    then finishes the budget with every trial once, the first trials those
+    of an uninterrupted study."""
+    from test_interrupt import _interrupt
+    folder, loaded, best, out = reference
+    longer = folder / "t6.yaml"
+    longer.write_text((folder / "t.yaml").read_text(encoding="utf-8")
+                      .replace("trials: 2", "trials: 6"), encoding="utf-8")
+    cut = tmp_path / "cut"
+    code, err, seconds = _interrupt(
+        ["tune", str(longer), "--out", str(cut), "--workers", "2"],
+        tmp_path, lambda text: "rdac 2/6" in text)
+    assert code == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    lines = [line for line in err.replace("\r", "\n").splitlines()
+             if line.strip() and not line.startswith("tune ")]
+    assert lines == ["interrupted: the finished trials are in the study; "
+                     "run the same command with --resume to continue (the "
+                     "unfinished trials are re-run)"], err
+    assert seconds < 30.0
+    done = [r for r in _trials(cut) if r[1] == "COMPLETE"]
+    assert 4 <= len(done) < 12
+    tn.run_tune(*tn.load_tune(longer), cut, client=client2, timeout=TIMEOUT,
+                resume=True, validate=False)
+    trials = _trials(cut)
+    assert len(trials) == 12 and {r[1] for r in trials} == {"COMPLETE"}
+    for study in ("rdac", "idc"):
+        mine = [r for r in trials if r[0].endswith(study)]
+        assert [r[1:] for r in mine[:2]] == [
+            r[1:] for r in _finished(out) if r[0].endswith(study)]
+    frame = pd.read_parquet(cut / "trials.parquet")
+    assert len(frame) == 6 * 2 * 2 and not frame.duplicated(
+        ["controller", "trial", "draw"]).any()
+
+
 def test_trials_marked_failed_are_rerun_once(reference, client2, tmp_path):
     """A trial Optuna marked FAIL (e.g. by another tool after a crash) is
     re-run with its gains, not lost and not counted twice."""

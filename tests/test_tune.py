@@ -6,11 +6,16 @@ own numbers through `compare`. Every wait on the cluster is bounded."""
 
 import json
 import math
+import os
+import signal
 import textwrap
 
 import numpy as np
 import pandas as pd
 import pytest
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
 from pydrake.common.yaml import yaml_dump_typed
 
 from dask_cluster import local_client
@@ -93,7 +98,8 @@ def _trials(out, storage=None):
         study = optuna.load_study(study_name=summary.study_name,
                                   storage=storage)
         rows += [(summary.study_name, t.state.name,
-                  tuple(sorted(t.params.items())), t.value)
+                  tuple(sorted(t.params.items())),
+                  t.values[0] if t.values else None)
                  for t in study.get_trials()]
     return rows
 
@@ -135,6 +141,24 @@ BAD = [
                   "label: idc\n    space:\n      - {name: kp, range: [10.0, "
                   "1000.0], log: true}\n"), "controllers[1].space[1]",
      "search its own kp and kd, or mu and k_a, not both"),
+    (TUNE.replace("seed: 5", "seed: 5\nsampler: cma"), "'sampler'",
+     "must be one of tpe, cmaes, nsga2"),
+    (TUNE.replace("seed: 5", "seed: 5\nsampler: cmaes") +
+     "objective: {energy: true}\n", "'sampler'", "cmaes minimizes one"),
+    (TUNE.replace("seed: 5", "seed: 5\nsampler: nsga2"), "'sampler'",
+     "nsga2 is for two objectives"),
+    (TUNE.replace("seed: 5", "seed: 5\npopulation: 4"), "'population'",
+     "with sampler 'tpe'"),
+    (TUNE.replace("seed: 5", "seed: 5\nsampler: nsga2\npopulation: -1") +
+     "objective: {energy: true}\n", "'population'", "got -1"),
+    (TUNE.replace("seed: 5", "seed: 5\npruner: mean"), "'pruner'",
+     "must be median"),
+    (TUNE.replace("seed: 5", "seed: 5\npruner: median") +
+     "objective: {energy: true}\n", "'pruner'", "single-objective"),
+    (TUNE.replace("seed: 5", "seed: 5\nprune_every: 3"), "'prune_every'",
+     "[0, draws = 2]"),
+    (TUNE + "constraints: {torque_variation: -1.0}\n",
+     "'constraints.torque_variation'", "must be >= 0 (N m"),
 ]
 
 
@@ -214,12 +238,266 @@ def test_a_diverged_draw_makes_a_trial_worse_not_better():
     assert tn.trial_score(good, tune)[1] == 3
 
 
+# ---- samplers -------------------------------------------------------------------
+ONE = TUNE.split("controllers:")[0].replace("trials: 2", "trials: 3") + """\
+controllers:
+  - label: rdac
+    space:
+      - {name: gains.mu, range: [3.0, 30.0], log: true}
+      - {name: gains.k_a, range: [5.0, 60.0], log: true}
+"""
+SAMPLERS = {
+    "tpe": ONE,
+    "cmaes": ONE.replace("seed: 5", "seed: 5\nsampler: cmaes"),
+    "nsga2": ONE.replace("seed: 5", "seed: 5\nsampler: nsga2\npopulation: 2")
+    .replace("trials: 3", "trials: 4") + "objective: {energy: true}\n",
+}
+
+
+def test_each_sampler_gives_the_same_trials_twice_on_one_worker(tmp_path):
+    """--workers 1 with a seed: the same trials twice, for TPE, CMA-ES and
+    NSGA-II (each sampler's own state in the trials: CMA-ES's optimizer,
+    NSGA-II's generations), and the samplers differ."""
+    cluster, client = _cluster(1)
+    runs = {}
+    try:
+        for name, text in SAMPLERS.items():
+            folder = tmp_path / name
+            folder.mkdir()
+            loaded = tn.load_tune(_files(folder, text))
+            assert loaded[0].sampler == name
+            runs[name] = []
+            for again in ("a", "b"):
+                tn.run_tune(*loaded, folder / again, client=client,
+                            timeout=TIMEOUT, validate=False)
+                runs[name].append(_trials(folder / again))
+    finally:
+        client.close(timeout=30)
+        cluster.close(timeout=30)
+    for name, (first, second) in runs.items():
+        assert len(first) == (4 if name == "nsga2" else 3)
+        assert {r[1] for r in first} == {"COMPLETE"}
+        assert first == second, name
+        # Trial 0 is the shipped gains for every sampler.
+        assert dict(first[0][2]) == {"gains.mu": 10.0, "gains.k_a": 20.0}
+    # The samplers differ (TPE's and NSGA-II's first, random, trials
+    # coincide: the same seed).
+    assert len({tuple(t[2] for t in r[0][:3]) for r in runs.values()}) == 2
+    assert runs["nsga2"][0][3][2] not in [t[2] for t in runs["tpe"][0]]
+    storage = f"sqlite:///{tmp_path / 'cmaes' / 'a' / 'study.db'}"
+    study = optuna.load_study(study_name=optuna.get_all_study_names(
+        storage)[0], storage=storage)
+    assert any(k.startswith("cma:") for t in study.get_trials()[1:]
+               for k in t.system_attrs)
+    storage = f"sqlite:///{tmp_path / 'nsga2' / 'a' / 'study.db'}"
+    study = optuna.load_study(study_name=optuna.get_all_study_names(
+        storage)[0], storage=storage)
+    assert len(study.directions) == 2
+    # population 2: trial 0 (the shipped gains, enqueued) is in no
+    # generation, trials 1-2 are generation 0, trial 3 generation 1.
+    assert [t.system_attrs.get("NSGAIISampler:generation")
+            for t in study.get_trials()] == [None, 0, 0, 1]
+    frame = pd.read_parquet(tmp_path / "nsga2" / "a" / "trials.parquet")
+    for number, rows in frame.groupby("trial"):
+        expected = np.quantile(rows["torque_energy"].to_numpy(), 0.9)
+        assert rows["energy_objective"].iloc[0] == pytest.approx(expected)
+        assert study.trials[number].values[1] == pytest.approx(expected)
+
+
+def test_pareto_front_by_hand():
+    points = [(1.0, 5.0), (2.0, 2.0), (3.0, 3.0), (0.5, math.inf),
+              (2.0, 2.0), (4.0, 1.0)]
+    # (3, 3) is dominated by (2, 2); equal points do not dominate each
+    # other; +inf energy is still on the front when its tracking is best.
+    assert list(tn.pareto_front(points)) == [True, True, False, True, True,
+                                             True]
+
+
+def _front_by_hand(points):
+    """{key: (x, y)} -> the keys no other point dominates (brute force)."""
+    return {k for k, (x, y) in points.items() if not any(
+        (a <= x and b <= y) and (a < x or b < y)
+        for j, (a, b) in points.items() if j != k)}
+
+
+def test_two_objectives_list_the_front_and_plot_it(client2, tmp_path):
+    """objective.energy: the summary lists each controller's Pareto front
+    (checked by brute force on trials.parquet), the best is on it, and
+    pareto.png is written."""
+    text = ONE + "objective: {energy: true}\n"
+    loaded = tn.load_tune(_files(tmp_path, text))
+    best = tn.run_tune(*loaded, tmp_path / "out", client=client2,
+                       timeout=TIMEOUT)
+    out = tmp_path / "out"
+    frame = pd.read_parquet(out / "trials.parquet")
+    points = {n: (rows["energy_objective"].iloc[0],
+                  rows["objective"].iloc[0])
+              for n, rows in frame.groupby("trial")}
+    for n, rows in frame.groupby("trial"):
+        assert points[n][0] == pytest.approx(np.quantile(
+            rows["torque_energy"].to_numpy(), 0.9))
+    front = _front_by_hand(points)
+    summary = (out / "summary.md").read_text(encoding="utf-8")
+    section = summary.split("## Pareto fronts")[1]
+    listed = {int(line.split("|")[2].split()[0])
+              for line in section.splitlines() if line.startswith("| rdac |")}
+    assert listed == front and best["rdac"].number in front
+    # The best: the lowest tracking on the front within the shipped energy.
+    within = [k for k in front if points[k][0] <= points[0][0]] or front
+    assert best["rdac"].number == min(within, key=lambda k: points[k][1])
+    check_table(tables(section)[0])
+    image = plt.imread(out / "pareto.png")
+    assert image.shape[0] > 300 and image.shape[1] > 400
+
+
+# ---- constraints -----------------------------------------------------------------
+def test_torque_variation_budget_and_sampling_are_checks_per_draw():
+    tune = tn.Tune(objective=tn.Objective("rms_error", 0.9))
+    tune.constraints.torque_variation = 40.0
+    rows = [dict(_row(0.01), torque_total_variation=35.0, sampling_ok=True),
+            dict(_row(0.01), torque_total_variation=45.0, sampling_ok=True),
+            dict(_row(0.01), torque_total_variation=35.0, sampling_ok=False),
+            dict(_row(0.01), torque_total_variation=35.0)]  # not sampled
+    checks = [tn.constraint_checks(r, tune.constraints) for r in rows]
+    assert checks[0] == {"peak_torque_ok": True, "torque_variation_ok": True,
+                         "sampling_ok": True}
+    assert checks[1]["torque_variation_ok"] is False
+    assert checks[2]["sampling_ok"] is False and "sampling_ok" not in checks[3]
+    assert tn.trial_score(rows, tune)[1] == 2
+    tune.constraints.sampling = False
+    assert tn.trial_score(rows, tune)[1] == 1
+
+
+def test_the_sampling_check_agrees_with_the_simulated_sampled_loop(tmp_path):
+    """sampling_ok per draw (the check before a run, at the scenario's 5 ms
+    rate), against the simulation: RDAC with k_a = 200 at 5 ms diverges and
+    fails the check; k_a = 20 and IDC with k_a = 200 run and pass."""
+    sampled = SCENARIO.replace(
+        "  - {kind: rdac}\n  - {kind: idc}\n",
+        "  - {kind: rdac, sample_period: 0.005}\n"
+        "  - {kind: idc, sample_period: 0.005}\n")
+    path = _files(tmp_path)
+    (tmp_path / "base.yaml").write_text(sampled, encoding="utf-8")
+    tune, campaign, scenario, spaces = tn.load_tune(path)
+    text = yaml_dump_typed(scenario)
+    seen = set()
+    for label, k_a in (("rdac", 20.0), ("rdac", 200.0), ("idc", 200.0)):
+        row = tn.run_tune_task({
+            "scenario": text, "folder": str(tmp_path), "draw": 0,
+            "values": {f"controllers[{label}].gains.k_a": k_a,
+                       "robot.mismatch.mass_scale": 1.1},
+            "context_dimensions": ["robot.mismatch.mass_scale"],
+            "controller": label, "certify": False, "time_limit": 60.0,
+            "check_sampling": True})
+        assert row["sampling_ok"] == (row["status"] == "ok"), (label, k_a)
+        seen.add(row["sampling_ok"])
+    assert seen == {True, False}
+    # A continuous controller on a continuous plant has no sampled loop.
+    (tmp_path / "base.yaml").write_text(SCENARIO, encoding="utf-8")
+    _, _, continuous, _ = tn.load_tune(path)
+    assert tn.sampled_loop_ok(continuous, "rdac") is None
+
+
+# ---- pruning ---------------------------------------------------------------------
+def test_a_pruned_trial_is_reported_pruned_never_finished(client2, tmp_path):
+    """pruner: median, a report per draw, pruning after one finished trial:
+    trial 1 stops after draw 0 exactly when its draw-0 value is worse than
+    trial 0's (the median of one), checked against the same trials run
+    without pruning on the same draws; it has one row, state 'pruned', no
+    objective, counts in the budget and is never the best."""
+    text = ONE.replace("seed: 5", "seed: 5\npruner: median\nprune_every: 1"
+                       "\nprune_startup: 1").replace("trials: 3", "trials: 2")
+    loaded = tn.load_tune(_files(tmp_path, text))
+    best = tn.run_tune(*loaded, tmp_path / "cut", client=client2,
+                       timeout=TIMEOUT)
+    (tmp_path / "plain").mkdir()
+    plain = tn.load_tune(_files(tmp_path / "plain", ONE.replace(
+        "seed: 5", "seed: 5\npruner: none").replace("trials: 3",
+                                                     "trials: 2")))
+    tn.run_tune(*plain, tmp_path / "full", client=client2, timeout=TIMEOUT,
+                validate=False)
+    full = pd.read_parquet(tmp_path / "full" / "trials.parquet")
+    first = full[full.draw == 0].set_index("trial")["rms_error"]
+    assert first[1] > first[0]  # so trial 1 must be pruned after draw 0
+    frame = pd.read_parquet(tmp_path / "cut" / "trials.parquet")
+    one = frame[frame.trial == 1]
+    assert list(one.draw) == [0] and set(one.trial_state) == {"pruned"}
+    assert one.objective.isna().all()
+    assert one["rms_error"].iloc[0] == pytest.approx(first[1], rel=1e-9)
+    zero = frame[frame.trial == 0]
+    assert set(zero.trial_state) == {"complete"} and len(zero) == 2
+    assert zero.objective.iloc[0] == pytest.approx(np.quantile(
+        full[full.trial == 0].rms_error, 0.9))
+    states = [r[1] for r in _trials(tmp_path / "cut")]
+    assert states == ["COMPLETE", "PRUNED"]  # both in the budget of 2
+    assert best["rdac"].number == 0
+    summary = (tmp_path / "cut" / "summary.md").read_text(encoding="utf-8")
+    assert "median pruner, every 1 draws" in summary
+    row = next(line for line in summary.splitlines()
+               if line.startswith("| rdac | 1 | 1 |"))
+    assert f"| {best['rdac'].number} |" in row
+
+
+# ---- plots -----------------------------------------------------------------------
+def test_importances_find_the_gain_that_matters():
+    """A study whose objective depends on x only: x gets nearly all the
+    importance, the same numbers twice; a trial at +inf counts as the
+    worst finite one, not as an error."""
+    study = optuna.create_study(sampler=optuna.samplers.RandomSampler(0))
+    space = {"x": optuna.distributions.FloatDistribution(0.1, 10, log=True),
+             "y": optuna.distributions.FloatDistribution(0.1, 10, log=True)}
+    rng = np.random.default_rng(1)
+    for i in range(40):
+        x, y = np.exp(rng.uniform(np.log(0.1), np.log(10), 2))
+        value = math.inf if i == 7 else math.log(x) ** 2
+        study.add_trial(optuna.trial.create_trial(
+            params={"x": x, "y": y}, distributions=space, value=value))
+    found = tn.importances(study)
+    assert found["x"] > 0.8 and found["y"] < 0.2
+    assert sum(found.values()) == pytest.approx(1.0)
+    assert tn.importances(study) == found
+    few = optuna.create_study()
+    few.add_trial(optuna.trial.create_trial(
+        params={"x": 1.0, "y": 1.0}, distributions=space, value=1.0))
+    assert tn.importances(few) is None
+
+
+def test_held_out_cdf_counts_the_diverged_draws_at_infinity(tmp_path):
+    path = _files(tmp_path)
+    tune, campaign, scenario, spaces = tn.load_tune(path)
+    rows = [{"controller": "idc", "gains": "tuned", "status": "ok",
+             "rms_error": v} for v in (0.01, 0.02, 0.03)]
+    rows += [{"controller": "idc", "gains": "shipped", "status": "ok",
+              "rms_error": 0.05},
+             {"controller": "idc", "gains": "shipped", "status": "diverged",
+              "rms_error": 1e-4}]  # its small last value is not used
+    fig = tn.validation_figure(rows, "idc", scenario, tune)
+    ax = fig.axes[0]
+    texts = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert texts == ["idc tuned: 3 finished, 0 diverged, 0 faulted",
+                     "idc shipped: 1 finished, 1 diverged, 0 faulted; "
+                     "1 at +∞ (▸ right edge)"]
+    lines = {line.get_gid(): line for line in ax.get_lines()}
+    tuned = lines["cdf:idc tuned"].get_xydata()
+    assert list(tuned[:3, 0]) == [0.01, 0.02, 0.03]
+    assert list(tuned[:3, 1]) == pytest.approx([1 / 3, 2 / 3, 1.0])
+    shipped = lines["cdf:idc shipped"].get_xydata()
+    assert shipped[0, 0] == 0.05 and shipped[0, 1] == pytest.approx(0.5)
+    assert shipped[-1, 1] == pytest.approx(0.5)  # never reaches 1
+    assert "cdf-inf:idc shipped" in lines and "cdf-inf:idc tuned" not in lines
+    assert "held-out" in ax.get_title()
+    plt.close(fig)
+    assert tn.validation_figure(rows, "rdac", scenario, tune) is None
+
+
 # ---- a tiny study ---------------------------------------------------------------
 def test_study_folder_and_budget(reference):
     folder, (tune, campaign, scenario, spaces), best, out = reference
     names = {p.name for p in out.iterdir()}
     assert {"study.db", "trials.parquet", "validation.parquet", "summary.md",
-            "best", "history_rdac.png", "history_idc.png", "tune.yaml",
+            "best", "history_rdac.png", "history_idc.png", "pareto.png",
+            "importance.png", "validation_rdac.png", "validation_idc.png",
+            "tune.yaml",
             "tune-manifest.json"} <= names
     frame = pd.read_parquet(out / "trials.parquet")
     # One row per (controller, trial, draw): the same 2 draws for all.
@@ -310,6 +588,81 @@ def test_interrupted_then_resumed_equals_uninterrupted(reference, client2,
         mine = [r for r in trials if r[0].endswith(study)]
         assert mine[:2] == [r for r in _finished(out)
                             if r[0].endswith(study)]
+
+
+def test_a_lost_worker_loses_no_trial_and_counts_none_twice(reference,
+                                                           client2,
+                                                           tmp_path):
+    """One worker process of the 2-worker cluster killed (SIGKILL) while
+    its task runs: Dask reruns the task elsewhere (its nanny restarts the
+    process), and the study equals the undisturbed one: every trial once,
+    every draw once, none failed."""
+    folder, loaded, best, out = reference
+    killed = []
+
+    def kill_one(row):
+        if killed:
+            return
+        busy = [w for w, keys in client2.processing().items() if keys]
+        victim = (busy or list(client2.scheduler_info()["workers"]))[0]
+        pid = client2.run(os.getpid, workers=[victim])[victim]
+        os.kill(pid, signal.SIGKILL)
+        killed.append((victim, pid))
+
+    try:
+        tn.run_tune(*loaded, tmp_path / "lost", client=client2,
+                    timeout=TIMEOUT, on_row=kill_one, validate=False)
+    finally:
+        client2.wait_for_workers(2, timeout=60)  # the nanny's new process
+    assert killed
+    pids = set(client2.run(os.getpid).values())
+    assert killed[0][1] not in pids and len(pids) == 2
+    assert _trials(tmp_path / "lost") == _finished(out)
+    frame = pd.read_parquet(tmp_path / "lost" / "trials.parquet")
+    assert len(frame) == 8 and set(frame.status) == {"ok"}
+    assert not frame.duplicated(["controller", "trial", "draw"]).any()
+    stable = [c for c in frame.columns if c not in (
+        "wall_time", "task_time", "cpu_time", "worker_pid")]
+    pd.testing.assert_frame_equal(
+        frame[stable], pd.read_parquet(out / "trials.parquet")[stable])
+
+
+def test_ctrl_c_on_the_command_line_then_resume(reference, client2,
+                                                tmp_path):
+    """Ctrl-C at a terminal (SIGINT to the process group, after a round):
+    exit 130 with one line saying how to resume, no traceback; --resume
+    then finishes the budget with every trial once, the first trials those
+    of an uninterrupted study."""
+    from test_interrupt import _interrupt
+    folder, loaded, best, out = reference
+    longer = folder / "t6.yaml"
+    longer.write_text((folder / "t.yaml").read_text(encoding="utf-8")
+                      .replace("trials: 2", "trials: 6"), encoding="utf-8")
+    cut = tmp_path / "cut"
+    code, err, seconds = _interrupt(
+        ["tune", str(longer), "--out", str(cut), "--workers", "2"],
+        tmp_path, lambda text: "rdac 2/6" in text)
+    assert code == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    lines = [line for line in err.replace("\r", "\n").splitlines()
+             if line.strip() and not line.startswith("tune ")]
+    assert lines == ["interrupted: the finished trials are in the study; "
+                     "run the same command with --resume to continue (the "
+                     "unfinished trials are re-run)"], err
+    assert seconds < 30.0
+    done = [r for r in _trials(cut) if r[1] == "COMPLETE"]
+    assert 4 <= len(done) < 12
+    tn.run_tune(*tn.load_tune(longer), cut, client=client2, timeout=TIMEOUT,
+                resume=True, validate=False)
+    trials = _trials(cut)
+    assert len(trials) == 12 and {r[1] for r in trials} == {"COMPLETE"}
+    for study in ("rdac", "idc"):
+        mine = [r for r in trials if r[0].endswith(study)]
+        assert [r[1:] for r in mine[:2]] == [
+            r[1:] for r in _finished(out) if r[0].endswith(study)]
+    frame = pd.read_parquet(cut / "trials.parquet")
+    assert len(frame) == 6 * 2 * 2 and not frame.duplicated(
+        ["controller", "trial", "draw"]).any()
 
 
 def test_trials_marked_failed_are_rerun_once(reference, client2, tmp_path):

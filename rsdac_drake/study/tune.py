@@ -39,11 +39,13 @@ import re
 import sys
 import time
 import uuid
+import warnings
 from pathlib import Path
+from types import SimpleNamespace
 from typing import List, Optional
 
 import numpy as np
-from pydrake.common.yaml import yaml_dump_typed
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from .campaign import (CampaignError, _check_extremes, _fingerprint,
                        _frame_rows, campaigns_path, draw_values,
@@ -87,20 +89,29 @@ class TunedController:
 @dataclasses.dataclass
 class Objective:
     """The ``quantile`` over the draws of a per-draw ``metric`` (a key of
-    docs/metrics.md); a diverged, faulted or timed-out draw counts as +inf."""
+    docs/metrics.md); a diverged, faulted or timed-out draw counts as +inf.
+    ``energy: true`` adds a second objective, the same quantile of
+    ∫‖T‖² dt (a Pareto front)."""
 
     metric: str = "rms_error"
     quantile: float = 0.9
+    energy: bool = False
 
 
 @dataclasses.dataclass
 class Constraints:
     """Per-draw pass/fail checks: ``peak_torque`` (peak |T_i| within the true
     robot's effort limits), ``torque_energy`` (∫‖T‖² dt at most this, N² m²
-    s; 0: no budget). A trial failing one on any draw is infeasible."""
+    s; 0: no budget), ``torque_variation`` (the torque's total variation
+    Σ_k Σ_i |ΔT_i| at most this, N m; 0: no budget), ``sampling`` (a
+    sampled controller's loop, or a continuous one on a discrete plant,
+    inside its stable region at that rate: :func:`sampled_loop_ok`). A
+    trial failing one on any draw is infeasible."""
 
     peak_torque: bool = True
     torque_energy: float = 0.0
+    torque_variation: float = 0.0
+    sampling: bool = True
 
 
 @dataclasses.dataclass
@@ -113,6 +124,11 @@ class Tune:
     validation_draws: int = 0
     validation_seed: Optional[int] = None
     seed: int = 0
+    sampler: str = "tpe"
+    population: int = 0
+    pruner: str = "none"
+    prune_every: int = 0
+    prune_startup: int = 5
     trials: int = 0
     batch: int = 1
     draw_time_limit: float = 0.0
@@ -243,6 +259,31 @@ def load_tune(source, trials: int | None = None):
 def _resolve(tune: Tune, folder: Path):
     def fail(key, message):
         raise TuneError(f"'{key}' {message}")
+    if tune.sampler not in SAMPLERS:
+        fail("sampler", f"must be one of {', '.join(SAMPLERS)} (tpe: the "
+             f"default); got '{tune.sampler}'")
+    if tune.sampler == "cmaes" and tune.objective.energy:
+        fail("sampler", "cmaes minimizes one objective; with "
+             "'objective.energy: true' use tpe or nsga2")
+    if tune.sampler == "nsga2" and not tune.objective.energy:
+        fail("sampler", "nsga2 is for two objectives: set 'objective.energy:"
+             " true' (tracking and ∫‖T‖² dt), or use tpe or cmaes")
+    if tune.population < 0 or (tune.population and tune.sampler == "tpe"):
+        fail("population", "is the population of cmaes or nsga2 (a whole "
+             f"number > 0; 0: the sampler's default); got {tune.population}"
+             f" with sampler '{tune.sampler}'")
+    if tune.pruner not in PRUNERS:
+        fail("pruner", f"must be median or none (the default); got "
+             f"'{tune.pruner}'")
+    if tune.pruner == "median" and tune.objective.energy:
+        fail("pruner", "Optuna prunes single-objective studies only; with "
+             "'objective.energy: true' set 'pruner: none' or leave it out")
+    for key in ("prune_every", "prune_startup"):
+        value = getattr(tune, key)
+        if value < 0 or (key == "prune_every" and value > tune.draws > 0):
+            what = (f"in [0, draws = {tune.draws}] (0: a quarter of the "
+                    "draws)" if key == "prune_every" else ">= 0")
+            fail(key, f"must be a whole number {what}; got {value}")
     for key in ("draws", "validation_draws", "trials", "batch"):
         value = getattr(tune, key)
         if value <= 0:
@@ -259,10 +300,12 @@ def _resolve(tune: Tune, folder: Path):
     if not 0.0 < tune.objective.quantile <= 1.0:
         fail("objective.quantile", f"must be in (0, 1]; got "
              f"{tune.objective.quantile}")
-    if not (math.isfinite(tune.constraints.torque_energy)
-            and tune.constraints.torque_energy >= 0):
-        fail("constraints.torque_energy", "must be >= 0 (N² m² s; 0: no "
-             f"budget); got {tune.constraints.torque_energy}")
+    for key, unit in (("torque_energy", "N² m² s"),
+                      ("torque_variation", "N m")):
+        value = getattr(tune.constraints, key)
+        if not (math.isfinite(value) and value >= 0):
+            fail(f"constraints.{key}", f"must be >= 0 ({unit}; 0: no "
+                 f"budget); got {value}")
     if not tune.campaign:
         fail("campaign", "must name the campaign to tune over (a shipped "
              "campaign's name or a .yaml path)")
@@ -383,12 +426,63 @@ def constraint_checks(row: dict, constraints: Constraints) -> dict:
         checks["peak_torque_ok"] = bool(ok and ratio is not None
                                         and math.isfinite(ratio)
                                         and ratio <= 1.0)
-    if constraints.torque_energy:
-        energy = row.get("torque_energy")
-        checks["torque_energy_ok"] = bool(
-            ok and energy is not None and math.isfinite(energy)
-            and energy <= constraints.torque_energy)
+    for key, budget in (("torque_energy", constraints.torque_energy),
+                        ("torque_total_variation",
+                         constraints.torque_variation)):
+        if budget:
+            value = row.get(key)
+            checks[f"{key.replace('_total', '')}_ok"] = bool(
+                ok and value is not None and math.isfinite(value)
+                and value <= budget)
+    if constraints.sampling and row.get(SAMPLING) is not None:
+        checks[SAMPLING] = bool(row[SAMPLING])
     return checks
+
+
+SAMPLING = "sampling_ok"
+"""The row key of :func:`sampled_loop_ok` (absent for a continuous
+controller on a continuous plant)."""
+
+
+def sampled_loop_ok(scenario: Scenario, label: str) -> bool | None:
+    """Whether controller ``label``'s sampled loop is inside its stable
+    region at the scenario's rate (the checks before a run,
+    :func:`rsdac_drake.study.scenarios.design_checks`): RDAC's
+    ``check_sampling`` verdict, a baseline's sampled-loop verdict of
+    ``check_loop``; at its ``sample_period``, or at a discrete plant's
+    step. None when the loop is not sampled."""
+    from ..analysis.prerun_checks import LoopCheck
+    from ..analysis.sampling_check import SamplingCheck
+    from .scenarios import design_checks
+    verdicts = []
+    for found in design_checks(scenario, [label]):
+        if isinstance(found.check, SamplingCheck):
+            verdicts.append(found.check.stable)
+        elif isinstance(found.check, LoopCheck) and \
+                found.check.sampled_stable is not None:
+            verdicts.append(found.check.sampled_stable)
+    return all(verdicts) if verdicts else None
+
+
+def run_tune_task(task: dict) -> dict:
+    """:func:`rsdac_drake.study.campaign_worker.run_task`, and with
+    ``task["check_sampling"]`` the draw's :func:`sampled_loop_ok` (the
+    scenario with the trial's gains and the draw's values) as
+    ``sampling_ok`` (False if the check itself raised)."""
+    row = run_task(task)
+    if task.get("check_sampling"):
+        try:
+            scenario = yaml_load_typed(schema=Scenario,
+                                       data=task["scenario"])
+            scenario._folder = task["folder"]
+            for name, value in sorted(task["values"].items()):
+                set_value(scenario, name, value)
+            row[SAMPLING] = sampled_loop_ok(scenario, task["controller"])
+        except Exception as error:  # noqa: BLE001 - a failed check fails
+            row[SAMPLING] = False
+            row["reason"] = (row.get("reason") or "") + (
+                f"; sampling check: {type(error).__name__}: {error}")
+    return row
 
 
 def trial_score(rows: list[dict], tune: Tune) -> tuple[float, int]:
@@ -398,6 +492,30 @@ def trial_score(rows: list[dict], tune: Tune) -> tuple[float, int]:
     failures = sum(1 for r in rows if not all(
         constraint_checks(r, tune.constraints).values()))
     return value, failures
+
+
+def draw_energy(row: dict) -> float:
+    """One draw's ∫‖T‖² dt (N² m² s) for the energy objective: +inf for a
+    run that did not finish (as :func:`draw_value`)."""
+    value = row.get("torque_energy")
+    if row.get("status") != "ok" or row.get("diverged") or value is None:
+        return math.inf
+    value = float(value)
+    return value if math.isfinite(value) else math.inf
+
+
+def trial_energy(rows: list[dict], tune: Tune) -> float:
+    """The objective's quantile of :func:`draw_energy` over the draws."""
+    return quantile([draw_energy(r) for r in rows], tune.objective.quantile)
+
+
+def trial_values(rows: list[dict], tune: Tune) -> list[float]:
+    """The objectives of one trial: [tracking] (:func:`trial_score`), and
+    with ``objective.energy`` :func:`trial_energy`."""
+    values = [trial_score(rows, tune)[0]]
+    if tune.objective.energy:
+        values.append(trial_energy(rows, tune))
+    return values
 
 
 # ---- the studies -----------------------------------------------------------------
@@ -411,18 +529,44 @@ CONSTRAINT = "draws_failing_a_constraint"
 """The Optuna constraint of a trial (> 0: infeasible)."""
 
 
+ENERGY = "energy"
+"""The user attribute of every finished trial: :func:`trial_energy`."""
+
+
 def _failures_of(trial) -> float:
     return float(trial.constraints.get(CONSTRAINT, 0.0))
 
 
+SAMPLERS = ("tpe", "cmaes", "nsga2")
+"""The tune file's ``sampler``: Optuna's TPESampler, CmaEsSampler (one
+objective) and NSGAIISampler (two objectives)."""
+
+SAMPLER_NAMES = {"tpe": "TPE", "cmaes": "CMA-ES", "nsga2": "NSGA-II"}
+
+NSGA2_POPULATION = 10
+"""NSGA-II's default population (Optuna's 50 is more than most tuning
+budgets: a generation per 10 trials lets it select)."""
+
+
 def _sampler(tune: Tune, index: int, number: int):
     """The sampler of the ``number``-th trial of the budget (failed trials
-    not counted) of controller ``index``: TPE seeded by (seed, controller,
-    number); it ranks the trials with a draw
-    failing a constraint (:data:`CONSTRAINT`) after the feasible ones."""
+    not counted) of controller ``index``, seeded by (seed, controller,
+    number): TPE, CMA-ES (its mean starts at the centre of the space) or
+    NSGA-II. TPE and NSGA-II rank the trials with a
+    draw failing a constraint (:data:`CONSTRAINT`) after the feasible
+    ones; CMA-ES sees the objective alone. CMA-ES and NSGA-II keep their
+    state in the study's trials, so a sampler made anew for every ask
+    continues them."""
     optuna = _optuna()
     seed = int.from_bytes(hashlib.sha256(
         f"{tune.seed}/{index}/{number}".encode()).digest()[:4], "little")
+    if tune.sampler == "cmaes":
+        return optuna.samplers.CmaEsSampler(
+            seed=seed, popsize=tune.population or None,
+            warn_independent_sampling=False)
+    if tune.sampler == "nsga2":
+        return optuna.samplers.NSGAIISampler(
+            population_size=tune.population or NSGA2_POPULATION, seed=seed)
     return optuna.samplers.TPESampler(seed=seed)
 
 
@@ -432,15 +576,71 @@ def distributions(space) -> dict:
         p.range[0], p.range[1], log=p.log) for p in space}
 
 
+def tracking(trial) -> float:
+    """A finished trial's tracking objective (its first value)."""
+    return trial.values[0]
+
+
+def pareto_front(points) -> np.ndarray:
+    """The mask of the points (rows of (tracking, energy), +inf allowed)
+    that no other point dominates (no worse in both, better in one)."""
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    worse_eq = np.all(p[None, :, :] <= p[:, None, :], axis=2)
+    better = np.any(p[None, :, :] < p[:, None, :], axis=2)
+    return ~np.any(worse_eq & better, axis=1)
+
+
+def _finished(study) -> list:
+    optuna = _optuna()
+    return [t for t in study.get_trials(deepcopy=False)
+            if t.state == optuna.trial.TrialState.COMPLETE]
+
+
+def trial_energy_of(trial) -> float:
+    """A finished trial's :func:`trial_energy` (+inf if not recorded)."""
+    value = trial.user_attrs.get(ENERGY)
+    return math.inf if value is None else float(value)
+
+
+def front_trials(study) -> list:
+    """The Pareto front (:func:`pareto_front`) of (tracking, energy) over
+    the finished trials with the fewest draws failing a constraint, in
+    order of tracking."""
+    done = _finished(study)
+    if not done:
+        return []
+    fewest = min(map(_failures_of, done))
+    done = [t for t in done if _failures_of(t) == fewest]
+    mask = pareto_front([(tracking(t), trial_energy_of(t)) for t in done])
+    return sorted((t for t, keep in zip(done, mask) if keep),
+                  key=lambda t: (tracking(t), t.number))
+
+
+def shipped_trial(study):
+    """The finished trial of the shipped gains (None if not in the
+    space)."""
+    return next((t for t in _finished(study) if t.user_attrs.get("shipped")),
+                None)
+
+
 def best_trial(study):
     """The best finished trial: feasible first (fewest draws failing a
-    constraint), then the lowest objective, then the earliest."""
-    optuna = _optuna()
-    done = [t for t in study.get_trials(deepcopy=False)
-            if t.state == optuna.trial.TrialState.COMPLETE]
+    constraint), then the lowest objective, then the earliest. With two
+    objectives: on the front (:func:`front_trials`), the lowest tracking
+    objective at no more energy than the shipped gains' trial (else the
+    lowest tracking objective)."""
+    done = _finished(study)
     if not done:
         return None
-    return min(done, key=lambda t: (_failures_of(t), t.value, t.number))
+    if len(study.directions) == 1:
+        return min(done, key=lambda t: (_failures_of(t), tracking(t),
+                                        t.number))
+    front = front_trials(study)
+    shipped = shipped_trial(study)
+    if shipped is not None:
+        front = [t for t in front if trial_energy_of(t) <=
+                 trial_energy_of(shipped)] or front
+    return front[0]
 
 
 def _study_name(fingerprint: str, label: str) -> str:
@@ -521,6 +721,66 @@ def _write_parquet(out: Path, name: str, frame) -> None:
     atomic_write(out / name, lambda tmp: frame.to_parquet(tmp, index=False))
 
 
+# ---- pruning ---------------------------------------------------------------------
+PRUNERS = ("median", "none")
+
+
+def pruning(tune: Tune) -> bool:
+    """Whether trials are pruned: ``pruner: median`` (one objective only:
+    Optuna prunes single-objective studies). Off by default: on a small
+    box it saved runs but not wall time (docs/tuning.md)."""
+    return tune.pruner == "median"
+
+
+def prune_step(tune: Tune) -> int:
+    """Draws per report of a pruned trial (0: no pruning, every draw at
+    once): ``prune_every``, by default a quarter of the draws."""
+    if not pruning(tune):
+        return 0
+    return tune.prune_every or max(1, tune.draws // 4)
+
+
+def _pruner(tune: Tune):
+    optuna = _optuna()
+    if not pruning(tune):
+        return optuna.pruners.NopPruner()
+    return optuna.pruners.MedianPruner(n_startup_trials=tune.prune_startup)
+
+
+def evaluate_trials(evaluate, jobs, draws, step: int, objective: Objective):
+    """Runs the trials ``jobs`` ([(label, trial)]) on ``draws``: all at
+    once (``step`` 0) or ``step`` draws at a time, in the same order for
+    every trial (common random numbers), each trial reporting its running
+    objective after each slice (``trial.report``, step = draws done) and
+    stopping there if its study's pruner says so. Returns (rows of each
+    trial, whether it was pruned)."""
+    rows = [[] for _ in jobs]
+    pruned = [False] * len(jobs)
+    size = step or len(draws)
+    for first in range(0, len(draws), size):
+        active = [j for j in range(len(jobs)) if not pruned[j]]
+        results = evaluate([
+            (label, {trial_path(label, k): v
+                     for k, v in trial.params.items()},
+             draws[first:first + size], first)
+            for label, trial in (jobs[j] for j in active)])
+        for j, result in zip(active, results):
+            rows[j] += result
+            if not step or first + size >= len(draws):
+                continue
+            label, trial = jobs[j]
+            value = quantile([draw_value(r, objective) for r in rows[j]],
+                             objective.quantile)
+            with warnings.catch_warnings():
+                # A trial re-run after an interruption reports its steps
+                # again, with the same values.
+                warnings.filterwarnings("ignore", ".*already reported",
+                                        UserWarning)
+                trial.report(value, step=len(rows[j]))
+            pruned[j] = trial.should_prune()
+    return rows, pruned
+
+
 # ---- running ---------------------------------------------------------------------
 class _Evaluator:
     """Runs (gains × draws) tasks on Dask and returns their rows."""
@@ -535,26 +795,33 @@ class _Evaluator:
         self.time_limit = campaign.draw_time_limit
         self.on_row = on_row
         self.timeout = timeout
+        self.sampled = set()
+        """Labels whose draws get :func:`sampled_loop_ok`."""
 
     def __call__(self, jobs) -> list[list[dict]]:
-        """``jobs``: [(label, {path: value}, draws)]; returns each job's
+        """``jobs``: [(label, {path: value}, draws[, first])], ``first``
+        the index of the job's first draw (default 0); returns each job's
         rows in draw order. A task Dask itself lost (a dead worker, twice)
         is a row with status ``error``."""
         from dask.distributed import as_completed
         token = uuid.uuid4().hex[:10]
         tasks, keys = [], []
-        for j, (label, gains, draws) in enumerate(jobs):
-            for i, values in enumerate(draws):
+        for j, (label, gains, draws, *first) in enumerate(jobs):
+            first = first[0] if first else 0
+            for i, values in enumerate(draws, first):
                 tasks.append({"scenario": self.text, "folder": self.folder,
                               "draw": i, "values": {**values, **gains},
                               "context_dimensions": self.context,
                               "controller": label, "certify": False,
-                              "time_limit": self.time_limit, "job": j})
+                              "time_limit": self.time_limit, "job": j,
+                              "slot": i - first,
+                              "check_sampling": label in self.sampled})
                 keys.append(f"rsdac-tune-{token}-{j}-{i}")
-        futures = [self.client.submit(run_task, t, pure=False, retries=1,
+        futures = [self.client.submit(run_tune_task, t, pure=False,
+                                      retries=1,
                                       key=k) for t, k in zip(tasks, keys)]
         task_of = {f.key: t for f, t in zip(futures, tasks)}
-        results = [[None] * len(draws) for _, _, draws in jobs]
+        results = [[None] * len(job[2]) for job in jobs]
         try:
             for future in as_completed(futures, timeout=self.timeout):
                 task = task_of[future.key]
@@ -565,7 +832,7 @@ class _Evaluator:
                            "controller": task["controller"],
                            **task["values"], "status": "error",
                            "reason": f"{type(error).__name__}: {error}"}
-                results[task["job"]][task["draw"]] = row
+                results[task["job"]][task["slot"]] = row
                 if self.on_row is not None:
                     self.on_row(row)
         finally:
@@ -589,22 +856,32 @@ def _pending(study, optuna) -> list:
             if t.state == state.RUNNING]
 
 
+def shipped_params(scenario, label, space) -> dict | None:
+    """The scenario's own gains of controller ``label`` on ``space``
+    ({name: value}), None when the space does not hold them."""
+    config = next(c for c in scenario.controllers if c.label == label)
+    shipped = {p.name: config_value(config, p.name) for p in space}
+    if all(p.range[0] <= shipped[p.name] <= p.range[1] for p in space):
+        return shipped
+    return None
+
+
 def _enqueue_shipped(study, scenario, label, space) -> None:
     """Trial 0 of every study is the scenario's own gains (when the space
     holds them), so a tuned controller is never worse than the shipped one
     on the tuning draws."""
-    config = next(c for c in scenario.controllers if c.label == label)
-    shipped = {p.name: config_value(config, p.name) for p in space}
-    if all(p.range[0] <= shipped[p.name] <= p.range[1] for p in space):
-        study.enqueue_trial(shipped)
+    shipped = shipped_params(scenario, label, space)
+    if shipped is not None:
+        study.enqueue_trial(shipped, user_attrs={"shipped": True})
 
 
 def _counted(study, optuna) -> int:
-    """Trials that count toward the budget: finished, running (to be
-    re-run) and waiting."""
+    """Trials that count toward the budget: finished (complete or pruned),
+    running (to be re-run) and waiting."""
     state = optuna.trial.TrialState
     return sum(1 for t in study.get_trials(deepcopy=False)
-               if t.state in (state.COMPLETE, state.RUNNING, state.WAITING))
+               if t.state in (state.COMPLETE, state.PRUNED, state.RUNNING,
+                              state.WAITING))
 
 
 def _table(rows):
@@ -625,10 +902,16 @@ def _table(rows):
     return frame
 
 
-def _trial_rows(label, number, params, rows, tune, value, failures):
+def _trial_rows(label, number, params, rows, tune, values, failures):
+    """The table rows of a trial; ``values`` None for a pruned one (its
+    ``objective`` NaN: it has no finished value)."""
+    scores = {"trial_state": "pruned" if values is None else "complete",
+              "objective": math.nan if values is None else values[0],
+              "constraint_failures": failures}
+    if tune.objective.energy:
+        scores["energy_objective"] = values[1]
     return [_entry({"controller": label, "trial": number}, params, row, tune)
-            | {"objective": value, "constraint_failures": failures}
-            for row in rows]
+            | scores for row in rows]
 
 
 def _entry(head: dict, params: dict, row: dict, tune) -> dict:
@@ -698,8 +981,9 @@ def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
     for label in order:
         name = _study_name(texts[2], label)
         studies[label] = optuna.create_study(
-            study_name=name, storage=storage, direction="minimize",
-            load_if_exists=resume)
+            study_name=name, storage=storage,
+            directions=["minimize"] * (2 if tune.objective.energy else 1),
+            pruner=_pruner(tune), load_if_exists=resume)
     draws = _draws(tune, campaign, False)
     previous = None
     if resume and (out / "trials.parquet").is_file():
@@ -713,6 +997,10 @@ def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
     start = time.perf_counter()
     try:
         evaluate = _Evaluator(client, campaign, scenario, on_row, timeout)
+        if tune.constraints.sampling:
+            evaluate.sampled = {c.label for c in scenario.controllers
+                                if c.sample_period > 0.0
+                                or scenario.robot.time_step > 0.0}
         while True:
             jobs = []  # (label, trial)
             pending = {label: _pending(studies[label], optuna)
@@ -745,29 +1033,41 @@ def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
                             distributions(spaces[label]))))
             if not jobs:
                 break
-            results = evaluate([
-                (label, {trial_path(label, k): v
-                         for k, v in trial.params.items()}, draws)
-                for label, trial in jobs])
+            results, pruned = evaluate_trials(evaluate, jobs, draws,
+                                              prune_step(tune),
+                                              tune.objective)
             scored = []
-            for (label, trial), rows in zip(jobs, results):
-                value, failures = trial_score(rows, tune)
-                scored.append((label, trial, value, failures))
+            for (label, trial), rows, cut in zip(jobs, results, pruned):
+                failures = trial_score(rows, tune)[1]
+                values = None if cut else trial_values(rows, tune)
+                scored.append((label, trial, values, failures,
+                               trial_energy(rows, tune)))
                 table = [r for r in table if not (
                     r["controller"] == label and r["trial"] == trial.number)]
                 table += _trial_rows(label, trial.number, trial.params, rows,
-                                     tune, value, failures)
+                                     tune, values, failures)
             _write_parquet(out, "trials.parquet", _table(table))
-            for label, trial, value, failures in scored:
+            for label, trial, values, failures, energy in scored:
                 trial.set_constraint(CONSTRAINT, failures)
-                studies[label].tell(trial, value)
+                with warnings.catch_warnings():
+                    # CMA-ES does not read the constraints (docs/tuning.md).
+                    warnings.filterwarnings("ignore", "Constraints have "
+                                            "been set", UserWarning)
+                    if values is None:
+                        studies[label].tell(
+                            trial, state=optuna.trial.TrialState.PRUNED)
+                        continue
+                    trial.set_user_attr(ENERGY, energy)
+                    studies[label].tell(trial, values)
             if progress is not None:
                 done = {label: sum(1 for t in studies[label].get_trials(
-                    deepcopy=False)
-                    if t.state == optuna.trial.TrialState.COMPLETE)
+                    deepcopy=False) if t.state in (
+                        optuna.trial.TrialState.COMPLETE,
+                        optuna.trial.TrialState.PRUNED))
                     for label in order}
-                best = {label: getattr(best_trial(studies[label]), "value",
-                                       math.inf) for label in order}
+                best = {label: tracking(best_trial(studies[label]))
+                        if best_trial(studies[label]) else math.inf
+                        for label in order}
                 progress(done, tune.trials, best,
                          time.perf_counter() - start)
         best = {label: best_trial(studies[label]) for label in order}
@@ -851,6 +1151,13 @@ def write_report(out, tune, campaign, scenario, spaces, studies, best,
         plot = f"history_{label}.png"
         plot_history(studies[label], label, tune, out / plot)
         files.append(plot)
+    plot_pareto(studies, scenario, tune, out / "pareto.png")
+    plot_importances(studies, spaces, scenario, tune, out / "importance.png")
+    files += ["pareto.png", "importance.png"]
+    for label in spaces:
+        plot = f"validation_{label}.png"
+        if plot_validation(validation, label, scenario, tune, out / plot):
+            files.append(plot)
     q = tune.objective.quantile
     metric = tune.objective.metric
     checks = []
@@ -858,11 +1165,20 @@ def write_report(out, tune, campaign, scenario, spaces, studies, best,
         checks.append("peak |T_i| within the true robot's effort limits")
     if tune.constraints.torque_energy:
         checks.append(f"∫‖T‖² dt ≤ {tune.constraints.torque_energy:g} N² m² s")
+    if tune.constraints.torque_variation:
+        checks.append("torque total variation ≤ "
+                      f"{tune.constraints.torque_variation:g} N m")
+    sampled = [c.label for c in scenario.controllers
+               if c.sample_period > 0.0 or scenario.robot.time_step > 0.0]
+    if tune.constraints.sampling and sampled:
+        checks.append("the sampled loop stable at its rate (check_sampling;"
+                      f" {', '.join(sampled)})")
     validation_seed = (tune.validation_seed if tune.validation_seed is not
                        None else campaign.seed + 1)
     lines = [f"# Tuning: {tune.description or 'tune'}", "",
              f"Every controller had the same budget: {tune.trials} trials "
-             f"(TPE, seed {tune.seed}, {tune.batch} per round), each on the "
+             f"({SAMPLER_NAMES[tune.sampler]}, seed {tune.seed}, "
+             f"{tune.batch} per round), each on the "
              f"same {tune.draws} draws of the campaign's box "
              f"({len(campaign.dimensions)} dimensions, {campaign.sampler}, "
              f"seed {campaign.seed}), with the same wall-time limit of "
@@ -903,16 +1219,47 @@ def write_report(out, tune, campaign, scenario, spaces, studies, best,
                 f"{'per joint' if math.isnan(shipped) else f'{shipped:.4g}'}"
                 " | "
                 f"{'' if tuned is None else f'{tuned:.4g}'} |")
+    step = prune_step(tune)
     lines += ["", "## Best trials", "",
-              "| controller | trial | objective | draws failing a "
-              "constraint | scenario |", "|---|---|---|---|---|"]
+              ("Pruning: Optuna's median pruner, every "
+               f"{step} draws (a trial whose running objective is worse "
+               "than the median of the finished trials' at the same draw, "
+               f"after {tune.prune_startup} finished trials, is stopped "
+               "there; a pruned trial has no objective and is never the "
+               "best)." if step else "Pruning: none (every trial ran on "
+               "every draw)."), "",
+              "| controller | finished | pruned | best trial | objective | "
+              "draws failing a constraint | scenario |",
+              "|---|---|---|---|---|---|---|"]
+    state = _optuna().trial.TrialState
     for label in spaces:
         trial = best[label]
         if trial is None:
             continue
-        lines.append(f"| {label} | {trial.number} | {_g(trial.value)} | "
-                     f"{int(_failures_of(trial))}/{tune.draws} | "
-                     f"best/{label}.yaml |")
+        trials = studies[label].get_trials(deepcopy=False)
+        lines.append(
+            f"| {label} | {sum(t.state == state.COMPLETE for t in trials)} |"
+            f" {sum(t.state == state.PRUNED for t in trials)} | "
+            f"{trial.number} | {_g(tracking(trial))} | "
+            f"{int(_failures_of(trial))}/{tune.draws} | best/{label}.yaml |")
+    if tune.objective.energy:
+        lines += ["", "## Pareto fronts", "",
+                  f"Per controller, the trials no other trial beats in both "
+                  f"q{q * 100:g} of `{metric}` and q{q * 100:g} of ∫‖T‖² dt "
+                  "(among those with the fewest draws failing a constraint; "
+                  "pareto.png shows every trial).", "",
+                  f"| controller | trial | q{q * 100:g} {metric} | "
+                  f"q{q * 100:g} ∫‖T‖² | gains |", "|---|---|---|---|---|"]
+        for label in spaces:
+            for t in front_trials(studies[label]):
+                gains = ", ".join(f"`{k}` {v:.4g}" for k, v in
+                                  t.params.items())
+                mark = (" (shipped)" if t.user_attrs.get("shipped") else
+                        " (best)" if best[label] is not None and
+                        t.number == best[label].number else "")
+                lines.append(f"| {label} | {t.number}{mark} | "
+                             f"{_g(tracking(t))} | "
+                             f"{_g(trial_energy_of(t))} | {gains} |")
     where = ("study.db" if storage == f"sqlite:///{out / 'study.db'}"
              else "the --storage URL")
     lines += ["", f"Study storage: {where} (one study per controller; "
@@ -920,6 +1267,196 @@ def write_report(out, tune, campaign, scenario, spaces, studies, best,
     atomic_text(out / "summary.md", "\n".join(lines))
     files.append("summary.md")
     register_files(out, TUNE_FOLDER, files)
+
+
+def _grid(count: int):
+    """A figure of ``count`` panels, two per row; (fig, axes list)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    cols = min(count, 2)
+    rows = -(-count // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 4.2 * rows),
+                             squeeze=False, layout="constrained")
+    for ax in axes.flat[count:]:
+        ax.set_visible(False)
+    return fig, list(axes.flat[:count])
+
+
+def _save_figure(fig, path) -> None:
+    import matplotlib.pyplot as plt
+    atomic_write(Path(path), lambda tmp: fig.savefig(tmp, format="png",
+                                                     dpi=100))
+    plt.close(fig)
+
+
+def plot_pareto(studies, scenario, tune: Tune, path) -> None:
+    """Per controller, every finished trial at (q of ∫‖T‖² dt, q of the
+    tracking metric) on the tuning draws: the infeasible ones hollow, the
+    Pareto front (:func:`front_trials`) joined, the shipped gains ★ and the
+    best ◆; a trial at +inf is drawn on the top or right edge (▲ / ▸),
+    counted in the title."""
+    from matplotlib.transforms import blended_transform_factory
+    from .plots import kind_colour
+    kinds = {c.label: c.kind for c in scenario.controllers}
+    fig, axes = _grid(len(studies))
+    q = f"q{tune.objective.quantile * 100:g}"
+    for ax, (label, study) in zip(axes, studies.items()):
+        colour = kind_colour(kinds.get(label, label))
+        trials = _finished(study)
+        x = np.array([trial_energy_of(t) for t in trials], dtype=float)
+        y = np.array([tracking(t) for t in trials], dtype=float)
+        ok = np.array([_failures_of(t) == 0 for t in trials], dtype=bool)
+        finite = np.isfinite(x) & np.isfinite(y)
+        ax.scatter(x[finite & ok], y[finite & ok], color="0.55", s=18,
+                   label="trial", zorder=2)
+        if np.any(finite & ~ok):
+            ax.scatter(x[finite & ~ok], y[finite & ~ok], facecolors="none",
+                       edgecolors="0.55", s=18,
+                       label="trial failing a constraint", zorder=2)
+        front = sorted((t for t in front_trials(study)
+                        if math.isfinite(tracking(t)) and
+                        math.isfinite(trial_energy_of(t))),
+                       key=trial_energy_of)
+        if front:
+            ax.plot([trial_energy_of(t) for t in front],
+                     [tracking(t) for t in front], "o-", color=colour,
+                     ms=6, label="Pareto front", zorder=3,
+                     drawstyle="steps-post")
+        shipped = shipped_trial(study)
+        best = best_trial(study)
+        for trial, marker, name in ((shipped, "*", "shipped gains"),
+                                    (best, "D", "best (best/*.yaml)")):
+            if trial is not None and math.isfinite(tracking(trial)) and \
+                    math.isfinite(trial_energy_of(trial)):
+                ax.scatter([trial_energy_of(trial)], [tracking(trial)],
+                           marker=marker, s=150 if marker == "*" else 60,
+                           color="gold" if marker == "*" else colour,
+                           edgecolors="k", linewidths=0.8, zorder=4,
+                           label=name)
+        off = int(np.sum(~finite))
+        if off:
+            top = blended_transform_factory(ax.transData, ax.transAxes)
+            right = blended_transform_factory(ax.transAxes, ax.transData)
+            for xi, yi in zip(x[~finite], y[~finite]):
+                if np.isfinite(xi):
+                    ax.plot([xi], [1.0], "^", color="C3", transform=top,
+                            clip_on=False)
+                elif np.isfinite(yi):
+                    ax.plot([1.0], [yi], ">", color="C3", transform=right,
+                            clip_on=False)
+        shown = np.concatenate([x[finite], y[finite]])
+        if shown.size and shown.min() > 0:
+            if x[finite].max() / x[finite].min() > 20:
+                ax.set_xscale("log")
+            if y[finite].max() / y[finite].min() > 20:
+                ax.set_yscale("log")
+        ax.set_xlabel(f"{q} of ∫‖T‖² dt (N² m² s)")
+        ax.set_ylabel(f"{q} of {tune.objective.metric}")
+        ax.set_title(f"{label}: {len(trials)} trials" + (
+            f", {off} at +inf (▲ top / ▸ right edge: a draw failed)"
+            if off else ""), fontsize="medium")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize="small")
+    fig.suptitle("Tracking against torque on the tuning draws (lower left "
+                 "is better)", fontsize="medium")
+    _save_figure(fig, path)
+
+
+def importances(study) -> dict | None:
+    """{gain: importance} of a study's tracking objective (they sum to 1),
+    by Optuna's PED-ANOVA evaluator (how much each gain's distribution in
+    the best 10 % of the trials differs from all trials': no random forest,
+    so no other dependency and the same numbers every time; Optuna's
+    fANOVA needs scikit-learn); a trial at +inf counts as the worst finite
+    one. None with fewer than two distinct finite trials (nothing to
+    explain)."""
+    optuna = _optuna()
+    done = _finished(study)
+    finite = [tracking(t) for t in done if math.isfinite(tracking(t))]
+    if len(set(finite)) < 2:
+        return None
+    worst = max(finite)
+    with warnings.catch_warnings():
+        # "computes the importances ... to achieve low `target` values":
+        # the objective is minimized, as meant.
+        warnings.filterwarnings("ignore", ".*low `target` values",
+                                UserWarning)
+        return optuna.importance.get_param_importances(
+            study, evaluator=optuna.importance.PedAnovaImportanceEvaluator(),
+            target=lambda t: min(tracking(t), worst))
+
+
+def plot_importances(studies, spaces, scenario, tune: Tune, path) -> None:
+    """Per controller, the importance of each tuned gain for the tracking
+    objective (:func:`importances`), as horizontal bars, largest on top."""
+    from .plots import kind_colour
+    kinds = {c.label: c.kind for c in scenario.controllers}
+    fig, axes = _grid(len(studies))
+    for ax, (label, study) in zip(axes, studies.items()):
+        found = importances(study)
+        names = [p.name for p in spaces[label]]
+        ax.set_title(f"{label}: {len(_finished(study))} trials",
+                     fontsize="medium")
+        ax.set_xlim(0.0, 1.0)
+        ax.set_xlabel("PED-ANOVA importance for the objective (sums to 1)")
+        if found is None:
+            ax.text(0.5, 0.5, "fewer than two distinct finite trials:\n"
+                    "nothing to rank", ha="center", va="center",
+                    transform=ax.transAxes)
+            ax.set_yticks([])
+            continue
+        names.sort(key=lambda n: found.get(n, 0.0))
+        values = [found.get(n, 0.0) for n in names]
+        ax.barh(range(len(names)), values,
+                color=kind_colour(kinds.get(label, label)))
+        ax.set_yticks(range(len(names)), [f"`{n}`".strip("`")
+                                          for n in names])
+        for i, v in enumerate(values):
+            ax.text(min(v + 0.02, 0.85), i, f"{v:.2f}", va="center",
+                    fontsize="small")
+        ax.grid(True, axis="x", alpha=0.3)
+    fig.suptitle(f"Which gains mattered: q{tune.objective.quantile * 100:g}"
+                 f" of {tune.objective.metric} over the trials",
+                 fontsize="medium")
+    _save_figure(fig, path)
+
+
+def validation_figure(validation, label, scenario, tune: Tune):
+    """The held-out CDF of RMS ‖e‖ of controller ``label``, tuned (solid)
+    against shipped (dashed), by the campaign CDF's rules (a run that did
+    not finish at +∞, counted in the legend): a matplotlib Figure, or None
+    if there are no rows."""
+    import pandas as pd
+    from .campaign_report import rms_distribution_figure
+    rows = [r for r in validation if r["controller"] == label]
+    if not rows:
+        return None
+    frame = pd.DataFrame(rows)
+    frame = pd.concat([frame[frame["gains"] == "tuned"],
+                       frame[frame["gains"] == "shipped"]])
+    frame["controller"] = label + " " + frame["gains"]
+    kind = next(c.kind for c in scenario.controllers if c.label == label)
+    # The figure styles its curves by {label: kind}: both curves are kind's.
+    shim = SimpleNamespace(controllers=[
+        SimpleNamespace(label=name, kind=kind)
+        for name in dict.fromkeys(frame["controller"])])
+    fig = rms_distribution_figure(shim, frame)
+    fig.axes[0].set_title(
+        f"{label}{'' if kind == label else f' ({kind})'}: RMS tracking "
+        f"error on the {tune.validation_draws} held-out draws, tuned "
+        "against shipped\n(a run that did not finish counts at +∞: the "
+        "step to 1 is off the right edge)", fontsize="medium")
+    return fig
+
+
+def plot_validation(validation, label, scenario, tune: Tune, path) -> bool:
+    """Writes :func:`validation_figure` to ``path``; False if no rows."""
+    fig = validation_figure(validation, label, scenario, tune)
+    if fig is None:
+        return False
+    _save_figure(fig, path)
+    return True
 
 
 def plot_history(study, label: str, tune: Tune, path) -> None:
@@ -932,7 +1469,7 @@ def plot_history(study, label: str, tune: Tune, path) -> None:
     trials = [t for t in study.get_trials(deepcopy=False)
               if t.state == optuna.trial.TrialState.COMPLETE]
     numbers = np.array([t.number for t in trials])
-    values = np.array([t.value for t in trials], dtype=float)
+    values = np.array([tracking(t) for t in trials], dtype=float)
     feasible = np.array([_failures_of(t) == 0 for t in trials],
                         dtype=bool)
     finite = values[np.isfinite(values)]
@@ -959,7 +1496,10 @@ def plot_history(study, label: str, tune: Tune, path) -> None:
     ax.set_xlabel("trial")
     ax.set_ylabel(f"q{tune.objective.quantile * 100:g} of "
                   f"{tune.objective.metric}")
-    ax.set_title(f"{label}: optimization history")
+    pruned = sum(t.state == optuna.trial.TrialState.PRUNED
+                 for t in study.get_trials(deepcopy=False))
+    ax.set_title(f"{label}: optimization history" + (
+        f" ({pruned} pruned trials not shown)" if pruned else ""))
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()

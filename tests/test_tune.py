@@ -258,9 +258,8 @@ def test_each_sampler_gives_the_same_trials_twice_on_one_worker(tmp_path):
     """--workers 1 with a seed: the same trials twice, for TPE, CMA-ES and
     NSGA-II (each sampler's own state in the trials: CMA-ES's optimizer,
     NSGA-II's generations), and the samplers differ."""
-    cluster, client = _cluster(1)
     runs = {}
-    try:
+    with local_client(1) as client:
         for name, text in SAMPLERS.items():
             folder = tmp_path / name
             folder.mkdir()
@@ -271,9 +270,6 @@ def test_each_sampler_gives_the_same_trials_twice_on_one_worker(tmp_path):
                 tn.run_tune(*loaded, folder / again, client=client,
                             timeout=TIMEOUT, validate=False)
                 runs[name].append(_trials(folder / again))
-    finally:
-        client.close(timeout=30)
-        cluster.close(timeout=30)
     for name, (first, second) in runs.items():
         assert len(first) == (4 if name == "nsga2" else 3)
         assert {r[1] for r in first} == {"COMPLETE"}

@@ -430,3 +430,57 @@ def test_run_campaign_warns_once_before_any_draw(arm, tmp_path):
                         warn=got.append)
     assert got == cp.campaign_warnings(campaign, scenario)
     assert sum("sampled at h = 1 ms is unstable" in m for m in got) == 1
+
+
+def test_torque_demand_remedy_knows_the_run_already_clips(arm):
+    _, nominal_path, true_path = arm
+    nominal = load_plant(nominal_path.as_uri())
+    true = load_plant(true_path.as_uri())
+    e0 = np.array([0.0, 0.0, 0.0, 0.02])
+    args = ("sliding_mode", nominal, RdacParams(), _trajectory())
+    kwargs = dict(true_plant=true, initial_error=e0, sliding_bound=[30.0])
+    unclipped = check_torque_demand(*args, **kwargs)
+    clipped = check_torque_demand(*args, **kwargs, torque_limits=True)
+    np.testing.assert_array_equal(clipped.torque, unclipped.torque)
+    assert "torque_limits: true to clip" in unclipped.warning
+    # Already clipping: the remedy is not to turn it on again.
+    assert "to clip" not in clipped.warning
+    assert "starts saturated" in clipped.warning
+    assert "a smaller initial_error or lower gains" in clipped.warning
+
+
+def test_scenario_with_torque_limits_gets_the_clipping_remedy(arm):
+    path = _limit_scenario(
+        arm, controllers="  - {kind: sliding_mode, sliding_bound: [30.0]}",
+        extra="initial_error: [0.0, 0.0, 0.0, 0.02]\n")
+    text = path.read_text()
+    assert "uncertainty:" not in text
+    path.write_text(text + "uncertainty: {torque_limits: true}\n")
+    messages = [m for m in design_warnings(load_scenario(path))
+                if "the controller asks for" in m]
+    assert len(messages) == 1 and "starts saturated" in messages[0]
+
+
+def test_prismatic_joint_warnings_speak_in_newtons(tmp_path):
+    from arm4 import write_arm4
+    nominal_path, true_path = write_arm4(tmp_path, prismatic=True)
+    nominal = load_plant(nominal_path.as_uri())
+    true = load_plant(true_path.as_uri())
+    # j3 slides 0.15 m about 0.1 m: past its 0.2 m upper limit.
+    trajectory = SinusoidalTrajectory(q0=[0.0, 0.3, 0.1, -0.3],
+                                      amplitude=[0.0, 0.0, 0.15, 0.0],
+                                      frequency=[0.0, 0.0, 0.5, 0.0])
+    found = {(v.quantity, v.joint): v for v in check_trajectory_limits(
+        trajectory, true, nominal, 1.0)}
+    slide = found["position", "j3"]
+    assert slide.joint_type == "prismatic"
+    assert f"{slide.limit:.4g} m at" in slide.message
+    assert " rad" not in slide.message
+    # A sliding bound of 300 (N m or N) reaches every joint: all are over
+    # their effort limits (at most 60); the worst is named in its unit.
+    demand = check_torque_demand(
+        "sliding_mode", nominal, RdacParams(), trajectory, true_plant=true,
+        initial_error=[0.0, 0.0, 0.05, 0.0], sliding_bound=[300.0])
+    assert demand.joint is not None
+    unit = "N" if demand.joint == "j3" else "N m"
+    assert f" {unit} on joint '{demand.joint}'" in demand.warning

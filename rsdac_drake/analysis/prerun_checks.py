@@ -86,6 +86,7 @@ from ..baselines.classical import matched_idc_gains, matched_pd_gains
 from ..control.dynamics import ManipulatorDynamics
 from ..control.params import RdacParams
 from .sampling_check import PD_RATE_LIMIT, STIFFNESS_LIMIT, _times
+from ..control.joints import UNITS, joints_of
 from ..control.plant_facts import effort_limits_of
 
 TDC_KINDS = ("rdac", "rdac_nominal", "sliding_mode", "slotine_li",
@@ -108,18 +109,6 @@ of A's slowest decay) and of a trajectory that does not stay at one pose."""
 LOOP_POINTS = 41
 """Samples of the trajectory at which :func:`check_loop` looks (each a
 2n × 2n eigenvalue problem)."""
-
-
-def joint_names(plant) -> list[str]:
-    """The name of the joint of each generalized velocity (Drake's order)."""
-    names = [""] * plant.num_velocities()
-    for index in plant.GetJointIndices():
-        joint = plant.get_joint(index)
-        for k in range(joint.num_velocities()):
-            names[joint.velocity_start() + k] = (
-                joint.name() if joint.num_velocities() == 1
-                else f"{joint.name()}[{k}]")
-    return names
 
 
 # ---- the linearized loop -----------------------------------------------------
@@ -463,8 +452,11 @@ class TorqueDemand:
 
 def check_torque_demand(kind: str, nominal_plant, params: RdacParams,
                         trajectory, *, true_plant, initial_error=None,
-                        q_ref=None, sliding_bound=None) -> TorqueDemand:
-    """:class:`TorqueDemand` of a controller of ``kind`` at t = 0."""
+                        q_ref=None, sliding_bound=None,
+                        torque_limits=False) -> TorqueDemand:
+    """:class:`TorqueDemand` of a controller of ``kind`` at t = 0.
+    ``torque_limits``: the run already clips the torque at the effort limits
+    (the remedy then suggests what is left)."""
     n = nominal_plant.num_velocities()
     nominal = ManipulatorDynamics(nominal_plant)
     q_d, v_d, a_d = (np.asarray(x, float) for x in trajectory.eval(0.0))
@@ -494,13 +486,19 @@ def check_torque_demand(kind: str, nominal_plant, params: RdacParams,
     joint = warning = None
     if np.any(over):
         i = int(np.argmax(np.where(over, tau / limits, 0.0)))
-        joint = joint_names(true_plant)[i]
-        warning = (f"the controller asks for {tau[i]:.3g} N m on joint '{joint}' at "
+        joint = joints_of(true_plant)[i]
+        unit = joint.effort_unit
+        joint = joint.name
+        warning = (f"the controller asks for {tau[i]:.3g} {unit} on joint '{joint}' at "
                    f"t = 0 (feedforward plus feedback on the initial error"
                    f"{' plus the sliding bound' if kind == 'sliding_mode' else ''}"
-                   f"), above its effort limit {limits[i]:.3g} N m. Remedy: "
-                   "a smaller initial_error, lower gains, or "
-                   "uncertainty.torque_limits: true to clip as a drive does")
+                   f"), above its effort limit {limits[i]:.3g} {unit}. " +
+                   ("The run clips it at the limit (uncertainty.torque_"
+                    "limits: true), so the arm starts saturated. Remedy: a "
+                    "smaller initial_error or lower gains"
+                    if torque_limits else
+                    "Remedy: a smaller initial_error, lower gains, or "
+                    "uncertainty.torque_limits: true to clip as a drive does"))
     return TorqueDemand(torque=tau, limits=limits, joint=joint,
                         warning=warning)
 
@@ -519,11 +517,13 @@ class LimitViolation:
     limit: float
     worst_time: float
     worst_value: float
+    joint_type: str = "revolute"
 
     @property
     def message(self) -> str:
-        unit = {"position": "rad", "velocity": "rad/s",
-                "feedforward torque": "N m"}[self.quantity]
+        unit = UNITS[self.joint_type][("position", "velocity",
+                                       "feedforward torque").index(
+                                           self.quantity)]
         desired = {"position": "q_d", "velocity": "q̇_d",
                    "feedforward torque": "the feedforward torque "
                    "M₀q̈_d + C₀q̇_d + G₀"}[self.quantity]
@@ -563,7 +563,7 @@ def check_trajectory_limits(trajectory, true_plant, nominal_plant,
         q_d, v_d, a_d = (np.asarray(x, float) for x in trajectory.eval(t))
         q[k], v[k] = q_d, v_d
         tau[k] = nominal.manipulator_torque(q_d, v_d, v_d, a_d)
-    names = joint_names(true_plant)
+    joints = joints_of(true_plant)
     checks = (
         ("position", q, true_plant.GetPositionLowerLimits(),
          true_plant.GetPositionUpperLimits()),
@@ -582,8 +582,9 @@ def check_trajectory_limits(trajectory, true_plant, nominal_plant,
             worst = int(np.argmax(excess))
             above = values[first, j] > upper[j]
             found.append(LimitViolation(
-                quantity, names[j], float(times[first]),
+                quantity, joints[j].name, float(times[first]),
                 float(values[first, j]),
                 float(upper[j] if above else lower[j]),
-                float(times[worst]), float(values[worst, j])))
+                float(times[worst]), float(values[worst, j]),
+                joints[j].type))
     return found

@@ -649,17 +649,9 @@ def _harvest(loop: _Loop, simulator, status: _RunStatus, clock, integrator,
     logs, schedule, plant, n = loop.logs, loop.schedule, loop.plant, loop.n
     context = simulator.get_mutable_context()
     t, data = logs.finish(simulator)
-    if (status.diverged and t.size and context.get_time() > t[-1]
-            and np.all(np.isfinite(plant.GetPositionsAndVelocities(
-                plant.GetMyContextFromRoot(context))))):
-        # The run stopped between two samples: the state that crossed the
-        # cap is the last sample (the divergence message's time). A
-        # non-finite state is not evaluated (Drake may abort on it).
-        final = evaluate_ports(loop.logged, context)
-        if final is not None:
-            t = np.append(t, context.get_time())
-            data = {key: np.vstack([data[key], final[key]]) for key in data}
-    holds = (None, None, None) if loop.hold_logger is None else _holds(
+    if status.diverged:
+        t, data = with_final_sample(t, data, loop.logged, context, plant)
+    holds = (None, None, None) if loop.hold_logger is None else hold_samples(
         loop.hold_logger.FindLog(context), loop.torque, context)
     if logs.mode == "dense" and logs.error is not None and not (
             status.diverged or status.fault):
@@ -730,7 +722,23 @@ def hold_period_of(controller) -> float | None:
     return None
 
 
-def _holds(log, torque, root_context):
+def with_final_sample(t, data, logged, root_context, plant):
+    """(t, data) of a run that stopped as diverged, ending with the state
+    that crossed the cap where the run stopped between two samples (the
+    divergence message's time). ``logged``: the ports of ``data``'s keys. A
+    non-finite state is not evaluated (Drake may abort on it)."""
+    if not (t.size and root_context.get_time() > t[-1] and np.all(
+            np.isfinite(plant.GetPositionsAndVelocities(
+                plant.GetMyContextFromRoot(root_context))))):
+        return t, data
+    final = evaluate_ports(logged, root_context)
+    if final is None:
+        return t, data
+    return (np.append(t, root_context.get_time()),
+            {key: np.vstack([data[key], final[key]]) for key in data})
+
+
+def hold_samples(log, torque, root_context):
     """(start times (H,), holds (H, n), end of the last hold) from a logger
     of ``torque`` at the hold period h. The value published at t_k = k h is
     the hold applied over [t_{k-1}, t_k) (a publish sees the discrete state

@@ -47,12 +47,12 @@ from pydrake.systems.primitives import (Adder, ConstantVectorSource,
                                        LogVectorOutput)
 
 from ..analysis.certificate import certify_run
-from ..sim.closed_loop import (ClosedLoopLog, _holds, hold_period_of,
+from ..sim.closed_loop import (ClosedLoopLog, hold_period_of, hold_samples,
                                logged_ports, step_counting_monitor,
-                               uncertainty_in_loop)
+                               uncertainty_in_loop, with_final_sample)
 from ..sim.integrator_choice import (apply_simulator_config, inertia_ratio,
                                is_auto, predicted_rate)
-from ..sim.logs import evaluate_ports, make_logs
+from ..sim.logs import make_logs
 from ..analysis.metrics import METRIC_KEYS
 from .post_run import score_run
 from ..sim.robots import Mismatch, add_plant, load_plant, load_true_plant
@@ -439,11 +439,11 @@ class ReusableLoop:
             status["reason"] = f"simulation stopped: {error}"
         t, logged = logs.finish(simulator)
         if status["status"] == "diverged":
-            t, logged = _with_final_sample(t, logged, self.logged, context,
+            t, logged = with_final_sample(t, logged, self.logged, context,
                                            plant)
         holds = ((None, None, None) if self.hold_logger is None else
-                 _holds(self.hold_logger.FindLog(context), self.torque,
-                        context))
+                 hold_samples(self.hold_logger.FindLog(context), self.torque,
+                              context))
         if dense and logs.error is not None and status["status"] == "ok":
             status["status"] = "diverged"
             status["reason"] = (f"simulation stopped: {logs.error} (logging "
@@ -496,21 +496,6 @@ class ReusableLoop:
             row["certificate_max_ratio"] = float(cert.max_ratio)
             row["certificate_e_ball"] = float(cert.e_ball)
         return row
-
-
-def _with_final_sample(t, data, logged, context, plant):
-    """A run stopped as diverged between two samples ends its log with the
-    state that crossed the cap (as simulate_closed_loop's log does); a
-    non-finite state is not evaluated."""
-    if not (t.size and context.get_time() > t[-1] and np.all(np.isfinite(
-            plant.GetPositionsAndVelocities(
-                plant.GetMyContextFromRoot(context))))):
-        return t, data
-    final = evaluate_ports(logged, context)
-    if final is None:
-        return t, data
-    return (np.append(t, context.get_time()),
-            {key: np.vstack([data[key], final[key]]) for key in data})
 
 
 def _metrics(log, scenario, limits) -> dict:

@@ -948,7 +948,8 @@ def design_checks(scenario: Scenario, controllers=None) -> list[DesignCheck]:
         demand = check_torque_demand(
             config.kind, nominal, params, trajectory, true_plant=true_plant,
             initial_error=initial_error, q_ref=q_ref,
-            sliding_bound=config.sliding_bound)
+            sliding_bound=config.sliding_bound,
+            torque_limits=scenario.uncertainty.torque_limits)
         found.append(DesignCheck(label, demand, None if not demand.warning
                                  else f"{label}: {demand.warning}"))
     return found

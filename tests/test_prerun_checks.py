@@ -484,3 +484,20 @@ def test_prismatic_joint_warnings_speak_in_newtons(tmp_path):
     assert demand.joint is not None
     unit = "N" if demand.joint == "j3" else "N m"
     assert f" {unit} on joint '{demand.joint}'" in demand.warning
+
+
+def test_continuous_discontinuous_sliding_mode_is_warned(arm):
+    _, nominal_path, true_path = arm
+    nominal = load_plant(nominal_path.as_uri())
+    true = load_plant(true_path.as_uri())
+    args = ("sliding_mode", nominal, RdacParams(), _trajectory())
+    switching = check_loop(*args, true_plant=true, duration=1.0)
+    assert "sliding_boundary_layer 0" in switching.warning
+    assert "sample_period: 0.001" in switching.warning
+    # Sampled, or with a boundary layer, it is not this warning.
+    sampled = check_loop(*args, true_plant=true, duration=1.0,
+                         sample_period=1e-3)
+    layer = check_loop(*args, true_plant=true, duration=1.0,
+                       boundary_layer=0.05)
+    for check in (sampled, layer):
+        assert check.warning is None or "switches" not in check.warning

@@ -380,6 +380,9 @@ def check_loop(kind: str, nominal_plant, params: RdacParams, trajectory, *,
                             stable_true, h, sample_period, sampled_radius,
                             sampled_stable, max_h, scale_limit, params,
                             delay)
+    if warning is None and kind == "sliding_mode" and not h and not (
+            boundary_layer > 0.0):
+        warning = SWITCHING_WARNING
     return LoopCheck(
         kind=kind, stiffness=float(np.max(radius)),
         everywhere_rate=float(np.max(rate)), stiff=stiff,
@@ -388,6 +391,19 @@ def check_loop(kind: str, nominal_plant, params: RdacParams, trajectory, *,
         computation_delay=delay, sampled_radius=sampled_radius,
         sampled_stable=sampled_stable, max_sample_period=max_h,
         gain_scale_limit=scale_limit, warning=warning)
+
+
+SWITCHING_WARNING = (
+    "the continuous sliding_mode loop switches at e_s = 0 "
+    "(sliding_boundary_layer 0): on the continuous plant it chatters, and "
+    "the integrator's steps shrink to the chattering (hundreds of thousands "
+    "per simulated second, minutes of CPU each), with no bound on the "
+    "cost. Remedy: run it sampled (sample_period: 0.001, as the default "
+    "controller list does), or give it a boundary layer "
+    "(sliding_boundary_layer > 0)")
+"""The warning of :func:`check_loop` for the discontinuous sliding-mode law
+in continuous time (measured on the two-link comparison arm: 160,000 RK3
+steps in its first 0.4 s, docs/warnings.md)."""
 
 
 def _loop_warning(kind, t, radius, rate, real, stiff, stable_true, h,

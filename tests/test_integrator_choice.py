@@ -15,9 +15,10 @@ from rsdac_drake.study import cli
 from rsdac_drake.sim.closed_loop import (default_simulator_config,
                                      make_controller, simulate_closed_loop)
 from rsdac_drake.study.demo import iiwa_params, iiwa_setup, two_link_setup
+from rsdac_drake.sim import integrator_choice
 from rsdac_drake.sim.integrator_choice import (AUTO, LOOP_RATE_LIMIT,
-                                           ROBUST_RATE_LIMIT, choose,
-                                           design_note, loop_rate)
+                                           ROBUST_RATE_LIMIT, NewtonStepLimit,
+                                           choose, design_note, loop_rate)
 from rsdac_drake.control.params import RdacParams
 from rsdac_drake.sim.robots import load_plant
 from rsdac_drake.study.scenarios import ScenarioError, load_scenario
@@ -229,3 +230,71 @@ def test_a_named_scheme_in_a_scenario_and_a_bad_one(stiff_arm, tmp_path,
     assert cli.main(["run", str(path), "--out", str(out)]) == 2
     assert not out.exists()
     assert "rsdac-drake: error:" in capsys.readouterr().err
+
+
+class _FakeIntegrator:
+    """The three IntegratorBase calls NewtonStepLimit makes."""
+
+    def __init__(self, maximum):
+        self.maximum, self.failures = maximum, 0
+
+    def get_maximum_step_size(self):
+        return self.maximum
+
+    def set_maximum_step_size(self, h):
+        self.maximum = h
+
+    def get_num_substep_failures(self):
+        return self.failures
+
+
+class _At:
+    def __init__(self, t):
+        self.t = t
+
+    def get_time(self):
+        return self.t
+
+
+def test_the_newton_step_limit_holds_the_step_that_converged():
+    integrator = _FakeIntegrator(0.01)
+    limit = NewtonStepLimit(integrator, 0.0, growth=1.25)
+    limit(_At(0.01))  # no failure at the configured maximum: unchanged
+    assert integrator.maximum == 0.01
+    integrator.failures = 1  # the next step failed, converged at 0.004
+    limit(_At(0.014))
+    assert integrator.maximum == pytest.approx(0.004)
+    limit(_At(0.018))  # then it grows 25 % per step
+    assert integrator.maximum == pytest.approx(0.005)
+    limit(_At(0.023))
+    assert integrator.maximum == pytest.approx(0.00625)
+    integrator.failures = 0  # a new segment restarts the counts: no failure
+    for t in (0.03, 0.04, 0.05, 0.06):
+        limit(_At(t))
+    # 0.00625 × 1.25 × 1.25 = 0.0098, then the configured maximum, never more
+    assert integrator.maximum == 0.01
+    assert limit.holds == 1
+
+
+def test_the_newton_step_limit_spares_the_failed_iterations_on_the_stiff_arm(
+        stiff_arm, monkeypatch):
+    # Radau3 on the stiff arm, 0.6 s: Drake's error control grows the step
+    # straight back to where its Newton iterations failed (30 failures in
+    # 137 steps without the limit, measured), each a fresh Jacobian and a
+    # halved step.
+    config = SimulatorConfig(integration_scheme="radau3", accuracy=1e-4,
+                             max_step_size=0.01)
+    limited = _run_stiff(stiff_arm, duration=0.6, config=config)
+    monkeypatch.setattr(integrator_choice, "IMPLICIT_SCHEMES", ())
+    plain = _run_stiff(stiff_arm, duration=0.6, config=config)
+    counts = [log.integrator.statistics for log in (limited, plain)]
+    assert counts[1]["num_substep_failures"] > 0.1 * plain.num_steps
+    assert counts[0]["num_substep_failures"] < 0.05 * limited.num_steps
+    assert counts[0]["num_derivative_evaluations"] < \
+        0.75 * counts[1]["num_derivative_evaluations"]
+    # The same solution within the accuracy.
+    np.testing.assert_allclose(limited.t, plain.t)
+    assert np.max(np.abs(limited.q - plain.q)) < 1e-5
+    e_limited = np.linalg.norm(limited.e, axis=1)
+    e_plain = np.linalg.norm(plain.e, axis=1)
+    assert np.max(np.abs(e_limited - e_plain)) < 1e-3 * np.max(e_plain)

@@ -35,7 +35,7 @@ from ..baselines.classical import make_idc
 from ..control.controller import RobustAdaptiveController
 from .events import EventSchedule
 from ..control.finite import SIMULATOR_RULES, check_fields, check_numbers
-from .integrator_choice import (AUTO, IntegratorChoice,
+from .integrator_choice import (AUTO, IntegratorChoice, with_step_limit,
                                apply_simulator_config, inertia_ratio,
                                predicted_rate)
 from .logs import check_log_mode, evaluate_ports, make_logs
@@ -357,6 +357,7 @@ def simulate_closed_loop(true_url: str, controller, trajectory, *,
     check = _divergence_check(loop, error_cap, progress, status)
     clock = _run(loop, simulator, duration, check, status, error_cap,
                  monitored=error_cap is not None or progress is not None,
+                 scheme=integrator.scheme,
                  record_meshcat=record_meshcat)
     return _harvest(loop, simulator, status, clock, integrator,
                     error_cap=error_cap, name=name, events=events,
@@ -595,10 +596,13 @@ def _divergence_check(loop: _Loop, error_cap, progress,
 
 
 def _run(loop: _Loop, simulator, duration, check, status: _RunStatus,
-         error_cap, *, monitored: bool, record_meshcat: bool):
-    """Sets the monitor, then initializes and advances ``simulator`` to
-    ``duration`` (in segments between events), marking ``status`` where it
-    stops early. Returns the clocks at the start, (wall, CPU)."""
+         error_cap, *, monitored: bool, record_meshcat: bool,
+         scheme: str):
+    """Sets the monitor (with an implicit ``scheme``, its
+    :class:`~rsdac_drake.sim.integrator_choice.NewtonStepLimit` every step),
+    then initializes and advances ``simulator`` to ``duration`` (in
+    segments between events), marking ``status`` where it stops early.
+    Returns the clocks at the start, (wall, CPU)."""
     diagram, logs, schedule = loop.diagram, loop.logs, loop.schedule
     context = simulator.get_mutable_context()
 
@@ -606,13 +610,13 @@ def _run(loop: _Loop, simulator, duration, check, status: _RunStatus,
         logs.check(root_context)
         return check(root_context)
 
-    if logs.mode == "dense":
+    dense = logs.mode == "dense"
+    every_step = with_step_limit(simulator, scheme,
+                                 logs.record if dense else None)
+    if dense or monitored or every_step is not None:
         simulator.set_monitor(step_counting_monitor(
-            diagram, check_and_log, lambda: status.reason,
-            every_step=logs.record))
-    elif monitored:
-        simulator.set_monitor(
-            step_counting_monitor(diagram, check, lambda: status.reason))
+            diagram, check_and_log if dense else check,
+            lambda: status.reason, every_step=every_step))
 
     if loop.visualizer is not None and record_meshcat:
         loop.visualizer.StartRecording()

@@ -78,6 +78,19 @@ second); docs/performance.md "Stiff loops" has the measurements that put
 the limit here."""
 
 
+IMPLICIT_SCHEMES = ("implicit_euler", "radau1", "radau3",
+                    "velocity_implicit_euler")
+"""Drake's schemes that solve each step with Newton iterations (their
+maximum step is held by :class:`NewtonStepLimit`)."""
+
+NEWTON_STEP_GROWTH = 1.05
+"""Per step, how fast :class:`NewtonStepLimit` lets the maximum step grow
+back after a Newton failure. Measured on the stiff arm of
+docs/performance.md ("Stiff loops"), 1 s of RDAC at 1e-4: 6,314, 6,204,
+6,628, 7,580 and 10,807 derivative evaluations for growths of 1, 1.02,
+1.05, 1.1 and 1.5 per step, against 20,465 without the limit."""
+
+
 CHOICE_POINTS = 25
 """Points along the trajectory :func:`predicted_rate` and
 :func:`inertia_ratio` look at (a few milliseconds before the run)."""
@@ -158,6 +171,69 @@ class IntegratorChoice:
     def summary(self) -> str:
         """One line: the scheme and why."""
         return f"{self.scheme} ({self.reason})"
+
+
+class NewtonStepLimit:
+    """A per-step monitor's work for an implicit scheme: after a step whose
+    Newton iterations failed (Drake then retries with a fresh Jacobian and
+    shrinks the step until they converge), the integrator's maximum step is
+    held at the step that converged, then let grow by
+    :data:`NEWTON_STEP_GROWTH` per step back to the configured maximum.
+
+    Drake's error control alone grows the step straight back to where the
+    iterations failed, so on a loop whose right-hand side bends sharply (the
+    robust term's boundary layer) nearly every step fails once: on the stiff
+    arm of docs/performance.md 251 failures in 264 steps, each a fresh
+    Jacobian and a halved step, three quarters of the run's derivative
+    evaluations. The integrator's own options that would change its Newton
+    iterations (``ImplicitIntegrator``'s Jacobian scheme, reuse, full
+    Newton) are not bound in pydrake; the maximum step is
+    (``IntegratorBase.set_maximum_step_size``). Nothing changes on a run
+    without failures."""
+
+    def __init__(self, integrator, start_time: float,
+                 growth: float = NEWTON_STEP_GROWTH):
+        self._integrator = integrator
+        self._growth = growth
+        self._maximum = integrator.get_maximum_step_size()
+        self._cap = self._maximum
+        self._failures = integrator.get_num_substep_failures()
+        self._t = start_time
+        self.holds = 0
+        """How many failed steps held the maximum step."""
+
+    def __call__(self, root_context) -> None:
+        t = root_context.get_time()
+        step, self._t = t - self._t, t
+        failures = self._integrator.get_num_substep_failures()
+        # The counts restart with each segment of a run with events.
+        failed, self._failures = failures > self._failures, failures
+        if failed and step > 0.0:
+            self._cap = step
+            self.holds += 1
+        elif self._cap < self._maximum:
+            self._cap = min(self._maximum, self._cap * self._growth)
+        else:
+            return
+        self._integrator.set_maximum_step_size(self._cap)
+
+
+def with_step_limit(simulator, scheme: str, every_step=None):
+    """A per-step monitor's work: ``every_step(root_context)`` (or nothing,
+    None) with, if ``scheme`` is implicit, the :class:`NewtonStepLimit` of
+    ``simulator``'s integrator (configured, before the run); None if there
+    is nothing to do per step."""
+    if scheme not in IMPLICIT_SCHEMES:
+        return every_step
+    limit = NewtonStepLimit(simulator.get_integrator(),
+                            simulator.get_context().get_time())
+    if every_step is None:
+        return limit
+
+    def both(root_context):
+        limit(root_context)
+        every_step(root_context)
+    return both
 
 
 def loop_rate(diagram, context, plant=None) -> float:

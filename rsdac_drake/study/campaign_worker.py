@@ -51,7 +51,7 @@ from ..sim.closed_loop import (ClosedLoopLog, _holds, hold_period_of,
                                logged_ports, step_counting_monitor,
                                uncertainty_in_loop)
 from ..sim.integrator_choice import (apply_simulator_config, inertia_ratio,
-                               is_auto, predicted_rate)
+                               is_auto, predicted_rate, with_step_limit)
 from ..sim.logs import evaluate_ports, make_logs
 from ..analysis.metrics import METRIC_KEYS
 from .post_run import score_run
@@ -427,7 +427,8 @@ class ReusableLoop:
         simulator.set_monitor(step_counting_monitor(
             diagram, check_and_log if dense else check,
             lambda: status["reason"],
-            every_step=logs.record if dense else None))
+            every_step=with_step_limit(simulator, integrator.scheme,
+                                       logs.record if dense else None)))
         try:
             simulator.Initialize()
             logs.start(simulator)

@@ -18,12 +18,18 @@ from rsdac_drake.study.demo import iiwa_params, iiwa_setup, two_link_setup
 from rsdac_drake.sim import integrator_choice
 from rsdac_drake.sim.integrator_choice import (AUTO, LOOP_RATE_LIMIT,
                                            ROBUST_RATE_LIMIT, NewtonStepLimit,
-                                           choose, design_note, loop_rate)
+                                           choose, design_note, loop_rate,
+                                           predicted_rate)
 from rsdac_drake.control.params import RdacParams
 from rsdac_drake.sim.robots import load_plant
 from rsdac_drake.study.scenarios import ScenarioError, load_scenario
 from rsdac_drake.sim.uncertainty import UnstructuredUncertainty
-from stiff_arm import stiff_arm_trajectory, write_stiff_arm
+from rsdac_drake.baselines.classical import (PdGravityController,
+                                             SlidingModeController,
+                                             matched_pd_gains)
+from rsdac_drake.control.dynamics import ManipulatorDynamics
+from stiff_arm import (stiff_arm_trajectory, write_feather_arm,
+                       write_stiff_arm)
 
 
 @pytest.fixture(scope="module")
@@ -298,3 +304,77 @@ def test_the_newton_step_limit_spares_the_failed_iterations_on_the_stiff_arm(
     e_limited = np.linalg.norm(limited.e, axis=1)
     e_plain = np.linalg.norm(plain.e, axis=1)
     assert np.max(np.abs(e_limited - e_plain)) < 1e-3 * np.max(e_plain)
+
+
+@pytest.fixture(scope="module")
+def feather_arm(tmp_path_factory):
+    return write_feather_arm(tmp_path_factory.mktemp("feather4"))
+
+
+def _baseline(kind, nominal, q0):
+    params = RdacParams()
+    if kind == "pd_gravity":
+        return PdGravityController(nominal,
+                                   *matched_pd_gains(nominal, params, q0))
+    if kind == "sliding_mode":
+        return SlidingModeController(nominal, params, [5.0, 20.0],
+                                     boundary_layer=0.1)
+    return make_controller(kind, nominal, params, q_ref=q0)
+
+
+@pytest.mark.parametrize("kind, duration", [
+    ("idc", 0.1), ("pd_gravity", 0.05), ("sliding_mode", 0.02),
+    ("slotine_li", 0.01)])
+def test_every_baseline_gets_the_implicit_scheme_on_a_featherweight_wrist(
+        feather_arm, kind, duration):
+    # The wrist's 7.5e-4 kg m² about its joint and a true arm 10 % heavier:
+    # every baseline's gain on the wrist (matched to RDAC's k_a = 20, so
+    # about k_a / m = 27,000 1/s; IDC's k_d on the nominal inertia) is a
+    # mode RK3 can follow only with steps under 0.1 ms.
+    nominal_url, true_url = feather_arm
+    trajectory = stiff_arm_trajectory()
+    nominal = load_plant(nominal_url)
+    q0 = trajectory.eval(0.0)[0]
+    wrist = ManipulatorDynamics(nominal).mass_matrix(q0)[3, 3]
+    assert 20.0 / wrist > 5 * LOOP_RATE_LIMIT
+
+    def run(config):
+        return simulate_closed_loop(
+            true_url, _baseline(kind, nominal, q0), trajectory,
+            duration=duration,
+            uncertainty=UnstructuredUncertainty(4, viscous=0.5),
+            initial_error=np.full(4, 0.02), simulator_config=config)
+
+    auto = run(None)
+    assert auto.integrator.scheme == "radau3", auto.integrator
+    assert auto.integrator.reason.startswith(
+        "auto: stiff, the loop's fastest rate")
+    assert auto.integrator.loop_rate > LOOP_RATE_LIMIT
+    reference = run(SimulatorConfig(integration_scheme="runge_kutta3",
+                                    accuracy=1e-7, max_step_size=0.01))
+    np.testing.assert_allclose(auto.t, reference.t)
+    e_auto = np.linalg.norm(auto.e, axis=1)
+    e_ref = np.linalg.norm(reference.e, axis=1)
+    assert np.max(np.abs(e_auto - e_ref)) < 1e-3 * np.max(e_ref)
+    assert np.max(np.abs(auto.q - reference.q)) < 1e-5
+    # RK3 is held to its stability limit: h |λ| ≤ 2.51.
+    assert reference.num_steps > 10 * auto.num_steps
+
+
+def test_the_discontinuous_sliding_mode_law_stays_on_rk3(feather_arm):
+    # ε = 0: as RDAC's ξ = 0, a discontinuous right-hand side on which an
+    # implicit scheme's Newton iterations fail (on this arm Radau3 stops,
+    # its step under Drake's minimum, within 0.1 s).
+    nominal_url, true_url = feather_arm
+    trajectory = stiff_arm_trajectory()
+    nominal = load_plant(nominal_url)
+    controller = SlidingModeController(nominal, RdacParams(), [5.0, 20.0])
+    assert predicted_rate(controller, trajectory, 1.0) == math.inf
+    log = simulate_closed_loop(true_url, controller, trajectory,
+                               duration=1e-4, initial_error=np.full(4, 0.02))
+    assert log.integrator.scheme == "runge_kutta3"
+    assert "sliding-mode law with ε = 0" in log.integrator.reason
+    # With a boundary layer the loop's own rates decide.
+    layered = SlidingModeController(nominal, RdacParams(), [5.0, 20.0],
+                                    boundary_layer=0.1)
+    assert math.isnan(predicted_rate(layered, trajectory, 1.0))

@@ -26,11 +26,14 @@ the run:
 and runs RK3 unless one of them says the loop is stiff
 (:data:`LOOP_RATE_LIMIT`, :data:`ROBUST_RATE_LIMIT`), Radau3 where it is,
 at the configured accuracy and maximum step. The discontinuous law (ξ = 0)
-and ξ → 0 (β > 0) stay on RK3: on its switching surface an implicit scheme's Newton
+and ξ → 0 (β > 0), and the sliding-mode baseline without a boundary layer
+(ε = 0), stay on RK3: on their switching surface an implicit scheme's Newton
 iterations fail step after step, and it runs slower than RK3 (measured in
 docs/performance.md); only the sampled law has a bounded cost per
 simulated second there. A scheme named by the user is
 used as named. :class:`IntegratorChoice` records which scheme ran and why.
+Every implicit run (chosen or named) holds its maximum step after a Newton
+failure, :class:`NewtonStepLimit`.
 """
 
 from __future__ import annotations
@@ -43,6 +46,7 @@ import numpy as np
 from pydrake.systems.analysis import (ApplySimulatorConfig,
                                       GetIntegrationSchemes, SimulatorConfig)
 
+from ..baselines.classical import SlidingModeController
 from ..control.controller import RobustAdaptiveController
 from ..analysis.sampling_check import check_stiffness
 
@@ -312,8 +316,12 @@ def predicted_rate(controller, trajectory, duration: float, plant=None,
     ``plant`` at ``plant_context`` and the T_u block ``uncertainty`` where
     given, as the scenario's design check; the context's state is
     restored); inf for ξ_min = 0, the discontinuous law, and for β > 0,
-    ξ → 0, its limit; NaN for any other controller, whose rates
-    :func:`loop_rate` sees."""
+    ξ → 0, its limit, and for the sliding-mode baseline without a boundary
+    layer (ε = 0), discontinuous too; NaN for any other controller, whose
+    rates :func:`loop_rate` sees."""
+    if (isinstance(controller, SlidingModeController)
+            and controller.boundary_layer == 0.0):
+        return math.inf
     if not (isinstance(controller, RobustAdaptiveController)
             and controller.sample_period is None
             and controller.use_robust_term):
@@ -373,10 +381,11 @@ def choose(config: SimulatorConfig, rate: float,
                                 "state to integrate stiffly", **common)
     if math.isinf(robust):
         return IntegratorChoice(EXPLICIT, reason=(
-            "auto: ξ = 0 or ξ → 0 (β > 0), the discontinuous law or its "
-            "limit: an implicit scheme's Newton iterations fail on its "
-            "switching surface (slower than RK3, measured); run it sampled "
-            "for a bounded cost per simulated second"), **common)
+            "auto: ξ = 0 or ξ → 0 (β > 0), or a sliding-mode law with "
+            "ε = 0: a discontinuous law or its limit, where an implicit "
+            "scheme's Newton iterations fail on the switching surface "
+            "(slower than RK3, measured); run it sampled for a bounded cost "
+            "per simulated second"), **common)
     if rate > LOOP_RATE_LIMIT:
         return IntegratorChoice(IMPLICIT, reason=(
             f"auto: stiff, the loop's fastest rate {rate:.3g} 1/s exceeds "

@@ -84,5 +84,6 @@ def test_the_documented_command_still_runs(tmp_path):
         capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
     assert result.returncode == 0, result.stderr
     for name in ("harness", "closed_loop", "evaluation", "duration",
-                 "sampled", "anatomy", "sampled_discrete", "stiff"):
+                 "sampled", "anatomy", "sampled_discrete", "stiff",
+                 "stiff_campaign"):
         assert name in result.stdout

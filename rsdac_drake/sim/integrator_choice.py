@@ -58,10 +58,11 @@ EXPLICIT = "runge_kutta3"
 """What ``auto`` runs where the loop is not stiff (today's default)."""
 
 IMPLICIT = "radau3"
-"""What ``auto`` runs where the loop is stiff. Implicit Euler takes about
-as long on the stiff arm of docs/performance.md but its first-order
-solution is 1 to 2 % off the accurate RMS error at accuracy 1e-3 where
-Radau3's is within 0.1 %."""
+"""What ``auto`` runs where the loop is stiff. The first-order schemes take
+fewer derivative evaluations per simulated second on the stiff arm of
+docs/performance.md, but their RMS error is off the accurate one by 1.0 %
+(implicit Euler) and 1.5 % (Radau1) at accuracy 1e-4, 0.4 % at 1e-5, where
+Radau3's is within 0.002 %."""
 
 RK3_STABILITY = 2.51
 """h |λ| at the edge of RK3's stability region on the negative real axis."""
@@ -73,13 +74,17 @@ simulated second for stability alone, wherever the run goes (the rate of
 a PD gain acts everywhere). The same number as
 :data:`~rsdac_drake.analysis.sampling_check.PD_RATE_LIMIT`."""
 
-ROBUST_RATE_LIMIT = 1.0e6
+ROBUST_RATE_LIMIT = 1.0e5
 """(1/s) The continuous RDAC law's predicted stiffness (k_a + Φ̂²/ξ_min) /
 λ_min(M₀) above which ``auto`` runs :data:`IMPLICIT`. The robust term's
 rate acts only inside the boundary layer, so RK3's step count grows with
-it more slowly than the rate itself (measured: about rate / 50 steps per
-second); docs/performance.md "Stiff loops" has the measurements that put
-the limit here."""
+it more slowly than the rate itself (measured: a fortieth to a ninetieth
+of it in steps per second), and this limit is :data:`LOOP_RATE_LIMIT`'s
+2,000 RK3 steps per simulated second by that measure. Measured over the
+first second of RDAC: every shipped set-up under it (1.4e4 to 3.2e4 1/s on
+the two-link arm, 4e3 on the iiwa) ran faster on RK3, every one above it
+(``two_link_fast`` 4.5e5, a light-wrist arm 2.2e5, the stiff arm 2.7e6)
+faster on Radau3 (docs/performance.md, "Stiff loops")."""
 
 
 IMPLICIT_SCHEMES = ("implicit_euler", "radau1", "radau3",

@@ -31,6 +31,9 @@ it goes (each table's header first, then its rows as they are measured):
    today's RK3 at 1e-4 and an accurate RK3 at 1e-7 on the stiff
    light-wrist arm of tests/stiff_arm.py, then against RK3 on every
    shipped scenario and the two demos (ratios, RMS ‖e‖ differences);
+   ``stiff_campaign``: a campaign over the box of the light-wrist arm of
+   tests/light_wrist_arm.py (RDAC, IDC and PD+G, ``--stiff-draws`` draws
+   of 3 s, 2 workers) with auto and with RK3 forced, end to end;
 9. the speed targets, measured and met or not.
 
 The floor is what the simulation costs with no project code at all: the
@@ -41,12 +44,12 @@ logger.
 
     python scripts/benchmark.py [--reps 3] [--duration 4] [--quick]
                                 [--tables harness closed_loop ...]
-                                [--campaign]
+                                [--stiff-draws 16] [--campaign]
     cd scripts && python -m benchmarks ...      # the same
 
 One module per table (``harness``, ``closed_loop``, ``evaluation``,
 ``duration``, ``sampled``, ``anatomy``, ``sampled_discrete``, ``stiff``,
-``targets``), what they share in ``runner`` (the set-ups, the floor, one
+``stiff_campaign``, ``targets``), what they share in ``runner`` (the set-ups, the floor, one
 timed run of a controller kind, the Markdown table), the command line in
 ``__main__``.
 

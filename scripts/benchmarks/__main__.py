@@ -21,10 +21,11 @@ from .runner import SCRIPTS
 from .sampled import sampled_table
 from .sampled_discrete import sampled_discrete_table
 from .stiff import stiff_table
+from .stiff_campaign import stiff_campaign_table
 from .targets import targets_table
 
 TABLES = ("harness", "closed_loop", "evaluation", "duration", "sampled",
-          "anatomy", "sampled_discrete", "stiff")
+          "anatomy", "sampled_discrete", "stiff", "stiff_campaign")
 
 
 def campaign_section(quick: bool) -> str:
@@ -47,6 +48,9 @@ def main(argv=None) -> int:
     parser.add_argument("--scenario-duration", type=float, default=3.0,
                         help="the stiff table runs each shipped scenario "
                         "for at most this many simulated seconds")
+    parser.add_argument("--stiff-draws", type=int, default=16,
+                        help="the stiff_campaign table's draws (default 16; "
+                        "each of 3 s, RDAC, IDC and PD+G, on 2 workers)")
     parser.add_argument("--campaign", action="store_true",
                         help="also run the campaign section "
                         "(scripts/benchmark_campaign.py)")
@@ -75,6 +79,9 @@ def main(argv=None) -> int:
         "stiff": lambda: stiff_table(
             duration, 2.0 if args.quick else args.scenario_duration,
             measured),
+        "stiff_campaign": lambda: stiff_campaign_table(
+            4 if args.quick else args.stiff_draws,
+            1.0 if args.quick else 3.0, 2, measured),
     }
     for name in TABLES:  # in this order, whatever the order asked
         if name in args.tables:

@@ -11,7 +11,9 @@ from pydrake.systems.analysis import Simulator, SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LinearSystem
 
+from rsdac_drake.study import campaign as cp
 from rsdac_drake.study import cli
+from rsdac_drake.study.campaign_worker import run_task
 from rsdac_drake.sim.closed_loop import (default_simulator_config,
                                      make_controller, simulate_closed_loop)
 from rsdac_drake.study.demo import iiwa_params, iiwa_setup, two_link_setup
@@ -378,3 +380,26 @@ def test_the_discontinuous_sliding_mode_law_stays_on_rk3(feather_arm):
     layered = SlidingModeController(nominal, RdacParams(), [5.0, 20.0],
                                     boundary_layer=0.1)
     assert math.isnan(predicted_rate(layered, trajectory, 1.0))
+
+
+def test_a_campaign_draw_reports_the_scheme_it_ran(stiff_arm, tmp_path):
+    # The campaign table's integrator column, per draw and controller: the
+    # draw's own robot decides (a heavier arm is still stiff here).
+    _stiff_scenario(tmp_path, stiff_arm)
+    path = tmp_path / "box.yaml"
+    path.write_text("""\
+scenario: stiff.yaml
+draws: 2
+seed: 3
+dimensions:
+  - {name: robot.mismatch.mass_scale, range: [0.9, 1.1]}
+certify: false
+""", encoding="utf-8")
+    campaign, scenario = cp.load_campaign(path)
+    rows = {(task["draw"], task["controller"]): run_task(task)
+            for task in cp.make_tasks(campaign, scenario,
+                                      cp.draw_values(campaign))}
+    assert {key: row["integrator"] for key, row in rows.items()} == {
+        (0, "rdac"): "radau3", (0, "idc"): "runge_kutta3",
+        (1, "rdac"): "radau3", (1, "idc"): "runge_kutta3"}
+    assert all(row["status"] == "ok" for row in rows.values())

@@ -81,10 +81,11 @@ rate acts only inside the boundary layer, so RK3's step count grows with
 it more slowly than the rate itself (measured: a fortieth to a ninetieth
 of it in steps per second), and this limit is :data:`LOOP_RATE_LIMIT`'s
 2,000 RK3 steps per simulated second by that measure. Measured over the
-first second of RDAC: every shipped set-up under it (1.4e4 to 3.2e4 1/s on
-the two-link arm, 4e3 on the iiwa) ran faster on RK3, every one above it
-(``two_link_fast`` 4.5e5, a light-wrist arm 2.2e5, the stiff arm 2.7e6)
-faster on Radau3 (docs/performance.md, "Stiff loops")."""
+first second of RDAC: the shipped set-ups under it (1.4e4 to 3.2e4 1/s on
+the two-link arm, 4e3 on the iiwa) ran faster on RK3 but one
+(``two_link_csv_table``, 2.8e4), every loop above it (``two_link_fast``
+4.5e5, a light-wrist arm 2.2e5, the stiff arm 2.7e6) faster on Radau3
+(docs/simulation.md, "integration_scheme: auto")."""
 
 
 IMPLICIT_SCHEMES = ("implicit_euler", "radau1", "radau3",

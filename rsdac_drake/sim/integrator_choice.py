@@ -26,11 +26,14 @@ the run:
 and runs RK3 unless one of them says the loop is stiff
 (:data:`LOOP_RATE_LIMIT`, :data:`ROBUST_RATE_LIMIT`), Radau3 where it is,
 at the configured accuracy and maximum step. The discontinuous law (ξ = 0)
-and ξ → 0 (β > 0) stay on RK3: on its switching surface an implicit scheme's Newton
+and ξ → 0 (β > 0), and the sliding-mode baseline without a boundary layer
+(ε = 0), stay on RK3: on their switching surface an implicit scheme's Newton
 iterations fail step after step, and it runs slower than RK3 (measured in
 docs/performance.md); only the sampled law has a bounded cost per
 simulated second there. A scheme named by the user is
 used as named. :class:`IntegratorChoice` records which scheme ran and why.
+Every implicit run (chosen or named) holds its maximum step after a Newton
+failure, :class:`NewtonStepLimit`.
 """
 
 from __future__ import annotations
@@ -43,6 +46,7 @@ import numpy as np
 from pydrake.systems.analysis import (ApplySimulatorConfig,
                                       GetIntegrationSchemes, SimulatorConfig)
 
+from ..baselines.classical import SlidingModeController
 from ..control.controller import RobustAdaptiveController
 from ..analysis.sampling_check import check_stiffness
 
@@ -54,10 +58,11 @@ EXPLICIT = "runge_kutta3"
 """What ``auto`` runs where the loop is not stiff (today's default)."""
 
 IMPLICIT = "radau3"
-"""What ``auto`` runs where the loop is stiff. Implicit Euler takes about
-as long on the stiff arm of docs/performance.md but its first-order
-solution is 1 to 2 % off the accurate RMS error at accuracy 1e-3 where
-Radau3's is within 0.1 %."""
+"""What ``auto`` runs where the loop is stiff. The first-order schemes take
+fewer derivative evaluations per simulated second on the stiff arm of
+docs/performance.md, but their RMS error is off the accurate one by 1.0 %
+(implicit Euler) and 1.5 % (Radau1) at accuracy 1e-4, 0.4 % at 1e-5, where
+Radau3's is within 0.002 %."""
 
 RK3_STABILITY = 2.51
 """h |λ| at the edge of RK3's stability region on the negative real axis."""
@@ -69,13 +74,31 @@ simulated second for stability alone, wherever the run goes (the rate of
 a PD gain acts everywhere). The same number as
 :data:`~rsdac_drake.analysis.sampling_check.PD_RATE_LIMIT`."""
 
-ROBUST_RATE_LIMIT = 1.0e6
+ROBUST_RATE_LIMIT = 1.0e5
 """(1/s) The continuous RDAC law's predicted stiffness (k_a + Φ̂²/ξ_min) /
 λ_min(M₀) above which ``auto`` runs :data:`IMPLICIT`. The robust term's
 rate acts only inside the boundary layer, so RK3's step count grows with
-it more slowly than the rate itself (measured: about rate / 50 steps per
-second); docs/performance.md "Stiff loops" has the measurements that put
-the limit here."""
+it more slowly than the rate itself (measured: a fortieth to a ninetieth
+of it in steps per second), and this limit is :data:`LOOP_RATE_LIMIT`'s
+2,000 RK3 steps per simulated second by that measure. Measured over the
+first second of RDAC: the shipped set-ups under it (1.4e4 to 3.2e4 1/s on
+the two-link arm, 4e3 on the iiwa) ran faster on RK3 but one
+(``two_link_csv_table``, 2.8e4), every loop above it (``two_link_fast``
+4.5e5, a light-wrist arm 2.2e5, the stiff arm 2.7e6) faster on Radau3
+(docs/simulation.md, "integration_scheme: auto")."""
+
+
+IMPLICIT_SCHEMES = ("implicit_euler", "radau1", "radau3",
+                    "velocity_implicit_euler")
+"""Drake's schemes that solve each step with Newton iterations (their
+maximum step is held by :class:`NewtonStepLimit`)."""
+
+NEWTON_STEP_GROWTH = 1.05
+"""Per step, how fast :class:`NewtonStepLimit` lets the maximum step grow
+back after a Newton failure. Measured on the stiff arm of
+docs/performance.md ("Stiff loops"), 1 s of RDAC at 1e-4: 6,314, 6,204,
+6,628, 7,580 and 10,807 derivative evaluations for growths of 1, 1.02,
+1.05, 1.1 and 1.5 per step, against 20,465 without the limit."""
 
 
 CHOICE_POINTS = 25
@@ -160,6 +183,69 @@ class IntegratorChoice:
         return f"{self.scheme} ({self.reason})"
 
 
+class NewtonStepLimit:
+    """A per-step monitor's work for an implicit scheme: after a step whose
+    Newton iterations failed (Drake then retries with a fresh Jacobian and
+    shrinks the step until they converge), the integrator's maximum step is
+    held at the step that converged, then let grow by
+    :data:`NEWTON_STEP_GROWTH` per step back to the configured maximum.
+
+    Drake's error control alone grows the step straight back to where the
+    iterations failed, so on a loop whose right-hand side bends sharply (the
+    robust term's boundary layer) nearly every step fails once: on the stiff
+    arm of docs/performance.md 251 failures in 264 steps, each a fresh
+    Jacobian and a halved step, three quarters of the run's derivative
+    evaluations. The integrator's own options that would change its Newton
+    iterations (``ImplicitIntegrator``'s Jacobian scheme, reuse, full
+    Newton) are not bound in pydrake; the maximum step is
+    (``IntegratorBase.set_maximum_step_size``). Nothing changes on a run
+    without failures."""
+
+    def __init__(self, integrator, start_time: float,
+                 growth: float = NEWTON_STEP_GROWTH):
+        self._integrator = integrator
+        self._growth = growth
+        self._maximum = integrator.get_maximum_step_size()
+        self._cap = self._maximum
+        self._failures = integrator.get_num_substep_failures()
+        self._t = start_time
+        self.holds = 0
+        """How many failed steps held the maximum step."""
+
+    def __call__(self, root_context) -> None:
+        t = root_context.get_time()
+        step, self._t = t - self._t, t
+        failures = self._integrator.get_num_substep_failures()
+        # The counts restart with each segment of a run with events.
+        failed, self._failures = failures > self._failures, failures
+        if failed and step > 0.0:
+            self._cap = step
+            self.holds += 1
+        elif self._cap < self._maximum:
+            self._cap = min(self._maximum, self._cap * self._growth)
+        else:
+            return
+        self._integrator.set_maximum_step_size(self._cap)
+
+
+def with_step_limit(simulator, scheme: str, every_step=None):
+    """A per-step monitor's work: ``every_step(root_context)`` (or nothing,
+    None) with, if ``scheme`` is implicit, the :class:`NewtonStepLimit` of
+    ``simulator``'s integrator (configured, before the run); None if there
+    is nothing to do per step."""
+    if scheme not in IMPLICIT_SCHEMES:
+        return every_step
+    limit = NewtonStepLimit(simulator.get_integrator(),
+                            simulator.get_context().get_time())
+    if every_step is None:
+        return limit
+
+    def both(root_context):
+        limit(root_context)
+        every_step(root_context)
+    return both
+
+
 def loop_rate(diagram, context, plant=None) -> float:
     """The spectral radius (1/s) of the forward-difference Jacobian of
     ``diagram``'s continuous dynamics at ``context`` (not changed): the
@@ -236,8 +322,12 @@ def predicted_rate(controller, trajectory, duration: float, plant=None,
     ``plant`` at ``plant_context`` and the T_u block ``uncertainty`` where
     given, as the scenario's design check; the context's state is
     restored); inf for ξ_min = 0, the discontinuous law, and for β > 0,
-    ξ → 0, its limit; NaN for any other controller, whose rates
-    :func:`loop_rate` sees."""
+    ξ → 0, its limit, and for the sliding-mode baseline without a boundary
+    layer (ε = 0), discontinuous too; NaN for any other controller, whose
+    rates :func:`loop_rate` sees."""
+    if (isinstance(controller, SlidingModeController)
+            and controller.boundary_layer == 0.0):
+        return math.inf
     if not (isinstance(controller, RobustAdaptiveController)
             and controller.sample_period is None
             and controller.use_robust_term):
@@ -297,10 +387,11 @@ def choose(config: SimulatorConfig, rate: float,
                                 "state to integrate stiffly", **common)
     if math.isinf(robust):
         return IntegratorChoice(EXPLICIT, reason=(
-            "auto: ξ = 0 or ξ → 0 (β > 0), the discontinuous law or its "
-            "limit: an implicit scheme's Newton iterations fail on its "
-            "switching surface (slower than RK3, measured); run it sampled "
-            "for a bounded cost per simulated second"), **common)
+            "auto: ξ = 0 or ξ → 0 (β > 0), or a sliding-mode law with "
+            "ε = 0: a discontinuous law or its limit, where an implicit "
+            "scheme's Newton iterations fail on the switching surface "
+            "(slower than RK3, measured); run it sampled for a bounded cost "
+            "per simulated second"), **common)
     if rate > LOOP_RATE_LIMIT:
         return IntegratorChoice(IMPLICIT, reason=(
             f"auto: stiff, the loop's fastest rate {rate:.3g} 1/s exceeds "

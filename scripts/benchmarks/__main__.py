@@ -21,11 +21,12 @@ from .runner import SCRIPTS
 from .sampled import sampled_table
 from .sampled_discrete import sampled_discrete_table
 from .stiff import stiff_table
+from .stiff_campaign import stiff_campaign_table
 from .targets import targets_table
 from .tune import tune_table
 
 TABLES = ("harness", "closed_loop", "evaluation", "duration", "sampled",
-          "anatomy", "sampled_discrete", "stiff", "tune")
+          "anatomy", "sampled_discrete", "stiff", "stiff_campaign", "tune")
 """Every table, in the order they run; all but ``tune`` by default."""
 
 
@@ -58,6 +59,9 @@ def main(argv=None) -> int:
     parser.add_argument("--scenario-duration", type=float, default=3.0,
                         help="the stiff table runs each shipped scenario "
                         "for at most this many simulated seconds")
+    parser.add_argument("--stiff-draws", type=int, default=16,
+                        help="the stiff_campaign table's draws (default 16; "
+                        "each of 3 s, RDAC, IDC and PD+G, on 2 workers)")
     parser.add_argument("--campaign", action="store_true",
                         help="also run the campaign section "
                         "(scripts/benchmark_campaign.py)")
@@ -86,6 +90,9 @@ def main(argv=None) -> int:
         "stiff": lambda: stiff_table(
             duration, 2.0 if args.quick else args.scenario_duration,
             measured),
+        "stiff_campaign": lambda: stiff_campaign_table(
+            4 if args.quick else args.stiff_draws,
+            1.0 if args.quick else 3.0, 2, measured),
         "tune": lambda: tune_table(args.tune, args.tune_trials,
                                    args.workers, measured),
     }

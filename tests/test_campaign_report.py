@@ -1,7 +1,7 @@
 """campaign_report on a campaign table built by hand: every number of
 summary.md, the CDF's data and the ratio plot's points, against values
 computed by hand below (runs that diverged, faulted, raised, hit the
-wall-time limit or never entered the ball count, at +∞)."""
+time limit or never entered the ball count, at +∞)."""
 
 import numpy as np
 import pytest
@@ -34,7 +34,7 @@ def _row(draw, controller, status, rms, settling, energy, wall,
 
 ROWS = (
     # rdac: four finished (draw 3 never enters the ball), one diverged, one
-    # stopped by the wall-time limit.
+    # stopped by the time limit.
     [_row(0, "rdac", "ok", 0.01, 0.5, 10.0, 1.0, "holds"),
      _row(1, "rdac", "ok", 0.02, 0.7, 20.0, 2.0, "holds"),
      _row(2, "rdac", "ok", 0.04, 1.1, 40.0, 3.0, "holds"),
@@ -75,7 +75,7 @@ def test_summary_counts_every_run(hand):
     campaign, scenario, frame = hand
     text = summary_markdown(campaign, scenario, frame)
     assert ("18 runs in the table (6 finished, 9 diverged, 1 faulted, "
-            "1 wall-time limit, 1 raised)") in text
+            "1 time limit, 1 raised)") in text
     found = tables(text)
     assert len(found) == 4
     for table in found:
@@ -83,7 +83,7 @@ def test_summary_counts_every_run(hand):
     dims, outcomes, quantile, ratio = found
     assert _body(dims) == {"gains.mu": ["[5, 20]", "5", "20"]}
     assert outcomes[0] == ["controller", "runs", "finished", "diverged",
-                           "wall-time limit", "raised", "faulted",
+                           "time limit", "raised", "faulted",
                            "Theorem 1 holds"]
     assert _body(outcomes) == {
         "rdac": ["6", "4", "1", "1", "0", "0", "3 / 4 (75%)"],
@@ -95,7 +95,7 @@ def test_summary_counts_every_run(hand):
     # .035, inf; settling: .5 .7 1.1 inf inf inf -> .55, never, never.
     assert quantile[0][:2] == ["controller", "runs"]
     assert _body(quantile) == {
-        "rdac": ["4 finished, 1 diverged, 0 faulted, 1 wall-time limit",
+        "rdac": ["4 finished, 1 diverged, 0 faulted, 1 time limit",
                  "0.0125 / 0.035 / ∞", "0.025 / 0.07 / ∞",
                  "0.55 / never / never", "12.5 / 35 / ∞",
                  "12.5 / 35 / ∞", "125 / 350 / ∞", "1.25 / 3.5 / 5.75"],

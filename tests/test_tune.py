@@ -238,6 +238,62 @@ def test_a_diverged_draw_makes_a_trial_worse_not_better():
     assert tn.trial_score(good, tune)[1] == 3
 
 
+def test_the_draw_time_limit_is_cpu_time_not_wall_time(tmp_path,
+                                                        monkeypatch):
+    """draw_time_limit reads the worker's CPU time: a wall clock that jumps
+    5 x the limit (a loaded machine) stops nothing, a CPU clock past the
+    limit stops the draw, which counts as +inf (worse than any finite
+    trial, never dropped); the wall backstop is 10 x the limit."""
+    import time
+    from types import SimpleNamespace
+    from rsdac_drake.study import campaign_worker
+    tune, campaign, scenario, spaces = tn.load_tune(_files(tmp_path))
+    task = {"scenario": yaml_dump_typed(scenario), "folder": str(tmp_path),
+            "draw": 0, "values": {"robot.mismatch.mass_scale": 1.1},
+            "context_dimensions": ["robot.mismatch.mass_scale"],
+            "controller": "rdac", "certify": False, "time_limit": 60.0}
+
+    def jumping(clock, by):
+        """``clock`` + ``by`` s from its third reading on: run_task reads
+        each clock once, the run once as it starts (the diagram built and
+        cached by the first run), then every check."""
+        calls = []
+
+        def read():
+            calls.append(None)
+            return clock() + (by if len(calls) > 2 else 0.0)
+        return read
+
+    real = SimpleNamespace(perf_counter=time.perf_counter,
+                           process_time=time.process_time)
+    idle = tn.run_tune_task(task)
+    assert idle["status"] == "ok", idle["reason"]
+    monkeypatch.setattr(campaign_worker, "time", SimpleNamespace(
+        perf_counter=jumping(time.perf_counter, 5 * 60.0),
+        process_time=time.process_time))
+    loaded = tn.run_tune_task(task)
+    assert loaded["status"] == "ok", loaded["reason"]
+    assert loaded["simulated_time"] == pytest.approx(0.3)
+    assert loaded["rms_error"] == idle["rms_error"]
+    monkeypatch.setattr(campaign_worker, "time", SimpleNamespace(
+        perf_counter=time.perf_counter,
+        process_time=jumping(time.process_time, 61.0)))
+    slow = tn.run_tune_task(task)
+    assert slow["status"] == "timeout" and slow["simulated_time"] < 0.3
+    assert "CPU time" in slow["reason"] and "60 s" in slow["reason"]
+    value, failures = tn.trial_score([loaded, slow], tune)
+    assert value == math.inf and failures == 1
+    assert tn.trial_score([loaded, loaded], tune)[0] < value
+    monkeypatch.setattr(campaign_worker, "time", real)
+    clocks = (time.perf_counter(), time.process_time())
+    assert campaign_worker.time_limit_reason(clocks, 60.0) == ""
+    hung = (clocks[0] - 601.0, clocks[1])
+    assert "10 x the draw_time_limit 60 s" in \
+        campaign_worker.time_limit_reason(hung, 60.0)
+    assert campaign_worker.time_limit_reason(
+        (clocks[0] - 599.0, clocks[1]), 60.0) == ""
+
+
 # ---- samplers -------------------------------------------------------------------
 ONE = TUNE.split("controllers:")[0].replace("trials: 2", "trials: 3") + """\
 controllers:

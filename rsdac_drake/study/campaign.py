@@ -122,7 +122,7 @@ CAMPAIGN_RULES = {
     ("Campaign", "duration"): ">= 0",  # 0: the scenario's
     ("Campaign", "log_period"): ">= 0",  # 0: the scenario's
     ("Campaign", "settle_time"): ">= 0",  # None: the scenario's
-    ("Campaign", "draw_time_limit"): "> 0",  # s of wall time per run
+    ("Campaign", "draw_time_limit"): "> 0",  # s of CPU time per run
 }
 """The ranges of the campaign's numeric fields (every other number, e.g. a
 dimension's range or choices, must be finite)."""

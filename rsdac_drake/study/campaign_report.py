@@ -2,7 +2,7 @@
 
 From the table of :mod:`rsdac_drake.study.campaign` (one row per (draw,
 controller)). No run is left out of a statistic: a run that diverged,
-faulted, raised or hit the wall-time limit, and a finished run that never
+faulted, raised or hit the time limit, and a finished run that never
 entered the ball, counts as +∞ (worse than any finished value; "never" for
 the time into the ball):
 
@@ -14,7 +14,7 @@ the time into the ball):
   undefined and counted where both failed), its quantiles and how often
   RDAC wins (the ratios themselves in ``ratios.csv``);
 - per controller, the runs that finished, diverged, faulted, raised or hit
-  the wall-time limit (:func:`outcome_counts`), and the rate at which
+  the time limit (:func:`outcome_counts`), and the rate at which
   Theorem 1's certificate holds;
 - ``rms_distribution.png``: the empirical CDF of the RMS error per
   controller over all its runs, the ones that count as +∞ drawn as a step
@@ -45,7 +45,7 @@ SUMMARY_METRICS = (
     ("wall_time", "wall (s)"),
 )
 OUTCOMES = (("ok", "finished"), ("diverged", "diverged"),
-            ("timeout", "wall-time limit"), ("error", "raised"),
+            ("timeout", "time limit"), ("error", "raised"),
             ("faulted", "faulted"))
 """The statuses of a run, in the order the tables show them."""
 MEASURED = ("wall_time",)
@@ -83,7 +83,7 @@ def outcome_counts(runs) -> dict:
 
 def outcome_text(runs) -> str:
     """"n finished, n diverged, n faulted" (and the runs that raised or hit
-    the wall-time limit, when there are any)."""
+    the time limit, when there are any)."""
     counts = outcome_counts(runs)
     names = dict(OUTCOMES)
     parts = [f"{counts[s]} {names[s]}" for s in ("ok", "diverged",
@@ -97,7 +97,7 @@ def outcome_text(runs) -> str:
 def ranked(runs, key: str) -> np.ndarray:
     """Metric ``key`` of every run, ready to rank: the value of a finished
     run, +∞ for a run that did not finish (diverged, faulted, raised, hit
-    the wall-time limit) and for a non-finite value (a finished run that
+    the time limit) and for a non-finite value (a finished run that
     never entered the ball has no time into it: +∞, "never"). A
     :data:`MEASURED` metric keeps its value for every run."""
     values = runs[key].to_numpy(dtype=float, na_value=np.nan)
@@ -183,7 +183,7 @@ def ratio_counts(values) -> dict:
 QUANTILE_NOTE = (
     "Quantiles over every run of the controller (numpy's linear "
     "interpolation): a run that did not finish (diverged, faulted, raised "
-    "or hit the wall-time limit) counts as ∞, worse than any finished run, "
+    "or hit the time limit) counts as ∞, worse than any finished run, "
     "and a quantile that reaches it is ∞; in the time into the ball such a "
     "run, and a finished run that never entered the ball to stay, is "
     "\"never\". The wall time is as measured for every run.")

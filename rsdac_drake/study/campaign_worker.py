@@ -5,7 +5,8 @@ sampled values by dimension name, the controller's label, the limits), so it
 pickles and travels to any Dask worker; the Drake systems are built here, in
 the worker process. :func:`run_task` returns one row of the campaign's table
 (a dict of numbers and strings) and never raises: a run that raises, diverges
-or passes the wall-time limit is a row with its status and reason.
+or passes the time limit (:func:`time_limit_reason`) is a row with its
+status and reason.
 
 Diagram reuse. A draw's values split in two:
 
@@ -390,12 +391,14 @@ class ReusableLoop:
         cap = scenario.error_cap
         source = self.source
         start = time.perf_counter()
+        clocks = (start, time.process_time())
 
         source_port = source.GetOutputPort("desired_state")
 
         def check(root_context) -> bool:
-            """The divergence cap and the wall-time limit, as
-            simulate_closed_loop checks the cap (True: stop)."""
+            """The divergence cap and the time limit
+            (:func:`time_limit_reason`), as simulate_closed_loop checks the
+            cap (True: stop)."""
             t = root_context.get_time()
             # The state read from the context (cheaper than its port).
             x = plant.GetPositionsAndVelocities(
@@ -409,10 +412,10 @@ class ReusableLoop:
                     f"t = {t:.4g} s" if np.isfinite(e_norm) else
                     f"non-finite state at t = {t:.4g} s")
                 return True
-            if time.perf_counter() - start > time_limit:
+            reason = time_limit_reason(clocks, time_limit)
+            if reason:
                 status["status"] = "timeout"
-                status["reason"] = (f"wall time passed the draw_time_limit "
-                                    f"{time_limit:g} s at t = {t:.4g} s")
+                status["reason"] = f"{reason} at t = {t:.4g} s"
                 return True
             return False
 
@@ -560,6 +563,29 @@ def _loop(task: dict):
         STATS["reused"] += 1
         _LOOPS.move_to_end(cache_key)
     return loop, draw
+
+
+WALL_BACKSTOP = 10.0
+"""A run is also stopped after this many times its ``draw_time_limit`` of
+wall time (a worker that is hung or starved gets no CPU)."""
+
+
+def time_limit_reason(clocks, time_limit: float) -> str:
+    """Why a run started at ``clocks`` (``time.perf_counter()``,
+    ``time.process_time()``) must stop, or "": its worker's CPU time
+    passed ``time_limit`` (s), so the machine's load does not decide which
+    runs are stopped, or its wall time passed :data:`WALL_BACKSTOP` times
+    ``time_limit``."""
+    cpu = time.process_time() - clocks[1]
+    if cpu > time_limit:
+        return (f"CPU time {cpu:.3g} s passed the draw_time_limit "
+                f"{time_limit:g} s")
+    wall = time.perf_counter() - clocks[0]
+    if wall > WALL_BACKSTOP * time_limit:
+        return (f"wall time {wall:.3g} s passed {WALL_BACKSTOP:g} x the "
+                f"draw_time_limit {time_limit:g} s (a hung or starved "
+                "worker)")
+    return ""
 
 
 def run_task(task: dict) -> dict:

@@ -291,7 +291,7 @@ def _resolve(tune: Tune, folder: Path):
                 " (or pass --trials N)" if key == "trials" else ""))
     if not (math.isfinite(tune.draw_time_limit) and tune.draw_time_limit >=
             0):
-        fail("draw_time_limit", "must be >= 0 (s of wall time per run; 0: "
+        fail("draw_time_limit", "must be >= 0 (s of CPU time per run; 0: "
              f"the campaign's); got {tune.draw_time_limit}")
     metrics = [k for k in METRIC_KEYS if k != "diverged"]
     if tune.objective.metric not in metrics:
@@ -1181,8 +1181,8 @@ def write_report(out, tune, campaign, scenario, spaces, studies, best,
              f"{tune.batch} per round), each on the "
              f"same {tune.draws} draws of the campaign's box "
              f"({len(campaign.dimensions)} dimensions, {campaign.sampler}, "
-             f"seed {campaign.seed}), with the same wall-time limit of "
-             f"{campaign.draw_time_limit:g} s per draw.", "",
+             f"seed {campaign.seed}), with the same limit of "
+             f"{campaign.draw_time_limit:g} s of CPU time per draw.", "",
              f"Objective: the {q:g}-quantile over the draws of `{metric}` "
              "(a diverged, faulted or timed-out draw counts as +inf, worse "
              "than any finite value). Constraints, per draw: "

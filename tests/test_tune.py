@@ -294,6 +294,35 @@ def test_the_draw_time_limit_is_cpu_time_not_wall_time(tmp_path,
         (clocks[0] - 599.0, clocks[1]), 60.0) == ""
 
 
+def test_progress_is_a_tqdm_bar_of_trials_with_the_best_so_far(
+        monkeypatch):
+    """The tune's bar: trials finished of trials x controllers, the rate
+    since the start (a resumed study's earlier trials not counted), ETA,
+    and per controller its trials and best objective; a newline at the
+    end; silent off a terminal."""
+    import io
+    import tqdm.std
+    clock = [0.0]
+    monkeypatch.setattr(tqdm.std, "time", lambda: clock[0])
+    stream = io.StringIO()
+    bar = tn.TuneProgress(stream, always=True)
+    bar({"rdac": 1, "idc": 1}, 3, {"rdac": 0.02, "idc": math.inf}, 0)
+    clock[0] = 10.0
+    bar({"rdac": 3, "idc": 2}, 3, {"rdac": 0.0123456, "idc": 0.5}, 3)
+    # 3 new trials in 10 s: 0.30 trials/s; 1 left: 3.3 s.
+    text = stream.getvalue().split("\r")[-1]
+    assert text.startswith("tune |") and "5/6 trials" in text
+    assert "0.30 trials/s" in text and "ETA 00:03" in text
+    assert "rdac 3/3 (best 0.01235)" in text and "idc 2/3 (best 0.5)" in text
+    clock[0] = 12.0
+    bar({"rdac": 3, "idc": 3}, 3, {"rdac": 0.0123456, "idc": 0.4}, 4)
+    text = stream.getvalue()
+    assert "6/6 trials" in text.split("\r")[-1] and text.endswith("\n")
+    quiet = io.StringIO()  # isatty() is False
+    tn.TuneProgress(quiet)({"rdac": 1}, 2, {"rdac": 0.1}, 1)
+    assert quiet.getvalue() == ""
+
+
 # ---- samplers -------------------------------------------------------------------
 ONE = TUNE.split("controllers:")[0].replace("trials: 2", "trials: 3") + """\
 controllers:

@@ -702,11 +702,12 @@ class CampaignProgress:
     the campaign's draws, draws per second since the start (a resumed
     campaign's earlier draws not counted in the rate), ETA; silent when
     stderr is not a terminal unless ``always``. Called as ``progress(done,
-    total, seconds, done_now)`` (run_campaign); :meth:`close` ends the
-    line."""
+    total, seconds, done_now)`` (run_campaign), optionally with a
+    ``postfix`` shown after the ETA; :meth:`close` ends the line."""
 
     FORMAT = ("campaign |{bar:30}| {n_fmt}/{total_fmt} draws "
-              "{rate_noinv_fmt}  ETA {remaining}")
+              "{rate_noinv_fmt}  ETA {remaining}{postfix}")
+    UNIT = " draws"
 
     def __init__(self, stream=None, always: bool = False):
         stream = sys.stderr if stream is None else stream
@@ -715,15 +716,17 @@ class CampaignProgress:
         self._bar = None
 
     def __call__(self, done: int, total: int, elapsed: float,
-                 new: int) -> None:
+                 new: int, postfix: str = "") -> None:
         if not self._enabled:
             return
         if self._bar is None:
             # smoothing=0: the rate is the average since the start.
-            self._bar = tqdm(total=total, initial=done - new, unit=" draws",
+            self._bar = tqdm(total=total, initial=done - new, unit=self.UNIT,
                              file=self._stream, bar_format=self.FORMAT,
                              smoothing=0, mininterval=0.2,
                              dynamic_ncols=True)
+        if postfix:
+            self._bar.set_postfix_str(postfix, refresh=False)
         if done > self._bar.n:
             self._bar.update(done - self._bar.n)
         if done >= total:

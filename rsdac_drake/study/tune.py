@@ -37,7 +37,6 @@ import hashlib
 import math
 import re
 import sys
-import time
 import uuid
 import warnings
 from pathlib import Path
@@ -47,8 +46,8 @@ from typing import List, Optional
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-from .campaign import (CampaignError, _check_extremes, _fingerprint,
-                       _frame_rows, campaigns_path, draw_values,
+from .campaign import (CampaignError, CampaignProgress, _check_extremes,
+                       _fingerprint, _frame_rows, campaigns_path, draw_values,
                        load_campaign, load_strict, start_client)
 from .campaign_worker import is_context_dimension, run_task, set_value
 from .folders import (TUNE_FOLDER, OutputFolderError, atomic_text,
@@ -927,25 +926,26 @@ def _entry(head: dict, params: dict, row: dict, tune) -> dict:
     return entry
 
 
-class TuneProgress:
-    """A one-line progress report on stderr (trials done per controller,
-    the best objective so far); silent when stderr is not a terminal
-    unless ``always``."""
+class TuneProgress(CampaignProgress):
+    """The campaign's tqdm bar on stderr (:class:`CampaignProgress`) for
+    trials: trials finished (complete or pruned) of trials × controllers,
+    trials per second since the start (a resumed study's earlier trials not
+    counted in the rate), ETA, then per controller its trials finished and
+    the best objective so far; silent when stderr is not a terminal unless
+    ``always``. Called as ``progress(done, total, best, new)`` (run_tune:
+    {label: trials finished}, trials per controller, {label: best
+    objective}, trials finished by this run)."""
 
-    def __init__(self, stream=None, always: bool = False):
-        self._stream = sys.stderr if stream is None else stream
-        self._enabled = always or self._stream.isatty()
+    FORMAT = ("tune |{bar:30}| {n_fmt}/{total_fmt} trials "
+              "{rate_noinv_fmt}  ETA {remaining}{postfix}")
+    UNIT = " trials"
 
     def __call__(self, done: dict, total: int, best: dict,
-                 elapsed: float) -> None:
-        if not self._enabled:
-            return
-        parts = [f"{label} {done[label]}/{total} (best "
-                 f"{best[label]:.4g})" for label in done]
-        self._stream.write(f"\rtune {elapsed:6.0f} s  " + "  ".join(parts))
-        if all(v >= total for v in done.values()):
-            self._stream.write("\n")
-        self._stream.flush()
+                 new: int) -> None:
+        postfix = "  ".join(f"{label} {done[label]}/{total} (best "
+                            f"{best[label]:.4g})" for label in done)
+        super().__call__(sum(done.values()), total * len(done), 0.0, new,
+                         postfix)
 
 
 def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
@@ -994,8 +994,23 @@ def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
     cluster = None
     if own:
         client, cluster = start_client(workers, scheduler)
-    start = time.perf_counter()
+
+    def report_progress():
+        done = {label: sum(1 for t in studies[label].get_trials(
+            deepcopy=False) if t.state in (
+                optuna.trial.TrialState.COMPLETE,
+                optuna.trial.TrialState.PRUNED)) for label in order}
+        best = {label: tracking(best_trial(studies[label]))
+                if best_trial(studies[label]) else math.inf
+                for label in order}
+        if not before:
+            before.append(sum(done.values()))
+        progress(done, tune.trials, best, sum(done.values()) - before[0])
+
+    before = []
     try:
+        if progress is not None:
+            report_progress()
         evaluate = _Evaluator(client, campaign, scenario, on_row, timeout)
         if tune.constraints.sampling:
             evaluate.sampled = {c.label for c in scenario.controllers
@@ -1060,16 +1075,9 @@ def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
                     trial.set_user_attr(ENERGY, energy)
                     studies[label].tell(trial, values)
             if progress is not None:
-                done = {label: sum(1 for t in studies[label].get_trials(
-                    deepcopy=False) if t.state in (
-                        optuna.trial.TrialState.COMPLETE,
-                        optuna.trial.TrialState.PRUNED))
-                    for label in order}
-                best = {label: tracking(best_trial(studies[label]))
-                        if best_trial(studies[label]) else math.inf
-                        for label in order}
-                progress(done, tune.trials, best,
-                         time.perf_counter() - start)
+                report_progress()
+        if hasattr(progress, "close"):
+            progress.close()  # a budget met by fewer finished trials
         best = {label: best_trial(studies[label]) for label in order}
         if validate:
             validation = _validate(evaluate, tune, campaign, scenario,

@@ -671,6 +671,54 @@ def test_interrupted_then_resumed_equals_uninterrupted(reference, client2,
                             if r[0].endswith(study)]
 
 
+def test_resume_with_the_budget_met_runs_only_what_is_missing(reference,
+                                                              client2,
+                                                              tmp_path):
+    """Interrupted in round 3 of a 3-trial budget, resumed with --trials 2
+    (already finished): no trial runs (the interrupted ones stay for a
+    larger budget), only the held-out validation and the report; resumed
+    again, nothing runs; with summary.md removed, only the report is
+    written again, from the stored validation."""
+    folder, loaded, best, out = reference
+    seen = []
+
+    def interrupt(row):
+        seen.append(row)
+        if len(seen) == 10:  # round 3 (trial 2 of each controller) mid-way
+            raise KeyboardInterrupt
+
+    longer = tn.load_tune(folder / "t.yaml", trials=3)
+    with pytest.raises(KeyboardInterrupt):
+        tn.run_tune(*longer, tmp_path / "cut", client=client2,
+                    timeout=TIMEOUT, on_row=interrupt, validate=False)
+    table = pd.read_parquet(tmp_path / "cut" / "trials.parquet")
+    rows = []
+    tn.run_tune(*loaded, tmp_path / "cut", client=client2, timeout=TIMEOUT,
+                resume=True, on_row=rows.append)
+    # Only the validation: 2 controllers x (shipped, tuned) x 2 draws.
+    assert len(rows) == 2 * 2 * 2
+    states = [r[1] for r in _trials(tmp_path / "cut")]
+    assert states.count("COMPLETE") == 4 and states.count("RUNNING") == 2
+    assert _finished(tmp_path / "cut") == _finished(out)
+    pd.testing.assert_frame_equal(
+        pd.read_parquet(tmp_path / "cut" / "trials.parquet"), table)
+    summary = tmp_path / "cut" / "summary.md"
+    assert summary.is_file() and (tmp_path / "cut" / "best" /
+                                  "rdac.yaml").is_file()
+    validation = pd.read_parquet(tmp_path / "cut" / "validation.parquet")
+    rows.clear()
+    tn.run_tune(*loaded, tmp_path / "cut", client=client2, timeout=TIMEOUT,
+                resume=True, on_row=rows.append)
+    assert rows == []
+    text = summary.read_text(encoding="utf-8")
+    summary.unlink()
+    tn.run_tune(*loaded, tmp_path / "cut", client=client2, timeout=TIMEOUT,
+                resume=True, on_row=rows.append)
+    assert rows == [] and summary.read_text(encoding="utf-8") == text
+    pd.testing.assert_frame_equal(
+        pd.read_parquet(tmp_path / "cut" / "validation.parquet"), validation)
+
+
 def test_a_lost_worker_loses_no_trial_and_counts_none_twice(reference,
                                                            client2,
                                                            tmp_path):

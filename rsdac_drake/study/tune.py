@@ -874,6 +874,13 @@ def _enqueue_shipped(study, scenario, label, space) -> None:
         study.enqueue_trial(shipped, user_attrs={"shipped": True})
 
 
+def _done(study, optuna) -> int:
+    """Trials finished (complete or pruned)."""
+    state = optuna.trial.TrialState
+    return sum(1 for t in study.get_trials(deepcopy=False)
+               if t.state in (state.COMPLETE, state.PRUNED))
+
+
 def _counted(study, optuna) -> int:
     """Trials that count toward the budget: finished (complete or pruned),
     running (to be re-run) and waiting."""
@@ -996,10 +1003,7 @@ def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
         client, cluster = start_client(workers, scheduler)
 
     def report_progress():
-        done = {label: sum(1 for t in studies[label].get_trials(
-            deepcopy=False) if t.state in (
-                optuna.trial.TrialState.COMPLETE,
-                optuna.trial.TrialState.PRUNED)) for label in order}
+        done = {label: _done(studies[label], optuna) for label in order}
         best = {label: tracking(best_trial(studies[label]))
                 if best_trial(studies[label]) else math.inf
                 for label in order}
@@ -1016,24 +1020,29 @@ def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
             evaluate.sampled = {c.label for c in scenario.controllers
                                 if c.sample_period > 0.0
                                 or scenario.robot.time_step > 0.0}
+        ran = False
         while True:
             jobs = []  # (label, trial)
+            # A study with its budget finished runs nothing more (its
+            # unfinished trials wait for a larger --trials).
+            short = [label for label in order
+                     if _done(studies[label], optuna) < tune.trials]
             pending = {label: _pending(studies[label], optuna)
-                       for label in order}
+                       for label in short}
             waiting = {label: sum(1 for t in studies[label].get_trials(
                 deepcopy=False) if t.state == optuna.trial.TrialState.WAITING)
-                for label in order}
+                for label in short}
             if any(pending.values()):
                 # Re-run the unfinished trials alone: the next asks must see
                 # the studies an uninterrupted run had.
                 jobs = [(label, optuna.trial.Trial(studies[label],
                                                    t._trial_id))
-                        for label in order for t in pending[label]]
+                        for label in short for t in pending[label]]
             elif any(waiting.values()):
                 # Failed trials, enqueued again with their gains: alone too.
                 jobs = [(label, studies[label].ask(
                     distributions(spaces[label])))
-                    for label in order for _ in range(waiting[label])]
+                    for label in short for _ in range(waiting[label])]
             else:
                 for index, label in enumerate(order):
                     study = studies[label]
@@ -1048,6 +1057,7 @@ def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
                             distributions(spaces[label]))))
             if not jobs:
                 break
+            ran = True
             results, pruned = evaluate_trials(evaluate, jobs, draws,
                                               prune_step(tune),
                                               tune.objective)
@@ -1079,10 +1089,15 @@ def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
         if hasattr(progress, "close"):
             progress.close()  # a budget met by fewer finished trials
         best = {label: best_trial(studies[label]) for label in order}
-        if validate:
-            validation = _validate(evaluate, tune, campaign, scenario,
-                                   spaces, best)
-            _write_parquet(out, "validation.parquet", _table(validation))
+        stored = None if ran else _stored_validation(out, tune, best)
+        if validate and (stored is None or
+                         not (out / "summary.md").is_file()):
+            validation = stored
+            if validation is None:
+                validation = _validate(evaluate, tune, campaign, scenario,
+                                       spaces, best)
+                _write_parquet(out, "validation.parquet",
+                               _table(validation))
             write_report(out, tune, campaign, scenario, spaces, studies,
                          best, validation, storage)
     finally:
@@ -1110,6 +1125,30 @@ def _validate(evaluate, tune, campaign, scenario, spaces, best) -> list:
     for (label, gains, params), result in zip(tags, evaluate(jobs)):
         rows += [_entry({"controller": label, "gains": gains}, params, row,
                         tune) for row in result]
+    return rows
+
+
+def _stored_validation(out, tune, best) -> list | None:
+    """The rows of ``out/validation.parquet`` when they are the validation
+    of these best trials (every controller's shipped and tuned gains on
+    every held-out draw), else None (to be run)."""
+    path = Path(out) / "validation.parquet"
+    if not path.is_file():
+        return None
+    import pandas as pd
+    rows = _frame_rows(pd.read_parquet(path))
+    for label, trial in best.items():
+        params = trial.params if trial is not None else {}
+        for gains in ("shipped", "tuned"):
+            mine = [r for r in rows if r["controller"] == label
+                    and r["gains"] == gains]
+            if sorted(r["draw"] for r in mine) != list(
+                    range(tune.validation_draws)):
+                return None
+        if any(r.get(f"gain:{k}") != v for r in rows
+               if r["controller"] == label and r["gains"] == "tuned"
+               for k, v in params.items()):
+            return None
     return rows
 
 

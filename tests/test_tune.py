@@ -719,6 +719,38 @@ def test_resume_with_the_budget_met_runs_only_what_is_missing(reference,
         pd.read_parquet(tmp_path / "cut" / "validation.parquet"), validation)
 
 
+def test_a_report_failing_part_way_leaves_a_folder_force_replaces(
+        client2, tmp_path, monkeypatch):
+    """The plotting raises after the first PNG (best/rdac.yaml and
+    history_rdac.png written): every file there is listed in the manifest,
+    so --force replaces the folder."""
+    path = _files(tmp_path, ONE.replace("trials: 3", "trials: 1"))
+    loaded = tn.load_tune(path)
+    real = tn.plot_history
+
+    def first_png_then_fail(*args):
+        real(*args)
+        raise RuntimeError("plotting failed")
+
+    monkeypatch.setattr(tn, "plot_history", first_png_then_fail)
+    out = tmp_path / "out"
+    with pytest.raises(RuntimeError, match="plotting failed"):
+        tn.run_tune(*loaded, out, client=client2, timeout=TIMEOUT)
+    assert (out / "history_rdac.png").is_file()
+    assert (out / "best" / "rdac.yaml").is_file()
+    listed = set(json.loads((out / "tune-manifest.json").read_text(
+        encoding="utf-8"))["files"])
+    written = {str(p.relative_to(out)) for p in out.rglob("*")
+               if p.is_file()} - {"tune-manifest.json"}
+    assert written <= listed, written - listed
+    monkeypatch.setattr(tn, "plot_history", real)
+    tn.run_tune(*loaded, out, client=client2, timeout=TIMEOUT, force=True,
+                validate=False)
+    assert not (out / "history_rdac.png").exists()
+    assert not (out / "best").exists()
+    assert len(pd.read_parquet(out / "trials.parquet")) == 2
+
+
 def test_a_lost_worker_loses_no_trial_and_counts_none_twice(reference,
                                                            client2,
                                                            tmp_path):

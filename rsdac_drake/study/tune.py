@@ -698,10 +698,11 @@ def prepare_folder(out, texts, *, resume: bool, force: bool) -> Path:
         remove_our_files(out, TUNE_FOLDER)
     out.mkdir(parents=True, exist_ok=True)
     out.chmod(0o777 & ~umask())
-    atomic_text(out / "tune.yaml", text)
-    atomic_text(out / "scenario.yaml", scenario_text)
+    # Listed before they are written: --force can always clean up.
     write_manifest(out, TUNE_FOLDER, ["tune.yaml", "scenario.yaml"],
                    version=1, fingerprint=fingerprint)
+    atomic_text(out / "tune.yaml", text)
+    atomic_text(out / "scenario.yaml", scenario_text)
     return out
 
 
@@ -1184,27 +1185,29 @@ def _g(value) -> str:
 
 def write_report(out, tune, campaign, scenario, spaces, studies, best,
                  validation, storage) -> None:
-    """summary.md, best/<label>.yaml and history_<label>.png."""
+    """summary.md, best/<label>.yaml and the plots, each file listed in the
+    folder's manifest before it is written (a report that fails part-way
+    leaves only listed files: ``--force`` can replace the folder)."""
     out = Path(out)
+
+    def output(name: str) -> Path:
+        register_files(out, TUNE_FOLDER, [name])
+        return out / name
+
     (out / "best").mkdir(exist_ok=True)
-    files = []
     for label in spaces:
         if best[label] is None:
             continue
-        name = f"best/{label}.yaml"
-        atomic_text(out / name, yaml_dump_typed(best_scenario(
-            scenario, label, best[label].params)))
-        files.append(name)
-        plot = f"history_{label}.png"
-        plot_history(studies[label], label, tune, out / plot)
-        files.append(plot)
-    plot_pareto(studies, scenario, tune, out / "pareto.png")
-    plot_importances(studies, spaces, scenario, tune, out / "importance.png")
-    files += ["pareto.png", "importance.png"]
+        atomic_text(output(f"best/{label}.yaml"), yaml_dump_typed(
+            best_scenario(scenario, label, best[label].params)))
+        plot_history(studies[label], label, tune,
+                     output(f"history_{label}.png"))
+    plot_pareto(studies, scenario, tune, output("pareto.png"))
+    plot_importances(studies, spaces, scenario, tune,
+                     output("importance.png"))
     for label in spaces:
-        plot = f"validation_{label}.png"
-        if plot_validation(validation, label, scenario, tune, out / plot):
-            files.append(plot)
+        plot_validation(validation, label, scenario, tune,
+                        output(f"validation_{label}.png"))
     q = tune.objective.quantile
     metric = tune.objective.metric
     checks = []
@@ -1311,9 +1314,7 @@ def write_report(out, tune, campaign, scenario, spaces, studies, best,
              else "the --storage URL")
     lines += ["", f"Study storage: {where} (one study per controller; "
               "`--resume` continues them).", ""]
-    atomic_text(out / "summary.md", "\n".join(lines))
-    files.append("summary.md")
-    register_files(out, TUNE_FOLDER, files)
+    atomic_text(output("summary.md"), "\n".join(lines))
 
 
 def _grid(count: int):

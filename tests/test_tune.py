@@ -108,6 +108,17 @@ def _finished(out):
     return [r for r in _trials(out) if r[1] == "COMPLETE"]
 
 
+def _interrupt_at_row(count):
+    """An ``on_row`` that raises KeyboardInterrupt at the count-th row."""
+    seen = []
+
+    def interrupt(row):
+        seen.append(row)
+        if len(seen) == count:
+            raise KeyboardInterrupt
+    return interrupt
+
+
 @pytest.fixture(scope="module")
 def reference(client2, tmp_path_factory):
     """The tiny tune, run once on the 2-worker cluster."""
@@ -638,13 +649,8 @@ def test_one_worker_gives_the_same_trials_as_two(reference, client2,
 def test_interrupted_then_resumed_equals_uninterrupted(reference, client2,
                                                        tmp_path):
     folder, loaded, best, out = reference
-    seen = []
-
-    def interrupt(row):
-        seen.append(row)
-        if len(seen) == 5:  # round 2 (trial 1 of each controller) mid-way
-            raise KeyboardInterrupt
-
+    # Round 2 (trial 1 of each controller) mid-way.
+    interrupt = _interrupt_at_row(5)
     with pytest.raises(KeyboardInterrupt):
         tn.run_tune(*loaded, tmp_path / "cut", client=client2,
                     timeout=TIMEOUT, on_row=interrupt, validate=False)
@@ -680,13 +686,8 @@ def test_resume_with_the_budget_met_runs_only_what_is_missing(reference,
     again, nothing runs; with summary.md removed, only the report is
     written again, from the stored validation."""
     folder, loaded, best, out = reference
-    seen = []
-
-    def interrupt(row):
-        seen.append(row)
-        if len(seen) == 10:  # round 3 (trial 2 of each controller) mid-way
-            raise KeyboardInterrupt
-
+    # Round 3 (trial 2 of each controller) mid-way.
+    interrupt = _interrupt_at_row(10)
     longer = tn.load_tune(folder / "t.yaml", trials=3)
     with pytest.raises(KeyboardInterrupt):
         tn.run_tune(*longer, tmp_path / "cut", client=client2,
@@ -830,13 +831,7 @@ def test_trials_marked_failed_are_rerun_once(reference, client2, tmp_path):
     """A trial Optuna marked FAIL (e.g. by another tool after a crash) is
     re-run with its gains, not lost and not counted twice."""
     folder, loaded, best, out = reference
-    seen = []
-
-    def interrupt(row):
-        seen.append(row)
-        if len(seen) == 5:
-            raise KeyboardInterrupt
-
+    interrupt = _interrupt_at_row(5)
     with pytest.raises(KeyboardInterrupt):
         tn.run_tune(*loaded, tmp_path / "cut", client=client2,
                     timeout=TIMEOUT, on_row=interrupt, validate=False)

@@ -108,6 +108,17 @@ def _finished(out):
     return [r for r in _trials(out) if r[1] == "COMPLETE"]
 
 
+def _interrupt_at_row(count):
+    """An ``on_row`` that raises KeyboardInterrupt at the count-th row."""
+    seen = []
+
+    def interrupt(row):
+        seen.append(row)
+        if len(seen) == count:
+            raise KeyboardInterrupt
+    return interrupt
+
+
 @pytest.fixture(scope="module")
 def reference(client2, tmp_path_factory):
     """The tiny tune, run once on the 2-worker cluster."""
@@ -236,6 +247,91 @@ def test_a_diverged_draw_makes_a_trial_worse_not_better():
     assert tn.trial_score([_row(0.01, ratio=1.2)] * 3, tune)[1] == 3
     tune.constraints.torque_energy = 0.5
     assert tn.trial_score(good, tune)[1] == 3
+
+
+def test_the_draw_time_limit_is_cpu_time_not_wall_time(tmp_path,
+                                                        monkeypatch):
+    """draw_time_limit reads the worker's CPU time: a wall clock that jumps
+    5 x the limit (a loaded machine) stops nothing, a CPU clock past the
+    limit stops the draw, which counts as +inf (worse than any finite
+    trial, never dropped); the wall backstop is 10 x the limit."""
+    import time
+    from types import SimpleNamespace
+    from rsdac_drake.study import campaign_worker
+    tune, campaign, scenario, spaces = tn.load_tune(_files(tmp_path))
+    task = {"scenario": yaml_dump_typed(scenario), "folder": str(tmp_path),
+            "draw": 0, "values": {"robot.mismatch.mass_scale": 1.1},
+            "context_dimensions": ["robot.mismatch.mass_scale"],
+            "controller": "rdac", "certify": False, "time_limit": 60.0}
+
+    def jumping(clock, by):
+        """``clock`` + ``by`` s from its third reading on: run_task reads
+        each clock once, the run once as it starts (the diagram built and
+        cached by the first run), then every check."""
+        calls = []
+
+        def read():
+            calls.append(None)
+            return clock() + (by if len(calls) > 2 else 0.0)
+        return read
+
+    real = SimpleNamespace(perf_counter=time.perf_counter,
+                           process_time=time.process_time)
+    idle = tn.run_tune_task(task)
+    assert idle["status"] == "ok", idle["reason"]
+    monkeypatch.setattr(campaign_worker, "time", SimpleNamespace(
+        perf_counter=jumping(time.perf_counter, 5 * 60.0),
+        process_time=time.process_time))
+    loaded = tn.run_tune_task(task)
+    assert loaded["status"] == "ok", loaded["reason"]
+    assert loaded["simulated_time"] == pytest.approx(0.3)
+    assert loaded["rms_error"] == idle["rms_error"]
+    monkeypatch.setattr(campaign_worker, "time", SimpleNamespace(
+        perf_counter=time.perf_counter,
+        process_time=jumping(time.process_time, 61.0)))
+    slow = tn.run_tune_task(task)
+    assert slow["status"] == "timeout" and slow["simulated_time"] < 0.3
+    assert "CPU time" in slow["reason"] and "60 s" in slow["reason"]
+    value, failures = tn.trial_score([loaded, slow], tune)
+    assert value == math.inf and failures == 1
+    assert tn.trial_score([loaded, loaded], tune)[0] < value
+    monkeypatch.setattr(campaign_worker, "time", real)
+    clocks = (time.perf_counter(), time.process_time())
+    assert campaign_worker.time_limit_reason(clocks, 60.0) == ""
+    hung = (clocks[0] - 601.0, clocks[1])
+    assert "10 x the draw_time_limit 60 s" in \
+        campaign_worker.time_limit_reason(hung, 60.0)
+    assert campaign_worker.time_limit_reason(
+        (clocks[0] - 599.0, clocks[1]), 60.0) == ""
+
+
+def test_progress_is_a_tqdm_bar_of_trials_with_the_best_so_far(
+        monkeypatch):
+    """The tune's bar: trials finished of trials x controllers, the rate
+    since the start (a resumed study's earlier trials not counted), ETA,
+    and per controller its trials and best objective; a newline at the
+    end; silent off a terminal."""
+    import io
+    import tqdm.std
+    clock = [0.0]
+    monkeypatch.setattr(tqdm.std, "time", lambda: clock[0])
+    stream = io.StringIO()
+    bar = tn.TuneProgress(stream, always=True)
+    bar({"rdac": 1, "idc": 1}, 3, {"rdac": 0.02, "idc": math.inf}, 0)
+    clock[0] = 10.0
+    bar({"rdac": 3, "idc": 2}, 3, {"rdac": 0.0123456, "idc": 0.5}, 3)
+    # 3 new trials in 10 s: 0.30 trials/s; 1 left: 3.3 s.
+    text = stream.getvalue().split("\r")[-1]
+    assert text.startswith("tune |") and "5/6 trials" in text
+    assert "0.30 trials/s" in text and "ETA 00:03" in text
+    assert "rdac 3/3 (best 0.01235)" in text and "idc 2/3 (best 0.5)" in text
+    clock[0] = 12.0
+    bar({"rdac": 3, "idc": 3}, 3, {"rdac": 0.0123456, "idc": 0.4}, 4)
+    text = stream.getvalue()
+    assert "6/6 trials" in text.split("\r")[-1] and text.endswith("\n")
+    quiet = io.StringIO()  # isatty() is False
+    tn.TuneProgress(quiet)({"rdac": 1}, 2, {"rdac": 0.1}, 1)
+    assert quiet.getvalue() == ""
 
 
 # ---- samplers -------------------------------------------------------------------
@@ -553,13 +649,8 @@ def test_one_worker_gives_the_same_trials_as_two(reference, client2,
 def test_interrupted_then_resumed_equals_uninterrupted(reference, client2,
                                                        tmp_path):
     folder, loaded, best, out = reference
-    seen = []
-
-    def interrupt(row):
-        seen.append(row)
-        if len(seen) == 5:  # round 2 (trial 1 of each controller) mid-way
-            raise KeyboardInterrupt
-
+    # Round 2 (trial 1 of each controller) mid-way.
+    interrupt = _interrupt_at_row(5)
     with pytest.raises(KeyboardInterrupt):
         tn.run_tune(*loaded, tmp_path / "cut", client=client2,
                     timeout=TIMEOUT, on_row=interrupt, validate=False)
@@ -584,6 +675,81 @@ def test_interrupted_then_resumed_equals_uninterrupted(reference, client2,
         mine = [r for r in trials if r[0].endswith(study)]
         assert mine[:2] == [r for r in _finished(out)
                             if r[0].endswith(study)]
+
+
+def test_resume_with_the_budget_met_runs_only_what_is_missing(reference,
+                                                              client2,
+                                                              tmp_path):
+    """Interrupted in round 3 of a 3-trial budget, resumed with --trials 2
+    (already finished): no trial runs (the interrupted ones stay for a
+    larger budget), only the held-out validation and the report; resumed
+    again, nothing runs; with summary.md removed, only the report is
+    written again, from the stored validation."""
+    folder, loaded, best, out = reference
+    # Round 3 (trial 2 of each controller) mid-way.
+    interrupt = _interrupt_at_row(10)
+    longer = tn.load_tune(folder / "t.yaml", trials=3)
+    with pytest.raises(KeyboardInterrupt):
+        tn.run_tune(*longer, tmp_path / "cut", client=client2,
+                    timeout=TIMEOUT, on_row=interrupt, validate=False)
+    table = pd.read_parquet(tmp_path / "cut" / "trials.parquet")
+    rows = []
+    tn.run_tune(*loaded, tmp_path / "cut", client=client2, timeout=TIMEOUT,
+                resume=True, on_row=rows.append)
+    # Only the validation: 2 controllers x (shipped, tuned) x 2 draws.
+    assert len(rows) == 2 * 2 * 2
+    states = [r[1] for r in _trials(tmp_path / "cut")]
+    assert states.count("COMPLETE") == 4 and states.count("RUNNING") == 2
+    assert _finished(tmp_path / "cut") == _finished(out)
+    pd.testing.assert_frame_equal(
+        pd.read_parquet(tmp_path / "cut" / "trials.parquet"), table)
+    summary = tmp_path / "cut" / "summary.md"
+    assert summary.is_file() and (tmp_path / "cut" / "best" /
+                                  "rdac.yaml").is_file()
+    validation = pd.read_parquet(tmp_path / "cut" / "validation.parquet")
+    rows.clear()
+    tn.run_tune(*loaded, tmp_path / "cut", client=client2, timeout=TIMEOUT,
+                resume=True, on_row=rows.append)
+    assert rows == []
+    text = summary.read_text(encoding="utf-8")
+    summary.unlink()
+    tn.run_tune(*loaded, tmp_path / "cut", client=client2, timeout=TIMEOUT,
+                resume=True, on_row=rows.append)
+    assert rows == [] and summary.read_text(encoding="utf-8") == text
+    pd.testing.assert_frame_equal(
+        pd.read_parquet(tmp_path / "cut" / "validation.parquet"), validation)
+
+
+def test_a_report_failing_part_way_leaves_a_folder_force_replaces(
+        client2, tmp_path, monkeypatch):
+    """The plotting raises after the first PNG (best/rdac.yaml and
+    history_rdac.png written): every file there is listed in the manifest,
+    so --force replaces the folder."""
+    path = _files(tmp_path, ONE.replace("trials: 3", "trials: 1"))
+    loaded = tn.load_tune(path)
+    real = tn.plot_history
+
+    def first_png_then_fail(*args):
+        real(*args)
+        raise RuntimeError("plotting failed")
+
+    monkeypatch.setattr(tn, "plot_history", first_png_then_fail)
+    out = tmp_path / "out"
+    with pytest.raises(RuntimeError, match="plotting failed"):
+        tn.run_tune(*loaded, out, client=client2, timeout=TIMEOUT)
+    assert (out / "history_rdac.png").is_file()
+    assert (out / "best" / "rdac.yaml").is_file()
+    listed = set(json.loads((out / "tune-manifest.json").read_text(
+        encoding="utf-8"))["files"])
+    written = {str(p.relative_to(out)) for p in out.rglob("*")
+               if p.is_file()} - {"tune-manifest.json"}
+    assert written <= listed, written - listed
+    monkeypatch.setattr(tn, "plot_history", real)
+    tn.run_tune(*loaded, out, client=client2, timeout=TIMEOUT, force=True,
+                validate=False)
+    assert not (out / "history_rdac.png").exists()
+    assert not (out / "best").exists()
+    assert len(pd.read_parquet(out / "trials.parquet")) == 2
 
 
 def test_a_lost_worker_loses_no_trial_and_counts_none_twice(reference,
@@ -665,13 +831,7 @@ def test_trials_marked_failed_are_rerun_once(reference, client2, tmp_path):
     """A trial Optuna marked FAIL (e.g. by another tool after a crash) is
     re-run with its gains, not lost and not counted twice."""
     folder, loaded, best, out = reference
-    seen = []
-
-    def interrupt(row):
-        seen.append(row)
-        if len(seen) == 5:
-            raise KeyboardInterrupt
-
+    interrupt = _interrupt_at_row(5)
     with pytest.raises(KeyboardInterrupt):
         tn.run_tune(*loaded, tmp_path / "cut", client=client2,
                     timeout=TIMEOUT, on_row=interrupt, validate=False)

@@ -37,7 +37,6 @@ import hashlib
 import math
 import re
 import sys
-import time
 import uuid
 import warnings
 from pathlib import Path
@@ -47,8 +46,8 @@ from typing import List, Optional
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-from .campaign import (CampaignError, _check_extremes, _fingerprint,
-                       _frame_rows, campaigns_path, draw_values,
+from .campaign import (CampaignError, CampaignProgress, _check_extremes,
+                       _fingerprint, _frame_rows, campaigns_path, draw_values,
                        load_campaign, load_strict, start_client)
 from .campaign_worker import is_context_dimension, run_task, set_value
 from .folders import (TUNE_FOLDER, OutputFolderError, atomic_text,
@@ -291,7 +290,7 @@ def _resolve(tune: Tune, folder: Path):
                 " (or pass --trials N)" if key == "trials" else ""))
     if not (math.isfinite(tune.draw_time_limit) and tune.draw_time_limit >=
             0):
-        fail("draw_time_limit", "must be >= 0 (s of wall time per run; 0: "
+        fail("draw_time_limit", "must be >= 0 (s of CPU time per run; 0: "
              f"the campaign's); got {tune.draw_time_limit}")
     metrics = [k for k in METRIC_KEYS if k != "diverged"]
     if tune.objective.metric not in metrics:
@@ -699,10 +698,11 @@ def prepare_folder(out, texts, *, resume: bool, force: bool) -> Path:
         remove_our_files(out, TUNE_FOLDER)
     out.mkdir(parents=True, exist_ok=True)
     out.chmod(0o777 & ~umask())
-    atomic_text(out / "tune.yaml", text)
-    atomic_text(out / "scenario.yaml", scenario_text)
+    # Listed before they are written: --force can always clean up.
     write_manifest(out, TUNE_FOLDER, ["tune.yaml", "scenario.yaml"],
                    version=1, fingerprint=fingerprint)
+    atomic_text(out / "tune.yaml", text)
+    atomic_text(out / "scenario.yaml", scenario_text)
     return out
 
 
@@ -875,6 +875,13 @@ def _enqueue_shipped(study, scenario, label, space) -> None:
         study.enqueue_trial(shipped, user_attrs={"shipped": True})
 
 
+def _done(study, optuna) -> int:
+    """Trials finished (complete or pruned)."""
+    state = optuna.trial.TrialState
+    return sum(1 for t in study.get_trials(deepcopy=False)
+               if t.state in (state.COMPLETE, state.PRUNED))
+
+
 def _counted(study, optuna) -> int:
     """Trials that count toward the budget: finished (complete or pruned),
     running (to be re-run) and waiting."""
@@ -927,25 +934,26 @@ def _entry(head: dict, params: dict, row: dict, tune) -> dict:
     return entry
 
 
-class TuneProgress:
-    """A one-line progress report on stderr (trials done per controller,
-    the best objective so far); silent when stderr is not a terminal
-    unless ``always``."""
+class TuneProgress(CampaignProgress):
+    """The campaign's tqdm bar on stderr (:class:`CampaignProgress`) for
+    trials: trials finished (complete or pruned) of trials × controllers,
+    trials per second since the start (a resumed study's earlier trials not
+    counted in the rate), ETA, then per controller its trials finished and
+    the best objective so far; silent when stderr is not a terminal unless
+    ``always``. Called as ``progress(done, total, best, new)`` (run_tune:
+    {label: trials finished}, trials per controller, {label: best
+    objective}, trials finished by this run)."""
 
-    def __init__(self, stream=None, always: bool = False):
-        self._stream = sys.stderr if stream is None else stream
-        self._enabled = always or self._stream.isatty()
+    FORMAT = ("tune |{bar:30}| {n_fmt}/{total_fmt} trials "
+              "{rate_noinv_fmt}  ETA {remaining}{postfix}")
+    UNIT = " trials"
 
     def __call__(self, done: dict, total: int, best: dict,
-                 elapsed: float) -> None:
-        if not self._enabled:
-            return
-        parts = [f"{label} {done[label]}/{total} (best "
-                 f"{best[label]:.4g})" for label in done]
-        self._stream.write(f"\rtune {elapsed:6.0f} s  " + "  ".join(parts))
-        if all(v >= total for v in done.values()):
-            self._stream.write("\n")
-        self._stream.flush()
+                 new: int) -> None:
+        postfix = "  ".join(f"{label} {done[label]}/{total} (best "
+                            f"{best[label]:.4g})" for label in done)
+        super().__call__(sum(done.values()), total * len(done), 0.0, new,
+                         postfix)
 
 
 def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
@@ -994,31 +1002,48 @@ def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
     cluster = None
     if own:
         client, cluster = start_client(workers, scheduler)
-    start = time.perf_counter()
+
+    def report_progress():
+        done = {label: _done(studies[label], optuna) for label in order}
+        best = {label: tracking(best_trial(studies[label]))
+                if best_trial(studies[label]) else math.inf
+                for label in order}
+        if not before:
+            before.append(sum(done.values()))
+        progress(done, tune.trials, best, sum(done.values()) - before[0])
+
+    before = []
     try:
+        if progress is not None:
+            report_progress()
         evaluate = _Evaluator(client, campaign, scenario, on_row, timeout)
         if tune.constraints.sampling:
             evaluate.sampled = {c.label for c in scenario.controllers
                                 if c.sample_period > 0.0
                                 or scenario.robot.time_step > 0.0}
+        ran = False
         while True:
             jobs = []  # (label, trial)
+            # A study with its budget finished runs nothing more (its
+            # unfinished trials wait for a larger --trials).
+            short = [label for label in order
+                     if _done(studies[label], optuna) < tune.trials]
             pending = {label: _pending(studies[label], optuna)
-                       for label in order}
+                       for label in short}
             waiting = {label: sum(1 for t in studies[label].get_trials(
                 deepcopy=False) if t.state == optuna.trial.TrialState.WAITING)
-                for label in order}
+                for label in short}
             if any(pending.values()):
                 # Re-run the unfinished trials alone: the next asks must see
                 # the studies an uninterrupted run had.
                 jobs = [(label, optuna.trial.Trial(studies[label],
                                                    t._trial_id))
-                        for label in order for t in pending[label]]
+                        for label in short for t in pending[label]]
             elif any(waiting.values()):
                 # Failed trials, enqueued again with their gains: alone too.
                 jobs = [(label, studies[label].ask(
                     distributions(spaces[label])))
-                    for label in order for _ in range(waiting[label])]
+                    for label in short for _ in range(waiting[label])]
             else:
                 for index, label in enumerate(order):
                     study = studies[label]
@@ -1033,6 +1058,7 @@ def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
                             distributions(spaces[label]))))
             if not jobs:
                 break
+            ran = True
             results, pruned = evaluate_trials(evaluate, jobs, draws,
                                               prune_step(tune),
                                               tune.objective)
@@ -1060,21 +1086,19 @@ def run_tune(tune: Tune, campaign, scenario, spaces, out, *, client=None,
                     trial.set_user_attr(ENERGY, energy)
                     studies[label].tell(trial, values)
             if progress is not None:
-                done = {label: sum(1 for t in studies[label].get_trials(
-                    deepcopy=False) if t.state in (
-                        optuna.trial.TrialState.COMPLETE,
-                        optuna.trial.TrialState.PRUNED))
-                    for label in order}
-                best = {label: tracking(best_trial(studies[label]))
-                        if best_trial(studies[label]) else math.inf
-                        for label in order}
-                progress(done, tune.trials, best,
-                         time.perf_counter() - start)
+                report_progress()
+        if hasattr(progress, "close"):
+            progress.close()  # a budget met by fewer finished trials
         best = {label: best_trial(studies[label]) for label in order}
-        if validate:
-            validation = _validate(evaluate, tune, campaign, scenario,
-                                   spaces, best)
-            _write_parquet(out, "validation.parquet", _table(validation))
+        stored = None if ran else _stored_validation(out, tune, best)
+        if validate and (stored is None or
+                         not (out / "summary.md").is_file()):
+            validation = stored
+            if validation is None:
+                validation = _validate(evaluate, tune, campaign, scenario,
+                                       spaces, best)
+                _write_parquet(out, "validation.parquet",
+                               _table(validation))
             write_report(out, tune, campaign, scenario, spaces, studies,
                          best, validation, storage)
     finally:
@@ -1102,6 +1126,30 @@ def _validate(evaluate, tune, campaign, scenario, spaces, best) -> list:
     for (label, gains, params), result in zip(tags, evaluate(jobs)):
         rows += [_entry({"controller": label, "gains": gains}, params, row,
                         tune) for row in result]
+    return rows
+
+
+def _stored_validation(out, tune, best) -> list | None:
+    """The rows of ``out/validation.parquet`` when they are the validation
+    of these best trials (every controller's shipped and tuned gains on
+    every held-out draw), else None (to be run)."""
+    path = Path(out) / "validation.parquet"
+    if not path.is_file():
+        return None
+    import pandas as pd
+    rows = _frame_rows(pd.read_parquet(path))
+    for label, trial in best.items():
+        params = trial.params if trial is not None else {}
+        for gains in ("shipped", "tuned"):
+            mine = [r for r in rows if r["controller"] == label
+                    and r["gains"] == gains]
+            if sorted(r["draw"] for r in mine) != list(
+                    range(tune.validation_draws)):
+                return None
+        if any(r.get(f"gain:{k}") != v for r in rows
+               if r["controller"] == label and r["gains"] == "tuned"
+               for k, v in params.items()):
+            return None
     return rows
 
 
@@ -1137,27 +1185,29 @@ def _g(value) -> str:
 
 def write_report(out, tune, campaign, scenario, spaces, studies, best,
                  validation, storage) -> None:
-    """summary.md, best/<label>.yaml and history_<label>.png."""
+    """summary.md, best/<label>.yaml and the plots, each file listed in the
+    folder's manifest before it is written (a report that fails part-way
+    leaves only listed files: ``--force`` can replace the folder)."""
     out = Path(out)
+
+    def output(name: str) -> Path:
+        register_files(out, TUNE_FOLDER, [name])
+        return out / name
+
     (out / "best").mkdir(exist_ok=True)
-    files = []
     for label in spaces:
         if best[label] is None:
             continue
-        name = f"best/{label}.yaml"
-        atomic_text(out / name, yaml_dump_typed(best_scenario(
-            scenario, label, best[label].params)))
-        files.append(name)
-        plot = f"history_{label}.png"
-        plot_history(studies[label], label, tune, out / plot)
-        files.append(plot)
-    plot_pareto(studies, scenario, tune, out / "pareto.png")
-    plot_importances(studies, spaces, scenario, tune, out / "importance.png")
-    files += ["pareto.png", "importance.png"]
+        atomic_text(output(f"best/{label}.yaml"), yaml_dump_typed(
+            best_scenario(scenario, label, best[label].params)))
+        plot_history(studies[label], label, tune,
+                     output(f"history_{label}.png"))
+    plot_pareto(studies, scenario, tune, output("pareto.png"))
+    plot_importances(studies, spaces, scenario, tune,
+                     output("importance.png"))
     for label in spaces:
-        plot = f"validation_{label}.png"
-        if plot_validation(validation, label, scenario, tune, out / plot):
-            files.append(plot)
+        plot_validation(validation, label, scenario, tune,
+                        output(f"validation_{label}.png"))
     q = tune.objective.quantile
     metric = tune.objective.metric
     checks = []
@@ -1181,8 +1231,8 @@ def write_report(out, tune, campaign, scenario, spaces, studies, best,
              f"{tune.batch} per round), each on the "
              f"same {tune.draws} draws of the campaign's box "
              f"({len(campaign.dimensions)} dimensions, {campaign.sampler}, "
-             f"seed {campaign.seed}), with the same wall-time limit of "
-             f"{campaign.draw_time_limit:g} s per draw.", "",
+             f"seed {campaign.seed}), with the same limit of "
+             f"{campaign.draw_time_limit:g} s of CPU time per draw.", "",
              f"Objective: the {q:g}-quantile over the draws of `{metric}` "
              "(a diverged, faulted or timed-out draw counts as +inf, worse "
              "than any finite value). Constraints, per draw: "
@@ -1264,9 +1314,7 @@ def write_report(out, tune, campaign, scenario, spaces, studies, best,
              else "the --storage URL")
     lines += ["", f"Study storage: {where} (one study per controller; "
               "`--resume` continues them).", ""]
-    atomic_text(out / "summary.md", "\n".join(lines))
-    files.append("summary.md")
-    register_files(out, TUNE_FOLDER, files)
+    atomic_text(output("summary.md"), "\n".join(lines))
 
 
 def _grid(count: int):

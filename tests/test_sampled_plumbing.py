@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from light_arm import (GEAR_RATIO, LIGHT_ARM_TRAJECTORY, ROTOR_INERTIA,
+                       STUDY_PARAMS, write_light_arm)
 from rdac_reference import ReferenceRdac
 from rsdac_drake import (NominalFeedforwardTable, RdacParams,
                          RobustAdaptiveController, SinusoidalTrajectory,
@@ -18,8 +20,12 @@ from rsdac_drake import (NominalFeedforwardTable, RdacParams,
                          simulate_closed_loop)
 import rsdac_drake.control.robust_term as robust_term
 from rsdac_drake.study.demo import two_link_setup
+from rsdac_drake.control.dynamics import ManipulatorDynamics
+from rsdac_drake.control.plant_facts import inertia_floor_of
 from rsdac_drake.control.robust_term import (RobustTerm, inertia_on_grid,
-                                     symmetric_eigen)
+                                             reads_sample_inertia,
+                                             symmetric_eigen,
+                                             table_inertia_floor)
 
 INPUTS = ("estimated_state", "desired_state", "desired_acceleration")
 OUTPUTS = ("generalized_force", "actuation", "sliding_variable",
@@ -77,25 +83,33 @@ def test_inertia_on_grid_is_the_table_at_every_sample(iiwa, span):
                                    atol=1e-11)
 
 
-@pytest.mark.parametrize("remedy", ["boundary_layer", True],
-                         ids=["boundary_layer", "default"])
+@pytest.mark.parametrize("remedy, net", [("boundary_layer", False),
+                                         (True, False), (True, True)],
+                         ids=["boundary_layer", "default", "default_net"])
 def test_table_remedy_reads_the_grid_and_matches_the_reference(
-        iiwa, monkeypatch, remedy):
+        iiwa, monkeypatch, remedy, net):
     """At the sample instants t = k h the sampled controller with a table
     decomposes no matrix (the grid has it), and its update equals the
     reference's, which decomposes M₀(t_k) itself, to 1e-9; between
     samples it falls back to decomposing the table's M₀(t). The boundary
     layer needs the decomposition; the default remedy (the dead zone) its
-    λ_min, for its safety net."""
+    λ_min, for its safety net, only where the table's inertia floor does
+    not rule the net out: with k_a = 50 the iiwa's lightest knot (λ_min
+    above 1 kg m²) is far above h k_a = 0.05, and no sample decomposes
+    anything; with h k_a at 1.5 times the floor (``net``), the samples
+    off the grid do."""
     n, h = 7, 1e-3
     traj = _sinusoid(n)
     table = NominalFeedforwardTable.from_trajectory(
         iiwa, traj, np.linspace(0.0, 0.5, 51))
-    params = RdacParams(k_a=50.0)
+    floor = min(np.linalg.eigvalsh(M)[0] for M in table.M0)
+    assert floor > 1.0
+    params = RdacParams(k_a=1.5 * floor / h if net else 50.0)
     new = RobustAdaptiveController(iiwa, params, feedforward=table,
                                    sample_period=h, sampling_remedy=remedy)
     old = ReferenceRdac(iiwa, params, feedforward=table, sample_period=h,
                         sampling_remedy=remedy)
+    reads = remedy == "boundary_layer" or net
     calls = []
     eigen = robust_term.symmetric_eigen
 
@@ -118,7 +132,7 @@ def test_table_remedy_reads_the_grid_and_matches_the_reference(
                                       [30.0, 10.0, 2.0])
             updates.append(system.EvalUniquePeriodicDiscreteUpdate(context))
         on_grid = t != 0.2504
-        assert (len(calls) == 0) == on_grid, t
+        assert (len(calls) == 0) == (on_grid or not reads), t
         calls.clear()
         for group in range(2):
             expected = updates[1].get_vector(group).CopyToVector()
@@ -131,10 +145,128 @@ def test_table_remedy_reads_the_grid_and_matches_the_reference(
         paper = -sum(p * p / (np.linalg.norm(e_s) * p + params.xi_alpha)
                      for p in phi) * e_s
         raised += not np.allclose(T_r, paper, rtol=1e-6)
-    if remedy == "boundary_layer":
+    if reads:
         assert raised >= 3  # it acted, so M₀'s eigenvectors mattered
-    else:  # the safety net does not act on the iiwa (h k_a / λ_min ≈ 0.04)
+    else:  # the safety net cannot act on the iiwa (h k_a / λ_min ≤ 0.05)
         assert raised == 0
+
+
+@pytest.fixture(scope="module")
+def light_arms(tmp_path_factory):
+    """The unseen three-link arm of tests/light_arm.py, nominal plants with
+    its reflected rotor inertia and without: {True: plant, False: plant}."""
+    folder = tmp_path_factory.mktemp("light_arms")
+    return {rotor: load_plant(write_light_arm(
+        folder / str(rotor), rotor_inertia=ROTOR_INERTIA if rotor else 0.0)[0])
+        for rotor in (True, False)}
+
+
+def test_inertia_floors_bound_every_lambda_min(light_arms):
+    """The floors the sampled law's safety net is ruled out with: online,
+    the smallest reflected rotor inertia (gear ratio² × rotor inertia, as
+    the URDF has it; 0 without); with a table, the smallest λ_min over its
+    knots. Both are below λ_min(M₀) at random configurations and at
+    random times between the knots."""
+    rng = np.random.default_rng(5)
+    assert inertia_floor_of(light_arms[False]) == 0.0
+    plant = light_arms[True]
+    floor = inertia_floor_of(plant)
+    assert floor == pytest.approx(GEAR_RATIO ** 2 * ROTOR_INERTIA,
+                                  rel=1e-12)
+    dynamics = ManipulatorDynamics(plant)
+    smallest = [np.linalg.eigvalsh(dynamics.mass_matrix(q))[0]
+                for q in rng.uniform(-np.pi, np.pi, (200, 3))]
+    assert min(smallest) >= floor
+    assert min(smallest) < 2.0 * floor  # a bound, and not a loose one
+    for arm in light_arms.values():
+        table = NominalFeedforwardTable.from_trajectory(
+            arm, LIGHT_ARM_TRAJECTORY, np.linspace(0.0, 2.0, 21))
+        knots = [np.linalg.eigvalsh(M)[0] for M in table.M0]
+        table_floor = table_inertia_floor(table)
+        assert table_floor == pytest.approx(min(knots), rel=1e-12)
+        for t in rng.uniform(0.0, 2.0, 200):
+            assert np.linalg.eigvalsh(table.eval(t)[0])[0] >= table_floor
+
+
+def test_reads_sample_inertia():
+    """The boundary layer reads M₀ at every sample; the dead zone only
+    where h k_a > ρ × the floor (ρ = 1, ½ with a delay), since its safety
+    net acts along the directions with h k_a > ρ m_i; the paper's law and
+    the continuous law never."""
+    h = 1e-3
+    assert reads_sample_inertia("boundary_layer", h, 30.0, 1e3)
+    assert not reads_sample_inertia(None, h, 30.0, 0.0)
+    assert not reads_sample_inertia("dead_zone", None, 30.0, 0.0)
+    # h k_a = 0.03: ruled out by a floor of 0.036 without a delay, not
+    # with one (ρ floor = 0.018), nor by no floor at all.
+    assert not reads_sample_inertia("dead_zone", h, 30.0, 0.036)
+    assert reads_sample_inertia("dead_zone", h, 30.0, 0.036, True)
+    assert reads_sample_inertia("dead_zone", h, 30.0, 0.0)
+    assert reads_sample_inertia("dead_zone", h, 30.0, 0.0299)
+    # At the limit itself the floor is not trusted (a margin of 1e-9 for
+    # the rounding of a computed λ_min); just above it, it is.
+    assert reads_sample_inertia("dead_zone", h, 30.0, 0.03)
+    assert not reads_sample_inertia("dead_zone", h, 30.0, 0.03 * (1 + 1e-6))
+
+
+@pytest.mark.parametrize("rotor", [True, False],
+                         ids=["rotor_inertia", "no_rotor_inertia"])
+def test_default_remedy_reads_no_inertia_where_the_floor_rules_the_net_out(
+        light_arms, monkeypatch, rotor):
+    """Online, on the light arm with its reflected rotor inertia (floor
+    0.036 kg m² > h k_a = 0.03 at 1 kHz), the default remedy's samples
+    compute no M₀ and decompose nothing, and equal the reference's (which
+    decomposes M₀ at every sample and finds the net idle); without rotor
+    inertia (floor 0) every sample computes M₀ and its λ_min, as before
+    (and decomposes M₀ where the net acts: the light wrist's direction)."""
+    plant = light_arms[rotor]
+    h = 1e-3
+    new = RobustAdaptiveController(plant, STUDY_PARAMS, sample_period=h)
+    old = ReferenceRdac(plant, STUDY_PARAMS, sample_period=h)
+    counts = {"mass_matrix": 0, "symmetric_eigen": 0}
+    mass_matrix = ManipulatorDynamics.mass_matrix
+    eigen = robust_term.symmetric_eigen
+
+    def counting_mass_matrix(self, q):
+        counts["mass_matrix"] += 1
+        return mass_matrix(self, q)
+
+    def counting_eigen(*args, **kwargs):
+        counts["symmetric_eigen"] += 1
+        return eigen(*args, **kwargs)
+    rng = np.random.default_rng(9)
+    contexts = [system.CreateDefaultContext() for system in (new, old)]
+    for k in range(5):
+        t = k * h
+        q_d, v_d, a_d = LIGHT_ARM_TRAJECTORY.eval(t)
+        x_d = np.concatenate([q_d, v_d])
+        x = x_d + 0.02 * rng.uniform(-1.0, 1.0, 6)
+        updates = []
+        for system, context in zip((new, old), contexts):
+            _fix(system, context, t, x, x_d, a_d)
+            if k == 0:
+                system.set_adaptive_state(context, [2.0, 1.0, 0.5],
+                                          [1.0, 0.5, 0.2])
+            with monkeypatch.context() as patch:
+                if system is new:
+                    patch.setattr(ManipulatorDynamics, "mass_matrix",
+                                  counting_mass_matrix)
+                    patch.setattr(robust_term, "symmetric_eigen",
+                                  counting_eigen)
+                updates.append(
+                    system.EvalUniquePeriodicDiscreteUpdate(context))
+        for group in range(2):
+            expected = updates[1].get_vector(group).CopyToVector()
+            np.testing.assert_allclose(
+                updates[0].get_vector(group).CopyToVector(), expected,
+                rtol=1e-9, atol=1e-9 * max(1.0, np.abs(expected).max()))
+        for update, context in zip(updates, contexts):
+            context.SetDiscreteState(update)
+    if rotor:
+        assert counts == {"mass_matrix": 0, "symmetric_eigen": 0}
+    else:  # λ_min at every sample, and the eigenvectors where the net acts
+        assert counts["mass_matrix"] == 5
+        assert counts["symmetric_eigen"] >= 5
 
 
 def test_sampled_outputs_run_no_python(two_link, monkeypatch):

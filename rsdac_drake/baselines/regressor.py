@@ -41,6 +41,8 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import (BodyIndex, MultibodyForces_,
                                     SpatialInertia_, UnitInertia_)
 
+from ..control.plant_facts import reflected_inertia
+
 PARAMETERS_PER_BODY = ("m", "m*cx", "m*cy", "m*cz", "Ixx", "Iyy", "Izz",
                        "Ixy", "Ixz", "Iyz")
 
@@ -98,19 +100,6 @@ def composite_parameters(plant: MultibodyPlant, context, body,
         total += _theta_of(M_MBo_B.get_mass(), M_MBo_B.get_com(),
                            M_MBo_B.CalcRotationalInertia().CopyToFullMatrix3())
     return total
-
-
-def reflected_inertia(plant: MultibodyPlant, context) -> np.ndarray:
-    """I_r per generalized velocity (gear ratio² × rotor inertia of the
-    actuator driving it; 0 where none)."""
-    I_r = np.zeros(plant.num_velocities())
-    for index in plant.GetJointActuatorIndices():
-        actuator = plant.get_joint_actuator(index)
-        joint = actuator.joint()
-        if joint.num_velocities() == 1:
-            I_r[joint.velocity_start()] += actuator.calc_reflected_inertia(
-                context)
-    return I_r
 
 
 def joint_viscous_damping(plant: MultibodyPlant, context) -> np.ndarray:

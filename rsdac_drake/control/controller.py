@@ -26,9 +26,11 @@ from .feedforward import NominalFeedforwardTable
 from .law import sampling_remedy_mode
 from .params import RdacParams
 from .model_checks import check_model
+from .plant_facts import inertia_floor_of
 from .robust_term import (APPLIED_TORQUE, CHECKED, CHECKED_INPUTS,
                           DIAGNOSTICS, GUARD, HELD_SAMPLE, SIGNALS,
-                          TORQUE_AND_DRIVE, RobustTerm, inertia_on_grid)
+                          TORQUE_AND_DRIVE, RobustTerm, inertia_on_grid,
+                          reads_sample_inertia, table_inertia_floor)
 
 
 def check_nominal_plant(plant, who: str) -> None:
@@ -585,6 +587,16 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
         # those values first (its ``guard`` input); the sampled law checks
         # the controller's inputs first.
         online = feedforward is None
+        # A lower bound of λ_min(M₀) at every sample: the reflected rotor
+        # inertia online, the table's knots with a table. Where it rules
+        # the dead zone's safety net out, no sample reads M₀.
+        inertia_floor = 0.0
+        if self._sampling_remedy:
+            inertia_floor = (inertia_floor_of(nominal_plant) if online
+                             else table_inertia_floor(feedforward))
+        reads_inertia = reads_sample_inertia(
+            self._sampling_remedy_mode, sample_period, float(np.max(k_a)),
+            inertia_floor, computation_delay)
         leaf = builder.AddSystem(RobustTerm(
             n, params, use_robust_term=use_robust_term,
             sample_period=sample_period, computation_delay=computation_delay,
@@ -599,8 +611,9 @@ class RobustAdaptiveController(ControllerPorts, Diagram):
             # The table's q_d is known now: M₀'s eigen-decomposition at
             # every sample instant, once, instead of one per sample.
             inertia_grid=(inertia_on_grid(feedforward, sample_period)
-                          if feedforward is not None
-                          and self._sampling_remedy else None),
+                          if feedforward is not None and reads_inertia
+                          else None),
+            inertia_floor=inertia_floor,
             effort_limits=effort_limits, anti_windup=self._anti_windup))
         self._leaf = leaf
         assert leaf.num_adaptive_states == m

@@ -23,6 +23,7 @@ model. Notation follows docs/theory.md:
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -210,15 +211,21 @@ def chatter_dead_zone(e_s: np.ndarray, e_s_previous: np.ndarray,
     does not know), and removing all of it but L* Φ̂ / S_k caps that loop's
     gain at L* < 1. Slow tracking error changes e_s by O(h) per sample, so
     it passes: δ_k = O(h) away from the chattering, and → 0 as h → 0. The
-    continuous law never calls this."""
-    chatter = chatter_scale(computation_delay) * float(
-        np.linalg.norm(e_s - e_s_previous))
+    continuous law never calls this.
+
+    In Python floats (it runs once per sample on n + m values, where
+    numpy's per-call cost exceeds the arithmetic): ``e_s``,
+    ``e_s_previous``, ``R`` and ``omega`` may be lists or arrays."""
+    chatter = chatter_scale(computation_delay) * math.hypot(
+        *[a - b for a, b in zip(e_s, e_s_previous)])
     if chatter == 0.0:
         return 0.0
-    spread = float(np.sum(R * R / omega))
+    spread = 0.0
+    for r, w in zip(R, omega):
+        spread += r * r / w
     allowed = (chatter_loop_gain(computation_delay) * (phi_r + phi_u)
                / spread if spread > 0.0 else 0.0)
-    return max(0.0, chatter - allowed)
+    return max(0.0, float(chatter - allowed))
 
 
 def dead_zone_drive(e_s_norm: float, dead_zone: float) -> float:
@@ -232,6 +239,19 @@ def smallest_inertia(M0: np.ndarray) -> float:
     inertia matrix, the inertia of the joint-space direction that a sampled
     torque loop moves fastest (kg m²)."""
     return float(np.linalg.eigvalsh(M0)[0])
+
+
+def safety_net_can_act(sample_period: float, k_a_max: float,
+                       inertia_floor: float, loop_gain: float = 1.0) -> bool:
+    """False when the dead zone's safety net cannot act at any sample:
+    it acts along the directions m_i of M₀(q_d,k) with h k_a > ρ m_i, and
+    ``inertia_floor`` is a lower bound of λ_min(M₀) at every sample (0
+    when none is known), so ρ floor ≥ h k_a rules it out everywhere.
+
+    The floor is compared with a relative margin of 1e-9, far above the
+    rounding of a computed λ_min, so a sample at which the per-sample
+    test would find h k_a > ρ λ_min is never ruled out."""
+    return sample_period * k_a_max > loop_gain * inertia_floor * (1.0 - 1e-9)
 
 
 def sampling_boundary_layer(xi: float, phi_r: float, phi_u: float,

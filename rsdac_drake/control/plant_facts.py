@@ -1,6 +1,6 @@
 """Facts of a MultibodyPlant that the controller, the checks and the
-certificates all read: its actuators' effort limits and its joints'
-damping, per generalized velocity."""
+certificates all read: its actuators' effort limits, their reflected rotor
+inertia and its joints' damping, per generalized velocity."""
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
@@ -46,3 +46,28 @@ def joint_damping(plant: MultibodyPlant) -> np.ndarray:
         start = joint.velocity_start()
         D[start:start + nv] = value.reshape(-1)[:nv]
     return D
+
+
+def reflected_inertia(plant: MultibodyPlant, context) -> np.ndarray:
+    """I_r per generalized velocity (gear ratio² × rotor inertia of the
+    actuator driving it; 0 where none)."""
+    I_r = np.zeros(plant.num_velocities())
+    for index in plant.GetJointActuatorIndices():
+        actuator = plant.get_joint_actuator(index)
+        joint = actuator.joint()
+        if joint.num_velocities() == 1:
+            I_r[joint.velocity_start()] += actuator.calc_reflected_inertia(
+                context)
+    return I_r
+
+
+def inertia_floor_of(plant: MultibodyPlant) -> float:
+    """A lower bound of λ_min(M(q)) for every q, in ``plant``'s default
+    context: the smallest reflected rotor inertia (0 when some joint has
+    none). Drake adds I_r to the diagonal of M(q), and the links' own part
+    of M(q) is positive semidefinite (their kinetic energy), so
+    M(q) ⪰ diag(I_r) ⪰ min(I_r) I."""
+    if plant.num_velocities() == 0:
+        return 0.0
+    return float(np.min(reflected_inertia(plant,
+                                          plant.CreateDefaultContext())))

@@ -34,7 +34,8 @@ from pydrake.systems.framework import (BasicVector, DiscreteStateIndex,
 
 from .dynamics import declare_dynamics_scratch
 from .law import (chatter_dead_zone, dead_zone_drive, exceeds_limits,
-                  robust_gain, sampled_loop_gain, sampled_robust_torque)
+                  robust_gain, safety_net_can_act, sampled_loop_gain,
+                  sampled_robust_torque)
 from .params import RdacParams
 
 WHO = "RobustAdaptiveController"
@@ -169,6 +170,11 @@ class RobustTerm(LeafSystem):
             :func:`inertia_on_grid` gives it: a sample at
             t = k h exactly on the grid reads them instead of decomposing
             M₀ (any other time computes them).
+        inertia_floor: a lower bound of λ_min(M₀(q_d,k)) at every sample
+            (:func:`~rsdac_drake.control.plant_facts.inertia_floor_of`,
+            :func:`table_inertia_floor`; 0: none known). Where it rules
+            the dead zone's safety net out (:func:`reads_sample_inertia`),
+            the default remedy reads no M₀ at all.
     """
 
     def __init__(self, n: int, params: RdacParams, *,
@@ -184,6 +190,7 @@ class RobustTerm(LeafSystem):
                  nominal_plant=None,
                  inertia_table=None,
                  inertia_grid=None,
+                 inertia_floor: float = 0.0,
                  effort_limits=None,
                  anti_windup: bool = False):
         super().__init__()
@@ -211,6 +218,11 @@ class RobustTerm(LeafSystem):
                                 and "boundary_layer" in remedy)
         self._k_a_max = float(k_a_max)
         self._loop_gain = sampled_loop_gain(computation_delay)
+        # M₀(q_d,k) at the samples: for the boundary layer, and for the dead
+        # zone's safety net unless the inertia floor rules it out.
+        self._reads_inertia = reads_sample_inertia(
+            remedy, sample_period, self._k_a_max, inertia_floor,
+            computation_delay)
         self._inertia_table = inertia_table
         # ξ constant and no table: the law never needs the time.
         self._needs_time = time_span is not None or params.xi_beta != 0.0
@@ -287,7 +299,7 @@ class RobustTerm(LeafSystem):
                              nominal_plant, inertia_grid):
         """The sampled law's state (ĝ, the held sample, the applied
         torque with a delay), its events and its state output ports."""
-        if self._sampling_remedy and self._inertia_table is None:
+        if self._reads_inertia and self._inertia_table is None:
             # M₀(q_d,k) online: the nominal plant's own context, one per
             # system context (deep-copied on Clone), used at samples only.
             self._dynamics = declare_dynamics_scratch(
@@ -310,6 +322,7 @@ class RobustTerm(LeafSystem):
         self._decay = decay
         self._decay_list = decay.tolist()
         self._gain_list = ((1.0 - decay) / self._omega).tolist()
+        self._omega_list = self._omega.tolist()
         # The held values leave through C++ state output ports (no Python
         # runs when the plant or a logger reads them); the Diagram splits
         # them with a Demultiplexer.
@@ -486,39 +499,52 @@ class RobustTerm(LeafSystem):
                 np.array([phi_r, phi_u]))
 
     # ---- sampled mode -----------------------------------------------------
-    def _law(self, context) -> tuple:
-        """The sampled law at ``context`` (a sample instant): (y, gain,
-        signals, φ̂_r, φ̂_u, drive, ĝ) with y = [T, drive] (a list of n + m
-        floats), T^r = -gain e_s, signals = [T^n, e_s, e, ė] (the port's
-        array), drive = [R_r, R_u] ‖e_s‖ (a list of m floats) and ĝ the
-        discrete state. Raises RuntimeError, naming the culprit, unless
-        every input, ĝ, T and the drive are finite.
+    def _law(self, context, discrete_state) -> tuple:
+        """The sampled law at ``context``, a sample instant t_k: (held,
+        drive, g), lists of floats: held = [T, T^n, T^r, e_s, φ̂_r, φ̂_u]
+        (4n + 2: discrete group 1 from this sample on), drive = the R_k
+        ‖e_s,k‖ that drives eqs. (7), (8) (m; with the dead zone
+        R_k max(0, ‖e_s,k‖ − δ_k), :func:`~rsdac_drake.control.law.
+        chatter_dead_zone`; with anti-windup 0 while some |T_k,i| exceeds
+        its limit in force, :func:`~rsdac_drake.control.law.
+        exceeds_limits`) and g = ĝ_k (m). With the boundary layer, or
+        where the dead zone's safety net acts, T^r is
+        :func:`~rsdac_drake.control.law.sampled_robust_torque` (eq. 9 with
+        ξ raised along the light inertia directions of M₀(q_d,k)). Raises
+        RuntimeError, naming the culprit, unless every input, ĝ, T and
+        the drive are finite.
 
-        This runs once per sample, so it does the least numpy work it
-        can: the norms (``math.hypot``), φ̂ and the
-        gain in Python floats, two vector operations for T, one sum to
-        check everything (a NaN anywhere upstream reaches T, the drive or
-        φ̂).
+        ĝ_k and e_s,k−1 (the held sample's; at the initialization event,
+        the held values before it) are read from ``discrete_state``, which
+        Drake fills with the context's discrete state before it calls an
+        update handler.
+
+        This runs once per sample, so it does the least work it can: one
+        evaluation of ``signals`` (and, online, of ``checked`` first), one
+        conversion of each to Python floats, the norms (``math.hypot``),
+        φ̂, eq. (9)'s gain and the dead zone in floats, one sum to check
+        everything (a NaN anywhere upstream reaches T, the drive or φ̂).
         """
+        n = self._n
         if self._needs_time:
             t = context.get_time()
-            if self._time_span is not None:
+            span = self._time_span
+            if span is not None and not (span[0] <= t <= span[1]):
                 self._check_time(t)
         if self._check_inputs_first:
             checked = self._checked.Eval(context)
             # Not finite for a NaN or inf, and for some |u| > 1.3e154, far
             # below what could overflow the model's inputs (inverse
             # dynamics abort the process on a non-finite state).
-            if not math.isfinite(checked.dot(checked)):
+            if not _isfinite(checked.dot(checked)):
                 self._fail_inputs(checked)
                 self._fail_large_inputs(checked)
         signals = self._signals.Eval(context)
-        n = self._n
         values = signals.tolist()
-        state = context.get_discrete_state(0).value()
-        g = state.tolist()
-        e_s_norm = math.hypot(*values[n:2 * n])
-        x = math.hypot(*values[2 * n:4 * n])  # ‖x_e‖
+        g = discrete_state.value(0).tolist()
+        T_n, e_s = values[:n], values[n:2 * n]
+        e_s_norm = _hypot(*e_s)
+        x = _hypot(*values[2 * n:4 * n])  # ‖x_e‖
         # ‖e_s‖ ‖x_e‖^k for k = 0 .. max(2, p): the drive R ‖e_s‖ of (7), (8).
         powers = [e_s_norm]
         for _ in range(self._max_power):
@@ -527,22 +553,66 @@ class RobustTerm(LeafSystem):
         # φ̂_r = R_r â and φ̂_u = R_u b̂ (Horner's rule in ‖x_e‖).
         phi_r = g[0] + x * (g[1] + x * g[2])
         phi_u = 0.0
-        for b in reversed(g[3:]):
+        for b in g[:2:-1]:
             phi_u = phi_u * x + b
-        gain = 0.0
         if self._use_robust_term:
-            xi = (self._xi_alpha if self._xi_beta == 0.0
-                  else self.xi(context.get_time()))
+            xi = self._xi_alpha if self._xi_beta == 0.0 else self.xi(t)
             gain = robust_gain(phi_r, phi_u, e_s_norm, xi)
-            y = [a - gain * b for a, b in zip(values[:n], values[n:2 * n])]
+            T_r = [-gain * b for b in e_s]
+            T = [a + r for a, r in zip(T_n, T_r)]  # T^n - gain e_s
         else:
-            y = values[:n]
-        y += drive
+            T_r, T = [0.0] * n, T_n
         # T carries T^n (all inputs) and e_s; the drive carries ‖x_e‖; φ̂
         # carries ĝ: a non-finite value anywhere makes this sum non-finite.
-        if not math.isfinite(sum(y) + phi_r + phi_u):
+        if not _isfinite(sum(T) + sum(drive) + phi_r + phi_u):
             self._fail(context, signals)
-        return y, gain, signals, phi_r, phi_u, drive, state
+        if self._sampling_remedy and self._use_robust_term:
+            if self._dead_zone and e_s_norm > 0.0:
+                previous = discrete_state.value(1)[3 * n:4 * n].tolist()
+                delta = chatter_dead_zone(
+                    e_s, previous, phi_r, phi_u,
+                    [d / e_s_norm for d in drive], self._omega_list,
+                    self._computation_delay)
+                if delta > 0.0:  # else the factor below is exactly 1
+                    # R max(0, ‖e_s‖ − δ) = (R ‖e_s‖) max(0, ‖e_s‖ − δ)
+                    # / ‖e_s‖.
+                    factor = dead_zone_drive(e_s_norm, delta) / e_s_norm
+                    drive = [factor * d for d in drive]
+            if self._reads_inertia:
+                T_r_raised = self._raised_robust_torque(
+                    context, e_s_norm, phi_r, phi_u, signals)
+                if T_r_raised is not None:
+                    T_r = T_r_raised.tolist()
+                    T = (signals[:n] + T_r_raised).tolist()
+                    if not _isfinite(sum(T)):
+                        self._fail(context, signals)
+        if self._anti_windup and exceeds_limits(
+                T, context.get_numeric_parameter(0).value()):
+            # Conditional integration: no drive while T exceeds a limit.
+            drive = [0.0] * self._m
+        return T + T_n + T_r + e_s + [phi_r, phi_u], drive, g
+
+    def _raised_robust_torque(self, context, e_s_norm, phi_r, phi_u,
+                              signals):
+        """T^r with ξ raised along the light inertia directions of
+        M₀(q_d,k) (:func:`~rsdac_drake.control.law.sampled_robust_torque`,
+        an array): all of them with the boundary layer; with the dead
+        zone, its safety net, only those where the PD part alone
+        overshoots (h k_a > ρ m_i), and None where no direction does."""
+        t = context.get_time()
+        inertia = self._inertia(context, t)
+        threshold = None
+        if not self._boundary_layer:
+            threshold = self._loop_gain
+            if not (self._sample_period * self._k_a_max
+                    > threshold * inertia.smallest):
+                return None
+        n = self._n
+        return sampled_robust_torque(
+            phi_r, phi_u, signals[n:2 * n], e_s_norm, self.xi(t),
+            self._sample_period, self._k_a_max, inertia.known_matrix,
+            self._loop_gain, eigen=inertia.eigen,
+            pd_gain_threshold=threshold)
 
     def _inertia(self, context, t: float) -> "SampleInertia":
         """M₀(q_d,k) at the sample instant t, as far as the law asks for it
@@ -565,109 +635,28 @@ class RobustTerm(LeafSystem):
         q_d = self._checked.Eval(context)[2 * n:3 * n]
         return SampleInertia(self._dynamics.Eval(context).mass_matrix(q_d))
 
-    def _sample_law(self, context) -> tuple:
-        """The law at a sample instant t_k (see :meth:`_law`). With the
-        dead zone, the drive R ‖e_s,k‖ becomes R max(0, ‖e_s,k‖ − δ_k)
-        (:func:`~rsdac_drake.control.law.chatter_dead_zone`); with the boundary
-        layer, T^r of :func:`~rsdac_drake.control.law.sampled_robust_torque` (eq. 9
-        with ξ raised along the light inertia directions of M₀(q_d,k)) is
-        an eighth element. With anti-windup, the drive is 0 while some
-        |T_k,i| exceeds its limit in force (:func:`~rsdac_drake.control.law.
-        exceeds_limits`)."""
-        law = self._remedied_law(context)
-        if self._anti_windup and exceeds_limits(
-                law[0][:self._n], context.get_numeric_parameter(0).value()):
-            # Conditional integration: no drive while T exceeds a limit.
-            law = law[:5] + ([0.0] * self._m,) + law[6:]
-        return law
-
-    def _remedied_law(self, context) -> tuple:
-        """:meth:`_law` with the sampled remedy (see :meth:`_sample_law`)."""
-        law = self._law(context)
-        if not (self._sampling_remedy and self._use_robust_term):
-            return law
-        y, gain, signals, phi_r, phi_u, drive, state = law
-        n = self._n
-        e_s_norm = drive[0]
-        if self._dead_zone and e_s_norm > 0.0:
-            # e_s,k−1: the held sample's (at the first sample, the
-            # initialization's, i.e. e_s,0 itself).
-            previous = context.get_discrete_state(1).value()[3 * n:4 * n]
-            R = np.array(drive) / e_s_norm
-            delta = chatter_dead_zone(signals[n:2 * n], previous, phi_r,
-                                      phi_u, R, self._omega,
-                                      self._computation_delay)
-            # R max(0, ‖e_s‖ − δ) = (R ‖e_s‖) max(0, ‖e_s‖ − δ) / ‖e_s‖.
-            factor = dead_zone_drive(e_s_norm, delta) / e_s_norm
-            drive = [factor * value for value in drive]
-        t = context.get_time()
-        inertia = self._inertia(context, t)
-        threshold = None
-        if not self._boundary_layer:
-            # The dead zone's safety net: the boundary layer only along
-            # the directions where the PD part alone overshoots.
-            threshold = self._loop_gain
-            if not (self._sample_period * self._k_a_max
-                    > threshold * inertia.smallest):
-                return y, gain, signals, phi_r, phi_u, drive, state
-        e_s = signals[n:2 * n]
-        T_r = sampled_robust_torque(phi_r, phi_u, e_s, e_s_norm,
-                                    self.xi(t), self._sample_period,
-                                    self._k_a_max, inertia.known_matrix,
-                                    self._loop_gain, eigen=inertia.eigen,
-                                    pd_gain_threshold=threshold)
-        y = np.concatenate((signals[:n] + T_r, drive))
-        if not math.isfinite(y.sum()):
-            self._fail(context, signals)
-        return y, gain, signals, phi_r, phi_u, drive, state, T_r
-
-    def _next_adaptive_state(self, law: tuple) -> list:
-        """ĝ_{k+1}: the exact solution of (7), (8) over one period,
-        ĝ_{k+1} = e^{-λωh} ĝ_k + (1 - e^{-λωh}) / ω · R_kᵀ ‖e_s,k‖
-        (in Python floats: six multiply-adds)."""
-        return [d * g + c * r for d, g, c, r in zip(
-            self._decay_list, law[6].tolist(), self._gain_list, law[5])]
-
-    def _held_list(self, law: tuple) -> list:
-        """[T, T^n, T^r, e_s, φ̂_r, φ̂_u] of a :meth:`_sample_law` result,
-        as a list of 4n + 2 floats (one conversion when it is written: to
-        an array first, which nanobind, drake 1.58, takes 2 µs faster than
-        a list)."""
-        y, gain, signals, phi_r, phi_u = law[:5]
-        n = self._n
-        values = signals[:2 * n].tolist()
-        T_n, e_s = values[:n], values[n:]
-        if len(law) > 7:  # the sampled remedy's T^r
-            T_r = law[7].tolist()
-        elif self._use_robust_term:
-            T_r = [-gain * b for b in e_s]
-        else:
-            T_r = [0.0] * n
-        T = y[:n]
-        if not isinstance(T, list):
-            T = T.tolist()
-        return T + T_n + T_r + e_s + [phi_r, phi_u]
-
     def _initialize_held(self, context, discrete_state):
         """At initialization, hold T(0) (and apply it, with a delay) so the
         robot never sees a zero torque the loop did not compute."""
-        law = self._sample_law(context)
-        discrete_state.get_mutable_vector(1).SetFromVector(
-            np.array(self._held_list(law)))
+        held = self._law(context, discrete_state)[0]
+        discrete_state.set_value(1, _array(held))
         if self._computation_delay:
-            discrete_state.get_mutable_vector(2).SetFromVector(
-                law[0][:self._n])
+            discrete_state.set_value(2, _array(held[:self._n]))
 
     def _sample(self, context, discrete_state):
-        """One sample: compute T_k, hold it, advance [â, b̂] by one period."""
-        law = self._sample_law(context)
-        discrete_state.get_mutable_vector(0).SetFromVector(
-            np.array(self._next_adaptive_state(law)))
+        """One sample: compute T_k, hold it, advance [â, b̂] by one period,
+        ĝ_{k+1} = e^{-λωh} ĝ_k + (1 - e^{-λωh}) / ω · R_kᵀ ‖e_s,k‖ (in
+        Python floats: m multiply-adds). Each group is written once, from
+        an array (which nanobind, drake 1.58, takes 2 µs faster than a
+        list)."""
+        held, drive, g = self._law(context, discrete_state)
+        discrete_state.set_value(0, _array([
+            d * a + c * r for d, a, c, r in zip(
+                self._decay_list, g, self._gain_list, drive)]))
         if self._computation_delay:
-            discrete_state.get_mutable_vector(2).SetFromVector(
-                context.get_discrete_state(1).value()[:self._n])
-        discrete_state.get_mutable_vector(1).SetFromVector(
-            np.array(self._held_list(law)))
+            discrete_state.set_value(
+                2, context.get_discrete_state(1).value()[:self._n])
+        discrete_state.set_value(1, _array(held))
 
 
 class SampleInertia:
@@ -737,6 +726,32 @@ def symmetric_eigen(M: np.ndarray, vectors: bool = True) -> tuple:
         return np.linalg.eigh(M) if vectors else (np.linalg.eigvalsh(M),
                                                   None)
     return m, (V if vectors else None)
+
+
+def reads_sample_inertia(remedy: str | None, sample_period: float | None,
+                         k_a_max: float, inertia_floor: float,
+                         computation_delay: bool = False) -> bool:
+    """Whether the sampled law with ``remedy`` (a name of
+    :data:`~rsdac_drake.control.law.SAMPLING_REMEDIES`, or None) reads
+    M₀(q_d,k) at its samples: the boundary layer always; the dead zone
+    unless ``inertia_floor`` (a lower bound of λ_min(M₀) at every sample)
+    rules its safety net out (:func:`~rsdac_drake.control.law.
+    safety_net_can_act`); the paper's law and the continuous law never."""
+    if remedy is None or sample_period is None:
+        return False
+    if remedy == "boundary_layer":
+        return True
+    return safety_net_can_act(sample_period, k_a_max, inertia_floor,
+                              sampled_loop_gain(computation_delay))
+
+
+def table_inertia_floor(table) -> float:
+    """A lower bound of λ_min(M₀(t)) at every t in a feedforward table's
+    span: the smallest over its knots. Between two knots the table's M₀ is
+    (1 − w) M₀,k + w M₀,k+1 (:meth:`NominalFeedforwardTable.eval`), and
+    λ_min is concave on symmetric matrices, so λ_min there is at least the
+    smaller of the two knots' values."""
+    return float(np.min(np.linalg.eigvalsh(table.M0)[:, 0]))
 
 
 def inertia_on_grid(table, sample_period: float):

@@ -2,7 +2,10 @@
 14): online and with the table, the remedy on and off, against the IDC
 loop, the callback floor (C++ inverse dynamics held by one trivial Python
 update per sample) and the loop with the Coulomb block's constant state
-kept; then the pieces of one sample timed alone."""
+kept; then the default remedy's ratios to its targets (to the paper's
+sampled law per sample, online and with the table; the table loop to the
+IDC loop), from the same runs; then the pieces of one sample timed
+alone."""
 
 from __future__ import annotations
 
@@ -20,7 +23,7 @@ from rsdac_drake import (NominalFeedforwardTable, RobustAdaptiveController,
                          simulate_closed_loop)
 from rsdac_drake.baselines.classical import matched_idc_gains
 from rsdac_drake.control.dynamics import ManipulatorDynamics
-from rsdac_drake.control.law import sampled_robust_torque
+from rsdac_drake.control.law import chatter_dead_zone, sampled_robust_torque
 from rsdac_drake.control.robust_term import symmetric_eigen
 
 from .runner import (LOG_PERIOD, Result, Table, best_per_call,
@@ -142,8 +145,42 @@ def sampled_discrete_table(reps, duration, measured):
                    f"{1e6 * cpu / first.steps:.0f}",
                    first.derivative_evaluations, f"{first.rms:.2e}")
         measured[f"sampled discrete: {name}"] = cpu / idc
+    default_ratios_table(results, measured)
     sample_pieces_table(setup, params, nominal)
     return table_
+
+
+DEFAULT_RATIOS = {
+    # key in ``measured``: (loop, reference loop, target)
+    "sampled default / paper's law, online": (
+        "RDAC sampled, online, remedy (default)",
+        "RDAC sampled, online, paper's law", 1.15),
+    "sampled default / paper's law, table": (
+        "RDAC sampled, table, remedy", "RDAC sampled, table, paper's law",
+        1.15),
+    "sampled default, table / IDC loop": (
+        "RDAC sampled, table, remedy",
+        "IDC loop (Drake's IDC, continuous PID state)", 1.0),
+}
+"""The default remedy's targets: its cost per sample against the paper's
+sampled law (online and with the table), and its 1 kHz loop with the
+table against the IDC loop; every loop runs the same 1 kHz samples, so a
+ratio of CPU times is a ratio per sample."""
+
+
+def default_ratios_table(results, measured):
+    """The ratios of :data:`DEFAULT_RATIOS`, medians of the runs of
+    :func:`sampled_discrete_table` (interleaved, so under the same
+    load)."""
+    table = Table("The sampled default against its targets (same runs)",
+                  ["ratio", "measured", "target", "met"])
+    for key, (loop, reference, target) in DEFAULT_RATIOS.items():
+        ratio = (statistics.median(r.cpu for r in results[loop])
+                 / statistics.median(r.cpu for r in results[reference]))
+        measured[key] = ratio
+        table.row(key, f"{ratio:.2f}", f"≤ {target:g}",
+                  "yes" if ratio <= target else "no")
+    return table
 
 
 def sample_pieces_table(setup, params, nominal):
@@ -172,11 +209,16 @@ def sample_pieces_table(setup, params, nominal):
     # Bounds as the demo's run has them (the remedy raises ξ).
     controller.set_adaptive_state(context, [8.0, 4.0, 1.0], [8.0, 4.0, 1.0])
 
+    update = leaf.AllocateDiscreteVariables()
+
     def set_inputs(k):
         t, x, x_d, a_d = samples[k % 100]
         context.SetTime(t)
         for port, value in zip(ports, (x, x_d, a_d)):
             port.FixValue(context, value)
+        # As the simulator does before an update handler: its output
+        # starts as the current discrete state.
+        update.SetFrom(leaf_context.get_discrete_state())
     checked, signals = (leaf.GetInputPort(name) for name in ("checked",
                                                              "signals"))
     dynamics = ManipulatorDynamics(nominal)
@@ -186,7 +228,9 @@ def sample_pieces_table(setup, params, nominal):
     e_s = np.array(controller.GetOutputPort("sliding_variable").Eval(context))
     e_s = e_s + 0.01
     change = best_per_call(set_inputs)
-    update = leaf.AllocateDiscreteVariables()
+    e_s_list, previous = e_s.tolist(), (e_s - 0.004).tolist()
+    R = [1.0, 0.01, 1e-4, 1.0, 0.01, 1e-4, 1e-6][:leaf.num_adaptive_states]
+    omega = [params.omega_r] * 3 + [params.omega_u] * (len(R) - 3)
     pieces = {
         # The leaf's own update callback, as the simulator calls it (the
         # System's EvalUniquePeriodicDiscreteUpdate from Python would add
@@ -197,6 +241,9 @@ def sample_pieces_table(setup, params, nominal):
         "the inputs and the C++ blocks (checked, signals), inputs changed":
             lambda k: (set_inputs(k), checked.Eval(leaf_context),
                        signals.Eval(leaf_context)),
+        "the dead zone (chatter_dead_zone, Python floats)":
+            lambda k: chatter_dead_zone(e_s_list, previous, 12.0, 12.0, R,
+                                        omega),
         "M₀(q_d) through ManipulatorDynamics (SetPositions, "
         "CalcMassMatrix)": lambda k: dynamics.mass_matrix(
             samples[k % 100][2][:n]),

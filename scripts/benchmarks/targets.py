@@ -10,6 +10,8 @@ TARGETS = {
     "rdac_table_loop": 2.3,  # RDAC (table) loop / floor, continuous
     "rdac_loop": 2.8,        # RDAC (online) loop / floor, continuous
     "rdac_1khz_discrete": 1.0,  # sampled RDAC / project's IDC, 1 kHz plant
+    "sampled_default": 1.15,  # sampled default / paper's law, per sample
+    "sampled_table_discrete": 1.0,  # sampled default (table) / IDC loop
     "rdac_table_eval": 2.0,  # controller alone / IDC, 7 joints
     "rdac_eval": 3.0,
 }
@@ -39,6 +41,15 @@ def targets_table(measured):
         ("sampled RDAC ≤ 1.0 × IDC loop, 1 kHz discrete plant",
          "iiwa14 discrete 1 kHz rdac_1khz / idc",
          TARGETS["rdac_1khz_discrete"]),
+        ("sampled default ≤ 1.15 × paper's sampled law per sample "
+         "(online)", "sampled default / paper's law, online",
+         TARGETS["sampled_default"]),
+        ("sampled default ≤ 1.15 × paper's sampled law per sample "
+         "(table)", "sampled default / paper's law, table",
+         TARGETS["sampled_default"]),
+        ("sampled RDAC, table ≤ 1.0 × IDC loop, 1 kHz discrete plant",
+         "sampled default, table / IDC loop",
+         TARGETS["sampled_table_discrete"]),
         ("controller alone, table ≤ 2.0 × IDC (7 joints)",
          "iiwa14 eval rdac_table / idc", TARGETS["rdac_table_eval"]),
         ("controller alone, online ≤ 3.0 × IDC (7 joints)",

@@ -39,7 +39,8 @@ from pathlib import Path
 import numpy as np
 
 import rsdac_drake.control.law as law
-import rsdac_drake.control.robust_term as robust_term
+import rsdac_drake.control.sample_inertia as sample_inertia
+import rsdac_drake.control.sampled_robust_term as sampled_robust_term
 from rsdac_drake import (RdacParams, RobustAdaptiveController,
                          load_plant, simulate_closed_loop)
 from rsdac_drake.study.demo import iiwa_params, iiwa_setup, two_link_setup
@@ -61,8 +62,8 @@ CASES = ("light_1ms", "light_2ms", "light_4ms", "four_link_1ms",
 SCENARIOS = {"xi_continuous": "two_link_xi_continuous",
              "xi_discontinuous": "two_link_xi_discontinuous",
              "recipe_minimum_jerk": "two_link_recipe_minimum_jerk"}
-ORIGINAL = {"chatter_dead_zone": robust_term.chatter_dead_zone,
-            "smallest": robust_term.SampleInertia.smallest,
+ORIGINAL = {"chatter_dead_zone": sampled_robust_term.chatter_dead_zone,
+            "smallest": sample_inertia.SampleInertia.smallest,
             "chatter_loop_gain": law.chatter_loop_gain}
 
 
@@ -76,15 +77,16 @@ def _smallest_inertia_along(nominal_url, trajectory, duration):
 def _install(variant, inertia=None, h=1e-3, k_a=0.0):
     """Sets the library's functions for ``variant``; returns the value of
     sampling_remedy to build the controller with."""
-    robust_term.chatter_dead_zone = ORIGINAL["chatter_dead_zone"]
-    robust_term.SampleInertia.smallest = ORIGINAL["smallest"]
+    sampled_robust_term.chatter_dead_zone = ORIGINAL["chatter_dead_zone"]
+    sample_inertia.SampleInertia.smallest = ORIGINAL["smallest"]
     law.chatter_loop_gain = ORIGINAL["chatter_loop_gain"]
     if variant == "paper":
         return False
     if variant == "boundary_layer":
         return "boundary_layer"
     if variant == "dead_zone_no_net":  # λ_min = ∞: the net never acts
-        robust_term.SampleInertia.smallest = property(lambda self: np.inf)
+        sample_inertia.SampleInertia.smallest = property(
+            lambda self: np.inf)
     elif variant == "dead_zone_full":
         law.chatter_loop_gain = lambda delay=False: 0.0
     elif variant == "dead_zone_half":
@@ -93,7 +95,7 @@ def _install(variant, inertia=None, h=1e-3, k_a=0.0):
         def model(e_s, previous, phi_r, phi_u, R, omega, delay=False):
             g = (1.0 if delay else 2.0) * inertia
             return 2.0 * h * (phi_r + phi_u) / max(g - h * k_a, 0.5 * g)
-        robust_term.chatter_dead_zone = model
+        sampled_robust_term.chatter_dead_zone = model
     return True
 
 

@@ -18,7 +18,7 @@ from rsdac_drake import (NominalFeedforwardTable, RdacParams,
                          RobustAdaptiveController, SinusoidalTrajectory,
                          UnstructuredUncertainty, load_plant, make_idc,
                          simulate_closed_loop)
-import rsdac_drake.control.robust_term as robust_term
+import rsdac_drake.control.sample_inertia as sample_inertia
 from rsdac_drake.study.demo import two_link_setup
 from rsdac_drake.control.dynamics import ManipulatorDynamics
 from rsdac_drake.control.plant_facts import inertia_floor_of
@@ -111,12 +111,12 @@ def test_table_remedy_reads_the_grid_and_matches_the_reference(
                         sampling_remedy=remedy)
     reads = remedy == "boundary_layer" or net
     calls = []
-    eigen = robust_term.symmetric_eigen
+    eigen = sample_inertia.symmetric_eigen
 
     def counting(*args, **kwargs):
         calls.append(1)
         return eigen(*args, **kwargs)
-    monkeypatch.setattr(robust_term, "symmetric_eigen", counting)
+    monkeypatch.setattr(sample_inertia, "symmetric_eigen", counting)
     rng = np.random.default_rng(12)
     raised = 0
     for t in [k * h for k in (0, 1, 17, 250, 499, 500)] + [0.2504]:
@@ -225,7 +225,7 @@ def test_default_remedy_reads_no_inertia_where_the_floor_rules_the_net_out(
     old = ReferenceRdac(plant, STUDY_PARAMS, sample_period=h)
     counts = {"mass_matrix": 0, "symmetric_eigen": 0}
     mass_matrix = ManipulatorDynamics.mass_matrix
-    eigen = robust_term.symmetric_eigen
+    eigen = sample_inertia.symmetric_eigen
 
     def counting_mass_matrix(self, q):
         counts["mass_matrix"] += 1
@@ -251,7 +251,7 @@ def test_default_remedy_reads_no_inertia_where_the_floor_rules_the_net_out(
                 if system is new:
                     patch.setattr(ManipulatorDynamics, "mass_matrix",
                                   counting_mass_matrix)
-                    patch.setattr(robust_term, "symmetric_eigen",
+                    patch.setattr(sample_inertia, "symmetric_eigen",
                                   counting_eigen)
                 updates.append(
                     system.EvalUniquePeriodicDiscreteUpdate(context))

@@ -7,20 +7,21 @@ this system computes the robust term (eq. 9), the drive R ‖e_s‖ of the
 adaptation (eqs. 7, 8), adds T^n, and checks every value before a torque
 leaves the controller. It needs no robot model.
 
-Where [â, b̂] lives:
+This module holds the system itself: its construction, its shared inputs
+(``checked``, ``signals``) and the checks. Each law is in a module of its
+own:
 
-- continuous law: in a C++ ``LinearSystem`` next to this system,
-  dĝ/dt = -Γω ĝ + Γ (R ‖e_s‖) for ĝ = [â, b̂] (eqs. 7, 8 exactly), fed by
-  this system's ``torque_and_drive`` output and read back at the end of
-  its ``signals`` input. So one evaluation of the controller runs one
-  Python callback (the torque and the drive together) and no Python
-  derivative callback (which costs 2 to 4 µs more per evaluation on
-  pydrake 1.51, about as much as the whole law's numpy work). That
-  callback reads one input port with the table, two online (``guard``,
-  then ``signals``), and computes in Python floats
-  (:meth:`RobustTerm._continuous_law`; docs/notes/2026-12-18-performance-history.md,
-  "The controller alone and the continuous loop", measures why);
-- sampled law: here, as discrete state, with the held sample (below).
+- :mod:`rsdac_drake.control.continuous_robust_term`: the continuous law
+  ([â, b̂] in a C++ ``LinearSystem`` next to this system, one Python
+  callback per evaluation);
+- :mod:`rsdac_drake.control.sampled_robust_term`: the sampled law ([â, b̂]
+  and the held sample as discrete state here, one Python call per
+  sample) with its remedies;
+- :mod:`rsdac_drake.control.sample_inertia`: M₀ at the sampled law's
+  samples (the inertia-on-grid table, the inertia floors).
+
+Every name these modules define that was imported from here is still
+importable from here.
 """
 
 from __future__ import annotations
@@ -28,18 +29,24 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import (BasicVector, DiscreteStateIndex,
-                                       LeafSystem, ValueProducer)
+from pydrake.systems.framework import BasicVector, LeafSystem
 
-from .dynamics import declare_dynamics_scratch
-from .law import (chatter_dead_zone, dead_zone_drive, exceeds_limits,
-                  robust_gain, sampled_loop_gain, sampled_robust_torque)
+from .continuous_robust_term import (DIAGNOSTICS, GUARD, TORQUE_AND_DRIVE,
+                                     ContinuousRobustTerm)
+from .law import sampled_loop_gain
 from .params import RdacParams
+from .sample_inertia import (SampleInertia, inertia_on_grid,
+                             reads_sample_inertia, symmetric_eigen,
+                             table_inertia_floor)
+from .sampled_robust_term import (APPLIED_TORQUE, HELD_SAMPLE,
+                                  SampledRobustTerm)
+
+__all__ = ["APPLIED_TORQUE", "CHECKED", "CHECKED_INPUTS", "DIAGNOSTICS",
+           "GUARD", "HELD_SAMPLE", "SIGNALS", "TORQUE_AND_DRIVE", "WHO",
+           "RobustTerm", "SampleInertia", "inertia_on_grid",
+           "reads_sample_inertia", "symmetric_eigen", "table_inertia_floor"]
 
 WHO = "RobustAdaptiveController"
-
-_hypot, _isfinite, _array = math.hypot, math.isfinite, np.array
 
 CHECKED = "checked"
 """Name of the input port with the controller's own inputs stacked,
@@ -52,32 +59,10 @@ SIGNALS = "signals"
 """Name of the law's input port: [T^n (n), e_s (n), e (n), ė (n)], then,
 for the continuous law, ĝ = [â, b̂] (m) from the C++ integrator."""
 
-TORQUE_AND_DRIVE = "torque_and_drive"
-"""Name of the continuous law's main output: [T (n), R ‖e_s‖ (m)]."""
-
-GUARD = "guard"
-"""Name of the continuous law's optional input port with every value the
-Diagram hands to a C++ block that aborts the process on a non-finite value
-(the nominal plant's state in Drake's ``InverseDynamics``, which a
-``DRAKE_DEMAND`` checks). Read and checked before ``signals``; exact (a
-finite sum of the controller's inputs would not exclude an overflow in
-the error signals)."""
-
-HELD_SAMPLE = "held_sample"
-"""Name of the sampled law's output of its held sample, discrete group 1:
-[T, T^n, T^r, e_s (n each), φ̂_r, φ̂_u] (4n + 2)."""
-
-APPLIED_TORQUE = "applied_torque"
-"""Name of the sampled law's output of the applied torque with
-``computation_delay`` (discrete group 2, n)."""
-
 CHECKED_INPUTS = ("estimated_state", "desired_state", "desired_acceleration")
 
-DIAGNOSTICS = ("sliding_variable", "nominal_torque", "robust_torque",
-               "bound_estimates")
 
-
-class RobustTerm(LeafSystem):
+class RobustTerm(ContinuousRobustTerm, SampledRobustTerm, LeafSystem):
     r"""The robust adaptive term T^r and the total torque T = T^n + T^r.
 
     @system
@@ -169,6 +154,11 @@ class RobustTerm(LeafSystem):
             :func:`inertia_on_grid` gives it: a sample at
             t = k h exactly on the grid reads them instead of decomposing
             M₀ (any other time computes them).
+        inertia_floor: a lower bound of λ_min(M₀(q_d,k)) at every sample
+            (:func:`~rsdac_drake.control.plant_facts.inertia_floor_of`,
+            :func:`table_inertia_floor`; 0: none known). Where it rules
+            the dead zone's safety net out (:func:`reads_sample_inertia`),
+            the default remedy reads no M₀ at all.
     """
 
     def __init__(self, n: int, params: RdacParams, *,
@@ -184,6 +174,7 @@ class RobustTerm(LeafSystem):
                  nominal_plant=None,
                  inertia_table=None,
                  inertia_grid=None,
+                 inertia_floor: float = 0.0,
                  effort_limits=None,
                  anti_windup: bool = False):
         super().__init__()
@@ -211,6 +202,11 @@ class RobustTerm(LeafSystem):
                                 and "boundary_layer" in remedy)
         self._k_a_max = float(k_a_max)
         self._loop_gain = sampled_loop_gain(computation_delay)
+        # M₀(q_d,k) at the samples: for the boundary layer, and for the dead
+        # zone's safety net unless the inertia floor rules it out.
+        self._reads_inertia = reads_sample_inertia(
+            remedy, sample_period, self._k_a_max, inertia_floor,
+            computation_delay)
         self._inertia_table = inertia_table
         # ξ constant and no table: the law never needs the time.
         self._needs_time = time_span is not None or params.xi_beta != 0.0
@@ -240,85 +236,7 @@ class RobustTerm(LeafSystem):
             self._check_inputs_first = False
             self._declare_continuous_law(n, m, guard_size)
 
-    def _declare_continuous_law(self, n: int, m: int, guard_size: int):
-        """The continuous law's ports: ``guard`` (when ``guard_size``),
-        ``torque_and_drive`` (the hot path) and the four diagnostics, from
-        one cache entry."""
-        # [T^n, e_s, (e, ė), ĝ] in ``signals``.
-        self._layout = (slice(0, n), slice(n, 2 * n),
-                        slice(2 * n, 4 * n), slice(4 * n, 4 * n + m))
-        self._guard = None
-        if guard_size:
-            self._guard = self.DeclareVectorInputPort(
-                GUARD, BasicVector(guard_size))
-            self._guard_ones = np.ones(guard_size)
-        tickets = {self.all_input_ports_ticket(), self.time_ticket()}
-        if self._anti_windup:
-            tickets.add(self.all_parameters_ticket())
-        self.DeclareVectorOutputPort(
-            TORQUE_AND_DRIVE, BasicVector(n + m),
-            self._calc_torque_and_drive,
-            prerequisites_of_calc=tickets)
-        # The diagnostics, computed only when one is evaluated (by a
-        # logger, at its period), once per context for all four.
-        solution = self.DeclareCacheEntry(
-            description="T, T^n, T^r, e_s, φ̂ for the diagnostics",
-            value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make(()),
-                calc=lambda context, value: value.set_value(
-                    self._continuous_diagnostics(context))),
-            prerequisites_of_calc=tickets)
-        fields = {"sliding_variable": 3, "nominal_torque": 1,
-                  "robust_torque": 2, "bound_estimates": 4}
-
-        def declare(name, size):
-            field = fields[name]
-
-            def calc(context, output):
-                output.SetFromVector(solution.Eval(context)[field])
-            self.DeclareVectorOutputPort(
-                name, BasicVector(size), calc,
-                prerequisites_of_calc={solution.ticket()})
-
-        for name in DIAGNOSTICS:
-            declare(name, 2 if name == "bound_estimates" else n)
-
-    def _declare_sampled_law(self, n: int, sample_period: float,
-                             nominal_plant, inertia_grid):
-        """The sampled law's state (ĝ, the held sample, the applied
-        torque with a delay), its events and its state output ports."""
-        if self._sampling_remedy and self._inertia_table is None:
-            # M₀(q_d,k) online: the nominal plant's own context, one per
-            # system context (deep-copied on Clone), used at samples only.
-            self._dynamics = declare_dynamics_scratch(
-                self, nominal_plant,
-                "the nominal plant's context (M₀ at samples)")
-        # M₀'s eigen-decomposition on the sample grid t_k = k h, tabulated
-        # when the table is known ((k_first, m, V)), else None.
-        self._inertia_grid = inertia_grid
-        self.DeclareDiscreteState(BasicVector(self.initial_state))
-        self.DeclareDiscreteState(BasicVector(np.zeros(4 * n + 2)))
-        if self._computation_delay:
-            self.DeclareDiscreteState(BasicVector(np.zeros(n)))
-        self.DeclarePeriodicDiscreteUpdateEvent(sample_period, 0.0,
-                                                self._sample)
-        self.DeclareInitializationDiscreteUpdateEvent(self._initialize_held)
-        # The leakage factors e^{-λωh} of the exact discretization, and
-        # (1 - e^{-λωh}) / ω, as Python floats (one sample's update is six
-        # multiply-adds: cheaper in floats than in numpy).
-        decay = np.exp(-self._gamma * self._omega * sample_period)
-        self._decay = decay
-        self._decay_list = decay.tolist()
-        self._gain_list = ((1.0 - decay) / self._omega).tolist()
-        # The held values leave through C++ state output ports (no Python
-        # runs when the plant or a logger reads them); the Diagram splits
-        # them with a Demultiplexer.
-        self.DeclareStateOutputPort(HELD_SAMPLE, DiscreteStateIndex(1))
-        self.DeclareStateOutputPort("adaptive_state", DiscreteStateIndex(0))
-        if self._computation_delay:
-            self.DeclareStateOutputPort(APPLIED_TORQUE, DiscreteStateIndex(2))
-
-    # ---- the law ----------------------------------------------------------
+    # ---- accessors and checks ----------------------------------------------
     @property
     def num_adaptive_states(self) -> int:
         return self._m
@@ -396,69 +314,6 @@ class RobustTerm(LeafSystem):
             return context.get_discrete_state(0).value()
         return signals[4 * self._n:]
 
-    # ---- the continuous law's hot path -----------------------------------
-    def _continuous_law(self, context) -> tuple:
-        """The continuous law at ``context``: (y, gain, values, φ̂_r, φ̂_u)
-        with y = [T, R ‖e_s‖] (a list of n + m floats), T = T^n - gain e_s
-        (T^r = -gain e_s, the two terms of eq. 9 at once) and values =
-        ``signals`` as a list [T^n, e_s, e, ė, ĝ]. Raises RuntimeError,
-        naming the culprit, unless ``guard``, every input, ĝ, T and the
-        drive are finite.
-
-        It runs once per evaluation of the controller (one Python
-        callback), so it does the least work it can: at most two port
-        evaluations (``guard`` only online, where Drake's inverse dynamics
-        would abort on a non-finite state), one ``tolist`` and Python
-        floats for everything else (numpy's per-call cost is larger than
-        the arithmetic on 7 joints), one sum to check all of y.
-        """
-        if self._needs_time:
-            t = context.get_time()
-            if self._time_span is not None:
-                self._check_time(t)
-        if self._guard is not None:
-            guard = self._guard.Eval(context)
-            if not _isfinite(guard.dot(self._guard_ones)):
-                self._fail_guard(context, guard)
-        values = self._signals.Eval(context).tolist()
-        rows = self._layout
-        T_n, e_s, x_e, g = (values[rows[0]], values[rows[1]],
-                            values[rows[2]], values[rows[3]])
-        e_s_norm = _hypot(*e_s)
-        x = _hypot(*x_e)  # ‖x_e‖
-        # The drive R ‖e_s‖ of (7), (8): ‖e_s‖ ‖x_e‖^k, k = 0, 1, 2 for
-        # R_r and k = 0 .. p for R_u; φ̂_r = R_r â and φ̂_u = R_u b̂
-        # (Horner's rule in ‖x_e‖).
-        e_x = e_s_norm * x
-        drive = [e_s_norm, e_x, e_x * x]
-        phi_r = g[0] + x * (g[1] + x * g[2])
-        phi_u = 0.0
-        for b in g[:2:-1]:
-            phi_u = phi_u * x + b
-        if self._p <= 2:
-            drive += drive[:self._p + 1]
-        else:
-            drive += drive
-            for _ in range(self._p - 2):
-                drive.append(drive[-1] * x)
-        gain = 0.0
-        if self._use_robust_term:
-            xi = (self._xi_alpha if self._xi_beta == 0.0
-                  else self._xi_alpha * math.exp(-self._xi_beta * t))
-            gain = robust_gain(phi_r, phi_u, e_s_norm, xi)
-            y = [a - gain * b for a, b in zip(T_n, e_s)]
-        else:
-            y = T_n
-        if self._anti_windup and exceeds_limits(
-                y, context.get_numeric_parameter(0).value()):
-            drive = [0.0] * len(drive)  # conditional integration
-        y += drive
-        # T carries T^n (all inputs) and e_s; the drive carries ‖x_e‖; φ̂
-        # carries ĝ: a non-finite value anywhere makes this sum non-finite.
-        if not _isfinite(sum(y) + phi_r + phi_u):
-            self._fail(context, np.array(values))
-        return y, gain, values, phi_r, phi_u
-
     def _fail_guard(self, context, guard):
         """``guard`` summed to a non-finite value: names the input that
         made it so, or says the error signals overflowed; returns if every
@@ -470,301 +325,3 @@ class RobustTerm(LeafSystem):
             f"{WHO}: the error signals handed to the nominal plant's "
             f"inverse dynamics are not finite at t = {context.get_time()} "
             "(the inputs are finite, but too large: they overflowed)")
-
-    def _calc_torque_and_drive(self, context, output):
-        # An array, not the list: nanobind (drake 1.58) converts a list to
-        # a vector about 3 µs slower than pybind11 (drake 1.51) does.
-        output.SetFromVector(_array(self._continuous_law(context)[0]))
-
-    def _continuous_diagnostics(self, context) -> tuple:
-        """(T, T^n, T^r, e_s, [φ̂_r, φ̂_u]) of the continuous law."""
-        y, gain, values, phi_r, phi_u = self._continuous_law(context)
-        n = self._n
-        e_s = np.array(values[n:2 * n])
-        T_r = -gain * e_s if self._use_robust_term else np.zeros(n)
-        return (np.array(y[:n]), np.array(values[:n]), T_r, e_s,
-                np.array([phi_r, phi_u]))
-
-    # ---- sampled mode -----------------------------------------------------
-    def _law(self, context) -> tuple:
-        """The sampled law at ``context`` (a sample instant): (y, gain,
-        signals, φ̂_r, φ̂_u, drive, ĝ) with y = [T, drive] (a list of n + m
-        floats), T^r = -gain e_s, signals = [T^n, e_s, e, ė] (the port's
-        array), drive = [R_r, R_u] ‖e_s‖ (a list of m floats) and ĝ the
-        discrete state. Raises RuntimeError, naming the culprit, unless
-        every input, ĝ, T and the drive are finite.
-
-        This runs once per sample, so it does the least numpy work it
-        can: the norms (``math.hypot``), φ̂ and the
-        gain in Python floats, two vector operations for T, one sum to
-        check everything (a NaN anywhere upstream reaches T, the drive or
-        φ̂).
-        """
-        if self._needs_time:
-            t = context.get_time()
-            if self._time_span is not None:
-                self._check_time(t)
-        if self._check_inputs_first:
-            checked = self._checked.Eval(context)
-            # Not finite for a NaN or inf, and for some |u| > 1.3e154, far
-            # below what could overflow the model's inputs (inverse
-            # dynamics abort the process on a non-finite state).
-            if not math.isfinite(checked.dot(checked)):
-                self._fail_inputs(checked)
-                self._fail_large_inputs(checked)
-        signals = self._signals.Eval(context)
-        n = self._n
-        values = signals.tolist()
-        state = context.get_discrete_state(0).value()
-        g = state.tolist()
-        e_s_norm = math.hypot(*values[n:2 * n])
-        x = math.hypot(*values[2 * n:4 * n])  # ‖x_e‖
-        # ‖e_s‖ ‖x_e‖^k for k = 0 .. max(2, p): the drive R ‖e_s‖ of (7), (8).
-        powers = [e_s_norm]
-        for _ in range(self._max_power):
-            powers.append(powers[-1] * x)
-        drive = powers[:3] + powers[:self._p + 1]
-        # φ̂_r = R_r â and φ̂_u = R_u b̂ (Horner's rule in ‖x_e‖).
-        phi_r = g[0] + x * (g[1] + x * g[2])
-        phi_u = 0.0
-        for b in reversed(g[3:]):
-            phi_u = phi_u * x + b
-        gain = 0.0
-        if self._use_robust_term:
-            xi = (self._xi_alpha if self._xi_beta == 0.0
-                  else self.xi(context.get_time()))
-            gain = robust_gain(phi_r, phi_u, e_s_norm, xi)
-            y = [a - gain * b for a, b in zip(values[:n], values[n:2 * n])]
-        else:
-            y = values[:n]
-        y += drive
-        # T carries T^n (all inputs) and e_s; the drive carries ‖x_e‖; φ̂
-        # carries ĝ: a non-finite value anywhere makes this sum non-finite.
-        if not math.isfinite(sum(y) + phi_r + phi_u):
-            self._fail(context, signals)
-        return y, gain, signals, phi_r, phi_u, drive, state
-
-    def _inertia(self, context, t: float) -> "SampleInertia":
-        """M₀(q_d,k) at the sample instant t, as far as the law asks for it
-        (:class:`SampleInertia`): from the grid tabulated with the table
-        when t = k h is on it, else from the table at t, else online from
-        the nominal plant at q_d (``checked``, already evaluated and
-        checked by then)."""
-        grid = self._inertia_grid
-        if grid is not None:
-            h = self._sample_period
-            k = round(t / h)
-            i = k - grid[0]
-            # Drake's periodic event times are exactly k h.
-            if 0 <= i < grid[1].shape[0] and k * h == t:
-                return SampleInertia(eigen=(grid[1][i], grid[2][i]),
-                                     source=(self._inertia_table, t))
-        if self._inertia_table is not None:
-            return SampleInertia(self._inertia_table(t))
-        n = self._n
-        q_d = self._checked.Eval(context)[2 * n:3 * n]
-        return SampleInertia(self._dynamics.Eval(context).mass_matrix(q_d))
-
-    def _sample_law(self, context) -> tuple:
-        """The law at a sample instant t_k (see :meth:`_law`). With the
-        dead zone, the drive R ‖e_s,k‖ becomes R max(0, ‖e_s,k‖ − δ_k)
-        (:func:`~rsdac_drake.control.law.chatter_dead_zone`); with the boundary
-        layer, T^r of :func:`~rsdac_drake.control.law.sampled_robust_torque` (eq. 9
-        with ξ raised along the light inertia directions of M₀(q_d,k)) is
-        an eighth element. With anti-windup, the drive is 0 while some
-        |T_k,i| exceeds its limit in force (:func:`~rsdac_drake.control.law.
-        exceeds_limits`)."""
-        law = self._remedied_law(context)
-        if self._anti_windup and exceeds_limits(
-                law[0][:self._n], context.get_numeric_parameter(0).value()):
-            # Conditional integration: no drive while T exceeds a limit.
-            law = law[:5] + ([0.0] * self._m,) + law[6:]
-        return law
-
-    def _remedied_law(self, context) -> tuple:
-        """:meth:`_law` with the sampled remedy (see :meth:`_sample_law`)."""
-        law = self._law(context)
-        if not (self._sampling_remedy and self._use_robust_term):
-            return law
-        y, gain, signals, phi_r, phi_u, drive, state = law
-        n = self._n
-        e_s_norm = drive[0]
-        if self._dead_zone and e_s_norm > 0.0:
-            # e_s,k−1: the held sample's (at the first sample, the
-            # initialization's, i.e. e_s,0 itself).
-            previous = context.get_discrete_state(1).value()[3 * n:4 * n]
-            R = np.array(drive) / e_s_norm
-            delta = chatter_dead_zone(signals[n:2 * n], previous, phi_r,
-                                      phi_u, R, self._omega,
-                                      self._computation_delay)
-            # R max(0, ‖e_s‖ − δ) = (R ‖e_s‖) max(0, ‖e_s‖ − δ) / ‖e_s‖.
-            factor = dead_zone_drive(e_s_norm, delta) / e_s_norm
-            drive = [factor * value for value in drive]
-        t = context.get_time()
-        inertia = self._inertia(context, t)
-        threshold = None
-        if not self._boundary_layer:
-            # The dead zone's safety net: the boundary layer only along
-            # the directions where the PD part alone overshoots.
-            threshold = self._loop_gain
-            if not (self._sample_period * self._k_a_max
-                    > threshold * inertia.smallest):
-                return y, gain, signals, phi_r, phi_u, drive, state
-        e_s = signals[n:2 * n]
-        T_r = sampled_robust_torque(phi_r, phi_u, e_s, e_s_norm,
-                                    self.xi(t), self._sample_period,
-                                    self._k_a_max, inertia.known_matrix,
-                                    self._loop_gain, eigen=inertia.eigen,
-                                    pd_gain_threshold=threshold)
-        y = np.concatenate((signals[:n] + T_r, drive))
-        if not math.isfinite(y.sum()):
-            self._fail(context, signals)
-        return y, gain, signals, phi_r, phi_u, drive, state, T_r
-
-    def _next_adaptive_state(self, law: tuple) -> list:
-        """ĝ_{k+1}: the exact solution of (7), (8) over one period,
-        ĝ_{k+1} = e^{-λωh} ĝ_k + (1 - e^{-λωh}) / ω · R_kᵀ ‖e_s,k‖
-        (in Python floats: six multiply-adds)."""
-        return [d * g + c * r for d, g, c, r in zip(
-            self._decay_list, law[6].tolist(), self._gain_list, law[5])]
-
-    def _held_list(self, law: tuple) -> list:
-        """[T, T^n, T^r, e_s, φ̂_r, φ̂_u] of a :meth:`_sample_law` result,
-        as a list of 4n + 2 floats (one conversion when it is written: to
-        an array first, which nanobind, drake 1.58, takes 2 µs faster than
-        a list)."""
-        y, gain, signals, phi_r, phi_u = law[:5]
-        n = self._n
-        values = signals[:2 * n].tolist()
-        T_n, e_s = values[:n], values[n:]
-        if len(law) > 7:  # the sampled remedy's T^r
-            T_r = law[7].tolist()
-        elif self._use_robust_term:
-            T_r = [-gain * b for b in e_s]
-        else:
-            T_r = [0.0] * n
-        T = y[:n]
-        if not isinstance(T, list):
-            T = T.tolist()
-        return T + T_n + T_r + e_s + [phi_r, phi_u]
-
-    def _initialize_held(self, context, discrete_state):
-        """At initialization, hold T(0) (and apply it, with a delay) so the
-        robot never sees a zero torque the loop did not compute."""
-        law = self._sample_law(context)
-        discrete_state.get_mutable_vector(1).SetFromVector(
-            np.array(self._held_list(law)))
-        if self._computation_delay:
-            discrete_state.get_mutable_vector(2).SetFromVector(
-                law[0][:self._n])
-
-    def _sample(self, context, discrete_state):
-        """One sample: compute T_k, hold it, advance [â, b̂] by one period."""
-        law = self._sample_law(context)
-        discrete_state.get_mutable_vector(0).SetFromVector(
-            np.array(self._next_adaptive_state(law)))
-        if self._computation_delay:
-            discrete_state.get_mutable_vector(2).SetFromVector(
-                context.get_discrete_state(1).value()[:self._n])
-        discrete_state.get_mutable_vector(1).SetFromVector(
-            np.array(self._held_list(law)))
-
-
-class SampleInertia:
-    """M₀(q_d,k) at one sample of the sampled law, computed only as far as
-    the law asks for it: ``eigen`` (m, V) = ``np.linalg.eigh(M₀)``,
-    ``eigenvalues`` (ascending), ``smallest`` (λ_min) and ``matrix``.
-    Built from the matrix, or from a tabulated decomposition with
-    ``source`` = (a function t ↦ M₀, t) for the matrix if it is needed."""
-
-    __slots__ = ("_matrix", "_eigen", "_eigenvalues", "_source")
-
-    def __init__(self, matrix=None, eigen=None, source=None):
-        self._matrix = matrix
-        self._eigen = eigen
-        self._eigenvalues = None if eigen is None else eigen[0]
-        self._source = source
-
-    @property
-    def matrix(self) -> np.ndarray:
-        if self._matrix is None:
-            function, t = self._source
-            self._matrix = function(t)
-        return self._matrix
-
-    @property
-    def known_matrix(self) -> np.ndarray | None:
-        """The matrix if it was given or computed, else None (with
-        ``eigen`` tabulated, a law that has the decomposition needs no
-        matrix)."""
-        return self._matrix
-
-    @property
-    def eigen(self) -> tuple:
-        """(m, V): M₀ = V diag(m) Vᵀ, m ascending."""
-        if self._eigen is None:
-            self._eigen = symmetric_eigen(self.matrix)
-            self._eigenvalues = self._eigen[0]
-        return self._eigen
-
-    @property
-    def eigenvalues(self) -> np.ndarray:
-        if self._eigenvalues is None:
-            self._eigenvalues = symmetric_eigen(self.matrix, False)[0]
-        return self._eigenvalues
-
-    @property
-    def smallest(self) -> float:
-        """λ_min(M₀)."""
-        return float(self.eigenvalues[0])
-
-
-_dsyev = None
-
-
-def symmetric_eigen(M: np.ndarray, vectors: bool = True) -> tuple:
-    """(m, V) of a symmetric matrix, m ascending, as ``np.linalg.eigh``
-    (V None without ``vectors``), by LAPACK's ``dsyev`` called directly:
-    for the 7 × 7 inertia of one sample that costs about half of numpy's
-    wrapper (docs/notes/2026-12-18-performance-history.md,
-    "Sampled controller"). Falls back to
-    numpy if LAPACK reports a failure."""
-    global _dsyev
-    if _dsyev is None:  # scipy.linalg takes 0.3 s to import: on first use
-        from scipy.linalg.lapack import dsyev as _dsyev
-    m, V, info = _dsyev(M, compute_v=int(vectors))
-    if info != 0:
-        return np.linalg.eigh(M) if vectors else (np.linalg.eigvalsh(M),
-                                                  None)
-    return m, (V if vectors else None)
-
-
-def inertia_on_grid(table, sample_period: float):
-    """The eigen-decomposition of a feedforward table's M₀ at every sample
-    instant t_k = k h inside its span: (k_first, m (K, n), V (K, n, n)),
-    M₀(t_k) = V_k diag(m_k) V_kᵀ with m_k ascending (``np.linalg.eigh``).
-
-    M₀(t_k) is interpolated as :meth:`NominalFeedforwardTable.eval` does
-    it (the same floating-point operations, so the same matrices), and
-    decomposed once, here, for the whole run. 8 n (n + 1) bytes per
-    sample: 448 kB per simulated second for 7 joints at 1 kHz (4.5 MB
-    for a 10 s table)."""
-    h = float(sample_period)
-    times = table.times
-    first, last = table.time_span
-    k_first = math.ceil(first / h)
-    while k_first * h < first:
-        k_first += 1
-    k_last = math.floor(last / h)
-    while k_last * h > last:
-        k_last -= 1
-    if k_last < k_first:
-        n = table.num_joints
-        return k_first, np.zeros((0, n)), np.zeros((0, n, n))
-    t = np.arange(k_first, k_last + 1) * h
-    j = np.minimum(np.searchsorted(times, t, side="right") - 1,
-                   times.size - 2)
-    w = ((t - times[j]) / (times[j + 1] - times[j]))[:, None, None]
-    M0 = (1.0 - w) * table.M0[j] + w * table.M0[j + 1]
-    m, V = np.linalg.eigh(M0)
-    return k_first, m, V

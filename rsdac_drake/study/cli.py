@@ -499,15 +499,20 @@ def _add_campaign_verb(verbs) -> None:
                      "campaign's name")
     sub.add_argument("--out", help="results folder (default "
                      "results/CAMPAIGN)")
-    sub.add_argument("--workers", type=int, help="local worker processes "
-                     "(default: the number of cores)")
-    sub.add_argument("--scheduler", help="the address of an existing Dask "
-                     "scheduler (tcp://host:8786) instead of local workers")
+    _add_cluster_arguments(sub)
     sub.add_argument("--resume", action="store_true", help="finish the "
                      "campaign in --out without redoing finished draws")
     sub.add_argument("--force", action="store_true", help=FORCE_HELP)
     sub.add_argument("--draws", type=int, help="run this many draws instead "
                      "of the file's 'draws' (e.g. a shipped campaign, small)")
+
+
+def _add_cluster_arguments(sub) -> None:
+    """Where campaign and tune run their draws: --workers or --scheduler."""
+    sub.add_argument("--workers", type=int, help="local worker processes "
+                     "(default: the number of cores)")
+    sub.add_argument("--scheduler", help="the address of an existing Dask "
+                     "scheduler (tcp://host:8786) instead of local workers")
 
 
 def _add_tune_verb(verbs) -> None:
@@ -518,10 +523,7 @@ def _add_tune_verb(verbs) -> None:
     sub.add_argument("--out", help="results folder (default results/TUNE)")
     sub.add_argument("--trials", type=int, help="trials per controller "
                      "(overrides the file's)")
-    sub.add_argument("--workers", type=int, help="local worker processes "
-                     "(default: the number of cores)")
-    sub.add_argument("--scheduler", help="the address of an existing Dask "
-                     "scheduler (tcp://host:8786) instead of local workers")
+    _add_cluster_arguments(sub)
     sub.add_argument("--storage", help="an Optuna storage URL for the "
                      "studies (default: sqlite, OUT/study.db)")
     sub.add_argument("--resume", action="store_true", help="continue the "
